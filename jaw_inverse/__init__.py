@@ -1,0 +1,1 @@
+"""jaw_inverse: the inverse-dynamics tracking controller and its box-constrained QP solvers."""

@@ -1,0 +1,54 @@
+"""Errors raised by jaw_inverse: bad QP data, unknown solvers or settings, failed solves.
+
+Every error the package raises on purpose derives from :class:`InverseError`. Backend
+(daqp, osqp, LAPACK) errors are re-raised as one of these, chained with ``from err``, so
+they do not leak through the solver abstraction.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from jaw_inverse.qp import Solution
+
+__all__ = ['InverseError', 'ProblemError', 'SettingError', 'SolverError', 'SolverNotFound']
+
+
+class InverseError(Exception):
+    """Base class of every error raised by jaw_inverse."""
+
+
+class ProblemError(InverseError, ValueError):
+    """QP data are malformed.
+
+    The message names the field and what is allowed, then what was found, e.g.
+    ``P must be symmetric positive definite (n x n, finite); got NaN at [3, 4]``.
+    """
+
+
+class SettingError(InverseError, ValueError):
+    """A solver setting is unknown or has an invalid value; the message lists the allowed names."""
+
+
+class SolverNotFound(InverseError, KeyError):
+    """No solver of that name; the message lists the available names."""
+
+    def __str__(self) -> str:
+        """Return the message itself (``KeyError`` would show its repr)."""
+        return str(self.args[0]) if self.args else ''
+
+
+class SolverError(InverseError):
+    """A solve failed; :attr:`solution` holds what the solver returned (status, x, residuals).
+
+    Parameters
+    ----------
+    message : str
+        What failed, naming the solver and its status.
+    solution : Solution
+        The failed solution, for diagnosis (never to be used as a control).
+    """
+
+    def __init__(self, message: str, solution: Solution) -> None:
+        super().__init__(message)
+        self.solution = solution

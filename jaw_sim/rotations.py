@@ -1,0 +1,55 @@
+"""Small SO(3) helpers (Rodrigues exp/log, skew matrices, quaternions).
+
+Written out by hand because they run in the 1 kHz step loop, where a call into
+``scipy.spatial.transform`` costs ~20 µs; conversions outside the loop use scipy.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+Array = NDArray[np.float64]
+
+
+def skew(w: Array) -> Array:
+    """Return the 3x3 cross-product matrix ``[w]x`` with ``skew(w) @ u == cross(w, u)``."""
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def skew_stack(w: Array) -> Array:
+    """Return the cross-product matrices of an (n, 3) array of vectors, shape (n, 3, 3)."""
+    s = np.zeros((w.shape[0], 3, 3))
+    s[:, 0, 1] = -w[:, 2]
+    s[:, 0, 2] = w[:, 1]
+    s[:, 1, 0] = w[:, 2]
+    s[:, 1, 2] = -w[:, 0]
+    s[:, 2, 0] = -w[:, 1]
+    s[:, 2, 1] = w[:, 0]
+    return s
+
+
+def exp_so3(w: Array) -> Array:
+    """Rotation matrix of the rotation vector ``w`` (rad), Rodrigues' formula."""
+    theta2 = float(w @ w)
+    k = skew(w)
+    if theta2 < 1e-16:
+        return np.eye(3) + k + 0.5 * (k @ k)
+    theta = np.sqrt(theta2)
+    return np.eye(3) + (np.sin(theta) / theta) * k + ((1.0 - np.cos(theta)) / theta2) * (k @ k)
+
+
+def log_so3(r: Array) -> Array:
+    """Rotation vector (rad) of the rotation matrix ``r``; robust near 0 and pi."""
+    return Rotation.from_matrix(r).as_rotvec()
+
+
+def quaternion_xyzw(r: Array) -> Array:
+    """Unit quaternion (x, y, z, w) of a rotation matrix, w >= 0."""
+    q = Rotation.from_matrix(r).as_quat()
+    return q if q[3] >= 0 else -q
+
+
+def matrix_from_quaternion_xyzw(q: Array) -> Array:
+    """Rotation matrix of a quaternion (x, y, z, w); the quaternion need not be normalised."""
+    return Rotation.from_quat(q).as_matrix()

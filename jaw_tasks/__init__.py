@@ -1,0 +1,1 @@
+"""jaw_tasks: experiment tasks, the ROS 2 node graph and its MCAP recording."""

@@ -1,0 +1,31 @@
+"""Errors raised by the jaw_tasks package.
+
+Every error the package raises on purpose derives from :class:`TaskError`, so
+callers can catch the whole package with one ``except``. Third-party errors are
+re-raised as one of these, chained with ``from err``.
+"""
+
+from __future__ import annotations
+
+__all__ = ['BagError', 'RecorderError', 'TaskError']
+
+
+class TaskError(Exception):
+    """Base class of every error raised by jaw_tasks."""
+
+
+class RecorderError(TaskError):
+    """A bag writer was misused or given input it cannot record.
+
+    Examples: writing before ``open()`` or after ``close()``, a bag folder that
+    exists already, a topic added twice with a different type, a message type
+    whose definition is not installed.
+    """
+
+
+class BagError(TaskError):
+    """A bag cannot be read.
+
+    The message names the file and says what is wrong with it, for example
+    ``run_0.mcap: truncated after 1234 bytes (last complete chunk at t=0.213 s)``.
+    """

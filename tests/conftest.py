@@ -1,0 +1,22 @@
+"""Test-session setup shared by all tests: keep ROS 2 off the network.
+
+The environment is set when pytest imports this file, before any test module
+imports rclpy, the same way ``shared/ros_env.sh`` sets it: Fast DDS uses shared
+memory only (no UDP, no multicast) on a random domain id, and the ament index
+finds the interface packages of the running venv.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import sys
+import tempfile
+from pathlib import Path
+
+os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
+for _name in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
+    os.environ.pop(_name, None)
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))  # noqa: S311 - not crypto
+os.environ.setdefault('ROS_LOG_DIR', str(Path(tempfile.gettempdir()) / 'ros_log'))
+os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)

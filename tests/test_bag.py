@@ -1,0 +1,545 @@
+"""Tests of jaw_tasks.bag, jaw_tasks.bag_reader and jaw_tasks.msgdefs.
+
+A bag of the message types the project uses is written once, then read back by
+two independent readers (rosbags' AnyReader, mcap_ros2) and by our read_bag.
+Crash safety is checked with a writer process killed by SIGKILL mid-write.
+"""
+
+from __future__ import annotations
+
+import array
+import dataclasses
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import warnings
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import pytest
+import yaml
+from ament_index_python.packages import get_package_share_directory
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, PoseStamped
+from mcap.reader import make_reader
+from mcap.records import Chunk, Message
+from mcap.stream_reader import StreamReader, breakup_chunk
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from jaw_tasks.bag import DEFAULT_QOS_PROFILES_YAML, BagWriter
+from jaw_tasks.bag_reader import BagContents, read_bag
+from jaw_tasks.errors import BagError, RecorderError
+from jaw_tasks.msgdefs import message_definition
+
+REPO = Path(__file__).resolve().parents[1]
+MS = 1_000_000
+
+
+def joint_state(i: int) -> JointState:
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 5 * MS, 10**9)
+    msg.header.frame_id = 'jaw'
+    msg.name = [f'muscle_{k:02d}' for k in range(24)]
+    msg.position = [0.125 * (i + k) for k in range(24)]
+    msg.velocity = [-0.25 * k for k in range(24)]
+    msg.effort = [float(i % 7) * k for k in range(24)]
+    return msg
+
+
+def odometry(i: int) -> Odometry:
+    msg = Odometry()
+    msg.header.frame_id, msg.child_frame_id = 'skull', 'mandible'
+    msg.pose.pose.position.x = 0.001 * i
+    msg.pose.pose.orientation.w = 1.0
+    msg.pose.covariance = [0.5 * k for k in range(36)]
+    msg.twist.twist.angular.z = -0.75 * i
+    return msg
+
+
+def clock(i: int) -> Clock:
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = divmod(i * 5 * MS, 10**9)
+    return msg
+
+
+def diagnostics(i: int) -> DiagnosticArray:
+    status = DiagnosticStatus(level=DiagnosticStatus.WARN if i % 2 else DiagnosticStatus.OK,
+                              name='jaw_sim', message=f'step {i}', hardware_id='sim')
+    status.values = [KeyValue(key='qp_iterations', value=str(10 + i)),
+                     KeyValue(key='residual', value='1e-9')]
+    return DiagnosticArray(status=[status])
+
+
+def markers(i: int) -> MarkerArray:
+    mesh = Marker(ns='jaw', id=1, type=Marker.TRIANGLE_LIST, action=Marker.ADD)
+    mesh.header.frame_id = 'skull'
+    mesh.scale.x = mesh.scale.y = mesh.scale.z = 1.0
+    mesh.color = ColorRGBA(r=0.5, g=0.25, b=0.125, a=1.0)
+    mesh.points = [Point(x=0.5 * k, y=float(i), z=-0.25 * k) for k in range(9)]
+    lines = Marker(ns='muscles', id=2, type=Marker.LINE_LIST)
+    lines.points = [Point(x=float(k)) for k in range(4)]
+    lines.colors = [ColorRGBA(r=1.0, a=1.0), ColorRGBA(g=1.0, a=0.5)] * 2
+    return MarkerArray(markers=[mesh, lines])
+
+
+def target_pose(i: int) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.frame_id = 'skull'
+    msg.pose.position.z = -0.0625 * i
+    msg.pose.orientation.w = 1.0
+    return msg
+
+
+# topic: (type, factory, period in ms, count)
+TOPICS = {
+    '/joint_states': ('sensor_msgs/msg/JointState', joint_state, 5, 120),
+    '/jaw/odom': ('nav_msgs/msg/Odometry', odometry, 5, 120),
+    '/clock': ('rosgraph_msgs/msg/Clock', clock, 5, 120),
+    '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', diagnostics, 100, 6),
+    '/jaw/markers': ('visualization_msgs/msg/MarkerArray', markers, 200, 3),
+    '/jaw/target_pose': ('geometry_msgs/msg/PoseStamped', target_pose, 20, 30),
+}
+
+
+class Sent(NamedTuple):
+    log_time_ns: int
+    publish_time_ns: int
+    data: bytes
+    msg: Any
+
+
+class WrittenBag(NamedTuple):
+    folder: Path
+    sent: dict[str, list[Sent]]
+    order: list[str]
+    """Topic of each message, in the order written."""
+
+    @property
+    def mcap_path(self) -> Path:
+        return self.folder / f'{self.folder.name}_0.mcap'
+
+
+@pytest.fixture(scope='module')
+def written(tmp_path_factory: pytest.TempPathFactory) -> WrittenBag:
+    folder = tmp_path_factory.mktemp('bags') / 'run'
+    schedule = sorted((i * period * MS, topic, i)
+                      for topic, (_, _, period, count) in TOPICS.items() for i in range(count))
+    sent: dict[str, list[Sent]] = {topic: [] for topic in TOPICS}
+    order = [topic for _, topic, _ in schedule]
+    with BagWriter(folder, flush_every_messages=100) as writer:
+        for topic, (type_name, _, _, _) in TOPICS.items():
+            writer.add_topic(topic, type_name)
+        for log_time_ns, topic, i in schedule:
+            msg = TOPICS[topic][1](i)
+            data = serialize_message(msg)
+            writer.write(topic, data, log_time_ns + 1000, publish_time_ns=log_time_ns)
+            sent[topic].append(Sent(log_time_ns + 1000, log_time_ns, data, msg))
+    return WrittenBag(folder, sent, order)
+
+
+def plain(value: Any) -> Any:
+    """Turn a message of any of the three readers into comparable plain data."""
+    if isinstance(value, (bool, int, float, str)):
+        return value
+    if isinstance(value, (bytes, bytearray)):  # rclpy gives a 'byte' field as b'\x01'
+        return value[0] if len(value) == 1 else list(value)
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (np.ndarray, list, tuple, array.array)):
+        return [plain(v) for v in (value.tolist() if isinstance(value, np.ndarray) else value)]
+    if hasattr(value, 'get_fields_and_field_types'):  # rclpy
+        names = list(value.get_fields_and_field_types())
+    elif dataclasses.is_dataclass(value):  # rosbags
+        names = [f.name for f in dataclasses.fields(value)]
+    else:  # mcap_ros2
+        names = list(type(value).__slots__)
+    return {name: plain(getattr(value, name)) for name in names
+            if not name.startswith('_') and not name.isupper()}  # no rosbags constants
+
+
+# -- message definitions -----------------------------------------------------------
+
+
+def test_schema_text_has_rosbag2_layout() -> None:
+    definition = message_definition('geometry_msgs/msg/PoseStamped')
+    sections = definition.text.split('\n' + '=' * 80 + '\n')
+    share = Path(get_package_share_directory('geometry_msgs'))
+    assert sections[0] == (share / 'msg' / 'PoseStamped.msg').read_text()
+    names = [s.split('\n', 1)[0] for s in sections[1:]]
+    assert names == ['MSG: geometry_msgs/Pose', 'MSG: geometry_msgs/Point',
+                     'MSG: geometry_msgs/Quaternion', 'MSG: std_msgs/Header',
+                     'MSG: builtin_interfaces/Time']
+    time_msg = Path(get_package_share_directory('builtin_interfaces')) / 'msg' / 'Time.msg'
+    assert sections[-1] == 'MSG: builtin_interfaces/Time\n' + time_msg.read_text()
+    assert definition.encoding == 'ros2msg'
+    assert re.fullmatch(r'RIHS01_[0-9a-f]{64}', definition.type_hash)
+    assert message_definition('geometry_msgs/msg/PoseStamped') is definition  # cached
+
+
+@pytest.mark.parametrize('type_name', sorted({spec[0] for spec in TOPICS.values()}))
+def test_schema_text_parses_to_the_hashed_type(type_name: str) -> None:
+    definition = message_definition(type_name)
+    typestore = get_typestore(Stores.EMPTY)
+    typestore.register(get_types_from_msg(definition.text, type_name))
+    assert typestore.hash_rihs01(type_name) == definition.type_hash
+    jazzy = get_typestore(Stores.ROS2_JAZZY)
+    assert typestore.fielddefs[type_name] == jazzy.fielddefs[type_name]
+
+
+# -- reading back ------------------------------------------------------------------
+
+
+def test_anyreader_reads_counts_and_values(written: WrittenBag) -> None:
+    got: dict[str, list[tuple[int, Any]]] = {}
+    with AnyReader([written.folder]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        types = {c.topic: c.msgtype for c in reader.connections}
+        for connection, timestamp, rawdata in reader.messages():
+            decoded = reader.deserialize(rawdata, connection.msgtype)
+            got.setdefault(connection.topic, []).append((timestamp, decoded))
+    assert counts == {topic: len(sent) for topic, sent in written.sent.items()}
+    assert types == {topic: spec[0] for topic, spec in TOPICS.items()}
+    for topic, sent in written.sent.items():
+        assert [t for t, _ in got[topic]] == [s.log_time_ns for s in sent]
+        assert [plain(m) for _, m in got[topic]] == [plain(s.msg) for s in sent], topic
+
+
+def test_mcap_ros2_decodes_values(written: WrittenBag) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', DeprecationWarning)
+        from mcap_ros2.reader import read_ros2_messages  # noqa: PLC0415 - warns on import
+
+        got: dict[str, list[Any]] = {}
+        for item in read_ros2_messages(written.mcap_path, log_time_order=False):
+            got.setdefault(item.channel.topic, []).append(item)
+    for topic, sent in written.sent.items():
+        items = got[topic]
+        assert [i.log_time_ns for i in items] == [s.log_time_ns for s in sent]
+        assert [i.publish_time_ns for i in items] == [s.publish_time_ns for s in sent]
+        assert [i.sequence_count for i in items] == list(range(1, len(sent) + 1))
+        assert [plain(i.ros_msg) for i in items] == [plain(s.msg) for s in sent], topic
+
+
+@pytest.mark.parametrize('which', ['folder', 'mcap file'])
+def test_read_bag_returns_identical_bytes(written: WrittenBag, which: str) -> None:
+    bag = read_bag(written.folder if which == 'folder' else written.mcap_path)
+    assert not bag.truncated
+    assert bag.problem is None
+    assert [(t.name, t.type_name) for t in bag.topics] == [(k, v[0]) for k, v in TOPICS.items()]
+    for topic, sent in written.sent.items():
+        records = bag.records[topic]
+        assert [r.data for r in records] == [s.data for s in sent]
+        assert [r.log_time_ns for r in records] == [s.log_time_ns for s in sent]
+        assert [r.publish_time_ns for r in records] == [s.publish_time_ns for s in sent]
+        assert [r.sequence for r in records] == list(range(1, len(sent) + 1))
+        assert bag.decode(topic) == [s.msg for s in sent]
+        assert bag.topic(topic).type_hash == message_definition(TOPICS[topic][0]).type_hash
+    assert bag.message_count() == sum(len(s) for s in written.sent.values())
+    with pytest.raises(BagError, match="no topic '/nope'"):
+        bag.topic('/nope')
+
+
+def test_metadata_yaml_and_mcap_records(written: WrittenBag) -> None:
+    text = (written.folder / 'metadata.yaml').read_text()
+    info = yaml.safe_load(text)['rosbag2_bagfile_information']
+    all_sent = [s for sent in written.sent.values() for s in sent]
+    start = min(s.log_time_ns for s in all_sent)
+    assert info['version'] == 9
+    assert info['storage_identifier'] == 'mcap'
+    assert info['ros_distro'] == 'jazzy'
+    assert info['compression_format'] == ''
+    assert info['message_count'] == len(all_sent)
+    assert info['starting_time'] == {'nanoseconds_since_epoch': start}
+    assert info['duration'] == {'nanoseconds': max(s.log_time_ns for s in all_sent) - start}
+    assert info['relative_file_paths'] == ['run_0.mcap']
+    assert info['files'][0]['path'] == 'run_0.mcap'
+    assert info['files'][0]['message_count'] == len(all_sent)
+    by_topic = {t['topic_metadata']['name']: t for t in info['topics_with_message_count']}
+    assert {k: v['message_count'] for k, v in by_topic.items()} == {
+        topic: len(sent) for topic, sent in written.sent.items()}
+    for topic, (type_name, *_) in TOPICS.items():
+        meta = by_topic[topic]['topic_metadata']
+        assert meta['type'] == type_name
+        assert meta['serialization_format'] == 'cdr'
+        assert meta['type_description_hash'] == message_definition(type_name).type_hash
+        assert meta['offered_qos_profiles'] == yaml.safe_load(DEFAULT_QOS_PROFILES_YAML)
+
+    with written.mcap_path.open('rb') as stream:
+        reader = make_reader(stream)
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+        records = list(reader.iter_metadata())
+    assert summary is not None
+    assert [(r.name, list(r.metadata)) for r in records] == [('rosbag2', ['serialized_metadata'])]
+    assert yaml.safe_load(records[0].metadata['serialized_metadata']) == info
+    assert read_bag(written.folder).serialized_metadata == records[0].metadata[
+        'serialized_metadata']
+    assert sorted(s.name for s in summary.schemas.values()) == sorted(
+        {spec[0] for spec in TOPICS.values()})
+    for schema in summary.schemas.values():
+        assert schema.encoding == 'ros2msg'
+        assert schema.data.decode() == message_definition(schema.name).text
+    for channel in summary.channels.values():
+        assert channel.message_encoding == 'cdr'
+        assert channel.metadata == {
+            'offered_qos_profiles': DEFAULT_QOS_PROFILES_YAML,
+            'topic_type_hash': message_definition(TOPICS[channel.topic][0]).type_hash}
+
+
+def test_chunks_are_zstd_compressed(written: WrittenBag) -> None:
+    with written.mcap_path.open('rb') as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    assert len(summary.chunk_indexes) > 1
+    assert {c.compression for c in summary.chunk_indexes} == {'zstd'}
+    assert all(c.compressed_size < c.uncompressed_size for c in summary.chunk_indexes)
+
+
+def chunk_messages(mcap_path: Path) -> list[list[int]]:
+    """Log times of the messages of each chunk, read with mcap's own stream reader."""
+    with mcap_path.open('rb') as stream:
+        return [[m.log_time for m in breakup_chunk(record) if isinstance(m, Message)]
+                for record in StreamReader(stream, emit_chunks=True).records
+                if isinstance(record, Chunk)]
+
+
+def assert_prefix(bag: BagContents, written: WrittenBag, count: int) -> None:
+    """Check that ``bag`` holds exactly the first ``count`` messages written."""
+    for topic, records in bag.records.items():
+        expected = written.order[:count].count(topic)
+        assert [r.data for r in records] == [s.data for s in written.sent[topic][:expected]]
+    assert bag.message_count() == count
+
+
+def recoverable(writer: BagWriter) -> int:
+    """Messages another reader gets from the file of a writer that is still open."""
+    return read_bag(writer.mcap_path, allow_truncated=True).message_count()
+
+
+def test_flush_policy_closes_chunks(tmp_path: Path) -> None:
+    data = serialize_message(joint_state(0))
+    with BagWriter(tmp_path / 'count', compression='none', flush_every_messages=10,
+                   flush_interval_ns=10**12) as writer:
+        writer.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
+        for i in range(35):
+            writer.write('/joint_states', data, i)
+        assert recoverable(writer) == 30
+    assert [len(c) for c in chunk_messages(writer.mcap_path)] == [10, 10, 10, 5]
+
+    with BagWriter(tmp_path / 'time', flush_interval_ns=100 * MS) as writer:
+        writer.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
+        for i in range(100):
+            writer.write('/joint_states', data, i * 7 * MS)
+        assert recoverable(writer) == 96
+    chunks = chunk_messages(writer.mcap_path)
+    assert all(c[-1] - c[0] < 100 * MS + 7 * MS for c in chunks)
+    assert [len(c) for c in chunks] == [16] * 6 + [4]  # 0, 7, ..., 105 ms
+
+    with BagWriter(tmp_path / 'size', chunk_size=10_000, flush_interval_ns=10**12) as writer:
+        writer.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
+        for i in range(100):
+            writer.write('/joint_states', data, i)
+        assert recoverable(writer) >= 90
+    sizes = [len(c) for c in chunk_messages(writer.mcap_path)]
+    assert sizes[1:-1] == [10] * (len(sizes) - 2)  # ~1 kB messages, 10 kB chunks
+    assert sum(sizes) == 100
+
+
+# -- damaged files -----------------------------------------------------------------
+
+CHILD = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    from rclpy.serialization import serialize_message
+    from jaw_tasks.bag import BagWriter
+    from test_bag import joint_state
+
+    folder, ready_after, total = Path(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+    writer = BagWriter(folder)
+    writer.open()
+    writer.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
+    for i in range(total):
+        writer.write('/joint_states', serialize_message(joint_state(i)), i * 1_000_000)
+        if i + 1 == ready_after:
+            print(f'READY {i + 1}', flush=True)
+        if i + 1 >= ready_after:
+            time.sleep(0.002)
+    time.sleep(60)
+""")
+
+
+def test_killed_writer_leaves_readable_prefix(tmp_path: Path) -> None:
+    ready_after, total = 3000, 5000
+    folder = tmp_path / 'killed'
+    script = tmp_path / 'child.py'
+    script.write_text(CHILD)
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join(
+        [str(REPO), str(REPO / 'tests'), *filter(None, [env.get('PYTHONPATH')])])
+    proc = subprocess.Popen([sys.executable, str(script), str(folder), str(ready_after),
+                             str(total)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)
+    watchdog = threading.Timer(120, proc.kill)
+    watchdog.start()
+    try:
+        line = proc.stdout.readline() if proc.stdout else ''
+        proc.send_signal(signal.SIGKILL)
+        _, stderr = proc.communicate()
+    finally:
+        watchdog.cancel()
+    assert line.strip() == f'READY {ready_after}', stderr
+    assert proc.returncode == -signal.SIGKILL
+    mcap_path = folder / 'killed_0.mcap'
+    assert not (folder / 'metadata.yaml').exists()
+
+    with pytest.raises(BagError, match=re.escape(str(mcap_path)) + '.*truncated'):
+        read_bag(folder)
+    bag = read_bag(folder, allow_truncated=True)
+    assert bag.truncated
+    assert bag.problem is not None
+    assert 'last complete chunk at t=' in bag.problem
+    records = bag.records['/joint_states']
+    # Documented bound (defaults): at most 999 messages and less than 0.5 s lost.
+    assert len(records) >= ready_after - 999
+    assert len(records) >= ready_after - 501  # 1 ms apart: a chunk spans 0.5 s
+    assert len(records) < total
+    assert [r.sequence for r in records] == list(range(1, len(records) + 1))
+    assert [r.log_time_ns for r in records] == [i * MS for i in range(len(records))]
+    # rclpy leaves CDR alignment padding uninitialised, so bytes differ between
+    # processes; compare decoded values.
+    assert bag.decode('/joint_states') == [joint_state(i) for i in range(len(records))]
+
+
+def test_cut_file_reads_complete_chunks(written: WrittenBag, tmp_path: Path) -> None:
+    with written.mcap_path.open('rb') as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    third = summary.chunk_indexes[2]
+    cut = tmp_path / 'cut_0.mcap'
+    cut.write_bytes(written.mcap_path.read_bytes()[:third.chunk_start_offset + 100])
+    with pytest.raises(BagError, match=re.escape(str(cut)) + ': truncated after'):
+        read_bag(cut)
+    bag = read_bag(cut, allow_truncated=True)
+    assert bag.truncated
+    assert_prefix(bag, written, sum(len(c) for c in chunk_messages(written.mcap_path)[:2]))
+
+
+def test_damaged_chunk_is_detected(written: WrittenBag, tmp_path: Path) -> None:
+    with written.mcap_path.open('rb') as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    second = summary.chunk_indexes[1]
+    data = bytearray(written.mcap_path.read_bytes())
+    middle = second.chunk_start_offset + second.chunk_length // 2
+    data[middle:middle + 16] = bytes(16)
+    bad = tmp_path / 'bad_0.mcap'
+    bad.write_bytes(bytes(data))
+    with pytest.raises(BagError, match=re.escape(str(bad)) + ': damaged after'):
+        read_bag(bad)
+    bag = read_bag(bad, allow_truncated=True)
+    assert bag.truncated
+    assert_prefix(bag, written, len(chunk_messages(written.mcap_path)[0]))
+
+
+@pytest.mark.parametrize('allow_truncated', [False, True])
+def test_garbage_file_is_not_a_bag(tmp_path: Path, allow_truncated: bool) -> None:
+    garbage = tmp_path / 'garbage.mcap'
+    garbage.write_bytes(random.Random(7).randbytes(10_000))
+    with pytest.raises(BagError, match=re.escape(str(garbage)) + ': not an MCAP file'):
+        read_bag(garbage, allow_truncated=allow_truncated)
+    with pytest.raises(BagError, match=re.escape(str(tmp_path / 'missing'))):
+        read_bag(tmp_path / 'missing', allow_truncated=allow_truncated)
+
+
+def test_bad_metadata_yaml_names_the_file(tmp_path: Path) -> None:
+    (tmp_path / 'metadata.yaml').write_text('rosbag2_bagfile_information: [1, 2')
+    with pytest.raises(BagError, match=re.escape(str(tmp_path / 'metadata.yaml'))):
+        read_bag(tmp_path)
+
+
+# -- misuse ------------------------------------------------------------------------
+
+
+def test_existing_folder_is_refused(tmp_path: Path) -> None:
+    existing = tmp_path / 'existing'
+    existing.mkdir()
+    with pytest.raises(RecorderError, match=re.escape(f'{existing} exists already')):
+        BagWriter(existing)
+    late = BagWriter(tmp_path / 'late')
+    (tmp_path / 'late').mkdir()
+    with pytest.raises(RecorderError, match='late exists already'):
+        late.open()
+
+
+def test_failure_cases(tmp_path: Path) -> None:
+    data = serialize_message(clock(1))
+    writer = BagWriter(tmp_path / 'bag')
+    with pytest.raises(RecorderError, match='is not open'):
+        writer.write('/clock', data, 0)
+    with pytest.raises(RecorderError, match='is not open'):
+        writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    with pytest.raises(RecorderError, match='is not open'):
+        writer.close()
+    writer.open()
+    with pytest.raises(RecorderError, match='already open'):
+        writer.open()
+    with pytest.raises(RecorderError, match=r"'/clock' was not added; call add_topic\(\)"):
+        writer.write('/clock', data, 0)
+    channel = writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    assert writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock') == channel
+    with pytest.raises(RecorderError, match="'/clock' was already added as rosgraph_msgs/msg/Cl"):
+        writer.add_topic('/clock', 'sensor_msgs/msg/JointState')
+    with pytest.raises(RecorderError, match='with other QoS'):
+        writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock', '[]')
+    with pytest.raises(RecorderError, match='unknown message type sensor_msgs/msg/NoSuch'):
+        writer.add_topic('/x', 'sensor_msgs/msg/NoSuch')
+    with pytest.raises(RecorderError, match="unknown message package 'no_such_msgs'"):
+        writer.add_topic('/x', 'no_such_msgs/msg/Thing')
+    with pytest.raises(RecorderError, match='not of the form pkg/msg/Type'):
+        writer.add_topic('/x', 'JointState')
+    with pytest.raises(RecorderError, match='must be absolute'):
+        writer.add_topic('clock2', 'rosgraph_msgs/msg/Clock')
+    with pytest.raises(RecorderError, match='QoS profiles .* YAML list'):
+        writer.add_topic('/clock2', 'rosgraph_msgs/msg/Clock', 'reliability: reliable')
+    with pytest.raises(RecorderError, match='log_time_ns'):
+        writer.write('/clock', data, -1)
+    with pytest.raises(RecorderError, match='publish_time_ns'):
+        writer.write('/clock', data, 0, 2**64)
+    with pytest.raises(RecorderError, match='sequence'):
+        writer.write('/clock', data, 0, sequence=2**32)
+    with pytest.raises(RecorderError, match='must be bytes'):
+        writer.write('/clock', 'text', 0)  # type: ignore[arg-type]
+    writer.write('/clock', data, 5, sequence=7)
+    writer.close()
+    writer.close()  # a second close does nothing
+    with pytest.raises(RecorderError, match='is closed'):
+        writer.write('/clock', data, 6)
+    with pytest.raises(RecorderError, match='cannot be reopened'):
+        writer.open()
+    assert [r.sequence for r in read_bag(tmp_path / 'bag').records['/clock']] == [7]
+    with pytest.raises(RecorderError, match="compression 'gzip'"):
+        BagWriter(tmp_path / 'other', compression='gzip')  # type: ignore[arg-type]
+    with pytest.raises(RecorderError, match='flush_every_messages'):
+        BagWriter(tmp_path / 'other', flush_every_messages=0)
+
+
+def test_exception_in_block_still_closes_the_bag(tmp_path: Path) -> None:
+    with pytest.raises(ZeroDivisionError), BagWriter(tmp_path / 'bag') as writer:
+        writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+        writer.write('/clock', serialize_message(clock(1)), 1)
+        _ = 1 / 0
+    assert (tmp_path / 'bag' / 'metadata.yaml').exists()
+    assert read_bag(tmp_path / 'bag').message_count('/clock') == 1

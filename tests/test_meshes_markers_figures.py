@@ -1,0 +1,271 @@
+"""Tests for jaw_tasks.meshes, jaw_tasks.markers and jaw_tasks.figures."""
+from __future__ import annotations
+
+import re
+import struct
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+from jaw_sim.rotations import exp_so3, matrix_from_quaternion_xyzw
+from jaw_tasks.meshes import (TriangleMesh, decimate, decimate_to, load_model_mesh, load_obj, mesh_path,
+                              mesh_volume_m3, transform)
+
+POSTCAN_VERTICES = 14855
+POSTCAN_VOLUME_M3 = 34.181e-6
+POSTCAN_X_RANGE_M = (-58.95e-3, 18.56e-3)
+LOWER_INCISOR_M = np.array([0.0, -47.96e-3, 41.76e-3])
+N_MUSCLES = 14
+
+
+@pytest.fixture(scope='module')
+def postcan() -> TriangleMesh:
+    """The full-resolution fragment mesh."""
+    return load_model_mesh('postcan')
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / 'mesh.obj'
+    path.write_text(text)
+    return path
+
+
+# --------------------------------------------------------------------------- meshes
+
+def test_postcan_matches_data_readme(postcan: TriangleMesh) -> None:
+    assert postcan.n_vertices == POSTCAN_VERTICES
+    assert mesh_volume_m3(postcan) == pytest.approx(POSTCAN_VOLUME_M3, rel=1e-3)
+    lo, hi = postcan.bounds_m()
+    assert lo[0] == pytest.approx(POSTCAN_X_RANGE_M[0], abs=1e-5)
+    assert hi[0] == pytest.approx(POSTCAN_X_RANGE_M[1], abs=1e-5)
+
+
+def test_load_obj_is_fast() -> None:
+    path = mesh_path('postcan')
+    start = time.perf_counter()
+    load_obj(path)
+    assert time.perf_counter() - start < 0.5
+
+
+def test_model_meshes_are_cached_and_read_only(postcan: TriangleMesh) -> None:
+    assert load_model_mesh('postcan') is postcan
+    with pytest.raises(ValueError):
+        postcan.vertices_m[0, 0] = 1.0
+    with pytest.raises(FileNotFoundError, match='postcan'):
+        mesh_path('no_such_mesh')
+
+
+def test_obj_polygons_index_forms_and_negative_indices(tmp_path: Path) -> None:
+    path = _write(tmp_path, '\n'.join([
+        '# unit square and one extra vertex, in mm',
+        'v 0 0 0', 'v 1000 0 0', 'v 1000 1000 0', 'v 0 1000 0',
+        'vt 0 0', 'vn 0 0 1', 'g square', 's 1',
+        'f 1/1/1 2/1/1 3/1/1 4/1/1',
+        'v 0 0 1000',
+        'f -5//1 -4//1 -1//1',
+        'f 1/1 4/1 5/1',
+    ]) + '\n')
+    mesh = load_obj(path)
+    np.testing.assert_allclose(mesh.vertices_m[1], [1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(mesh.triangles, [[0, 1, 2], [0, 2, 3], [0, 1, 4], [0, 3, 4]])
+
+
+@pytest.mark.parametrize(('text', 'line'), [
+    ('v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n', 2),
+    ('v 0 0 0\nv 1 0 0\nv 0 one 0\nf 1 2 3\n', 3),
+    ('v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2\n', 5),
+    ('v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n', 5),
+    ('v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n', 4),
+    ('v 0 0 0\nv 1 0 0\nf 1 2 -3\nv 0 1 0\n', 3),
+    ('v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 x/2 3/3\n', 4),
+    ('v 0 0 0\nv 1 0 0\nv 0 1 0\n', 3),
+])
+def test_malformed_obj_names_file_and_line(tmp_path: Path, text: str, line: int) -> None:
+    path = _write(tmp_path, text)
+    with pytest.raises(ValueError, match=re.escape(f'{path}:{line}:')):
+        load_obj(path)
+
+
+def test_decimate_keeps_bounds_and_volume(postcan: TriangleMesh) -> None:
+    cell_m = 2e-3
+    small = decimate(postcan, cell_m)
+    assert small.n_triangles < postcan.n_triangles / 3
+    a, b, c = small.triangles.T
+    assert np.all((a != b) & (b != c) & (c != a))
+    assert len(np.unique(small.triangles, axis=0)) == small.n_triangles
+    for got, ref in zip(small.bounds_m(), postcan.bounds_m()):
+        assert np.all(np.abs(got - ref) <= cell_m)
+    assert mesh_volume_m3(small) == pytest.approx(mesh_volume_m3(postcan), rel=0.03)
+
+
+def test_decimate_to_meets_budget_closely(postcan: TriangleMesh) -> None:
+    small = decimate_to(postcan, 3000)
+    assert 2500 <= small.n_triangles <= 3000
+    assert mesh_volume_m3(small) == pytest.approx(POSTCAN_VOLUME_M3, rel=0.05)
+    assert decimate_to(small, 10_000) is small
+
+
+def test_transform_points_and_mesh(postcan: TriangleMesh) -> None:
+    R = exp_so3(np.array([0.0, 0.0, np.pi / 2]))
+    p = np.array([0.1, 0.2, 0.3])
+    points = np.array([[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
+    np.testing.assert_allclose(transform(points, R, p), [[[0.1, 1.2, 0.3], [-0.9, 0.2, 0.3]]], atol=1e-12)
+    moved = transform(postcan, R, p)
+    np.testing.assert_array_equal(moved.triangles, postcan.triangles)
+    assert mesh_volume_m3(moved) == pytest.approx(mesh_volume_m3(postcan), rel=1e-9)
+    with pytest.raises(ValueError):
+        transform(points, R[:2], p)
+
+
+# --------------------------------------------------------------------------- markers
+
+@pytest.fixture(scope='module')
+def builder():
+    from jaw_tasks.markers import MarkerBuilder
+    return MarkerBuilder([f'm{i}' for i in range(N_MUSCLES)], target_axes_origin_m=LOWER_INCISOR_M)
+
+
+@pytest.fixture(scope='module')
+def pose() -> tuple[np.ndarray, np.ndarray]:
+    return exp_so3(np.array([0.2, -0.05, 0.1])), np.array([0.002, 0.004, -0.003])
+
+
+def _dynamic(builder, pose, activations=None, **kwargs):
+    from builtin_interfaces.msg import Time
+    rng = np.random.default_rng(0)
+    ends = rng.uniform(-0.1, 0.1, (N_MUSCLES, 2, 3))
+    act = np.linspace(0.0, 1.0, N_MUSCLES) if activations is None else activations
+    msg = builder.dynamic_markers(Time(sec=3, nanosec=5), *pose, ends, act, **kwargs)
+    return msg, ends, act
+
+
+def _by_ns(msg, ns, marker_id=0):
+    return next(m for m in msg.markers if m.ns == ns and m.id == marker_id)
+
+
+def test_fragment_marker_carries_jaw_pose(builder, pose) -> None:
+    msg, _, _ = _dynamic(builder, pose)
+    frag = _by_ns(msg, 'fragment')
+    assert frag.type == frag.TRIANGLE_LIST and frag.header.frame_id == 'skull'
+    assert all(m.header.frame_id == 'skull' for m in msg.markers)
+    q = frag.pose.orientation
+    np.testing.assert_allclose(matrix_from_quaternion_xyzw(np.array([q.x, q.y, q.z, q.w])), pose[0], atol=1e-12)
+    position = frag.pose.position
+    np.testing.assert_allclose([position.x, position.y, position.z], pose[1])
+    mesh = builder.fragment_mesh
+    assert mesh.n_triangles <= 3000 and len(frag.points) == 3 * mesh.n_triangles
+    first = mesh.vertices_m[mesh.triangles[0, 0]]
+    np.testing.assert_allclose([frag.points[0].x, frag.points[0].y, frag.points[0].z], first)
+
+
+def test_muscle_lines_and_activation_colours(builder, pose) -> None:
+    msg, ends, act = _dynamic(builder, pose)
+    lines = _by_ns(msg, 'muscles')
+    assert lines.type == lines.LINE_LIST
+    assert len(lines.points) == 2 * N_MUSCLES == len(lines.colors)
+    got = np.array([[pt.x, pt.y, pt.z] for pt in lines.points]).reshape(N_MUSCLES, 2, 3)
+    np.testing.assert_allclose(got, ends)
+    rgb = np.array([[c.r, c.g, c.b] for c in lines.colors[::2]])
+    redness = rgb[:, 0] - rgb[:, 1]
+    assert np.all(np.diff(redness) > 0) and np.all(np.diff(rgb[:, 0]) >= 0)
+    assert rgb[0, 0] == pytest.approx(rgb[0, 1]) and rgb[0, 1] > 0.5  # activation 0: grey
+    np.testing.assert_allclose(rgb[-1], [1.0, 0.0, 0.0])  # activation 1: red
+    with pytest.raises(ValueError):
+        _dynamic(builder, pose, activations=np.zeros(N_MUSCLES - 1))
+
+
+def test_bite_arrow_length_and_deletes(builder, pose) -> None:
+    bite_point = np.array([-0.0248, -0.0204, 0.047])
+    direction = np.array([0.0, 0.17365, -0.98481])
+    msg, _, _ = _dynamic(builder, pose, bite_point_m=bite_point, bite_direction=2 * direction,
+                         bite_force_N=120.0, target_point_m=LOWER_INCISOR_M, target_pose=pose)
+    arrow = _by_ns(msg, 'bite_force')
+    assert arrow.type == arrow.ARROW and arrow.action == arrow.ADD
+    tail, head = (np.array([pt.x, pt.y, pt.z]) for pt in arrow.points)
+    np.testing.assert_allclose(tail, bite_point)
+    np.testing.assert_allclose(head - tail, 120.0 * builder.bite_scale_m_per_N * direction / np.linalg.norm(direction))
+    assert builder.bite_scale_m_per_N == 1e-3
+    sphere = _by_ns(msg, 'target', 0)
+    assert sphere.type == sphere.SPHERE and sphere.pose.position.y == LOWER_INCISOR_M[1]
+    assert _by_ns(msg, 'target', 1).action == sphere.ADD
+    bare, _, _ = _dynamic(builder, pose)
+    for ns, marker_id in (('bite_force', 0), ('target', 0), ('target', 1)):
+        assert _by_ns(bare, ns, marker_id).action == arrow.DELETE
+
+
+def test_static_markers_are_skull_meshes(builder) -> None:
+    from builtin_interfaces.msg import Time
+    msg = builder.static_markers(Time(sec=1))
+    assert len(msg.markers) == 3
+    for marker, mesh in zip(msg.markers, builder.skull_meshes.values()):
+        assert marker.type == marker.TRIANGLE_LIST and marker.header.frame_id == 'skull'
+        assert marker.pose.orientation.w == 1.0 and marker.pose.position.x == 0.0
+        assert len(marker.points) == 3 * mesh.n_triangles
+
+
+def test_marker_array_serialization_round_trip(builder, pose) -> None:
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import deserialize_message, serialize_message
+    from visualization_msgs.msg import MarkerArray
+    msg, _, _ = _dynamic(builder, pose, bite_point_m=np.zeros(3), bite_direction=np.array([0, 0, -1.0]),
+                         bite_force_N=50.0, target_pose=pose)
+    for message in (msg, builder.static_markers(Time(sec=1))):
+        assert deserialize_message(serialize_message(message), MarkerArray) == message
+
+
+def test_dynamic_markers_build_under_one_millisecond(builder, pose) -> None:
+    from builtin_interfaces.msg import Time
+    ends = np.zeros((N_MUSCLES, 2, 3))
+    act = np.full(N_MUSCLES, 0.3)
+    kwargs = dict(target_point_m=LOWER_INCISOR_M, target_pose=pose, bite_point_m=np.zeros(3),
+                  bite_direction=np.array([0, 0, -1.0]), bite_force_N=80.0)
+    times = []
+    for i in range(300):
+        start = time.perf_counter()
+        builder.dynamic_markers(Time(sec=0, nanosec=i), *pose, ends, act, **kwargs)
+        times.append(time.perf_counter() - start)
+    assert np.median(times) < 1e-3
+
+
+# --------------------------------------------------------------------------- figures
+
+def _png_size(path: Path) -> tuple[int, int]:
+    header = path.read_bytes()[:24]
+    assert header[:8] == b'\x89PNG\r\n\x1a\n'
+    return struct.unpack('>II', header[16:24])
+
+
+def test_views_are_unmirrored_with_patient_left_on_viewer_right() -> None:
+    from jaw_tasks.figures import VIEWS
+    for view in VIEWS:
+        h, v = (np.eye(3)[i] for i in view.axes)
+        h = -h if view.invert_horizontal else h
+        np.testing.assert_array_equal(np.cross(h, v), view.toward_viewer)
+    sagittal, frontal, horizontal = VIEWS
+    assert sagittal.toward_viewer == (-1.0, 0.0, 0.0) and sagittal.invert_horizontal  # anterior right
+    assert frontal.axes[0] == 0 and not frontal.invert_horizontal  # +x (patient left) to the right
+    assert horizontal.toward_viewer == (0.0, 0.0, 1.0)
+
+
+def test_posture_figure_png(tmp_path: Path) -> None:
+    from jaw_tasks import figures
+    from jaw_tasks.figures import BOTTOM_MARGIN_IN, DPI, PANEL_SIZE_IN, TOP_MARGIN_IN, plot_posture_views
+    rotations = [np.zeros(3), [0.2, 0, 0], [0, 0, 0.15], [0, -0.03, 0.1], [0.1, 0.1, 0], [0.005, 0, 0]]
+    postures = {f'P{i}': (exp_so3(np.asarray(w, float)), np.array([0.0, 0.001 * i, -0.001 * i]))
+                for i, w in enumerate(rotations)}
+    for name in figures.SKULL_MESH_NAMES:  # loading and decimation are not part of the render budget
+        load_model_mesh(name, figures.SKULL_MAX_TRIANGLES)
+    load_model_mesh(figures.FRAGMENT_MESH_NAME, figures.FRAGMENT_MAX_TRIANGLES)
+    start = time.perf_counter()
+    path, size = plot_posture_views(postures, tmp_path / 'postures.png', incisor_point_m=LOWER_INCISOR_M,
+                                    incisor_at_ip_m=LOWER_INCISOR_M)
+    elapsed = time.perf_counter() - start
+    assert path.is_file() and _png_size(path) == size
+    expected_height = (PANEL_SIZE_IN[1] * len(postures) + TOP_MARGIN_IN + BOTTOM_MARGIN_IN) * DPI
+    assert size == (round(3 * PANEL_SIZE_IN[0] * DPI), round(expected_height))
+    pixels = imread(path)
+    assert pixels.shape[:2] == (size[1], size[0]) and pixels[..., :3].var() > 0
+    assert elapsed < 3.0
