@@ -122,7 +122,8 @@ class Evaluator:
                                model.frame_damping_Nms_per_rad], model.mass_kg * model.gravity_m_s2])
         cons = model.constraints
         cons_points = np.array([model.body_points_m[c.point_index] for c in cons]).reshape(-1, 3)
-        segs = np.vstack([np.hstack([c.points_m[:-1], c.points_m[1:] - c.points_m[:-1], c.normals]) for c in cons])
+        segs = np.vstack([np.zeros((0, 9))] + [np.hstack([c.points_m[:-1], c.points_m[1:] - c.points_m[:-1],
+                                                           c.normals]) for c in cons])
         seg_offset = np.cumsum([0] + [len(c.normals) for c in cons]).astype(np.int64)
         nl, nc, nlm = len(lines), len(cons), len(model.body_points_m)
         na = model.n_activations

@@ -165,7 +165,7 @@ class Simulator:
             raise SimulationError(f'activations: expected shape ({n},) for {list(self.model.activation_names)}, got {a.shape}')
         if not (a.min() >= -ACTIVATION_TOLERANCE and a.max() <= 1.0 + ACTIVATION_TOLERANCE):  # NaN fails too
             i = int(np.argmin((a >= -ACTIVATION_TOLERANCE) & (a <= 1.0 + ACTIVATION_TOLERANCE)))
-            raise SimulationError(f'activations[{self.model.activation_names[i]}] = {a[i]!r} is outside [0, 1]')
+            raise SimulationError(f'activations[{self.model.activation_names[i]}] = {float(a[i])!r} is outside [0, 1]')
         return a
 
     def _solve_step(self, ev: Evaluation, active_wrench: Array) -> tuple[Array, Array, NDArray[np.bool_]]:
