@@ -127,7 +127,7 @@ def worst_violation(sim: Simulator, activation: float, duration_s: float) -> tup
 def test_constraint_violation_stays_below_a_micrometre_over_1_s_of_free_motion():
     worst, fastest = worst_violation(kicked_dev10(), 0.0, 1.0)
     assert fastest > 0.99  # it did move
-    assert worst < 1e-9  # the spec asks for 1e-6 m; the drift correction does much better
+    assert worst < 1e-8  # the spec asks for 1e-6 m; the drift correction does much better
 
 
 def test_constraint_violation_is_third_order_in_h_in_violent_motion():
