@@ -7,7 +7,8 @@ Run with the ROS environment set (``source shared/ros_env.sh``) and
 
 Prints one row per writer configuration: messages per second for writing
 pre-serialized bytes, for serializing with rclpy and writing, and for reading
-the bag back with ``read_bag``, plus the file size per message.
+the bag back with ``read_bag`` (medians of ``--repeats`` runs; the machine is
+shared and noisy), plus the file size per message.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -91,6 +93,7 @@ def run(name: str, folder: Path, datas: list[bytes], msgs: list[Any],
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('--messages', type=int, default=50_000)
+    parser.add_argument('--repeats', type=int, default=5)
     args = parser.parse_args()
     msgs = [joint_state(i) for i in range(args.messages)]
     datas = [serialize_message(m) for m in msgs]
@@ -108,7 +111,9 @@ def main() -> None:
     print('|---|---:|---:|---:|---:|---:|')
     with tempfile.TemporaryDirectory(prefix='bench_bag_') as tmp:
         for index, (name, options) in enumerate(configs.items()):
-            row = run(name, Path(tmp) / str(index), datas, msgs, options)
+            rows = [run(name, Path(tmp) / f'{index}_{k}', datas, msgs, options)
+                    for k in range(args.repeats)]
+            row = Row(name, *(statistics.median(column) for column in list(zip(*rows))[1:]))
             print(f'| {row.name} | {row.write_per_s:,.0f} | {row.serialize_write_per_s:,.0f} '
                   f'| {row.read_per_s:,.0f} | {row.bytes_per_message:,.1f} '
                   f'| {row.chunks_per_s_of_log:.1f} |')

@@ -3,7 +3,7 @@
 Run ``python bench/bench_qp.py``. Each problem is ``P = H^T H + 0.1 diag(1/w)``,
 ``q = -H^T b`` with ``H`` (7 x 13) whose column norms span 1e-3..1e3, bounds [0, 1], and
 ``H``, ``b`` varying smoothly over 2000 steps of 1 ms. Every backend is run warm-started
-(from the previous step's ``x``) and cold; the error is against
+(from the previous step's ``x``, i.e. a hot start) and cold; the error is against
 ``scipy.optimize.lsq_linear(method='bvls')`` on the Cholesky-factored problem.
 
 :func:`benchmark_solvers` takes any list of :class:`BoxQP` (e.g. recorded controller
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sys
 import time
+import timeit
 from collections import Counter
 from pathlib import Path
 from typing import Any, Iterable
@@ -23,7 +24,9 @@ from scipy.optimize import lsq_linear
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from jaw_inverse.qp import SOLVERS, BoxQP, make_solver  # noqa: E402
+from jaw_inverse.qp import SOLVERS, BoxQP, BoxQPSolver, Solution, make_solver  # noqa: E402
+
+_WARMUP = 200
 
 
 def _scaled_columns(matrix: np.ndarray, norms: np.ndarray) -> np.ndarray:
@@ -65,19 +68,29 @@ def reference_solution(problem: BoxQP) -> np.ndarray:
     return result.x
 
 
-def _run(name: str, problems: list[BoxQP], warm: bool) -> tuple[list[float], list[Any]]:
-    """Solve the sequence with one solver instance; return per-step times (s) and solutions."""
-    solver = make_solver(name, problems[0].n)
-    times, solutions = [], []
+def _solve_all(solver: BoxQPSolver, problems: list[BoxQP],
+               warm: bool) -> tuple[list[float], list[float], list[Solution]]:
+    """Solve ``problems`` in order; return wall-clock and thread-CPU seconds and solutions.
+
+    The CPU time leaves out preemption by other processes.
+    """
+    wall, cpu, solutions = [], [], []
     previous = None
     for problem in problems:
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.thread_time()
         solution = solver.solve(problem, warm_start=previous if warm else None)
-        times.append(time.perf_counter() - start)
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.thread_time() - start_cpu)
         solutions.append(solution)
-        if np.isfinite(solution.x).all():
-            previous = solution.x
-    return times, solutions
+        previous = solution.x
+    return wall, cpu, solutions
+
+
+def _run(name: str, problems: list[BoxQP],
+         warm: bool) -> tuple[list[float], list[float], list[Solution]]:
+    """Time one solver instance on ``problems``, after a throwaway run to warm the caches."""
+    _solve_all(make_solver(name, problems[0].n), problems[:_WARMUP], warm)
+    return _solve_all(make_solver(name, problems[0].n), problems, warm)
 
 
 def benchmark_solvers(problems: list[BoxQP], solvers: Iterable[str] = tuple(SOLVERS),
@@ -96,20 +109,22 @@ def benchmark_solvers(problems: list[BoxQP], solvers: Iterable[str] = tuple(SOLV
     Returns
     -------
     list of dict
-        One row per (solver, warm mode): ``solver``, ``warm``, ``median_us``, ``p99_us``,
-        ``max_err`` (max |x - x_bvls|), ``max_kkt`` (largest KKT residual),
+        One row per (solver, warm mode): ``solver``, ``warm``, ``median_us`` and ``p99_us``
+        (wall clock), ``p99_cpu_us`` (thread CPU time, without preemption), ``max_err``
+        (max |x - x_bvls|), ``max_kkt`` (largest KKT residual),
         ``median_iter``, ``not_found`` and ``statuses`` (status counts).
     """
     references = [reference_solution(problem) for problem in problems]
     rows = []
     for name in solvers:
         for warm in warm_modes:
-            times, solutions = _run(name, problems, warm)
+            wall, cpu, solutions = _run(name, problems, warm)
             rows.append({
                 'solver': name,
                 'warm': warm,
-                'median_us': 1e6 * float(np.median(times)),
-                'p99_us': 1e6 * float(np.percentile(times, 99)),
+                'median_us': 1e6 * float(np.median(wall)),
+                'p99_us': 1e6 * float(np.percentile(wall, 99)),
+                'p99_cpu_us': 1e6 * float(np.percentile(cpu, 99)),
                 'max_err': max(float(np.max(np.abs(s.x - r))) for s, r in
                                zip(solutions, references)),
                 'max_kkt': max(max(s.kkt_residuals(p)) for s, p in zip(solutions, problems)),
@@ -122,11 +137,12 @@ def benchmark_solvers(problems: list[BoxQP], solvers: Iterable[str] = tuple(SOLV
 
 def print_table(rows: list[dict[str, Any]]) -> None:
     """Print :func:`benchmark_solvers` rows as a fixed-width table."""
-    print(f'{"solver":<13} {"start":<5} {"median us":>9} {"p99 us":>8} {"max|x-x*|":>10} '
-          f'{"max KKT":>9} {"iter":>5} {"!found":>6}  statuses')
+    print(f'{"solver":<13} {"start":<5} {"median us":>9} {"p99 us":>8} {"p99 cpu":>8} '
+          f'{"max|x-x*|":>10} {"max KKT":>9} {"iter":>5} {"!found":>6}  statuses')
     for row in rows:
         print(f'{row["solver"]:<13} {"warm" if row["warm"] else "cold":<5} '
-              f'{row["median_us"]:9.1f} {row["p99_us"]:8.1f} {row["max_err"]:10.1e} '
+              f'{row["median_us"]:9.1f} {row["p99_us"]:8.1f} {row["p99_cpu_us"]:8.1f} '
+              f'{row["max_err"]:10.1e} '
               f'{row["max_kkt"]:9.1e} {row["median_iter"]:5.0f} {row["not_found"]:6d}  '
               f'{row["statuses"]}')
 
@@ -135,8 +151,10 @@ def main() -> None:
     """Benchmark every backend on the synthetic sequence and print the table."""
     problems = slowly_varying_problems()
     conds = [np.linalg.cond(p.P) for p in problems[::100]]
+    check_us = 1e6 * timeit.timeit(problems[0].check, number=2000) / 2000
     print(f'{len(problems)} problems, n = {problems[0].n}, cond(P) '
-          f'{min(conds):.1e}..{max(conds):.1e}')
+          f'{min(conds):.1e}..{max(conds):.1e}; BoxQP.check() {check_us:.1f} us per call '
+          f'(included in every time below)')
     print_table(benchmark_solvers(problems))
 
 

@@ -11,7 +11,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from jaw_inverse.qp import Solution
 
-__all__ = ['InverseError', 'ProblemError', 'SettingError', 'SolverError', 'SolverNotFound']
+__all__ = ['ControllerConfigError', 'InverseError', 'ProblemError', 'SettingError', 'SolverError',
+           'SolverNotFound', 'TargetError']
 
 
 class InverseError(Exception):
@@ -52,3 +53,11 @@ class SolverError(InverseError):
     def __init__(self, message: str, solution: Solution) -> None:
         super().__init__(message)
         self.solution = solution
+
+
+class TargetError(InverseError, ValueError):
+    """A movement or force target is malformed, non-finite, out of range or names nothing known."""
+
+
+class ControllerConfigError(InverseError, ValueError):
+    """A controller setting is out of range or names an unknown muscle; the message says which."""

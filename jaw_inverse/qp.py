@@ -111,16 +111,20 @@ class BoxQP:
             Naming the first offending field, what is allowed and what was found.
         """
         self._check_shapes()
-        p_flat, span = self.P.ravel(), self.ub - self.lb
-        asym = (self.P - self.P.T).ravel()
         # Sufficient tests made of dot products (cheap): NaN or inf in any field makes a
         # dot non-finite, and n |P - P^T|_F <= rtol |P|_F implies the max-norm test.
         # Data they do not accept go to the exact, element-wise check.
-        asym_sq, p_sq = asym @ asym, p_flat @ p_flat
-        if (self.n ** 2 * asym_sq <= SYMMETRY_RTOL ** 2 * p_sq and math.isfinite(p_sq)
-                and math.isfinite(self.q @ self.q + self.lb @ self.lb + self.ub @ self.ub)
-                and span.min() >= 0.0):
-            return
+        # (np.dot has less overhead than @ on small arrays.)
+        dot = np.dot
+        p_flat = self.P.ravel()
+        p_sq = dot(p_flat, p_flat)
+        if math.isfinite(p_sq):
+            asym = (self.P - self.P.T).ravel()
+            if (self.n ** 2 * dot(asym, asym) <= SYMMETRY_RTOL ** 2 * p_sq
+                    and math.isfinite(dot(self.q, self.q) + dot(self.lb, self.lb)
+                                      + dot(self.ub, self.ub))
+                    and (self.ub - self.lb).min() >= 0.0):
+                return
         self._raise_defect()
 
     def _check_shapes(self) -> None:
@@ -153,10 +157,6 @@ class BoxQP:
             (i,) = _first_index(crossed)
             raise ProblemError(f'lb must be <= ub elementwise; got lb[{i}] = {self.lb[i]:g} > '
                                f'ub[{i}] = {self.ub[i]:g}')
-
-    def objective(self, x: Array) -> float:
-        """Return ``x^T P x / 2 + q^T x``."""
-        return float(0.5 * x @ self.P @ x + self.q @ x)
 
 
 class KKTResiduals(NamedTuple):
@@ -237,7 +237,8 @@ class BoxQPSolver(ABC):
     n : int
         Number of variables of every problem this solver will be given.
     validate : bool
-        Run :meth:`BoxQP.check` (and a size check) before every solve.
+        Run :meth:`BoxQP.check` and check ``warm_start`` before every solve (the size of
+        ``q`` is checked in any case).
     """
 
     name: ClassVar[str]
@@ -247,7 +248,7 @@ class BoxQPSolver(ABC):
             raise SettingError(f'n must be a positive int; got {n!r}')
         self.n = int(n)
         self.validate = validate
-        self._last_x: Array | None = None
+        self._last: Solution | None = None  # the last solution found
 
     @abstractmethod
     def solve(self, problem: BoxQP, warm_start: Array | None = None) -> Solution:
@@ -260,8 +261,9 @@ class BoxQPSolver(ABC):
         warm_start : ndarray, shape (n,), optional
             A primal guess, typically the previous step's ``Solution.x``: the bounds active
             there (within ``active_tol``) start the solve. If it is the very array this
-            solver returned last, the backend's retained state (daqp's working set, osqp's
-            iterates) is reused instead, which is cheaper. ``None`` starts cold.
+            solver returned last, and that solve was successful (a hot start), the backend
+            state it ended in is reused instead (daqp's working set; osqp's iterates are set
+            to that solution's ``x`` and ``z``), which is cheaper. ``None`` starts cold.
 
         Returns
         -------
@@ -269,25 +271,28 @@ class BoxQPSolver(ABC):
             Check ``found`` (or ``status``) before using ``x``.
         """
 
-    def _start(self, problem: BoxQP, warm_start: Array | None) -> bool:
-        """Validate the input if enabled; return True for a hot start (our last ``x``)."""
-        hot = warm_start is not None and warm_start is self._last_x
-        if not self.validate:
-            return hot
-        problem.check()
-        if problem.n != self.n:
+    def _start(self, problem: BoxQP, warm_start: Array | None) -> Solution | None:
+        """Validate the input; return the last solution for a hot start, or None."""
+        hot = self._last if self._last is not None and warm_start is self._last.x else None
+        if self.validate:
+            problem.check()
+            if warm_start is not None and hot is None:
+                guess = np.asarray(warm_start)
+                if guess.shape != (self.n,) or not np.isfinite(guess).all():
+                    raise ProblemError(f'warm_start must be a finite vector of shape '
+                                       f'({self.n},) or None; got shape {guess.shape}')
+        if problem.q.shape != (self.n,):  # always: the backends do not check sizes
             raise ProblemError(f'q must have length n = {self.n} (this solver\'s size); '
-                               f'got {problem.n}')
-        if warm_start is not None and not hot:
-            guess = np.asarray(warm_start)
-            if guess.shape != (self.n,) or not np.isfinite(guess).all():
-                raise ProblemError(f'warm_start must be a finite vector of shape ({self.n},) '
-                                   f'or None; got shape {guess.shape}')
+                               f'got shape {problem.q.shape}')
         return hot
 
+    def _nans(self) -> Array:
+        """Return a new NaN vector: the x (and z) of a solve that produced no iterate."""
+        return np.full(self.n, np.nan)
+
     def _finish(self, solution: Solution) -> Solution:
-        """Remember ``solution.x`` (to recognise a hot start) and return ``solution``."""
-        self._last_x = solution.x
+        """Remember ``solution`` if found (for a hot start next time) and return it."""
+        self._last = solution if solution.found else None
         return solution
 
 
@@ -309,7 +314,7 @@ def _active_bounds(x: Array, problem: BoxQP, tol: float) -> tuple[NDArray[np.boo
 
 _DAQP_STATUS = {1: 'optimal', 4: 'optimal_inaccurate', -1: 'infeasible', -3: 'unbounded',
                 -4: 'max_iter', -5: 'non_convex', -7: 'time_limit'}
-_DAQP_SENSE_ACTIVE, _DAQP_SENSE_LOWER = 1, 2
+_DAQP_ACTIVE, _DAQP_LOWER = 1, 2  # bits of daqp's per-constraint ``sense`` flags
 
 
 class DaqpSolver(BoxQPSolver):
@@ -348,7 +353,10 @@ class DaqpSolver(BoxQPSolver):
         self.active_tol = active_tol
         self._model = daqp.Model()
         _check_settings(self.name, settings, set(self._model.settings))
-        self._model.settings = {**self.DEFAULTS, **settings}
+        try:
+            self._model.settings = {**self.DEFAULTS, **settings}
+        except (TypeError, ValueError) as err:
+            raise SettingError(f'daqp rejected the settings {settings}: {err}') from err
         self._cold_sense = np.zeros(self.n, dtype=np.int32)
         flag, _ = self._model.setup(np.eye(self.n), np.zeros(self.n), np.zeros((0, self.n)),
                                     np.ones(self.n), -np.ones(self.n))
@@ -360,24 +368,23 @@ class DaqpSolver(BoxQPSolver):
         if warm_start is None:
             return self._cold_sense
         lower, upper = _active_bounds(warm_start, problem, self.active_tol)
-        sense = (lower | upper).astype(np.int32)
-        sense[lower] |= _DAQP_SENSE_LOWER
+        sense = np.where(upper, _DAQP_ACTIVE, 0).astype(np.int32)
+        sense[lower] = _DAQP_ACTIVE | _DAQP_LOWER
         return sense
 
     def solve(self, problem: BoxQP, warm_start: Array | None = None) -> Solution:
         """Solve with daqp; see :meth:`BoxQPSolver.solve`."""
         start = time.perf_counter()
-        if self._start(problem, warm_start):  # hot: keep daqp's working set
+        if self._start(problem, warm_start) is not None:  # hot: keep daqp's working set
             flag = self._model.update(H=problem.P, f=problem.q, bupper=problem.ub,
                                       blower=problem.lb)
         else:
             flag = self._model.update(H=problem.P, f=problem.q, bupper=problem.ub,
                                       blower=problem.lb, sense=self._sense(problem, warm_start))
         if flag < 0:  # factorising P failed: there is no iterate to return
-            nan = np.full(self.n, np.nan)
-            return self._finish(Solution(nan, _DAQP_STATUS.get(flag, 'numerical_error'), False,
-                                         0, time.perf_counter() - start, nan.copy(), self.name,
-                                         {'backend_status': flag}))
+            return self._finish(Solution(self._nans(), _DAQP_STATUS.get(flag, 'numerical_error'),
+                                         False, 0, time.perf_counter() - start, self._nans(),
+                                         self.name, {'backend_status': flag}))
         x, _, exitflag, info = self._model.solve()
         status = _DAQP_STATUS.get(exitflag, 'numerical_error')
         return self._finish(Solution(x, status, status == 'optimal', info['iterations'],
@@ -418,23 +425,28 @@ class OsqpSolver(BoxQPSolver):
         ============== ======== ======================================================
         eps_abs        1e-8     absolute tolerance (osqp: 1e-3)
         eps_rel        1e-8     relative tolerance (osqp: 1e-3)
-        max_iter       10000    ADMM iterations (osqp: 4000)
+        max_iter       4000     ADMM iterations
         polishing      True     active-set polish of the ADMM solution (osqp: False)
         verbose        False
         ============== ======== ======================================================
 
     Notes
     -----
+    'optimal' means osqp's own criteria: residuals within ``eps_abs + eps_rel`` times the
+    size of ``P x``, ``q`` and ``z``. With ``cond(P) ~ 1e7`` that leaves ``x`` off by up
+    to ~0.3 on [0, 1] (bench/bench_qp.py); use ``osqp_refined`` or ``daqp`` for exact
+    answers.
+
     osqp's Ruiz scaling is computed once, at construction, from the placeholder
     ``P = I`` (so it is the identity) and kept when the data are updated. The hot path
     calls osqp's compiled solver object directly: the Python wrapper's ``update`` and
-    ``solve`` add about 50 us per step (osqp 1.1.3, measured).
+    ``solve`` add about 50 us per step (osqp 1.1.3, measured). osqp 1.1.3 prints
+    "Polishing not needed" even with ``verbose=False`` when no bound is active.
     """
 
     name = 'osqp'
-    DEFAULTS: ClassVar[dict[str, Any]] = {'eps_abs': 1e-8, 'eps_rel': 1e-8, 'max_iter': 10000,
-                                          'polishing': True, 'warm_starting': True,
-                                          'verbose': False}
+    DEFAULTS: ClassVar[dict[str, Any]] = {'eps_abs': 1e-8, 'eps_rel': 1e-8, 'polishing': True,
+                                          'warm_starting': True, 'verbose': False}
 
     def __init__(self, n: int, validate: bool = True, active_tol: float = 1e-9,
                  **settings: Any) -> None:
@@ -446,18 +458,23 @@ class OsqpSolver(BoxQPSolver):
         self._p_flat = rows * self.n + cols
         self._p_data = np.empty(rows.size)
         indptr = np.concatenate(([0], np.cumsum(np.arange(1, self.n + 1))))
-        p_upper = sp.csc_matrix((np.eye(self.n)[rows, cols], rows, indptr), shape=(n, n))
+        p_upper = sp.csc_matrix((np.eye(self.n)[rows, cols], rows, indptr),
+                                shape=(self.n, self.n))
         self._osqp = osqp.OSQP()
         try:
             self._osqp.setup(p_upper, np.zeros(self.n), sp.identity(self.n, format='csc'),
                              -np.ones(self.n), np.ones(self.n), **{**self.DEFAULTS, **settings})
-        except ValueError as err:
+        except (TypeError, ValueError) as err:
             raise SettingError(f'osqp rejected the settings {settings}: {err}') from err
         self._backend = self._osqp._solver  # compiled OSQPSolver: the per-step hot path
         self._zeros = np.zeros(self.n)
 
-    def _warm_start(self, problem: BoxQP, warm_start: Array | None) -> None:
-        """Start ADMM from ``warm_start`` with its estimated duals, or from zero."""
+    def _warm_start(self, problem: BoxQP, warm_start: Array | None,
+                    hot: Solution | None) -> None:
+        """Start ADMM from the last solution (hot), ``warm_start`` with estimated duals, or 0."""
+        if hot is not None:
+            self._backend.warm_start(hot.x, hot.z)
+            return
         if warm_start is None:
             self._backend.warm_start(self._zeros, self._zeros)
             return
@@ -467,26 +484,35 @@ class OsqpSolver(BoxQPSolver):
         self._backend.warm_start(guess, y)
 
     def _run(self, problem: BoxQP, warm_start: Array | None,
-             hot: bool) -> tuple[Array, Array, str, Any]:
-        """Update the data, run osqp; return ``x``, ``z``, mapped status and osqp's info."""
+             hot: Solution | None) -> tuple[Array, Array, str, int, str]:
+        """Update the data and run osqp; return ``x, z, status, iterations, backend_status``.
+
+        If osqp rejects the new data (an indefinite P makes its KKT matrix not
+        quasi-definite), it still holds the previous problem, so nothing is solved and
+        ``x`` and ``z`` are NaN.
+        """
         np.take(problem.P, self._p_flat, out=self._p_data)
-        self._backend.update_data_mat(P_x=self._p_data, P_i=None, A_x=None, A_i=None)
-        self._backend.update_data_vec(q=problem.q, l=problem.lb, u=problem.ub)
-        if not hot:  # hot: osqp starts from its own previous x, y (warm_starting)
-            self._warm_start(problem, warm_start)
+        code = self._backend.update_data_mat(P_x=self._p_data, P_i=None, A_x=None, A_i=None)
+        if code != 0:
+            return self._nans(), self._nans(), 'non_convex', 0, f'update_data_mat error {code}'
+        code = self._backend.update_data_vec(q=problem.q, l=problem.lb, u=problem.ub)
+        if code != 0:
+            return (self._nans(), self._nans(), 'numerical_error', 0,
+                    f'update_data_vec error {code}')
+        self._warm_start(problem, warm_start, hot)
         self._backend.solve()
-        info = self._backend.info
-        solution = self._backend.solution
+        info, solution = self._backend.info, self._backend.solution
         return (solution.x, solution.y, _OSQP_STATUS.get(info.status_val, 'numerical_error'),
-                info)
+                info.iter, info.status)
 
     def solve(self, problem: BoxQP, warm_start: Array | None = None) -> Solution:
         """Solve with osqp; see :meth:`BoxQPSolver.solve`."""
         start = time.perf_counter()
-        x, z, status, info = self._run(problem, warm_start, self._start(problem, warm_start))
-        return self._finish(Solution(x, status, status == 'optimal', info.iter,
+        x, z, status, iterations, backend = self._run(problem, warm_start,
+                                                      self._start(problem, warm_start))
+        return self._finish(Solution(x, status, status == 'optimal', iterations,
                                      time.perf_counter() - start, z, self.name,
-                                     {'backend_status': info.status}))
+                                     {'backend_status': backend}))
 
 
 class RefinedOsqpSolver(OsqpSolver):
@@ -514,16 +540,17 @@ class RefinedOsqpSolver(OsqpSolver):
     max_refine_iter : int
         Active-set iterations before giving up.
     dual_tol : float
-        A multiplier counts as wrongly signed beyond ``dual_tol`` times the largest
-        possible gradient on the box, ``max |q| + max_i sum_j |P_ij| max(|lb|, |ub|)``.
+        A multiplier counts as wrongly signed beyond ``dual_tol`` times a bound on the
+        rounding scale of the gradient, ``|q|_2 + |P|_F (|lb|_2^2 + |ub|_2^2)^(1/2)``.
     **settings
         osqp settings (see :class:`OsqpSolver`); the defaults here are
-        ``eps_abs = eps_rel = 1e-3`` and ``polishing = False``.
+        ``eps_abs = eps_rel = 1e-3``, ``polishing = False`` and ``max_iter = 200`` (a
+        bounded osqp time; the refinement finishes the job).
     """
 
     name = 'osqp_refined'
     DEFAULTS: ClassVar[dict[str, Any]] = {**OsqpSolver.DEFAULTS, 'eps_abs': 1e-3,
-                                          'eps_rel': 1e-3, 'polishing': False}
+                                          'eps_rel': 1e-3, 'polishing': False, 'max_iter': 200}
 
     def __init__(self, n: int, validate: bool = True, active_tol: float = 1e-6,
                  max_refine_iter: int = 50, dual_tol: float = 1e-13, **settings: Any) -> None:
@@ -536,11 +563,12 @@ class RefinedOsqpSolver(OsqpSolver):
     def solve(self, problem: BoxQP, warm_start: Array | None = None) -> Solution:
         """Solve with osqp and refine; see :meth:`BoxQPSolver.solve`."""
         start = time.perf_counter()
-        x, z, status, info = self._run(problem, warm_start, self._start(problem, warm_start))
-        extras = {'backend_status': info.status, 'refine_iterations': 0}
+        x, z, status, iterations, backend = self._run(problem, warm_start,
+                                                      self._start(problem, warm_start))
+        extras = {'backend_status': backend, 'refine_iterations': 0}
         if status != 'non_convex' and np.isfinite(x).all():
             x, z, status, extras['refine_iterations'] = self._refine(problem, x)
-        return self._finish(Solution(x, status, status == 'optimal', info.iter,
+        return self._finish(Solution(x, status, status == 'optimal', iterations,
                                      time.perf_counter() - start, z, self.name, extras))
 
     def _refine(self, problem: BoxQP, x_start: Array) -> tuple[Array, Array, str, int]:
@@ -554,11 +582,13 @@ class RefinedOsqpSolver(OsqpSolver):
         side = np.where(lower, -1.0, upper.astype(np.float64))
         x = np.where(lower, lb, np.where(upper, ub, x_start))
         releasable = lb < ub
-        # Rounding in P x + q is about eps * (|P| |x| + |q|) <= eps * (|P|_F |x|_2 + |q|_2);
-        # a multiplier within dual_tol times that bound counts as zero.
-        tol = self.dual_tol * (math.sqrt(q @ q) + math.sqrt(np.vdot(P, P) * max(lb @ lb, ub @ ub)))
+        # Rounding in P x + q is about eps (|P| |x| + |q|), below eps times this bound on the
+        # box; a multiplier within dual_tol times it counts as zero.
+        dot = np.dot  # less overhead than @ on small arrays
+        scale = math.sqrt(dot(q, q)) + math.sqrt(np.vdot(P, P) * (dot(lb, lb) + dot(ub, ub)))
+        tol = self.dual_tol * scale
         for iteration in range(1, self.max_refine_iter + 1):
-            grad = P @ x + q
+            grad = dot(P, x) + q
             (free,) = (side == 0.0).nonzero()
             if free.size:
                 step = _newton_step(P[free[:, None], free], grad[free])
@@ -571,13 +601,13 @@ class RefinedOsqpSolver(OsqpSolver):
                     side[j] = -1.0 if step[block] < 0 else 1.0
                     x[j] = lb[j] if side[j] < 0 else ub[j]
                     continue
-                grad = P @ x + q
+                grad = dot(P, x) + q
             wrong = side * releasable * grad  # > 0: the multiplier -grad has the wrong sign
             j = int(wrong.argmax())
             if wrong[j] <= tol:
                 return x, -grad * (side != 0.0), 'optimal', iteration
             side[j] = 0.0
-        return x, -(P @ x + q) * (side != 0.0), 'refinement_failed', iteration
+        return x, -(dot(P, x) + q) * (side != 0.0), 'refinement_failed', iteration
 
 
 def _newton_step(p_free: Array, grad_free: Array) -> Array | None:

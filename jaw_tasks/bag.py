@@ -146,6 +146,7 @@ class BagWriter:
             compression, chunk_size = self._options
             self._writer = Writer(self._file, chunk_size=chunk_size, compression=compression)
             self._writer.start(profile='ros2', library=_LIBRARY)
+            self._file.flush()  # a crash from here on leaves a recognisable MCAP file
             self._file_pos = self._file.tell()
         except FileExistsError as err:
             msg = f'{self.folder} exists already, not overwriting'

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import yaml
-from mcap.exceptions import EndOfFile, InvalidMagic, McapError
+from mcap.exceptions import EndOfFile, InvalidMagic, McapError, RecordLengthLimitExceeded
 from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader, breakup_chunk
 
@@ -248,11 +248,14 @@ def _scan(path: Path, *, allow_truncated: bool) -> _Scan:
                     stats_count = record.message_count
                 good_bytes = stream.tell()
         except _DAMAGE as err:
+            cut = isinstance(err, (EndOfFile, struct.error, RecordLengthLimitExceeded))
             if good_bytes == 0:
-                why = 'bad magic bytes' if isinstance(err, InvalidMagic) else 'no valid header'
+                why = ('empty file' if size == 0 else 'bad magic bytes'
+                       if isinstance(err, InvalidMagic) else 'file ends inside the header'
+                       if cut else f'no valid header: {err!r}')
                 msg = f'{path}: not an MCAP file ({why})'
                 raise BagError(msg) from err
-            if isinstance(err, (EndOfFile, struct.error)):
+            if cut:  # a record runs past the end of the file
                 what = f'truncated after {good_bytes} of {size} bytes'
             else:
                 what = f'damaged after {good_bytes} of {size} bytes ({err!r})'
@@ -282,9 +285,10 @@ def _take(scan: _Scan, record: object, schemas: dict[int, str],
         schemas[record.id] = record.name
     elif isinstance(record, Channel) and record.id not in channels:
         channels[record.id] = record.topic
-        meta = record.metadata
-        scan.topics.append(TopicInfo(record.topic, schemas.get(record.schema_id, ''),
-                                     meta.get('offered_qos_profiles', ''),
-                                     meta.get('topic_type_hash', '')))
-        scan.records[record.topic] = []
+        if record.topic not in scan.records:  # one topic per name, as rosbag2 writes
+            meta = record.metadata
+            scan.topics.append(TopicInfo(record.topic, schemas.get(record.schema_id, ''),
+                                         meta.get('offered_qos_profiles', ''),
+                                         meta.get('topic_type_hash', '')))
+            scan.records[record.topic] = []
 

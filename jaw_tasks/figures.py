@@ -1,18 +1,18 @@
 """Posture figures in the style of the paper's Figure 2: sagittal, frontal and horizontal views.
 
 Each view is a parallel projection of the fixed skull (maxilla, cranium, hyoid; light grey)
-and of the jaw fragment at the posture's pose (darker), drawn as flat-shaded filled triangles
-sorted back to front (painter's algorithm) within each; the fragment is always drawn over the
-skull, which would otherwise hide it in the view from above. View conventions (model frame: +x patient left,
-+y posterior, +z superior):
+and of the jaw fragment at the posture's pose (darker), drawn as flat-shaded filled
+triangles sorted back to front (painter's algorithm) within each; the fragment is always drawn
+over the skull, which would otherwise hide it in the view from above. View conventions (model
+frame: +x patient left, +y posterior, +z superior):
 
 * sagittal — seen from the patient's right (viewer on −x): anterior (−y) to the right, up = +z;
 * frontal — viewer facing the patient (on −y): patient's left (+x) on the viewer's right, up = +z;
 * horizontal — seen from above (viewer on +z): +x to the right, posterior (+y) up, so the
   face points down the page.
 
-All three are proper (unmirrored) views. Axes are in millimetres: grid lines every 10 mm,
-labelled ticks every 20 mm.
+All three are proper (unmirrored) views. Axes are in millimetres, with major ticks and grid
+lines every 10 mm (labelled every 20 mm).
 """
 from __future__ import annotations
 
@@ -23,10 +23,10 @@ from pathlib import Path
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import LineCollection, PathCollection
+from matplotlib.collections import TriMesh
 from matplotlib.figure import Figure
-from matplotlib.path import Path as MplPath
-from matplotlib.ticker import MultipleLocator
+from matplotlib.ticker import FuncFormatter, MultipleLocator
+from matplotlib.tri import Triangulation
 from numpy.typing import ArrayLike, NDArray
 
 from jaw_tasks.meshes import TriangleMesh, load_model_mesh, transform
@@ -44,15 +44,15 @@ FRAGMENT_RGB = (0.55, 0.45, 0.35)
 AMBIENT = 0.45
 DIFFUSE = 0.55
 GRID_MM = 10.0
-TICK_MM = 20.0
+TICK_LABEL_MM = 20
 LIMIT_MARGIN_MM = 5.0
 PANEL_SIZE_IN = (3.6, 3.2)
 TOP_MARGIN_IN = 0.3
 BOTTOM_MARGIN_IN = 0.7
 DPI = 100
-BACKDROP_PX_PER_MM = 4.0
-_TRIANGLE_CODES = np.array([MplPath.MOVETO, MplPath.LINETO, MplPath.LINETO, MplPath.CLOSEPOLY],
-                           dtype=MplPath.code_type)
+
+
+_TICK_LABELS = FuncFormatter(lambda x, _: f'{x:.0f}' if round(x) % TICK_LABEL_MM == 0 else '')
 
 
 @dataclass(frozen=True)
@@ -124,11 +124,11 @@ def plot_posture_views(postures: Mapping[str, Pose], out_png: str | Path, *,
     fig.subplots_adjust(left=0.07, right=0.98, bottom=BOTTOM_MARGIN_IN / height_in,
                         top=1 - TOP_MARGIN_IN / height_in, wspace=0.3, hspace=0.2)
     fig.text(0.5, 0.25 / height_in, _legend_text(ip_mm is not None), ha='center', fontsize=9)
-    backdrops = [_backdrop(skull, view, limits) for view in VIEWS]  # rendered once, shared by all rows
+    skull_faces = [_sorted_faces(skull, view) for view in VIEWS]
     for row, (name, (R, p)) in zip(grid, poses.items()):
         incisor_mm = (R @ incisor_m + p) * M_TO_MM
-        for ax, view, (image, extent) in zip(row, VIEWS, backdrops):
-            ax.imshow(image, extent=extent, origin='upper', zorder=1)
+        for ax, view, backdrop in zip(row, VIEWS, skull_faces):
+            _add_faces(ax, backdrop, zorder=1)
             _add_faces(ax, _sorted_faces([placed[name]], view), zorder=2)
             _mark_points(ax, view, incisor_mm, ip_mm)
             _style_axes(ax, view, limits, f'{name}: {view.name}')
@@ -186,51 +186,32 @@ def _shaded_faces(layer: _Layer, view: _View) -> tuple[Array, Array, Array]:
     return corners[:, :, list(view.axes)], colors, corners.mean(axis=1) @ toward
 
 
-def _panel_limits(view: _View, limits: tuple[Array, Array]) -> tuple[tuple[float, float], tuple[float, float]]:
+def _panel_limits(view: _View, limits: tuple[Array, Array]) -> tuple[tuple[float, float], ...]:
     """Return the (x, y) axis limits (mm) of a view's panel, x reversed if the view says so."""
     (lo, hi), (h, v) = limits, view.axes
     xlim = (float(hi[h]), float(lo[h])) if view.invert_horizontal else (float(lo[h]), float(hi[h]))
     return xlim, (float(lo[v]), float(hi[v]))
 
 
-def _backdrop(layers: list[_Layer], view: _View, limits: tuple[Array, Array]) -> tuple[Array, tuple[float, ...]]:
-    """Render fixed layers once for a view; return the RGBA image and its imshow extent (mm).
-
-    Drawing the skull as an image instead of ~4500 triangles in every row keeps a six-posture
-    figure well inside its render budget.
-    """
-    xlim, ylim = _panel_limits(view, limits)
-    size_in = (abs(xlim[1] - xlim[0]) * BACKDROP_PX_PER_MM / DPI, (ylim[1] - ylim[0]) * BACKDROP_PX_PER_MM / DPI)
-    fig = Figure(figsize=size_in, dpi=DPI, facecolor='none')
-    canvas = FigureCanvasAgg(fig)
-    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
-    ax.set_axis_off()
-    ax.set_xlim(xlim)
-    ax.set_ylim(ylim)
-    _add_faces(ax, _sorted_faces(layers, view), zorder=1)
-    canvas.draw()
-    return np.array(canvas.buffer_rgba()), (*xlim, *ylim)
-
-
-def _sorted_faces(layers: list[_Layer], view: _View) -> tuple[list[MplPath], Array]:
-    """Return the layers' visible triangles as 2-D paths (mm), back to front, and their colours."""
+def _sorted_faces(layers: list[_Layer], view: _View) -> tuple[Array, Array]:
+    """Return the layers' visible triangles, back to front: 2-D corners (M, 3, 2) in mm and colours (M, 3)."""
     parts = [_shaded_faces(layer, view) for layer in layers]
     corners, colors, depth = (np.concatenate(x) for x in zip(*parts))
     order = np.argsort(depth)
-    return _triangle_paths(corners[order]), colors[order]
+    return corners[order], colors[order]
 
 
-def _triangle_paths(corners_2d: Array) -> list[MplPath]:
-    """Return one closed Path per triangle of an (M, 3, 2) corner array."""
-    closed = np.concatenate([corners_2d, corners_2d[:, :1]], axis=1)
-    return [MplPath(xy, _TRIANGLE_CODES) for xy in closed]
+def _add_faces(ax: Axes, faces: tuple[Array, Array], zorder: float) -> None:
+    """Add flat-coloured triangles (from :func:`_sorted_faces`), drawn in order, to a panel.
 
-
-def _add_faces(ax: Axes, faces: tuple[list[MplPath], Array], zorder: float) -> None:
-    """Add filled, unoutlined triangles (from :func:`_sorted_faces`) to a panel."""
-    paths, colors = faces
-    ax.add_collection(PathCollection(paths, facecolors=colors, edgecolors='none', antialiased=False,
-                                     zorder=zorder), autolim=False)
+    A gouraud TriMesh with three equal vertex colours per triangle is a flat-shaded mesh
+    that Agg fills in one call, far faster than one Path per triangle.
+    """
+    corners, colors = faces
+    xy = corners.reshape(-1, 2)
+    triangulation = Triangulation(xy[:, 0], xy[:, 1], np.arange(len(xy)).reshape(-1, 3))
+    ax.add_collection(TriMesh(triangulation, facecolors=np.repeat(colors, 3, axis=0), zorder=zorder),
+                      autolim=False)
 
 
 def _mark_points(ax: Axes, view: _View, incisor_mm: Array, ip_mm: Array | None) -> None:
@@ -248,22 +229,10 @@ def _style_axes(ax: Axes, view: _View, limits: tuple[Array, Array], title: str) 
     ax.set_ylim(ylim)
     ax.set_aspect('equal', adjustable='box')
     for axis in (ax.xaxis, ax.yaxis):
-        axis.set_major_locator(MultipleLocator(TICK_MM))
-    _draw_grid(ax, (min(xlim), max(xlim)), ylim)
+        axis.set_major_locator(MultipleLocator(GRID_MM))
+        axis.set_major_formatter(_TICK_LABELS)
+    ax.grid(True, color='0.55', linewidth=0.4, alpha=0.7)
+    ax.set_axisbelow(False)  # grid over the meshes
     ax.tick_params(labelsize=7, length=2)
     ax.set_ylabel(view.ylabel, fontsize=8)
     ax.set_title(title, fontsize=9, y=1.0)  # fixed y: skips the costly automatic placement
-
-
-def _draw_grid(ax: Axes, h_range_mm: tuple[float, float], v_range_mm: tuple[float, float]) -> None:
-    """Draw grid lines every GRID_MM over the meshes, as one LineCollection.
-
-    One collection instead of a 10 mm tick locator with gridlines: matplotlib's per-tick
-    artists would cost about a third of the render budget of a six-posture figure.
-    """
-    (h0, h1), (v0, v1) = h_range_mm, v_range_mm
-    hs = GRID_MM * np.arange(np.ceil(h0 / GRID_MM), np.floor(h1 / GRID_MM) + 1)
-    vs = GRID_MM * np.arange(np.ceil(v0 / GRID_MM), np.floor(v1 / GRID_MM) + 1)
-    segments = [((x, v0), (x, v1)) for x in hs] + [((h0, y), (h1, y)) for y in vs]
-    ax.add_collection(LineCollection(segments, colors='0.55', linewidths=0.4, alpha=0.7, zorder=3),
-                      autolim=False)

@@ -114,10 +114,13 @@ class MarkerBuilder:
         self.bite_scale_m_per_N = float(bite_scale_m_per_N)
         self.skull_meshes = MappingProxyType(dict(skull_meshes))
         self.fragment_mesh = fragment_mesh
-        origin_m = np.zeros(3) if target_axes_origin_m is None else _vector3(target_axes_origin_m, 'target_axes_origin_m')
-        self._skull = [_mesh_marker(mesh, NS_SKULL, i, SKULL_RGBA) for i, mesh in enumerate(skull_meshes.values())]
+        origin_m = (np.zeros(3) if target_axes_origin_m is None
+                    else _vector3(target_axes_origin_m, 'target_axes_origin_m'))
+        self._skull = [_mesh_marker(mesh, NS_SKULL, i, SKULL_RGBA)
+                       for i, mesh in enumerate(self.skull_meshes.values())]
         self._fragment = _mesh_marker(fragment_mesh, NS_FRAGMENT, 0, FRAGMENT_RGBA)
-        self._muscles = _template(NS_MUSCLES, 0, Marker.LINE_LIST, (MUSCLE_LINE_WIDTH_M, 0.0, 0.0), MUSCLE_REST_RGBA)
+        self._muscles = _template(NS_MUSCLES, 0, Marker.LINE_LIST, (MUSCLE_LINE_WIDTH_M, 0.0, 0.0),
+                                  MUSCLE_REST_RGBA)
         self._target_point = _template(NS_TARGET, TARGET_POINT_ID, Marker.SPHERE,
                                        (TARGET_SPHERE_DIAMETER_M,) * 3, TARGET_RGBA)
         self._target_pose = _axes_marker(origin_m)
@@ -227,8 +230,8 @@ class MarkerBuilder:
 # --------------------------------------------------------------------------- helpers
 
 def _color(rgba: Sequence[float]) -> ColorRGBA:
-    """Return a ColorRGBA from an (r, g, b, a) tuple."""
-    r, g, b, a = (float(c) for c in rgba)
+    """Return a ColorRGBA from an (r, g, b, a) tuple, rounded to float32 as it is sent."""
+    r, g, b, a = np.asarray(rgba, dtype=np.float32).tolist()
     return ColorRGBA(r=r, g=g, b=b, a=a)
 
 

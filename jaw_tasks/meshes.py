@@ -106,7 +106,7 @@ def load_obj(path: str | Path) -> TriangleMesh:
     vertices_mm = _parse_vertices(path, records)
     triangles = _parse_faces(path, records, len(vertices_mm))
     if len(triangles) == 0:
-        raise _obj_error(path, records.n_lines, 'file contains no faces')
+        raise _obj_error(path, max(records.n_lines, 1), 'file contains no faces')
     return TriangleMesh(vertices_mm * MM_TO_M, triangles)
 
 
@@ -379,5 +379,6 @@ def load_model_mesh(name: str, max_triangles: int | None = None) -> TriangleMesh
     max_triangles : int, optional
         If given, decimate with :func:`decimate_to` to at most this many triangles.
     """
-    mesh = load_obj(mesh_path(name))
-    return mesh if max_triangles is None else decimate_to(mesh, max_triangles)
+    if max_triangles is None:
+        return load_obj(mesh_path(name))
+    return decimate_to(load_model_mesh(name), max_triangles)

@@ -358,6 +358,21 @@ def test_flush_policy_closes_chunks(tmp_path: Path) -> None:
     assert sum(sizes) == 100
 
 
+def test_open_writer_leaves_a_readable_prefix(tmp_path: Path) -> None:
+    writer = BagWriter(tmp_path / 'live')
+    writer.open()
+    writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    for i in range(5):
+        writer.write('/clock', serialize_message(clock(i)), i * MS)
+    early = read_bag(tmp_path / 'live', allow_truncated=True)  # header only so far
+    assert early.truncated
+    assert early.message_count() == 0
+    writer.flush(fsync=True)
+    assert recoverable(writer) == 5
+    writer.close()
+    assert read_bag(tmp_path / 'live').message_count('/clock') == 5
+
+
 # -- damaged files -----------------------------------------------------------------
 
 CHILD = textwrap.dedent("""

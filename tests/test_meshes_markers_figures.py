@@ -152,7 +152,8 @@ def test_fragment_marker_carries_jaw_pose(builder, pose) -> None:
     assert frag.type == frag.TRIANGLE_LIST and frag.header.frame_id == 'skull'
     assert all(m.header.frame_id == 'skull' for m in msg.markers)
     q = frag.pose.orientation
-    np.testing.assert_allclose(matrix_from_quaternion_xyzw(np.array([q.x, q.y, q.z, q.w])), pose[0], atol=1e-12)
+    R = matrix_from_quaternion_xyzw(np.array([q.x, q.y, q.z, q.w]))
+    np.testing.assert_allclose(R, pose[0], atol=1e-12)
     position = frag.pose.position
     np.testing.assert_allclose([position.x, position.y, position.z], pose[1])
     mesh = builder.fragment_mesh
@@ -186,7 +187,8 @@ def test_bite_arrow_length_and_deletes(builder, pose) -> None:
     assert arrow.type == arrow.ARROW and arrow.action == arrow.ADD
     tail, head = (np.array([pt.x, pt.y, pt.z]) for pt in arrow.points)
     np.testing.assert_allclose(tail, bite_point)
-    np.testing.assert_allclose(head - tail, 120.0 * builder.bite_scale_m_per_N * direction / np.linalg.norm(direction))
+    unit = direction / np.linalg.norm(direction)
+    np.testing.assert_allclose(head - tail, 120.0 * builder.bite_scale_m_per_N * unit)
     assert builder.bite_scale_m_per_N == 1e-3
     sphere = _by_ns(msg, 'target', 0)
     assert sphere.type == sphere.SPHERE and sphere.pose.position.y == LOWER_INCISOR_M[1]
@@ -259,10 +261,10 @@ def test_posture_figure_png(tmp_path: Path) -> None:
     for name in figures.SKULL_MESH_NAMES:  # loading and decimation are not part of the render budget
         load_model_mesh(name, figures.SKULL_MAX_TRIANGLES)
     load_model_mesh(figures.FRAGMENT_MESH_NAME, figures.FRAGMENT_MAX_TRIANGLES)
-    start = time.perf_counter()
+    start = time.process_time()  # CPU time: robust to other processes sharing the machine
     path, size = plot_posture_views(postures, tmp_path / 'postures.png', incisor_point_m=LOWER_INCISOR_M,
                                     incisor_at_ip_m=LOWER_INCISOR_M)
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start
     assert path.is_file() and _png_size(path) == size
     expected_height = (PANEL_SIZE_IN[1] * len(postures) + TOP_MARGIN_IN + BOTTOM_MARGIN_IN) * DPI
     assert size == (round(3 * PANEL_SIZE_IN[0] * DPI), round(expected_height))

@@ -1,0 +1,213 @@
+"""The inverse tracking controller: one box QP over activations per step (paper Eqs. 9-11).
+
+At state ``x_i`` the controller's own model gives ``u+ = u0 + Hu a`` and ``lam = lam0 + Hlam a``
+(:meth:`jaw_sim.simulator.Simulator.linearize`). Movement targets map the velocity to target
+space, ``J u`` (body-origin velocity and angular velocity for a frame, point velocities for
+points), and ask for ``v* = v_t + e / T`` (``e``: position error, orientation error
+``log(R_t R^T)`` in world axes). The QP::
+
+    min_a  w_m/2 ||S_m (J Hu a - (v* - J u0))||^2 + w_c/2 ||s_c (Hlam_c a - (h xi - lam0_c))||^2
+           + w_a/2 a^T W^-1 a + w_l1 sum(a) + w_d/2 ||a - a_prev||^2
+    s.t.   lb <= a <= ub
+
+with the unit scales ``S_m``, ``s_c`` of the preset (:mod:`jaw_inverse.settings`).
+"""
+from __future__ import annotations
+
+import time
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from jaw_inverse.errors import ControllerConfigError, SolverError
+from jaw_inverse.qp import BoxQP, Solution, make_solver
+from jaw_inverse.settings import PRESET_SCALES, ControllerConfig
+from jaw_inverse.targets import StepTarget, check_target
+from jaw_sim.model import JawModel
+from jaw_sim.rotations import log_so3, skew
+from jaw_sim.simulator import Linearization, Simulator
+from jaw_sim.state import JawState
+
+Array = NDArray[np.float64]
+
+
+class ControlResult(NamedTuple):
+    """Outcome of one controller step.
+
+    Attributes
+    ----------
+    activations : (n,)
+        Activations to apply (the QP solution, or the previous ones if ``held``).
+    solution : Solution
+        The QP solver's answer (status, iterations, time, multipliers).
+    problem : BoxQP
+        The QP that was solved (for independent checks).
+    held : bool
+        The solve failed and ``failure_policy='hold_previous'`` applied the previous activations.
+    position_error_m : float
+        Distance between the tracked frame origin (or first point) and its target at ``t_i``, m.
+    orientation_error_rad : float
+        Angle of ``R_t R^T`` at ``t_i`` (frame targets; 0 otherwise), rad.
+    predicted_twist : (6,)
+        Next velocity the controller's model predicts for ``activations``.
+    predicted_forces_N : (nc,)
+        Constraint forces the controller's model predicts, N.
+    force_error_N : (nc,)
+        Predicted minus target force for targeted constraints (0 elsewhere), N.
+    compute_time_s : float
+        Wall time of the whole step (linearisation, assembly, solve), s.
+    """
+
+    activations: Array
+    solution: Solution
+    problem: BoxQP
+    held: bool
+    position_error_m: float
+    orientation_error_rad: float
+    predicted_twist: Array
+    predicted_forces_N: Array
+    force_error_N: Array
+    compute_time_s: float
+
+
+class TrackingController:
+    """Computes activations that track movement and constraint-force targets.
+
+    Parameters
+    ----------
+    model : JawModel
+        The controller's own model (may differ from the simulated patient's).
+    h_s : float
+        Step of the simulation it drives, s.
+    config : ControllerConfig, optional
+        Weights, preset, bounds and solver; defaults to the paper's.
+    """
+
+    def __init__(self, model: JawModel, h_s: float, config: ControllerConfig | None = None) -> None:
+        self.model = model
+        self.config = config = config or ControllerConfig()
+        self.h_s = h_s
+        self._predictor = Simulator(model, h_s)
+        n = model.n_activations
+        self.lower, self.upper = np.zeros(n), np.ones(n)
+        for name, (lo, hi) in config.bounds.items():
+            if name not in model.activation_names:
+                raise ControllerConfigError(f'bounds: unknown muscle {name!r}; the model has {list(model.activation_names)}')
+            i = model.activation_names.index(name)
+            self.lower[i], self.upper[i] = lo, hi
+        inv_w = 1.0 / model.activation_csa_mm2 if config.l2_weights == 'inverse_csa' else np.ones(n)
+        if config.preset == 'normalized':
+            inv_w = inv_w / inv_w.sum()
+        self._l2 = config.w_l2 * np.diag(inv_w) + config.w_damping * np.eye(n)
+        self._v_scale, self._w_scale, self._impulse_scale = PRESET_SCALES[config.preset]
+        self._solver = make_solver(config.solver, n)
+        self._incisor_b = model.body_points_m[model.point_index('lower_incisor')]
+        self._previous = np.zeros(n)
+        self._last_x: Array | None = None
+
+    @property
+    def previous_activations(self) -> Array:
+        """Activations of the last step (zeros before the first)."""
+        return self._previous
+
+    def reset(self, activations: Array | None = None) -> None:
+        """Forget the previous step (damping reference and warm start)."""
+        self._previous = np.zeros(self.model.n_activations) if activations is None else np.asarray(activations, float)
+        self._last_x = None
+
+    def _motion_rows(self, state: JawState, target: StepTarget) -> tuple[list[Array], list[Array], float, float]:
+        """Rows J (k x 6) and desired velocities v* (k,), scaled by the preset, per target."""
+        com_b = self.model.com_body_m
+        T = self.config.chase_time_s or self.h_s
+        rows, desired = [], []
+        position_error = orientation_error = 0.0
+        if target.frame is not None:
+            frame = target.frame
+            origin = state.body_origin_m(com_b)
+            lever = origin - state.com_m
+            J = np.zeros((6, 6))
+            J[:3, :3] = np.eye(3)
+            J[:3, 3:] = -skew(lever)
+            J[3:, 3:] = np.eye(3)
+            e_p = frame.p_m - origin
+            e_r = log_so3(frame.R @ state.R.T)
+            v_star = np.concatenate([frame.v_m_s + e_p / T, frame.omega_rad_s + e_r / T])
+            scale = np.r_[np.full(3, self._v_scale), np.full(3, self._w_scale)]
+            rows.append(scale[:, None] * J)
+            desired.append(scale * v_star)
+            position_error, orientation_error = float(np.linalg.norm(e_p)), float(np.linalg.norm(e_r))
+        for i, point in enumerate(target.points):
+            where = state.point_m(point.body_point_m, com_b)
+            J = np.hstack([np.eye(3), -skew(where - state.com_m)])
+            e_p = point.position_m - where
+            w = np.sqrt(point.weight) * self._v_scale
+            rows.append(w * J)
+            desired.append(w * (point.velocity_m_s + e_p / T))
+            if target.frame is None and i == 0:
+                position_error = float(np.linalg.norm(e_p))
+        return rows, desired, position_error, orientation_error
+
+    def build_problem(self, state: JawState, target: StepTarget, lin: Linearization) -> tuple[BoxQP, float, float]:
+        """The QP of one step, and the position (m) and orientation (rad) errors at ``state``."""
+        cfg = self.config
+        rows, desired, position_error, orientation_error = self._motion_rows(state, target)
+        P = self._l2.copy()
+        q = cfg.w_l1 * np.ones(self.model.n_activations) - cfg.w_damping * self._previous
+        if rows:
+            J = np.vstack(rows)
+            H = J @ lin.Hu
+            b = np.concatenate(desired) - J @ lin.u0
+            self._add_least_squares(P, q, H, b, cfg.w_motion)
+        if target.constraint_forces_N:
+            idx = [lin.constraint_names.index(name) for name in target.constraint_forces_N]
+            xi = np.array(list(target.constraint_forces_N.values()), dtype=float)
+            s = self._impulse_scale
+            H = s * lin.Hlam[idx]
+            b = s * (self.h_s * xi - lin.lam0[idx])
+            self._add_least_squares(P, q, H, b, cfg.w_force)
+        return BoxQP(P, q, self.lower, self.upper), position_error, orientation_error
+
+    def _add_least_squares(self, P: Array, q: Array, H: Array, b: Array, weight: float) -> None:
+        if self.config.preset == 'normalized':
+            norm = np.linalg.norm(H)
+            if norm > 0:
+                H, b = H / norm, b / norm
+        P += weight * (H.T @ H)
+        q -= weight * (H.T @ b)
+
+    def compute(self, state: JawState, target: StepTarget) -> ControlResult:
+        """Activations for the step from ``state`` towards ``target``.
+
+        Raises
+        ------
+        TargetError
+            The target is malformed, non-finite, unreachable or names an unknown constraint.
+        SolverError
+            The QP failed and ``failure_policy`` is ``'raise'`` (the message gives the status).
+        """
+        start = time.perf_counter()
+        cfg = self.config
+        check_target(target, self.model.constraint_names, max_displacement_m=cfg.max_target_displacement_m,
+                     max_force_N=cfg.max_target_force_N, reference_point_m=self._incisor_b)
+        self._predictor.reset(state)
+        lin = self._predictor.linearize()
+        problem, position_error, orientation_error = self.build_problem(state, target, lin)
+        solution = self._solver.solve(problem, warm_start=self._last_x)
+        held = not solution.found
+        if held:
+            if cfg.failure_policy == 'raise':
+                raise SolverError(f't = {state.t_s:.6f} s: QP solve failed with status {solution.status!r} '
+                                  f'({solution.solver}, {solution.iterations} iterations)', solution)
+            activations = self._previous.copy()
+        else:
+            activations = np.clip(solution.x, self.lower, self.upper)
+            self._last_x = solution.x
+        self._previous = activations
+        forces = lin.impulses(activations) / self.h_s
+        force_error = np.zeros_like(forces)
+        for name, xi in target.constraint_forces_N.items():
+            i = lin.constraint_names.index(name)
+            force_error[i] = forces[i] - xi
+        return ControlResult(activations, solution, problem, held, position_error, orientation_error,
+                             lin.velocity(activations), forces, force_error, time.perf_counter() - start)
