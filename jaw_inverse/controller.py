@@ -100,7 +100,8 @@ class TrackingController:
         if config.preset == 'normalized':
             inv_w = inv_w / inv_w.sum()
         self._l2 = config.w_l2 * np.diag(inv_w) + config.w_damping * np.eye(n)
-        self._v_scale, self._w_scale, self._impulse_scale = PRESET_SCALES[config.preset]
+        self._v_scale, w_scale, self._impulse_scale = PRESET_SCALES[config.preset]
+        self._frame_scale = np.array([self._v_scale] * 3 + [w_scale] * 3)
         self._solver = make_solver(config.solver, n)
         self._incisor_b = model.body_points_m[model.point_index('lower_incisor')]
         self._previous = np.zeros(n)
@@ -126,16 +127,13 @@ class TrackingController:
             frame = target.frame
             origin = state.body_origin_m(com_b)
             lever = origin - state.com_m
-            J = np.zeros((6, 6))
-            J[:3, :3] = np.eye(3)
+            J = np.eye(6)
             J[:3, 3:] = -skew(lever)
-            J[3:, 3:] = np.eye(3)
             e_p = frame.p_m - origin
             e_r = log_so3(frame.R @ state.R.T)
             v_star = np.concatenate([frame.v_m_s + e_p / T, frame.omega_rad_s + e_r / T])
-            scale = np.r_[np.full(3, self._v_scale), np.full(3, self._w_scale)]
-            rows.append(scale[:, None] * J)
-            desired.append(scale * v_star)
+            rows.append(self._frame_scale[:, None] * J)
+            desired.append(self._frame_scale * v_star)
             position_error, orientation_error = float(np.linalg.norm(e_p)), float(np.linalg.norm(e_r))
         for i, point in enumerate(target.points):
             where = state.point_m(point.body_point_m, com_b)

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from jaw_inverse.errors import TargetError
 
 Array = NDArray[np.float64]
+_EYE = np.eye(3)
 
 
 class FrameTarget(NamedTuple):
@@ -107,7 +108,9 @@ def check_target(target: StepTarget, constraint_names: Sequence[str], *, max_dis
     if target.frame is not None:
         frame = target.frame
         R = _finite('frame.R', frame.R, (3, 3))
-        if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+        (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+        det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+        if np.abs(R.T @ R - _EYE).max() > 1e-6 or det < 0:
             raise TargetError('frame.R: not a rotation matrix (R^T R = I, det R = +1 within 1e-6)')
         p = _finite('frame.p_m', frame.p_m, (3,))
         _finite('frame.v_m_s', frame.v_m_s, (3,))

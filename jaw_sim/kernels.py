@@ -338,3 +338,41 @@ def solve_kkt(M_hat, G, rhs_free, g, impulses, free, active):
         rhs[:6, j] = impulses[:, j] + free[j] * rhs_free
         rhs[6:, j] = free[j] * g
     return np.linalg.solve(kkt, rhs)
+
+
+@_jit
+def exp_so3(w):
+    """Rotation matrix of the rotation vector ``w`` (rad), Rodrigues' formula."""
+    theta2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    k = np.zeros((3, 3))
+    _skew_to(w, k)
+    if theta2 < 1e-16:
+        a, b = 1.0, 0.5
+    else:
+        theta = math.sqrt(theta2)
+        a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / theta2
+    return np.eye(3) + a * k + b * (k @ k)
+
+
+@_jit
+def log_so3(r):
+    """Rotation vector (rad) of the rotation matrix ``r``, accurate near 0 and near pi."""
+    vee = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    c = min(max(0.5 * (r[0, 0] + r[1, 1] + r[2, 2] - 1.0), -1.0), 1.0)
+    theta = math.acos(c)
+    if theta < 1e-6:
+        return 0.5 * (1.0 + theta * theta / 6.0) * vee
+    if math.pi - theta > 1e-4:
+        return (0.5 * theta / math.sin(theta)) * vee
+    # Near pi: axis from the symmetric part, (R + R^T) / 2 - c I = (1 - c) u u^T; sign from the skew part.
+    k = 0
+    for i in range(1, 3):
+        if r[i, i] > r[k, k]:
+            k = i
+    u = np.zeros(3)
+    for i in range(3):
+        u[i] = 0.5 * (r[i, k] + r[k, i]) - (c if i == k else 0.0)
+    u /= math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    if u[0] * vee[0] + u[1] * vee[1] + u[2] * vee[2] < 0.0:
+        u = -u
+    return theta * u

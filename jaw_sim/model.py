@@ -177,6 +177,26 @@ def _activation_code(muscle: dict[str, Any], by_name: dict[str, dict[str, Any]])
     return name[0].upper() + suffix
 
 
+def line_activation_map(line_names: tuple[str, ...], activation_names: tuple[str, ...]) -> Array:
+    """0/1 matrix (lines x activations) of which activation drives which muscle line, by name.
+
+    Raises
+    ------
+    ModelError
+        A line name that is not a muscle of the data, or whose activation is not listed.
+    """
+    by_name = {m['name']: m for m in _get(model_data(), 'muscles')}
+    mapping = np.zeros((len(line_names), len(activation_names)))
+    for i, line in enumerate(line_names):
+        if line not in by_name:
+            raise ModelError(f'muscle line {line!r} is not in model.json; known: {sorted(by_name)}')
+        code = _activation_code(by_name[line], by_name)
+        if code not in activation_names:
+            raise ModelError(f'muscle line {line!r} is driven by {code!r}, which is not among {list(activation_names)}')
+        mapping[i, activation_names.index(code)] = 1.0
+    return mapping
+
+
 def _segments(data: dict[str, Any], path: str) -> tuple[Array, Array]:
     points = np.asarray(_get(data, path + '.segment_points_m'), dtype=float)
     normals = np.asarray(_get(data, path + '.segment_normals'), dtype=float)

@@ -1,13 +1,16 @@
 """Small SO(3) helpers (Rodrigues exp/log, skew matrices, quaternions).
 
-Written out by hand because they run in the 1 kHz step loop, where a call into
-``scipy.spatial.transform`` costs ~20 µs; conversions outside the loop use scipy.
+exp and log run in the 1 kHz control loop, where ``scipy.spatial.transform`` costs ~100 µs a
+call on this machine; they are compiled in :mod:`jaw_sim.kernels`. Quaternion conversions,
+used outside the loop, come from scipy.
 """
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
+
+from jaw_sim import kernels
 
 Array = NDArray[np.float64]
 
@@ -31,17 +34,12 @@ def skew_stack(w: Array) -> Array:
 
 def exp_so3(w: Array) -> Array:
     """Rotation matrix of the rotation vector ``w`` (rad), Rodrigues' formula."""
-    theta2 = float(w @ w)
-    k = skew(w)
-    if theta2 < 1e-16:
-        return np.eye(3) + k + 0.5 * (k @ k)
-    theta = np.sqrt(theta2)
-    return np.eye(3) + (np.sin(theta) / theta) * k + ((1.0 - np.cos(theta)) / theta2) * (k @ k)
+    return kernels.exp_so3(np.asarray(w, dtype=float))
 
 
 def log_so3(r: Array) -> Array:
-    """Rotation vector (rad) of the rotation matrix ``r``; robust near 0 and pi."""
-    return Rotation.from_matrix(r).as_rotvec()
+    """Rotation vector (rad) of the rotation matrix ``r``; accurate near 0 and near pi."""
+    return kernels.log_so3(np.ascontiguousarray(r, dtype=float))
 
 
 def quaternion_xyzw(r: Array) -> Array:
