@@ -62,7 +62,7 @@ def reference_solution(problem: BoxQP) -> np.ndarray:
     chol = np.linalg.cholesky(problem.P)
     target = -solve_triangular(chol, problem.q, lower=True)
     result = lsq_linear(chol.T, target, bounds=(problem.lb, problem.ub), method='bvls',
-                        tol=1e-14)
+                        tol=1e-14, max_iter=1000)
     if result.status < 1:
         raise RuntimeError(f'BVLS reference failed: {result.message}')
     return result.x

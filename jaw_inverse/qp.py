@@ -542,6 +542,9 @@ class RefinedOsqpSolver(OsqpSolver):
     dual_tol : float
         A multiplier counts as wrongly signed beyond ``dual_tol`` times a bound on the
         rounding scale of the gradient, ``|q|_2 + |P|_F (|lb|_2^2 + |ub|_2^2)^(1/2)``.
+        That bound is loose: on the controller's REST->OPEN problems (cond(P) ~ 7e9 in the
+        paper's units) ``dual_tol = 1e-13`` stopped on a wrong active set with x off by up
+        to 9e-4, 1e-15 by 1e-5, and the default 1e-17 agrees with BVLS to 4e-9.
     **settings
         osqp settings (see :class:`OsqpSolver`); the defaults here are
         ``eps_abs = eps_rel = 1e-3``, ``polishing = False`` and ``max_iter = 200`` (a
@@ -553,7 +556,7 @@ class RefinedOsqpSolver(OsqpSolver):
                                           'eps_rel': 1e-3, 'polishing': False, 'max_iter': 200}
 
     def __init__(self, n: int, validate: bool = True, active_tol: float = 1e-6,
-                 max_refine_iter: int = 50, dual_tol: float = 1e-13, **settings: Any) -> None:
+                 max_refine_iter: int = 50, dual_tol: float = 1e-17, **settings: Any) -> None:
         super().__init__(n, validate, active_tol, **settings)
         if max_refine_iter < 1:
             raise SettingError(f'max_refine_iter must be >= 1; got {max_refine_iter}')

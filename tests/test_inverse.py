@@ -10,7 +10,7 @@ from scipy.optimize import lsq_linear
 
 from jaw_inverse.controller import TrackingController
 from jaw_inverse.errors import ControllerConfigError, SolverError, TargetError
-from jaw_inverse.qp import OsqpSolver
+from jaw_inverse.qp import OsqpSolver, make_solver
 from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import FrameTarget, PointTarget, StepTarget
 from jaw_sim.model import ModelConfig, build_model, posture_data
@@ -38,7 +38,9 @@ def bvls(problem):
     """Independent exact solution: the QP as bounded least squares through a Cholesky factor."""
     L = scipy.linalg.cholesky(problem.P, lower=True)
     rhs = -scipy.linalg.solve_triangular(L, problem.q, lower=True)
-    return lsq_linear(L.T, rhs, bounds=(problem.lb, problem.ub), method='bvls', tol=1e-14).x
+    result = lsq_linear(L.T, rhs, bounds=(problem.lb, problem.ub), method='bvls', tol=1e-14, max_iter=1000)
+    assert result.status >= 1, result.message
+    return result.x
 
 
 @pytest.mark.parametrize('task_name', ['rest_to_open', 'clench_dev15'])
@@ -46,6 +48,16 @@ def test_activations_agree_with_an_independent_exact_solver(task_name):
     _, _, problems = library_run(task_name)
     worst = max(np.abs(x - bvls(problem)).max() for problem, x in problems)
     assert worst < 1e-5
+
+
+@pytest.mark.parametrize('solver', ['daqp', 'osqp_refined'])
+def test_exact_backends_agree_on_recorded_controller_problems(solver):
+    """The recorded QPs are ill-conditioned (cond ~1e10); both exact backends still agree with BVLS."""
+    _, _, problems = library_run('rest_to_open')
+    backend = make_solver(solver, 13)
+    worst = max(np.abs(backend.solve(problem).x - bvls(problem)).max() for problem, _ in problems)
+    assert worst < 1e-5
+    assert np.median([np.linalg.cond(problem.P) for problem, _ in problems]) > 1e8
 
 
 @pytest.mark.parametrize('task_name', ['rest_to_open', 'open_to_close'])

@@ -1,0 +1,89 @@
+"""``jaw-lab run TASK``: one task, through the ROS graph (default) or the library (``--no-ros``).
+
+Writes into the output folder: ``timeseries.csv`` (one row per step, SI units), ``summary.json``
+(the paper-style numbers, the configuration used) and, through ROS, the MCAP bag; prints the
+paper-style summary table.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from jaw_inverse.errors import InverseError
+from jaw_sim.config import dataclass_from_mapping, load_yaml
+from jaw_sim.errors import JawSimError
+from jaw_tasks.errors import TaskError
+from jaw_tasks.experiment import RunConfig, run_task
+from jaw_tasks.summary import format_summary, summarize
+from jaw_tasks.tasks import TASKS, make_task
+
+
+def add_run(sub: argparse._SubParsersAction) -> None:
+    """Register ``run``."""
+    p = sub.add_parser('run', help='run one task and print its paper-style summary',
+                       description=__doc__.splitlines()[0])
+    p.add_argument('task', choices=sorted(TASKS), help='task to run')
+    p.add_argument('--out', type=Path, help='output folder (default: out/<task>); must not exist or be empty')
+    p.add_argument('--config', type=Path, help='YAML run configuration (keys: h_s, model, controller, '
+                   'controller_model; see config/run.yaml)')
+    p.add_argument('--h-s', type=float, help='time step, s (overrides the configuration)')
+    p.add_argument('--bite-force-N', type=float, help='bite-force target of a clench, N')
+    p.add_argument('--duration-s', type=float, help='movement duration, s')
+    p.add_argument('--no-ros', action='store_true', help='run the library loop without ROS')
+    p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
+    p.set_defaults(func=run_command)
+
+
+def load_run_config(path: Path | None, h_s: float | None = None) -> RunConfig:
+    """The run configuration from a YAML file (or the defaults), with ``h_s`` overridden if given."""
+    mapping: dict[str, Any] = load_yaml(path) if path else {}
+    if h_s is not None:
+        mapping['h_s'] = h_s
+    return dataclass_from_mapping(RunConfig, mapping, str(path) if path else 'run')
+
+
+def prepare_out_dir(out: Path) -> Path:
+    """Create ``out``; refuse a non-empty existing folder (nothing is overwritten)."""
+    if out.exists() and any(out.iterdir()):
+        raise TaskError(f'{out}: output folder exists and is not empty; choose another --out')
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Execute ``jaw-lab run``; returns the exit code (0 ok, 1 a run failed, 2 bad input)."""
+    try:
+        config = load_run_config(args.config, args.h_s)
+        options = {k: v for k, v in (('bite_force_N', args.bite_force_N), ('duration_s', args.duration_s))
+                   if v is not None}
+        task = make_task(args.task, config.model, **options)
+        out = prepare_out_dir(args.out or Path('out') / args.task)
+    except (JawSimError, InverseError, TaskError) as err:
+        print(f'jaw-lab run: {err}', file=sys.stderr)
+        return 2
+    started = time.perf_counter()
+    try:
+        if args.no_ros:
+            series = run_task(task, config)
+            bag = None
+        else:
+            from jaw_tasks.graph import run_graph
+            graph = run_graph(args.task, config, out, processes=args.processes, task_options=options)
+            series, bag = graph.series, graph.bag
+    except (JawSimError, InverseError, TaskError) as err:
+        print(f'jaw-lab run: {task.name} failed: {err}', file=sys.stderr)
+        return 1
+    wall = time.perf_counter() - started
+    summary = summarize(series, hold_from_s=task.force_ramp_s if task.is_clench else None)
+    series.to_csv(out / 'timeseries.csv')
+    (out / 'summary.json').write_text(json.dumps(
+        {'task': task.name, 'summary': summary, 'wall_time_s': wall, 'config': asdict(config),
+         'bag': str(bag) if bag else None}, indent=2, default=str))
+    print(format_summary(summary, f'{task.name} ({series.n} steps, {wall:.2f} s wall)'))
+    print(f'wrote {out}/timeseries.csv, {out}/summary.json' + (f', bag {bag}' if bag else ''))
+    return 0
