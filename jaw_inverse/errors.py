@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from jaw_sim.errors import ConfigError
+
 if TYPE_CHECKING:
     from jaw_inverse.qp import Solution
 
@@ -59,5 +61,5 @@ class TargetError(InverseError, ValueError):
     """A movement or force target is malformed, non-finite, out of range or names nothing known."""
 
 
-class ControllerConfigError(InverseError, ValueError):
+class ControllerConfigError(InverseError, ConfigError):
     """A controller setting is out of range or names an unknown muscle; the message says which."""

@@ -1,0 +1,27 @@
+# jaw-lab run configuration (library and graph): the defaults, spelled out.
+# Units: SI (s, m, N); CSA in mm^2 only inside the paper preset (see README "Controller").
+h_s: 0.001                      # time step, s, (0, 0.01]
+model:                          # the simulated patient
+  variant: hemi                 # hemi | intact
+  fragment_mass: paper_126g     # paper_126g | repo_as_coded_200g | intact_density_119g
+  scar: recommended             # recommended | repository | none
+  joint: bilateral              # bilateral | unilateral
+  bite_planes: []               # tasks add RBITE for clenching
+  rmy: both_parts               # both_parts | anterior_only
+  gravity: true
+  muscle_damping_Ns_per_m: 1.0
+controller:                     # the tracking QP (paper Eq. 11)
+  preset: paper                 # paper | normalized
+  w_motion: 1.0
+  w_force: 1.0
+  w_l2: 0.1
+  l2_weights: inverse_csa       # inverse_csa | uniform
+  w_l1: 0.0
+  w_damping: 0.0
+  chase_time_s: 0.0             # 0: one step (the paper's finite differences)
+  solver: daqp                  # daqp | osqp | osqp_refined
+  failure_policy: raise         # raise | hold_previous
+  bounds: {}                    # e.g. {RSP: [0.0, 0.0]} for a missing muscle
+  max_target_displacement_m: 0.05
+  max_target_force_N: 1000.0
+controller_model: null          # null: same as model; a model mapping for mismatch studies
