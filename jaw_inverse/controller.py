@@ -14,6 +14,7 @@ with the unit scales ``S_m``, ``s_c`` of the preset (:mod:`jaw_inverse.settings`
 """
 from __future__ import annotations
 
+import math
 import time
 from typing import NamedTuple
 
@@ -134,7 +135,7 @@ class TrackingController:
             v_star = np.concatenate([frame.v_m_s + e_p / T, frame.omega_rad_s + e_r / T])
             rows.append(self._frame_scale[:, None] * J)
             desired.append(self._frame_scale * v_star)
-            position_error, orientation_error = float(np.linalg.norm(e_p)), float(np.linalg.norm(e_r))
+            position_error, orientation_error = math.sqrt(e_p @ e_p), math.sqrt(e_r @ e_r)
         for i, point in enumerate(target.points):
             where = state.point_m(point.body_point_m, com_b)
             J = np.hstack([np.eye(3), -skew(where - state.com_m)])
@@ -143,7 +144,7 @@ class TrackingController:
             rows.append(w * J)
             desired.append(w * (point.velocity_m_s + e_p / T))
             if target.frame is None and i == 0:
-                position_error = float(np.linalg.norm(e_p))
+                position_error = math.sqrt(e_p @ e_p)
         return rows, desired, position_error, orientation_error
 
     def build_problem(self, state: JawState, target: StepTarget, lin: Linearization) -> tuple[BoxQP, float, float]:

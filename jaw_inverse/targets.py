@@ -9,6 +9,7 @@ All positions in the skull (world) frame, metres; velocities m/s and rad/s in wo
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -17,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from jaw_inverse.errors import TargetError
+from jaw_sim.rotations import log_so3
 
 Array = NDArray[np.float64]
 _EYE = np.eye(3)
@@ -41,6 +43,25 @@ class FrameTarget(NamedTuple):
     p_m: Array
     v_m_s: Array
     omega_rad_s: Array
+
+
+def frame_target_between(R0: Array, p0_m: Array, R1: Array, p1_m: Array, dt_s: float) -> FrameTarget:
+    """Frame target from two pose samples: the pose at ``t0`` and the finite-difference velocity to ``t0 + dt_s``.
+
+    ``v = (p1 - p0) / dt``, ``omega = log(R1 R0^T) / dt`` (world axes). The one place this formula
+    lives: trajectories (:meth:`jaw_tasks.trajectories.PoseTrajectory.frame_target`) and the ROS
+    controller node (streamed samples) both call it.
+
+    Parameters
+    ----------
+    R0, p0_m : (3, 3), (3,)
+        Target pose at ``t0`` (``x_world = R x_body + p``), m.
+    R1, p1_m : (3, 3), (3,)
+        Target pose at ``t0 + dt_s``.
+    dt_s : float
+        Time between the samples, s (> 0).
+    """
+    return FrameTarget(R0, p0_m, (p1_m - p0_m) / dt_s, log_so3(R1 @ R0.T) / dt_s)
 
 
 class PointTarget(NamedTuple):
@@ -106,19 +127,7 @@ def check_target(target: StepTarget, constraint_names: Sequence[str], *, max_dis
     if target.frame is None and not target.points and not target.constraint_forces_N:
         raise TargetError('target: empty; give a frame, points or constraint forces')
     if target.frame is not None:
-        frame = target.frame
-        R = _finite('frame.R', frame.R, (3, 3))
-        (a, b, c), (d, e, f), (g, h, i) = R.tolist()
-        det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-        if np.abs(R.T @ R - _EYE).max() > 1e-6 or det < 0:
-            raise TargetError('frame.R: not a rotation matrix (R^T R = I, det R = +1 within 1e-6)')
-        p = _finite('frame.p_m', frame.p_m, (3,))
-        _finite('frame.v_m_s', frame.v_m_s, (3,))
-        _finite('frame.omega_rad_s', frame.omega_rad_s, (3,))
-        moved = np.linalg.norm(R @ reference_point_m + p - reference_point_m)
-        if moved > max_displacement_m:
-            raise TargetError(f'frame: target moves the incisor {moved * 1e3:.1f} mm from the intercuspal '
-                              f'position; allowed at most {max_displacement_m * 1e3:.1f} mm (unreachable)')
+        _check_frame(target.frame, max_displacement_m, reference_point_m)
     for i, point in enumerate(target.points):
         body = _finite(f'points[{i}].body_point_m', point.body_point_m, (3,))
         position = _finite(f'points[{i}].position_m', point.position_m, (3,))
@@ -131,6 +140,24 @@ def check_target(target: StepTarget, constraint_names: Sequence[str], *, max_dis
     for name, force in target.constraint_forces_N.items():
         if name not in constraint_names:
             raise TargetError(f'constraint_forces_N: unknown constraint {name!r}; the model has {list(constraint_names)}')
-        if not np.isfinite(force) or abs(force) > max_force_N:
+        if not math.isfinite(force) or abs(force) > max_force_N:
             raise TargetError(f'constraint_forces_N[{name}]: {force!r} N is out of range; '
                               f'allowed [-{max_force_N:g}, {max_force_N:g}] N')
+
+
+def _check_frame(frame: FrameTarget, max_displacement_m: float, reference_point_m: Array) -> None:
+    """Frame checks; the common case (well-formed and finite) costs one sum per field."""
+    fields = (('frame.R', frame.R, (3, 3)), ('frame.p_m', frame.p_m, (3,)), ('frame.v_m_s', frame.v_m_s, (3,)),
+              ('frame.omega_rad_s', frame.omega_rad_s, (3,)))
+    for name, value, shape in fields:
+        if not (isinstance(value, np.ndarray) and value.shape == shape and math.isfinite(value.sum())):
+            _finite(name, value, shape)  # raises with the details (or accepts an array-like)
+    R = np.asarray(frame.R, dtype=float)
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if np.abs(R.T @ R - _EYE).max() > 1e-6 or det < 0:
+        raise TargetError('frame.R: not a rotation matrix (R^T R = I, det R = +1 within 1e-6)')
+    moved = R @ reference_point_m + np.asarray(frame.p_m, dtype=float) - reference_point_m
+    if math.sqrt(moved @ moved) > max_displacement_m:
+        raise TargetError(f'frame: target moves the incisor {math.sqrt(moved @ moved) * 1e3:.1f} mm from the '
+                          f'intercuspal position; allowed at most {max_displacement_m * 1e3:.1f} mm (unreachable)')
