@@ -22,11 +22,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from jaw_inverse.errors import ControllerConfigError, SolverError
+from jaw_inverse.kernels import add_least_squares, frame_rows
 from jaw_inverse.qp import BoxQP, Solution, make_solver
 from jaw_inverse.settings import PRESET_SCALES, ControllerConfig
 from jaw_inverse.targets import StepTarget, check_target
 from jaw_sim.model import JawModel
-from jaw_sim.rotations import log_so3, skew
+from jaw_sim.rotations import skew
 from jaw_sim.simulator import Linearization, Simulator
 from jaw_sim.state import JawState
 
@@ -126,16 +127,11 @@ class TrackingController:
         position_error = orientation_error = 0.0
         if target.frame is not None:
             frame = target.frame
-            origin = state.body_origin_m(com_b)
-            lever = origin - state.com_m
-            J = np.eye(6)
-            J[:3, 3:] = -skew(lever)
-            e_p = frame.p_m - origin
-            e_r = log_so3(frame.R @ state.R.T)
-            v_star = np.concatenate([frame.v_m_s + e_p / T, frame.omega_rad_s + e_r / T])
-            rows.append(self._frame_scale[:, None] * J)
-            desired.append(self._frame_scale * v_star)
-            position_error, orientation_error = math.sqrt(e_p @ e_p), math.sqrt(e_r @ e_r)
+            J, v_star, position_error, orientation_error = frame_rows(
+                state.R, state.com_m, com_b, frame.R, frame.p_m, frame.v_m_s, frame.omega_rad_s, T,
+                self._frame_scale)
+            rows.append(J)
+            desired.append(v_star)
         for i, point in enumerate(target.points):
             where = state.point_m(point.body_point_m, com_b)
             J = np.hstack([np.eye(3), -skew(where - state.com_m)])
@@ -154,9 +150,9 @@ class TrackingController:
         P = self._l2.copy()
         q = cfg.w_l1 * np.ones(self.model.n_activations) - cfg.w_damping * self._previous
         if rows:
-            J = np.vstack(rows)
+            J = rows[0] if len(rows) == 1 else np.vstack(rows)
             H = J @ lin.Hu
-            b = np.concatenate(desired) - J @ lin.u0
+            b = (desired[0] if len(desired) == 1 else np.concatenate(desired)) - J @ lin.u0
             self._add_least_squares(P, q, H, b, cfg.w_motion)
         if target.constraint_forces_N:
             idx = [lin.constraint_names.index(name) for name in target.constraint_forces_N]
@@ -168,12 +164,7 @@ class TrackingController:
         return BoxQP(P, q, self.lower, self.upper), position_error, orientation_error
 
     def _add_least_squares(self, P: Array, q: Array, H: Array, b: Array, weight: float) -> None:
-        if self.config.preset == 'normalized':
-            norm = np.linalg.norm(H)
-            if norm > 0:
-                H, b = H / norm, b / norm
-        P += weight * (H.T @ H)
-        q -= weight * (H.T @ b)
+        add_least_squares(P, q, np.ascontiguousarray(H), b, weight, self.config.preset == 'normalized')
 
     def compute(self, state: JawState, target: StepTarget) -> ControlResult:
         """Activations for the step from ``state`` towards ``target``.

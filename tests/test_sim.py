@@ -293,3 +293,21 @@ def test_malformed_model_data_is_refused(monkeypatch):
     monkeypatch.setattr(model_module, 'model_data', lambda: broken)
     with pytest.raises(ModelError, match=r"model.json: missing field 'damping.jaw_translational_Ns_per_m'"):
         model_module.build_model()
+
+
+def test_unilateral_joint_lets_the_condyle_leave_the_posterior_wall():
+    """At the bilateral REST the posterior wall pulls; made unilateral, it lets go and never pushes in."""
+    model = build_model(ModelConfig(joint='unilateral'))
+    sim = Simulator(model)
+    a = np.zeros(model.n_activations)
+    violations, forces = [], []
+    for _ in range(3000):
+        record = sim.step(a)
+        violations.append(record.constraint_violation_m)
+        forces.append(record.constraint_force_N)
+    violations, forces = np.array(violations), np.array(forces)
+    post = model.constraint_names.index('RPOST')
+    assert forces.min() >= 0.0  # unilateral constraints only push
+    assert violations.min() > -1e-6  # and are not penetrated
+    assert violations[-1, post] > 1e-4  # the condyle moved forward off the wall
+    assert forces[-1, post] == 0.0
