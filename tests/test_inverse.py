@@ -204,3 +204,10 @@ def test_rotations_round_trip():
         R = exp_so3(w)
         np.testing.assert_allclose(R, Rotation.from_rotvec(w).as_matrix(), atol=1e-14)
         np.testing.assert_allclose(log_so3(R), w, atol=1e-10)
+
+
+def test_normalized_preset_tracks_with_unit_free_weights():
+    series = run_task(make_task('rest_to_open'),
+                      RunConfig(controller=ControllerConfig(preset='normalized', w_l2=1e-5)))
+    error = np.abs(series['incisor_m'] - series['target_incisor_m']).mean(axis=0)
+    assert np.all(error < 0.5e-3), error
