@@ -376,3 +376,35 @@ def log_so3(r):
     if u[0] * vee[0] + u[1] * vee[1] + u[2] * vee[2] < 0.0:
         u = -u
     return theta * u
+
+
+@_jit
+def quaternion_from_matrix(r):
+    """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (Shepperd's method)."""
+    tr = r[0, 0] + r[1, 1] + r[2, 2]
+    q = np.empty(4)
+    if tr >= max(r[0, 0], r[1, 1], r[2, 2]):
+        s = 2.0 * math.sqrt(1.0 + tr)
+        q[3], q[0], q[1], q[2] = 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s
+    elif r[0, 0] >= r[1, 1] and r[0, 0] >= r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+        q[3], q[0], q[1], q[2] = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s
+    elif r[1, 1] >= r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+        q[3], q[0], q[1], q[2] = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+        q[3], q[0], q[1], q[2] = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s
+    q /= math.sqrt(q @ q)
+    if q[3] < 0.0:
+        q = -q
+    return q
+
+
+@_jit
+def matrix_from_quaternion(q):
+    """Rotation matrix of a quaternion (x, y, z, w); normalised first."""
+    x, y, z, w = q / math.sqrt(q @ q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])

@@ -1,14 +1,13 @@
 """Small SO(3) helpers (Rodrigues exp/log, skew matrices, quaternions).
 
-exp and log run in the 1 kHz control loop, where ``scipy.spatial.transform`` costs ~100 µs a
-call on this machine; they are compiled in :mod:`jaw_sim.kernels`. Quaternion conversions,
-used outside the loop, come from scipy.
+They run in the 1 kHz control and messaging loops, where ``scipy.spatial.transform`` costs
+~50-100 µs a call on this machine; they are compiled in :mod:`jaw_sim.kernels` (~1 µs) and
+checked against scipy in the tests.
 """
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from jaw_sim import kernels
 
@@ -44,10 +43,9 @@ def log_so3(r: Array) -> Array:
 
 def quaternion_xyzw(r: Array) -> Array:
     """Unit quaternion (x, y, z, w) of a rotation matrix, w >= 0."""
-    q = Rotation.from_matrix(r).as_quat()
-    return q if q[3] >= 0 else -q
+    return kernels.quaternion_from_matrix(np.ascontiguousarray(r, dtype=float))
 
 
 def matrix_from_quaternion_xyzw(q: Array) -> Array:
     """Rotation matrix of a quaternion (x, y, z, w); the quaternion need not be normalised."""
-    return Rotation.from_quat(q).as_matrix()
+    return kernels.matrix_from_quaternion(np.asarray(q, dtype=float))

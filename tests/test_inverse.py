@@ -14,7 +14,7 @@ from jaw_inverse.qp import OsqpSolver, make_solver
 from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import FrameTarget, PointTarget, StepTarget
 from jaw_sim.model import ModelConfig, build_model, posture_data
-from jaw_sim.rotations import exp_so3, log_so3
+from jaw_sim.rotations import exp_so3, log_so3, matrix_from_quaternion_xyzw, quaternion_xyzw
 from jaw_sim.simulator import Simulator
 from jaw_tasks.experiment import Run, RunConfig, run_task
 from jaw_tasks.postures import posture
@@ -204,6 +204,10 @@ def test_rotations_round_trip():
         R = exp_so3(w)
         np.testing.assert_allclose(R, Rotation.from_rotvec(w).as_matrix(), atol=1e-14)
         np.testing.assert_allclose(log_so3(R), w, atol=1e-10)
+        q = quaternion_xyzw(R)
+        q_ref = Rotation.from_matrix(R).as_quat()
+        np.testing.assert_allclose(q, q_ref if q_ref[3] >= 0 else -q_ref, atol=1e-14)
+        np.testing.assert_allclose(matrix_from_quaternion_xyzw(3.0 * q), R, atol=1e-14)
 
 
 def test_normalized_preset_tracks_with_unit_free_weights():

@@ -1,0 +1,213 @@
+"""ROS 2 node ``simulator``: steps the jaw model and publishes ``/clock`` and the state topics.
+
+Lock-step (``lock_step: true``, default): publishes ``/clock`` and ``/jaw/state`` at ``t_i``, then
+steps only when ``/jaw/activations`` stamped ``t_i`` arrives; no answer within
+``activation_timeout_s`` (wall clock) is an error (logged, ``/jaw/simulator/diagnostics`` ERROR,
+non-zero exit). Real time (``lock_step: false``): steps on the wall clock; activations that have
+not arrived for the current step are replaced by the previous ones and counted (``late_steps``).
+
+Every callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
+
+from jaw_sim.errors import SimulationError
+from jaw_sim.model import ModelConfig, build_model
+from jaw_sim.simulator import Simulator
+from jaw_tasks import messages as m
+from jaw_tasks.markers import FRAGMENT_MESH_NAME, MarkerBuilder
+from jaw_tasks.meshes import load_model_mesh
+from jaw_tasks.parameters import declare_config, descriptor
+from jaw_tasks.postures import POSTURES, posture
+from jaw_tasks.ros_env import run_node
+
+
+class SimulatorNode(Node):
+    """The patient: a :class:`jaw_sim.simulator.Simulator` behind ROS topics (see the module doc)."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__('simulator', **kwargs)  # type: ignore[arg-type]
+        d = self.declare_parameter
+        self.h_s = d('h_s', 1e-3, descriptor('time step, s', float_range=(1e-6, 0.01))).value
+        start = d('initial_posture', 'REST', descriptor('start posture (at rest)', choices=POSTURES)).value
+        self.duration_s = d('duration_s', 0.0, descriptor('sim time to run, s (0: until stopped)',
+                                                          float_range=(0.0, 1e6))).value
+        self.lock_step = d('lock_step', True, descriptor('step on activations (true) or on the wall clock')).value
+        self.timeout_s = d('activation_timeout_s', 10.0, descriptor(
+            'lock-step: wall time to wait for the activations of a step, s', read_only=False,
+            float_range=(1e-3, 3600.0))).value
+        self.start_timeout_s = d('start_timeout_s', 60.0, descriptor(
+            'wall time to wait for the controller and subscribers before the first step, s',
+            float_range=(0.0, 3600.0))).value
+        self.min_subscribers = d('min_subscribers', 1, descriptor(
+            'matched /jaw/state subscribers required before the first step', int_range=(0, 100))).value
+        marker_hz = d('marker_rate_hz', 30.0, descriptor('/jaw/markers rate in sim time, Hz (0: off)',
+                                                         float_range=(0.0, 1000.0))).value
+        triangles = d('marker_fragment_triangles', 1500, descriptor('triangles of the fragment marker mesh',
+                                                                    int_range=(4, 100000))).value
+        self.model = build_model(declare_config(self, 'model', ModelConfig))
+        self.simulator = Simulator(self.model, self.h_s, posture(start, self.model.config).state(self.model))
+        self.n_steps = round(self.duration_s / self.h_s) if self.duration_s > 0 else None
+        self.steps = self.late_steps = 0
+        self.error: str | None = None
+        self.published: dict[str, int] = {}
+        qos = m.PUBLISHER_QOS
+        self._pubs = {name: self.create_publisher(cls, name, qos) for name, cls in (
+            (m.CLOCK, ClockMsg), (m.STATE, Odometry), (m.MUSCLES, JointState), (m.CONSTRAINT_FORCES, JointState),
+            (m.SIM_DIAGNOSTICS, DiagnosticArray))}
+        self._sub = self.create_subscription(JointState, m.ACTIVATIONS, self.on_activations, m.subscriber_qos(self.lock_step))
+        self._activations = np.zeros(self.model.n_activations)
+        self._fresh = False
+        self._marker_period_ns = round(1e9 / marker_hz) if marker_hz > 0 else 0
+        self._next_marker_ns = 0
+        if self._marker_period_ns:
+            incisor = self.model.body_points_m[self.model.point_index('lower_incisor')]
+            self._markers = MarkerBuilder(self.model.line_names, target_axes_origin_m=incisor,
+                                          fragment_mesh=load_model_mesh(FRAGMENT_MESH_NAME, triangles))
+            self._pubs[m.MARKERS] = self.create_publisher(MarkerArray, m.MARKERS, m.MARKER_QOS)
+            static_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self._static_pub = self.create_publisher(MarkerArray, m.MARKERS, static_qos)
+            self._target_pose: tuple[np.ndarray, np.ndarray] | None = None
+            self.create_subscription(PoseStamped, m.TARGET_POSE, self.on_target_pose, 1)
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._started = False
+        self._created_at = self._waiting_since = time.monotonic()
+        self._watchdog = self.create_timer(0.02, self.on_watchdog, clock=self._wall)
+        self.add_on_set_parameters_callback(self._on_set)
+
+    @property
+    def done(self) -> bool:
+        """True after ``duration_s`` or an error."""
+        return self.error is not None or (self.n_steps is not None and self.steps >= self.n_steps)
+
+    def _on_set(self, params: list) -> object:
+        from rcl_interfaces.msg import SetParametersResult  # noqa: PLC0415
+        for p in params:
+            if p.name == 'activation_timeout_s':
+                self.timeout_s = p.value
+        return SetParametersResult(successful=True)
+
+    def _publish(self, topic: str, msg: object) -> None:
+        self._pubs[topic].publish(msg)
+        self.published[topic] = self.published.get(topic, 0) + 1
+
+    def _fail(self, error: str) -> None:
+        self.error = error
+        self.get_logger().error(error)
+        self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(DiagnosticStatus.ERROR, error))
+
+    def _diagnostics(self, level: bytes, message: str) -> DiagnosticArray:
+        values = {'steps': self.steps, 'late_steps': self.late_steps, 'lock_step': self.lock_step}
+        return m.status_diagnostics('simulator', level, message, m.to_ns(self.simulator.state.t_s), values)
+
+    def _publish_state(self) -> None:
+        """Publish /clock and /jaw/state at the current time (the step the controller must answer)."""
+        t_ns = m.to_ns(self.simulator.state.t_s)
+        self._publish(m.CLOCK, m.clock_msg(t_ns))
+        self._publish(m.STATE, m.odometry_from_state(self.simulator.state, self.model.com_body_m, t_ns))
+        self._waiting_since = time.monotonic()
+
+    def _step(self) -> None:
+        """One step with the current activations; publish what happened, then the next state."""
+        try:
+            record = self.simulator.step(self._activations)
+        except SimulationError as err:
+            self._fail(str(err))
+            return
+        self.steps += 1
+        self._fresh = False
+        if not self.done:
+            self._publish_state()
+        t_ns = m.to_ns(record.t_s)
+        self._publish(m.MUSCLES, m.muscles_msg(record, self.model.line_names, t_ns))
+        self._publish(m.CONSTRAINT_FORCES, m.constraints_msg(record, self.model.constraint_names, t_ns))
+        if self._marker_period_ns and t_ns >= self._next_marker_ns:
+            self._next_marker_ns += self._marker_period_ns
+            self._publish(m.MARKERS, m.jaw_markers(self._markers, self.model, record, t_ns, self._target_pose))
+        if self.done:
+            self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(DiagnosticStatus.OK, 'finished'))
+
+    def on_activations(self, msg: JointState) -> None:
+        """Store the activations; in lock-step, step if they answer the current state."""
+        try:
+            a = m.activations_from_msg(msg, self.model.activation_names)
+        except ValueError as err:
+            self._fail(str(err))
+            return
+        current = m.stamp_ns(msg.header.stamp) == m.to_ns(self.simulator.state.t_s)
+        if self.lock_step and not current or self.done:
+            return
+        self._activations, self._fresh = a, current
+        if self.lock_step:
+            self._step()
+
+    def on_target_pose(self, msg: PoseStamped) -> None:
+        """Keep the latest target pose for the marker triad."""
+        self._target_pose = m.pose_from_msg(msg)
+
+    def _ready(self) -> bool:
+        return (self._sub.get_publisher_count() > 0
+                and self._pubs[m.STATE].get_subscription_count() >= self.min_subscribers)
+
+    def _start(self) -> None:
+        self._started = True
+        self._start_wall = time.monotonic()
+        if self._marker_period_ns:
+            self._static_pub.publish(self._markers.static_markers(m.time_msg(0)))
+            self.published[m.MARKERS] = self.published.get(m.MARKERS, 0) + 1
+        self._publish_state()
+        if not self.lock_step:
+            self._watchdog.cancel()
+            self._watchdog = self.create_timer(self.h_s, self.on_wall_tick, clock=self._wall)
+
+    def on_watchdog(self) -> None:
+        """Start when the graph is ready; in lock-step, fail when an answer is overdue."""
+        if self.done:
+            return
+        now = time.monotonic()
+        if not self._started:
+            if self._ready():
+                self._start()
+            elif now - self._created_at > self.start_timeout_s:
+                self._fail(f'no controller on {m.ACTIVATIONS} or fewer than {self.min_subscribers} subscribers '
+                           f'on {m.STATE} after start_timeout_s = {self.start_timeout_s} s')
+        elif now - self._waiting_since > self.timeout_s:
+            self._fail(f'lock-step: no {m.ACTIVATIONS} for t = {self.simulator.state.t_s:.6f} s within '
+                       f'activation_timeout_s = {self.timeout_s} s')
+
+    def on_wall_tick(self) -> None:
+        """Real time: take the steps that are due; a step without fresh activations holds the previous."""
+        due = int((time.monotonic() - self._start_wall) / self.h_s) - self.steps
+        for _ in range(min(due, 10)):
+            if self.done:
+                return
+            self.late_steps += not self._fresh
+            self._step()
+
+    def finish(self) -> None:
+        """Wait (up to 2 s each) until subscribers have acknowledged every published message."""
+        from rclpy.duration import Duration  # noqa: PLC0415
+        for pub in self._pubs.values():
+            pub.wait_for_all_acked(Duration(seconds=2))
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run jaw_lab simulator [--ros-args --params-file config/simulator.yaml]``."""
+    return run_node(SimulatorNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
