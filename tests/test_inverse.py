@@ -215,3 +215,19 @@ def test_normalized_preset_tracks_with_unit_free_weights():
                       RunConfig(controller=ControllerConfig(preset='normalized', w_l2=1e-5)))
     error = np.abs(series['incisor_m'] - series['target_incisor_m']).mean(axis=0)
     assert np.all(error < 0.5e-3), error
+
+
+def test_several_weighted_points_fit_the_whole_pose():
+    """Three non-collinear points (incisor, condyle, molar) pin the pose: it follows the 6-DOF path."""
+    model = build_model()
+    task = make_task('rest_to_open', duration_s=0.2)
+    sim = Simulator(model, 1e-3, task.start.state(model))
+    controller = TrackingController(model, 1e-3)
+    names = ('lower_incisor', 'right_condyle', 'right_molar')
+    body = [model.body_points_m[model.point_index(n)] for n in names]
+    for i in range(200):
+        (R0, p0), (R1, p1) = task.trajectory.pose_at(i * 1e-3), task.trajectory.pose_at((i + 1) * 1e-3)
+        points = tuple(PointTarget(b, R0 @ b + p0, (R1 @ b + p1 - R0 @ b - p0) / 1e-3, w)
+                       for b, w in zip(body, (1.0, 0.5, 2.0)))
+        record = sim.step(controller.compute(sim.state, StepTarget(points=points)).activations)
+        assert np.linalg.norm(log_so3(R0 @ record.R.T)) < np.radians(0.5)

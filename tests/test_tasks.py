@@ -1,0 +1,65 @@
+"""Postures, trajectories and tasks."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from jaw_sim.model import ModelConfig, posture_data
+from jaw_sim.rotations import log_so3
+from jaw_tasks.errors import TaskError
+from jaw_tasks.postures import POSTURES, posture
+from jaw_tasks.tasks import PAPER_BITE_FORCE_N, make_task
+from jaw_tasks.trajectories import PoseTrajectory, quintic
+
+
+def test_rest_is_the_zero_activation_equilibrium_and_matches_the_data():
+    rest = posture('REST')
+    data = posture_data()['REST']['rest_solutions']['paper_single_spring_recommended']
+    incisor_b = np.array(posture_data()['IP']['lower_incisor_m'])
+    assert np.linalg.norm(rest.point_m(incisor_b) - np.array(data['lower_incisor_m'])) < 1e-6
+    assert np.linalg.norm(log_so3(np.array(data['R']).T @ rest.R)) < 1e-5
+
+
+def test_rest_depends_on_the_scar_model():
+    no_scar = posture('REST', ModelConfig(scar='none'))
+    data = posture_data()['REST']['rest_solutions']['no_scar']
+    incisor_b = np.array(posture_data()['IP']['lower_incisor_m'])
+    assert np.linalg.norm(no_scar.point_m(incisor_b) - np.array(data['lower_incisor_m'])) < 0.5e-3
+
+
+def test_quintic_profile_and_geodesic_interpolation():
+    assert quintic(0.0) == 0.0 and quintic(1.0) == 1.0 and quintic(0.5) == 0.5
+    h = 1e-6
+    assert abs(quintic(h) / h) < 1e-9 and abs((1 - quintic(1 - h)) / h) < 1e-9  # zero end velocity
+    start, end = posture('DEV15'), posture('OPEN')
+    traj = PoseTrajectory(start, end, 0.5)
+    R0, p0 = traj.pose_at(0.0)
+    R1, p1 = traj.pose_at(0.5)
+    np.testing.assert_allclose(R0, start.R, atol=1e-14)
+    np.testing.assert_allclose(R1, end.R, atol=1e-12)
+    np.testing.assert_allclose(p1, end.p_m, atol=1e-15)
+    Rm, pm = traj.pose_at(0.25)
+    # Half way in time is half way along the geodesic: equal angles to both ends.
+    a = np.linalg.norm(log_so3(Rm @ start.R.T))
+    b = np.linalg.norm(log_so3(end.R @ Rm.T))
+    assert abs(a - b) < 1e-12
+    np.testing.assert_allclose(pm, 0.5 * (start.p_m + end.p_m), atol=1e-15)
+    target = traj.frame_target(0.25, 1e-3)
+    R2, p2 = traj.pose_at(0.251)
+    np.testing.assert_allclose(target.v_m_s, (p2 - pm) / 1e-3, rtol=1e-12)
+
+
+def test_tasks_and_their_errors():
+    clench = make_task('clench_dev10')
+    assert clench.bite_force_N == PAPER_BITE_FORCE_N['DEV10'] and clench.is_clench
+    assert clench.model_config(ModelConfig()).bite_planes == ('RBITE',)
+    assert clench.bite_target_N(0.0) == 0.0 and clench.bite_target_N(clench.force_ramp_s) == clench.bite_force_N
+    move = make_task('rest_to_open')
+    assert move.n_steps(1e-3) == 500 and not move.is_clench
+    assert set(POSTURES) == {'IP', 'OPEN', 'CLOSE', 'DEV15', 'DEV10', 'REST'}
+    with pytest.raises(TaskError, match=r"task: unknown 'chew'; known tasks are \["):
+        make_task('chew')
+    with pytest.raises(TaskError, match=r"posture: unknown 'WIDE'"):
+        posture('WIDE')
+    with pytest.raises(TaskError, match=r"task 'rest_to_open': bad option"):
+        make_task('rest_to_open', bite_force_N=3.0)
