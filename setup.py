@@ -26,6 +26,10 @@ setup(
     entry_points={
         'console_scripts': [
             'jaw-lab = jaw_tasks.cli:main',
+            'simulator = jaw_sim.node:main',
+            'inverse_controller = jaw_inverse.node:main',
+            'task_streamer = jaw_tasks.streamer_node:main',
+            'recorder = jaw_tasks.recorder_node:main',
         ],
     },
 )

@@ -31,9 +31,10 @@ from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import StepTarget, frame_target_between
 from jaw_sim.errors import ConfigError
 from jaw_sim.model import ModelConfig, build_model
+from jaw_sim.state import JawState
 from jaw_tasks import messages as m
 from jaw_tasks.parameters import config_from_parameters, declare_config, descriptor
-from jaw_tasks.ros_env import run_node
+from jaw_tasks.ros_env import run_node, wait_for_acks
 
 Pose = tuple[np.ndarray, np.ndarray]
 
@@ -54,11 +55,11 @@ class InverseControllerNode(Node):
         self.published: dict[str, int] = {}
         self._poses: dict[int, Pose] = {}
         self._forces: dict[int, dict[str, float]] = {}
-        self._state: Odometry | None = None
+        self._state: tuple[int, JawState] | None = None
         qos = m.subscriber_qos(self.lock_step)
-        self.create_subscription(Odometry, m.STATE, self.on_state, qos)
-        self.create_subscription(PoseStamped, m.TARGET_POSE, self.on_target_pose, qos)
-        self.create_subscription(JointState, m.TARGET_FORCES, self.on_target_forces, qos)
+        self.create_subscription(Odometry, m.STATE, self.on_state, qos, raw=True)
+        self.create_subscription(PoseStamped, m.TARGET_POSE, self.on_target_pose, qos, raw=True)
+        self.create_subscription(JointState, m.TARGET_FORCES, self.on_target_forces, qos, raw=True)
         self._pubs = {m.ACTIVATIONS: self.create_publisher(JointState, m.ACTIVATIONS, m.PUBLISHER_QOS),
                       m.DIAGNOSTICS: self.create_publisher(DiagnosticArray, m.DIAGNOSTICS, m.PUBLISHER_QOS)}
         self.add_on_set_parameters_callback(self._on_set)
@@ -82,23 +83,25 @@ class InverseControllerNode(Node):
         self.controller = controller
         return SetParametersResult(successful=True)
 
-    def on_state(self, msg: Odometry) -> None:
+    def on_state(self, data: bytes) -> None:
         """Keep the state; answer it when the targets are there."""
-        self._state = msg
+        self._state = m.state_from_cdr(data, self.model.com_body_m)
         self._answer()
 
-    def on_target_pose(self, msg: PoseStamped) -> None:
+    def on_target_pose(self, data: bytes) -> None:
         """Keep the pose sample by stamp (real time: the two latest)."""
-        self._poses[m.stamp_ns(msg.header.stamp)] = m.pose_from_msg(msg)
+        t_ns, R, p = m.pose_from_cdr(data)
+        self._poses[t_ns] = R, p
         if not self.lock_step and len(self._poses) > 2:
             del self._poses[min(self._poses)]
         self._answer()
 
-    def on_target_forces(self, msg: JointState) -> None:
+    def on_target_forces(self, data: bytes) -> None:
         """Keep the force target by stamp (real time: the latest)."""
         if not self.lock_step:
             self._forces.clear()
-        self._forces[m.stamp_ns(msg.header.stamp)] = m.forces_from_msg(msg)
+        t_ns, forces = m.forces_from_cdr(data)
+        self._forces[t_ns] = forces
         self._answer()
 
     def _target(self, t_ns: int) -> StepTarget | None:
@@ -129,11 +132,10 @@ class InverseControllerNode(Node):
         """Compute and publish the activations of the current state if its targets are complete."""
         if self._state is None or self.done:
             return
-        t_ns = m.stamp_ns(self._state.header.stamp)
+        t_ns, state = self._state
         target = self._target(t_ns)
         if target is None:
             return
-        state = m.state_from_odometry(self._state, self.model.com_body_m)
         self._state = None
         names = self.model.constraint_names
         try:
@@ -142,13 +144,13 @@ class InverseControllerNode(Node):
             self.failed_steps += 1
             self.error = f't = {state.t_s:.6f} s: {err}'
             self.get_logger().error(self.error)
-            self._publish(m.DIAGNOSTICS, m.controller_diagnostics(
+            self._publish(m.DIAGNOSTICS, m.controller_diagnostics_cdr(
                 None, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps,
                 constraint_names=names, error=str(err)))
             return
         self.held_steps += control.held
-        self._publish(m.ACTIVATIONS, m.activations_msg(self.model.activation_names, control.activations, t_ns))
-        self._publish(m.DIAGNOSTICS, m.controller_diagnostics(
+        self._publish(m.ACTIVATIONS, m.activations_cdr(self.model.activation_names, control.activations, t_ns))
+        self._publish(m.DIAGNOSTICS, m.controller_diagnostics_cdr(
             control, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps, constraint_names=names))
 
     def _publish(self, topic: str, msg: object) -> None:
@@ -156,10 +158,8 @@ class InverseControllerNode(Node):
         self.published[topic] = self.published.get(topic, 0) + 1
 
     def finish(self) -> None:
-        """Wait (up to 2 s each) until subscribers have acknowledged every published message."""
-        from rclpy.duration import Duration  # noqa: PLC0415
-        for pub in self._pubs.values():
-            pub.wait_for_all_acked(Duration(seconds=2))
+        """Wait until subscribers have acknowledged every published message."""
+        wait_for_acks(list(self._pubs.values()))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -16,7 +16,7 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -27,11 +27,12 @@ from jaw_sim.errors import SimulationError
 from jaw_sim.model import ModelConfig, build_model
 from jaw_sim.simulator import Simulator
 from jaw_tasks import messages as m
+from jaw_tasks.cdr import CdrError
 from jaw_tasks.markers import FRAGMENT_MESH_NAME, MarkerBuilder
 from jaw_tasks.meshes import load_model_mesh
 from jaw_tasks.parameters import declare_config, descriptor
 from jaw_tasks.postures import POSTURES, posture
-from jaw_tasks.ros_env import run_node
+from jaw_tasks.ros_env import run_node, wait_for_acks
 
 
 class SimulatorNode(Node):
@@ -67,7 +68,8 @@ class SimulatorNode(Node):
         self._pubs = {name: self.create_publisher(cls, name, qos) for name, cls in (
             (m.CLOCK, ClockMsg), (m.STATE, Odometry), (m.MUSCLES, JointState), (m.CONSTRAINT_FORCES, JointState),
             (m.SIM_DIAGNOSTICS, DiagnosticArray))}
-        self._sub = self.create_subscription(JointState, m.ACTIVATIONS, self.on_activations, m.subscriber_qos(self.lock_step))
+        self._sub = self.create_subscription(JointState, m.ACTIVATIONS, self.on_activations,
+                                             m.subscriber_qos(self.lock_step), raw=True)
         self._activations = np.zeros(self.model.n_activations)
         self._fresh = False
         self._marker_period_ns = round(1e9 / marker_hz) if marker_hz > 0 else 0
@@ -81,12 +83,14 @@ class SimulatorNode(Node):
                                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self._static_pub = self.create_publisher(MarkerArray, m.MARKERS, static_qos)
             self._target_pose: tuple[np.ndarray, np.ndarray] | None = None
-            self.create_subscription(PoseStamped, m.TARGET_POSE, self.on_target_pose, 1)
+            self.create_subscription(PoseStamped, m.TARGET_POSE, self.on_target_pose, 1, raw=True)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
         self._created_at = self._waiting_since = time.monotonic()
         self._watchdog = self.create_timer(0.02, self.on_watchdog, clock=self._wall)
         self.add_on_set_parameters_callback(self._on_set)
+        self.get_logger().info(f'waiting for a controller on {m.ACTIVATIONS} and {self.min_subscribers} '
+                               f'subscriber(s) on {m.STATE}')
 
     @property
     def done(self) -> bool:
@@ -107,17 +111,17 @@ class SimulatorNode(Node):
     def _fail(self, error: str) -> None:
         self.error = error
         self.get_logger().error(error)
-        self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(DiagnosticStatus.ERROR, error))
+        self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(m.ERROR, error))
 
-    def _diagnostics(self, level: bytes, message: str) -> DiagnosticArray:
+    def _diagnostics(self, level: int, message: str) -> bytes:
         values = {'steps': self.steps, 'late_steps': self.late_steps, 'lock_step': self.lock_step}
-        return m.status_diagnostics('simulator', level, message, m.to_ns(self.simulator.state.t_s), values)
+        return m.diagnostics_cdr('simulator', level, message, m.to_ns(self.simulator.state.t_s), values)
 
     def _publish_state(self) -> None:
         """Publish /clock and /jaw/state at the current time (the step the controller must answer)."""
         t_ns = m.to_ns(self.simulator.state.t_s)
-        self._publish(m.CLOCK, m.clock_msg(t_ns))
-        self._publish(m.STATE, m.odometry_from_state(self.simulator.state, self.model.com_body_m, t_ns))
+        self._publish(m.CLOCK, m.clock_cdr(t_ns))
+        self._publish(m.STATE, m.odometry_cdr(self.simulator.state, self.model.com_body_m, t_ns))
         self._waiting_since = time.monotonic()
 
     def _step(self) -> None:
@@ -132,31 +136,32 @@ class SimulatorNode(Node):
         if not self.done:
             self._publish_state()
         t_ns = m.to_ns(record.t_s)
-        self._publish(m.MUSCLES, m.muscles_msg(record, self.model.line_names, t_ns))
-        self._publish(m.CONSTRAINT_FORCES, m.constraints_msg(record, self.model.constraint_names, t_ns))
+        self._publish(m.MUSCLES, m.muscles_cdr(record, self.model.line_names, t_ns))
+        self._publish(m.CONSTRAINT_FORCES, m.constraints_cdr(record, self.model.constraint_names, t_ns))
         if self._marker_period_ns and t_ns >= self._next_marker_ns:
             self._next_marker_ns += self._marker_period_ns
             self._publish(m.MARKERS, m.jaw_markers(self._markers, self.model, record, t_ns, self._target_pose))
         if self.done:
-            self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(DiagnosticStatus.OK, 'finished'))
+            self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(m.OK, 'finished'))
 
-    def on_activations(self, msg: JointState) -> None:
+    def on_activations(self, data: bytes) -> None:
         """Store the activations; in lock-step, step if they answer the current state."""
         try:
-            a = m.activations_from_msg(msg, self.model.activation_names)
-        except ValueError as err:
+            t_ns, a = m.activations_from_cdr(data, self.model.activation_names)
+        except (ValueError, CdrError) as err:
             self._fail(str(err))
             return
-        current = m.stamp_ns(msg.header.stamp) == m.to_ns(self.simulator.state.t_s)
+        current = t_ns == m.to_ns(self.simulator.state.t_s)
         if self.lock_step and not current or self.done:
             return
         self._activations, self._fresh = a, current
         if self.lock_step:
             self._step()
 
-    def on_target_pose(self, msg: PoseStamped) -> None:
+    def on_target_pose(self, data: bytes) -> None:
         """Keep the latest target pose for the marker triad."""
-        self._target_pose = m.pose_from_msg(msg)
+        _, R, p = m.pose_from_cdr(data)
+        self._target_pose = R, p
 
     def _ready(self) -> bool:
         return (self._sub.get_publisher_count() > 0
@@ -198,10 +203,8 @@ class SimulatorNode(Node):
             self._step()
 
     def finish(self) -> None:
-        """Wait (up to 2 s each) until subscribers have acknowledged every published message."""
-        from rclpy.duration import Duration  # noqa: PLC0415
-        for pub in self._pubs.values():
-            pub.wait_for_all_acked(Duration(seconds=2))
+        """Wait until subscribers have acknowledged every published message."""
+        wait_for_acks(list(self._pubs.values()))
 
 
 def main(args: list[str] | None = None) -> int:

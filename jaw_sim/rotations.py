@@ -49,3 +49,13 @@ def quaternion_xyzw(r: Array) -> Array:
 def matrix_from_quaternion_xyzw(q: Array) -> Array:
     """Rotation matrix of a quaternion (x, y, z, w); the quaternion need not be normalised."""
     return kernels.matrix_from_quaternion(np.asarray(q, dtype=float))
+
+
+def through_quaternion(r: Array) -> Array:
+    """``r`` as it arrives after crossing a pose message: rebuilt from its unit quaternion.
+
+    Differs from ``r`` by ~1e-16 (it is orthonormalised). The tracking QP is ill-conditioned
+    enough to amplify that to ~5e-8 in activations over 100 steps, so the library runner passes
+    the controller's inputs through the same rounding as the ROS graph does.
+    """
+    return kernels.matrix_from_quaternion(kernels.quaternion_from_matrix(np.ascontiguousarray(r, dtype=float)))

@@ -6,6 +6,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from jaw_sim.rotations import through_quaternion
+
 Array = NDArray[np.float64]
 
 
@@ -55,6 +57,31 @@ class JawState(NamedTuple):
     def twist(self) -> Array:
         """Generalised velocity ``u = (v_com, omega)`` (m/s, rad/s), shape (6,)."""
         return np.concatenate([self.v_m_s, self.omega_rad_s])
+
+    def as_received(self, com_body_m: Array) -> JawState:
+        """The state as a controller receives it from a pose message (``/jaw/state``).
+
+        The message carries the body-origin position and R as a unit quaternion; the receiver
+        rebuilds ``com = p + R' com_body`` with the rounded ``R'``
+        (:func:`jaw_sim.rotations.through_quaternion`). Velocities pass unchanged.
+        """
+        R = through_quaternion(self.R)
+        return self._replace(R=R, com_m=self.body_origin_m(com_body_m) + R @ com_body_m)
+
+    def message_exact(self, com_body_m: Array, max_iterations: int = 8) -> JawState:
+        """The nearby state (within ~1e-16) that a pose message carries exactly.
+
+        Repeats :meth:`as_received` until it no longer changes the state (one or two rounds), so
+        a run started here and one started from its first recorded ``/jaw/state`` message are
+        identical, which matters for replaying unstable tasks such as unilateral clenches.
+        """
+        state = self
+        for _ in range(max_iterations):
+            received = state.as_received(com_body_m)
+            if np.array_equal(received.R, state.R) and np.array_equal(received.com_m, state.com_m):
+                return state
+            state = received
+        return state
 
     def with_twist(self, u: Array) -> JawState:
         """Copy with generalised velocity ``u = (v_com, omega)``."""

@@ -8,10 +8,11 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
+from jaw_tasks.commands_analysis import add_experiments, add_replay, add_report
 from jaw_tasks.commands_run import add_run
 
 #: Functions that add one subcommand each to the ``jaw-lab`` parser.
-COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_run]
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_experiments, add_run, add_report, add_replay]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -18,16 +18,16 @@ from jaw_inverse.errors import InverseError
 from jaw_sim.config import dataclass_from_mapping, load_yaml
 from jaw_sim.errors import JawSimError
 from jaw_tasks.errors import TaskError
-from jaw_tasks.experiment import RunConfig, run_task
-from jaw_tasks.summary import format_summary, summarize
-from jaw_tasks.tasks import TASKS, make_task
+
+#: Task names (``jaw_tasks.tasks.TASKS``), listed here so that ``jaw-lab --help`` stays fast.
+TASK_NAMES = ('clench_dev10', 'clench_dev15', 'clench_ip', 'open_to_close', 'rest_to_open')
 
 
 def add_run(sub: argparse._SubParsersAction) -> None:
     """Register ``run``."""
     p = sub.add_parser('run', help='run one task and print its paper-style summary',
                        description=__doc__.splitlines()[0])
-    p.add_argument('task', choices=sorted(TASKS), help='task to run')
+    p.add_argument('task', choices=TASK_NAMES, help='task to run')
     p.add_argument('--out', type=Path, help='output folder (default: out/<task>); must not exist or be empty')
     p.add_argument('--config', type=Path, help='YAML run configuration (keys: h_s, model, controller, '
                    'controller_model; see config/run.yaml)')
@@ -39,8 +39,10 @@ def add_run(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_command)
 
 
-def load_run_config(path: Path | None, h_s: float | None = None) -> RunConfig:
-    """The run configuration from a YAML file (or the defaults), with ``h_s`` overridden if given."""
+def load_run_config(path: Path | None, h_s: float | None = None) -> Any:
+    """The run configuration (``RunConfig``) from a YAML file or the defaults, ``h_s`` overridden if given."""
+    from jaw_tasks.experiment import RunConfig
+
     mapping: dict[str, Any] = load_yaml(path) if path else {}
     if h_s is not None:
         mapping['h_s'] = h_s
@@ -57,6 +59,10 @@ def prepare_out_dir(out: Path) -> Path:
 
 def run_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab run``; returns the exit code (0 ok, 1 a run failed, 2 bad input)."""
+    from jaw_tasks.experiment import run_task
+    from jaw_tasks.summary import format_summary, summarize
+    from jaw_tasks.tasks import make_task
+
     try:
         config = load_run_config(args.config, args.h_s)
         options = {k: v for k, v in (('bite_force_N', args.bite_force_N), ('duration_s', args.duration_s))
@@ -74,7 +80,11 @@ def run_command(args: argparse.Namespace) -> int:
         else:
             from jaw_tasks.graph import run_graph
             graph = run_graph(args.task, config, out, processes=args.processes, task_options=options)
-            series, bag = graph.series, graph.bag
+            if graph.exit_status != 0 or graph.series is None:
+                print(f'jaw-lab run: {task.name}: the graph failed (exit {graph.exit_status}): '
+                      f'{"; ".join(graph.errors) or "incomplete run"}; bag kept at {graph.bag_path}', file=sys.stderr)
+                return 1
+            series, bag = graph.series, graph.bag_path
     except (JawSimError, InverseError, TaskError) as err:
         print(f'jaw-lab run: {task.name} failed: {err}', file=sys.stderr)
         return 1

@@ -7,7 +7,7 @@ re-raised as one of these, chained with ``from err``.
 
 from __future__ import annotations
 
-__all__ = ['BagError', 'RecorderError', 'TaskError']
+__all__ = ['BagError', 'GraphError', 'RecorderError', 'TaskError']
 
 
 class TaskError(Exception):
@@ -29,3 +29,7 @@ class BagError(TaskError):
     The message names the file and says what is wrong with it, for example
     ``run_0.mcap: truncated after 1234 bytes (last complete chunk at t=0.213 s)``.
     """
+
+
+class GraphError(TaskError):
+    """The ROS graph cannot be started or did not run to its end (a node failed or timed out)."""

@@ -78,9 +78,13 @@ class Run:
             compute_time_s=control.compute_time_s, held=float(control.held))
 
     def step(self) -> tuple[StepRecord, ControlResult]:
-        """One controller step and one simulator step."""
+        """One controller step and one simulator step.
+
+        The controller sees the state as received from a pose message
+        (:meth:`jaw_sim.state.JawState.as_received`), exactly as in the ROS graph.
+        """
         target = self.target()
-        control = self.controller.compute(self.simulator.state, target)
+        control = self.controller.compute(self.simulator.state.as_received(self.model.com_body_m), target)
         record = self.simulator.step(control.activations)
         self.record(record, control, target)
         return record, control

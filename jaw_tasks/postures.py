@@ -32,8 +32,8 @@ class Posture(NamedTuple):
     p_m: Array
 
     def state(self, model: JawModel, t_s: float = 0.0) -> JawState:
-        """The model at rest in this posture."""
-        return JawState.from_pose(self.R, self.p_m, model.com_body_m, t_s)
+        """The model at rest in this posture (as carried exactly by a pose message)."""
+        return JawState.from_pose(self.R, self.p_m, model.com_body_m, t_s).message_exact(model.com_body_m)
 
     def point_m(self, body_point_m: Array) -> Array:
         """World position of a body point in this posture, m."""

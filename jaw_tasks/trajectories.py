@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from jaw_inverse.targets import FrameTarget
-from jaw_sim.rotations import exp_so3, log_so3
+from jaw_inverse.targets import FrameTarget, frame_target_between
+from jaw_sim.rotations import exp_so3, log_so3, through_quaternion
 from jaw_tasks.postures import Posture
 
 Array = NDArray[np.float64]
@@ -45,7 +45,12 @@ class PoseTrajectory:
         return R, self.start.p_m + s * (self.end.p_m - self.start.p_m)
 
     def frame_target(self, t_s: float, h_s: float) -> FrameTarget:
-        """Pose at ``t_s`` and its finite-difference velocity over ``[t_s, t_s + h_s]``."""
+        """Pose at ``t_s`` and its finite-difference velocity over ``[t_s, t_s + h_s]``.
+
+        The rotations are taken as streamed (``/jaw/target_pose`` carries unit quaternions,
+        :func:`jaw_sim.rotations.through_quaternion`), so the library and the ROS graph give the
+        controller bit-identical targets.
+        """
         R0, p0 = self.pose_at(t_s)
         R1, p1 = self.pose_at(t_s + h_s)
-        return FrameTarget(R0, p0, (p1 - p0) / h_s, log_so3(R1 @ R0.T) / h_s)
+        return frame_target_between(through_quaternion(R0), p0, through_quaternion(R1), p1, h_s)

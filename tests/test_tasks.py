@@ -63,3 +63,9 @@ def test_tasks_and_their_errors():
         posture('WIDE')
     with pytest.raises(TaskError, match=r"task 'rest_to_open': bad option"):
         make_task('rest_to_open', bite_force_N=3.0)
+
+
+def test_cli_task_names_are_the_registered_tasks():
+    from jaw_tasks.commands_run import TASK_NAMES
+    from jaw_tasks.tasks import TASKS
+    assert TASK_NAMES == tuple(sorted(TASKS))

@@ -1,0 +1,162 @@
+"""Benchmark the lock-step ROS 2 graph: steps/s of REST->OPEN at h = 1 ms with recording on.
+
+Run from the checkout (the graph keeps DDS in shared memory itself)::
+
+    python bench/bench_graph.py [--repeats 3] [--duration 0.5]
+
+Prints one row per configuration: the library loop alone (controller + simulator, no ROS), the
+one-process graph (EventsExecutor) with and without markers, and the graph with one process per
+node. Steps/s are measured between the first and the last recorded ``/jaw/state`` (receive times
+in the bag), so start-up (imports, DDS discovery, REST posture) is excluded; the start-up wall time
+is shown separately. Then a breakdown of the per-message ROS costs measured in this process.
+Medians of ``--repeats`` runs (the machine is shared and noisy).
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from jaw_tasks.ros_env import apply_loopback_defaults  # noqa: E402
+
+apply_loopback_defaults()
+
+import numpy as np  # noqa: E402
+
+from jaw_tasks.bag_reader import read_bag  # noqa: E402
+from jaw_tasks.experiment import Run, RunConfig  # noqa: E402
+from jaw_tasks.graph import run_graph  # noqa: E402
+from jaw_tasks.tasks import make_task  # noqa: E402
+
+TASK = 'rest_to_open'
+
+
+def library_steps_per_s(duration_s: float) -> float:
+    """Controller + simulator steps/s without ROS and without the time-series rows."""
+    task = make_task(TASK, duration_s=duration_s)
+    run = Run(task, RunConfig())
+    n = task.n_steps(run.config.h_s)
+    start = time.perf_counter()
+    for _ in range(n):
+        control = run.controller.compute(run.simulator.state, run.target())
+        run.simulator.step(control.activations)
+    return n / (time.perf_counter() - start)
+
+
+def graph_steps_per_s(duration_s: float, *, processes: bool, marker_rate_hz: float) -> tuple[float, float, int]:
+    """Steady lock-step steps/s, total wall time (s) and messages recorded, of one graph run."""
+    with tempfile.TemporaryDirectory() as tmp:
+        run = run_graph(TASK, RunConfig(), Path(tmp), processes=processes, task_options={'duration_s': duration_s},
+                        marker_rate_hz=marker_rate_hz, timeout_s=600)
+        if run.exit_status != 0:
+            raise SystemExit(f'graph run failed: {run.errors}')
+        states = read_bag(run.bag_path).records['/jaw/state']
+        span_s = (states[-1].log_time_ns - states[0].log_time_ns) * 1e-9
+        return (len(states) - 1) / span_s, run.wall_time_s, sum(run.recorded.values())
+
+
+def message_costs() -> list[tuple[str, float]]:
+    """Per-message costs (µs) of the pieces of a step, measured in one process (median of 20 x 50)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from jaw_tasks import messages as m
+    from jaw_tasks.bag import BagWriter
+    from jaw_tasks.ros_env import make_executor
+
+    names = [f'm{i}' for i in range(13)]
+    a = np.linspace(0, 1, 13)
+    nan = [float('nan')] * 13
+
+    def per_call_us(fn, n: int = 2000) -> float:
+        start = time.perf_counter()
+        for _ in range(n):
+            fn()
+        return (time.perf_counter() - start) / n * 1e6
+
+    def rclpy_message() -> JointState:
+        msg = JointState(name=names, position=a, velocity=nan, effort=nan)
+        msg.header.stamp.sec, msg.header.frame_id = 5, 'skull'
+        return msg
+
+    rows = [('JointState (13 names): build rclpy object', per_call_us(rclpy_message)),
+            ('JointState (13 names): encode CDR (jaw_tasks.cdr)', per_call_us(lambda: m.activations_cdr(names, a, 5)))]
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        pub_node, sub_node = Node('bench_pub', context=context), Node('bench_sub', context=context)
+        executor = make_executor(context=context)
+        executor.add_node(pub_node)
+        executor.add_node(sub_node)
+        for label, msg, raw in (('rclpy object, deserialize', rclpy_message(), False),
+                                ('CDR bytes, raw + decode', m.activations_cdr(names, a, 5), True)):
+            topic = f'/bench_{int(raw)}'
+            pub = pub_node.create_publisher(JointState, topic, m.PUBLISHER_QOS)
+            got = [0]
+
+            def take(data: object, got: list[int] = got, raw: bool = raw) -> None:
+                if raw:
+                    m.activations_from_cdr(data, names)  # type: ignore[arg-type]
+                got[0] += 1
+            sub_node.create_subscription(JointState, topic, take, m.subscriber_qos(True), raw=raw)
+            while pub.get_subscription_count() < 1:
+                executor.spin_once(timeout_sec=0.01)
+            publish_us, callback_us = [], []
+            for _ in range(20):
+                got[0] = 0
+                publish_us.append(per_call_us(lambda: pub.publish(msg), 50))
+                start = time.perf_counter()
+                while got[0] < 50:
+                    executor.spin_once(timeout_sec=0.1)
+                callback_us.append((time.perf_counter() - start) / 50 * 1e6)
+            rows.append((f'publish ({label.split(",")[0]})', statistics.median(publish_us)))
+            rows.append((f'take + callback ({label})', statistics.median(callback_us)))
+        executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
+    data = m.activations_cdr(names, a, 5)
+    with tempfile.TemporaryDirectory() as tmp, BagWriter(Path(tmp) / 'bag') as writer:
+        writer.add_topic('/x', 'sensor_msgs/msg/JointState')
+        t = [0]
+
+        def write() -> None:
+            t[0] += 1000
+            writer.write('/x', data, t[0], t[0])
+        rows.append(('BagWriter.write (zstd chunks)', per_call_us(write, 20000)))
+    return rows
+
+
+def main() -> None:
+    """Print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--duration', type=float, default=0.5, help='sim time per run, s (REST->OPEN: 0.5)')
+    args = parser.parse_args()
+    library_steps_per_s(0.05)  # compile / warm the caches
+    graph_steps_per_s(0.05, processes=False, marker_rate_hz=0.0)
+    print(f'REST->OPEN, h = 1 ms, {args.duration} s of sim time, medians of {args.repeats} runs\n')
+    print(f'{"configuration":48s} {"steps/s":>9s} {"us/step":>9s} {"wall s":>8s} {"messages":>9s}')
+    lib = statistics.median(library_steps_per_s(args.duration) for _ in range(args.repeats))
+    print(f'{"library loop (controller + simulator, no ROS)":48s} {lib:9.0f} {1e6 / lib:9.0f} {"":>8s} {"":>9s}')
+    for label, processes, markers in (('graph, one process, markers 30 Hz', False, 30.0),
+                                      ('graph, one process, no markers', False, 0.0),
+                                      ('graph, one process per node, markers 30 Hz', True, 30.0)):
+        runs = [graph_steps_per_s(args.duration, processes=processes, marker_rate_hz=markers)
+                for _ in range(args.repeats)]
+        rate = statistics.median(r[0] for r in runs)
+        wall = statistics.median(r[1] for r in runs)
+        print(f'{label:48s} {rate:9.0f} {1e6 / rate:9.0f} {wall:8.2f} {runs[0][2]:9d}')
+    print(f'\n{"per-message cost in one process":56s} {"us":>9s}')
+    for name, us in message_costs():
+        print(f'{name:56s} {us:9.1f}')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,11 @@
+# Parameters of the recorder node (jaw_tasks/recorder_node.py).
+#   ros2 run jaw_lab recorder --ros-args --params-file config/recorder.yaml -p bag_path:=out/bag
+recorder:
+  ros__parameters:
+    use_sim_time: true
+    bag_path: ''                     # bag folder to create (required; must not exist)
+    lock_step: true                  # transient-local readers (lock-step graph); false: volatile
+    discovery_period_s: 1.0          # search for new topics every ... s of wall time (0: graph topics only)
+    compression: zstd                # zstd, lz4 or none
+    flush_every_messages: 1000       # close a chunk after this many messages
+    flush_interval_s: 0.5            # close a chunk after this much receive time, s

@@ -1,0 +1,23 @@
+# Parameters of the simulator node (jaw_sim/node.py); defaults = the library's (tests/test_ros_graph.py).
+#   ros2 run jaw_lab simulator --ros-args --params-file config/simulator.yaml
+simulator:
+  ros__parameters:
+    use_sim_time: true
+    h_s: 0.001                       # time step, s
+    initial_posture: REST            # IP, OPEN, CLOSE, DEV15, DEV10, REST
+    duration_s: 0.5                  # sim time to run, s (0: until stopped); REST->OPEN lasts 0.5 s
+    lock_step: true                  # step on /jaw/activations (true) or on the wall clock (false)
+    activation_timeout_s: 10.0       # lock-step: wall time to wait for an answer, s (then: error)
+    start_timeout_s: 60.0            # wall time to wait for a controller and subscribers, s
+    min_subscribers: 1               # matched /jaw/state subscribers before the first step
+    marker_rate_hz: 30.0             # /jaw/markers rate in sim time, Hz (0: off)
+    marker_fragment_triangles: 1500  # fragment mesh size of the markers
+    model:                           # the simulated patient (jaw_sim.model.ModelConfig)
+      variant: hemi
+      fragment_mass: paper_126g
+      scar: recommended
+      joint: bilateral
+      bite_planes: ''                # comma-separated, e.g. 'RBITE' (clench tasks)
+      rmy: both_parts
+      gravity: true
+      muscle_damping_Ns_per_m: 1.0

@@ -1,0 +1,21 @@
+# Parameters of the task_streamer node (jaw_tasks/streamer_node.py); defaults = the library's.
+#   ros2 run jaw_lab task_streamer --ros-args --params-file config/task_streamer.yaml
+task_streamer:
+  ros__parameters:
+    use_sim_time: true
+    task: rest_to_open               # rest_to_open, open_to_close, clench_dev15, clench_dev10, clench_ip
+    h_s: 0.001                       # time step of the simulation, s
+    lookahead_steps: 1               # at tick t_i publish the targets of t_(i+L) (jaw-lab run uses 10)
+    task_options:
+      duration_s: 0.0                # length of the run, s (0: the task default)
+      bite_force_N: 0.0              # clench: target bite force, N (0: the paper value)
+      force_ramp_s: -1.0             # clench: force ramp time, s (-1: the task default)
+    model:                           # model whose postures the task uses (REST depends on it)
+      variant: hemi
+      fragment_mass: paper_126g
+      scar: recommended
+      joint: bilateral
+      bite_planes: ''
+      rmy: both_parts
+      gravity: true
+      muscle_damping_Ns_per_m: 1.0

@@ -1,0 +1,343 @@
+"""Run a task through the ROS 2 graph (simulator, inverse_controller, task_streamer, recorder).
+
+:func:`run_graph` starts the four nodes with the parameters that reproduce
+:func:`jaw_tasks.experiment.run_task` for the same task and :class:`RunConfig`: in one process
+(default; one ``EventsExecutor``, see :mod:`jaw_tasks.ros_env`) or as four processes started the way
+``ros2 run`` starts them (``python -m <module> --ros-args --params-file <out>/graph_params.yaml``). It
+waits for the end of the task, shuts every node down cleanly (also on SIGINT/SIGTERM), and rebuilds
+the run's :class:`~jaw_tasks.timeseries.TimeSeries` from the bag (:func:`series_from_bag`). In
+lock-step the series equals the library's to round-off (tests: 1e-9).
+
+Process mode shutdown order: the simulator and the streamer exit by themselves at the end of the
+task after their subscribers acknowledged every message; then the controller, then the recorder
+(which drains its queues and closes the bag) get SIGINT.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from jaw_sim.evaluation import Evaluator
+from jaw_sim.model import JawModel, build_model
+from jaw_tasks import messages as m
+from jaw_tasks.bag_reader import BagContents, read_bag
+from jaw_tasks.errors import GraphError
+from jaw_tasks.experiment import RunConfig
+from jaw_tasks.parameters import parameter_overrides
+from jaw_tasks.ros_env import StopSignal, apply_loopback_defaults, make_executor, spin_until
+from jaw_tasks.tasks import Task, make_task
+from jaw_tasks.timeseries import TimeSeries, TimeSeriesBuilder
+
+#: Node name -> module whose ``main()`` runs it (``ros2 run jaw_lab <name>`` runs the same).
+NODE_MODULES = {'recorder': 'jaw_tasks.recorder_node', 'inverse_controller': 'jaw_inverse.node',
+                'task_streamer': 'jaw_tasks.streamer_node', 'simulator': 'jaw_sim.node'}
+#: Exit status of a run stopped by SIGINT/SIGTERM.
+EXIT_INTERRUPTED = 130
+
+
+@dataclass(frozen=True)
+class GraphRun:
+    """Outcome of :func:`run_graph`.
+
+    Attributes
+    ----------
+    bag_path : Path
+        The bag folder (``metadata.yaml`` + ``<name>_0.mcap``).
+    series : TimeSeries or None
+        The run rebuilt from the bag (None if the bag holds no complete step).
+    published : dict
+        Messages per topic that the nodes say they published (their ``published`` counters; in
+        process mode from their exit reports, ``report_file``).
+    recorded : dict
+        Messages per topic in the bag.
+    steps : int
+        Simulator steps recorded (rows of ``series``).
+    exit_status : int
+        0 complete, 1 a node failed (``errors``), 130 interrupted.
+    errors : tuple of str
+        What failed, per node.
+    wall_time_s : float
+        Wall time of the run, s.
+    """
+
+    bag_path: Path
+    series: TimeSeries | None
+    published: dict[str, int]
+    recorded: dict[str, int]
+    steps: int
+    exit_status: int
+    errors: tuple[str, ...]
+    wall_time_s: float
+
+
+def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path: Path, *, realtime: bool = False,
+                     task_options: Mapping[str, float] | None = None, marker_rate_hz: float = 30.0,
+                     activation_timeout_s: float = 10.0, lookahead_steps: int = 10) -> dict[str, dict[str, Any]]:
+    """Parameters of each node that reproduce ``run_task(task, run_config)``."""
+    common = {'use_sim_time': True, 'h_s': run_config.h_s}
+    lock = {'lock_step': not realtime}
+    patient = task.model_config(run_config.model)
+    own = task.model_config(run_config.controller_model or run_config.model)
+    return {
+        'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), **lock},
+        'inverse_controller': {**common, **lock, **parameter_overrides('model', own),
+                               **parameter_overrides('controller', run_config.controller)},
+        'task_streamer': {**common, 'task': task_name, 'lookahead_steps': 1 if realtime else int(lookahead_steps),
+                          **parameter_overrides('model', run_config.model),
+                          **{f'task_options.{k}': float(v) for k, v in (task_options or {}).items()}},
+        'simulator': {**common, **lock, **parameter_overrides('model', patient), 'initial_posture': task.start.name,
+                      'duration_s': float(task.duration_s), 'min_subscribers': 2, 'marker_rate_hz': float(marker_rate_hz),
+                      'activation_timeout_s': float(activation_timeout_s)},
+    }
+
+
+def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes: bool = False,
+              realtime: bool = False, task_options: dict[str, float] | None = None,
+              marker_rate_hz: float = 30.0, activation_timeout_s: float = 10.0, lookahead_steps: int = 10,
+              timeout_s: float | None = None) -> GraphRun:
+    """Run task ``task_name`` through the graph, record ``out_dir/bag``, and return the outcome.
+
+    Parameters
+    ----------
+    task_name : str
+        A task of :data:`jaw_tasks.tasks.TASKS`.
+    run_config : RunConfig
+        Step, patient and controller models, controller settings.
+    out_dir : Path
+        Folder for the bag (``out_dir/bag``, must not exist) and ``graph_params.yaml``.
+    processes : bool
+        One process per node (as ``ros2 run``) instead of one process.
+    realtime : bool
+        Simulator on the wall clock; the controller tracks the latest target.
+    task_options : dict, optional
+        Task options (``duration_s``, ``bite_force_N``, ``force_ramp_s``).
+    marker_rate_hz : float
+        ``/jaw/markers`` rate in sim time (0: off).
+    activation_timeout_s : float
+        Lock-step: wall time the simulator waits for an answer before failing, s.
+    lookahead_steps : int
+        Lock-step: the streamer publishes the targets this many steps ahead of the clock (1: exactly
+        one step ahead, on the critical path; the default 10 takes it off). Real time: always 1 (the
+        controller tracks the latest target).
+    timeout_s : float, optional
+        Wall-time limit of the whole run, s (default: none).
+
+    Raises
+    ------
+    TaskError
+        Unknown task or option. ``GraphError`` if a process cannot be started.
+    """
+    task = make_task(task_name, run_config.model, **(task_options or {}))
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    bag_path = out_dir / 'bag'
+    params = graph_parameters(task_name, task, run_config, bag_path, realtime=realtime, task_options=task_options,
+                              marker_rate_hz=marker_rate_hz, activation_timeout_s=activation_timeout_s,
+                              lookahead_steps=lookahead_steps)
+    params_file = out_dir / 'graph_params.yaml'
+    params_file.write_text(yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}, sort_keys=False))
+    start = time.monotonic()
+    run = _run_processes if processes else _run_in_process
+    published, errors, interrupted = run(params, params_file, timeout_s)
+    contents = read_bag(bag_path, allow_truncated=True)
+    model = build_model(task.model_config(run_config.model))
+    series = series_from_bag(contents, model, run_config.h_s)
+    status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
+    return GraphRun(bag_path, series, published, {t.name: contents.message_count(t.name) for t in contents.topics},
+                    series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start)
+
+
+def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,
+                    timeout_s: float | None) -> tuple[dict[str, int], list[str], bool]:
+    apply_loopback_defaults()
+    import rclpy  # noqa: PLC0415 - after the environment is set
+    from rclpy.context import Context  # noqa: PLC0415
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    from jaw_inverse.node import InverseControllerNode  # noqa: PLC0415
+    from jaw_sim.node import SimulatorNode  # noqa: PLC0415
+    from jaw_tasks.recorder_node import RecorderNode  # noqa: PLC0415
+    from jaw_tasks.streamer_node import TaskStreamerNode  # noqa: PLC0415
+
+    classes = {'recorder': RecorderNode, 'inverse_controller': InverseControllerNode,
+               'task_streamer': TaskStreamerNode, 'simulator': SimulatorNode}
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    nodes: dict[str, Any] = {}
+    try:
+        with StopSignal() if threading.current_thread() is threading.main_thread() else _NoSignal() as stop:
+            executor = make_executor(context=context)
+            for name, cls in classes.items():
+                overrides = [Parameter(k, value=v) for k, v in params[name].items()]
+                nodes[name] = cls(context=context, parameter_overrides=overrides)
+                executor.add_node(nodes[name])
+            sim = nodes['simulator']
+            spin_until(executor, lambda: sim.done or any(n.error for n in nodes.values()), stop, timeout_s)
+            interrupted = stop.requested
+            for name in ('simulator', 'task_streamer', 'inverse_controller'):
+                executor.remove_node(nodes[name])  # nothing new is published while the recorder drains
+                nodes[name].finish()
+            nodes['recorder'].finish()
+            published: dict[str, int] = {}
+            for node in nodes.values():
+                for topic, count in getattr(node, 'published', {}).items():
+                    published[topic] = published.get(topic, 0) + count
+            errors = [f'{n}: {node.error}' for n, node in nodes.items() if node.error]
+            if not sim.done and not interrupted and not errors:
+                errors.append(f'simulator: timeout after {timeout_s} s at step {sim.steps}')
+            for node in nodes.values():
+                node.destroy_node()
+            executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
+    return published, errors, interrupted
+
+
+class _NoSignal:
+    """Stand-in for :class:`StopSignal` off the main thread (signals cannot be handled there)."""
+
+    requested = False
+
+    def __enter__(self) -> _NoSignal:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+def node_environment() -> dict[str, str]:
+    """Environment of a node process: this one, loopback-only DDS, and this checkout importable."""
+    env = dict(os.environ)
+    apply_loopback_defaults(env)
+    root = str(Path(__file__).resolve().parent.parent)
+    env['PYTHONPATH'] = os.pathsep.join([root, *filter(None, [env.get('PYTHONPATH')])])
+    return env
+
+
+def node_command(name: str, params_file: Path, report_file: Path) -> list[str]:
+    """Command line of node ``name``, as ``ros2 run jaw_lab <name> --ros-args ...`` would run it."""
+    return [sys.executable, '-m', NODE_MODULES[name], '--ros-args', '--params-file', str(params_file),
+            '-p', f'report_file:={report_file}']
+
+
+def _run_processes(params: dict[str, dict[str, Any]], params_file: Path,
+                   timeout_s: float | None) -> tuple[dict[str, int], list[str], bool]:
+    env = node_environment()
+    reports = {name: params_file.parent / f'{name}.report.yaml' for name in NODE_MODULES}
+    for path in reports.values():
+        path.unlink(missing_ok=True)
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+    errors: list[str] = []
+    interrupted = False
+    try:
+        with StopSignal() as stop:
+            for name in NODE_MODULES:
+                try:
+                    procs[name] = subprocess.Popen(node_command(name, params_file, reports[name]), env=env,
+                                                   stderr=subprocess.PIPE)
+                except OSError as err:
+                    raise GraphError(f'{name}: cannot start {NODE_MODULES[name]}: {err}') from err
+            deadline = None if timeout_s is None else time.monotonic() + timeout_s
+            ending = ('simulator', 'task_streamer')
+            while not stop.requested and any(procs[n].poll() is None for n in ending):
+                if any(p.poll() not in (None, 0) for p in procs.values()):
+                    break
+                if deadline is not None and time.monotonic() > deadline:
+                    errors.append(f'graph: timeout after {timeout_s} s')
+                    break
+                time.sleep(0.05)
+            interrupted = stop.requested
+            for name in ('simulator', 'task_streamer', 'inverse_controller', 'recorder'):
+                _stop_process(procs[name])
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    published: dict[str, int] = {}
+    for name, proc in procs.items():
+        stderr = proc.stderr.read().decode(errors='replace') if proc.stderr else ''
+        report = yaml.safe_load(reports[name].read_text()) if reports[name].exists() else None
+        if report is None:
+            errors.append(f'{name}: exited with status {proc.returncode} without a report: {stderr.strip()[-2000:]}')
+            continue
+        if report['error'] or proc.returncode != 0:
+            errors.append(f'{name}: {report["error"] or f"exit status {proc.returncode}"}')
+        for topic, count in report['published'].items():
+            published[topic] = published.get(topic, 0) + count
+    return published, errors, interrupted
+
+
+def _stop_process(proc: subprocess.Popen[bytes], timeout_s: float = 20.0) -> None:
+    """SIGINT a running node process and wait for it (SIGKILL after ``timeout_s``)."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+def _raw(contents: BagContents, topic: str) -> list[bytes]:
+    return [r.data for r in contents.records.get(topic, ())]
+
+
+def series_from_bag(contents: BagContents, model: JawModel, h_s: float) -> TimeSeries | None:
+    """Rebuild the run's time series from a bag of the graph (one row per answered, recorded step).
+
+    Rows follow :func:`jaw_tasks.experiment.run_task`: the state at ``t_i`` (``/jaw/state``), the
+    target pose at ``t_i``, the activations, muscle and constraint forces of the step from ``t_i``,
+    the force target for ``t_{i+1}`` and the controller's diagnostics. ``incisor_m``,
+    ``muscle_active_N`` and ``scar_force_N`` are not on any topic; they are evaluated with the
+    library's :class:`jaw_sim.evaluation.Evaluator` at the recorded state.
+    """
+    states = dict(m.state_from_cdr(d, model.com_body_m) for d in _raw(contents, m.STATE))
+    poses = {t: (R, p) for t, R, p in map(m.pose_from_cdr, _raw(contents, m.TARGET_POSE))}
+    forces = dict(map(m.forces_from_cdr, _raw(contents, m.TARGET_FORCES)))
+    joints = {topic: {j.t_ns: j for j in map(m.joint_state_from_cdr, _raw(contents, topic))}
+              for topic in (m.ACTIVATIONS, m.MUSCLES, m.CONSTRAINT_FORCES)}
+    diagnostics = {d.t_ns: d for d in map(m.diagnostics_from_cdr, _raw(contents, m.DIAGNOSTICS))}
+    evaluator = Evaluator(model)
+    incisor_b = model.body_points_m[model.point_index('lower_incisor')]
+    builder = TimeSeriesBuilder(model.activation_names, model.line_names, model.constraint_names)
+    force_stamps = sorted(forces)
+    rows = 0
+    for t_ns in sorted(states):
+        later = [t for t in force_stamps if t > t_ns]
+        act, muscles, constraints = (joints[topic].get(t_ns) for topic in (m.ACTIVATIONS, m.MUSCLES,
+                                                                          m.CONSTRAINT_FORCES))
+        diag = diagnostics.get(t_ns)
+        if t_ns not in poses or not later or act is None or muscles is None or constraints is None \
+                or diag is None or diag.level == m.ERROR:
+            continue
+        state = states[t_ns]
+        ev = evaluator.evaluate(state, h_s)
+        origin = state.body_origin_m(model.com_body_m)
+        target_R, target_p = poses[t_ns]
+        target_forces = forces[later[0]]
+        values = diag.values
+        builder.append(
+            t_s=t_ns * 1e-9, R=state.R, p_m=origin, twist=state.twist, incisor_m=state.R @ incisor_b + origin,
+            target_R=target_R, target_p_m=target_p, target_incisor_m=target_R @ incisor_b + target_p,
+            activation=act.position, muscle_length_m=muscles.position, muscle_tension_N=muscles.effort,
+            muscle_active_N=(model.activation_map @ act.position) * ev.unit_active_N,
+            constraint_force_N=constraints.effort,
+            target_force_N=np.array([target_forces.get(n, 0.0) for n in model.constraint_names]),
+            scar_force_N=ev.scar_force_N, qp_status=diag.message,
+            **{key: float(values[key]) for key in ('position_error_m', 'orientation_error_rad', 'qp_iterations',
+                                                   'qp_solve_time_s', 'compute_time_s', 'held')})
+        rows += 1
+    return builder.build() if rows else None

@@ -1,0 +1,145 @@
+"""ROS 2 node ``recorder``: records every topic of the graph to a rosbag2-layout MCAP bag.
+
+Subscriptions are raw (``raw=True``): the bytes written are exactly those received (never
+re-serialized, see README: rclpy's ``serialize_message`` pads). The graph's topics are subscribed at
+start (transient local in lock-step, so nothing published before matching is lost); any other topic
+that appears (``/rosout``, ``/parameter_events``, a motion-capture stream) is added within
+``discovery_period_s`` with QoS adapted to its publishers, as rosbag2 does.
+
+Per message: ``log_time`` = wall-clock receive time (ns since the epoch); ``publish_time`` = the
+message's header stamp (sim time, read from the CDR bytes) or, for types without a leading stamp, the
+sim time at receipt; channels carry the publishers' QoS (``offered_qos_profiles``) and the type hash.
+
+Crash guarantee (:class:`jaw_tasks.bag.BagWriter`): a chunk is closed and handed to the operating
+system at least every ``flush_every_messages`` messages and every ``flush_interval_s`` of receive
+time, so a recorder killed even by SIGKILL leaves a file readable up to its last complete chunk
+(``read_bag(..., allow_truncated=True)``); only the messages of the open chunk can be lost. On
+SIGINT/SIGTERM it drains its queues and closes the bag (``metadata.yaml``).
+"""
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import yaml
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from jaw_tasks import messages as m
+from jaw_tasks.bag import BagWriter
+from jaw_tasks.bag_reader import message_class
+from jaw_tasks.errors import RecorderError
+from jaw_tasks.parameters import descriptor
+from jaw_tasks.ros_env import run_node
+
+#: Reader queue depth: the recorder may fall this far behind a topic without losing messages.
+RECORDER_DEPTH = 1000
+
+
+class RecorderNode(Node):
+    """Writes every received message to one bag (see the module doc)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('recorder', **kwargs)
+        d = self.declare_parameter
+        path = d('bag_path', '', descriptor('bag folder to create (must not exist)')).value
+        self.lock_step = d('lock_step', True, descriptor('transient-local readers (lock-step graph)')).value
+        self.discovery_period_s = d('discovery_period_s', 1.0, descriptor(
+            'wall-clock period of the search for new topics, s (0: graph topics only)', float_range=(0.0, 60.0))).value
+        compression = d('compression', 'zstd', descriptor('chunk compression', choices=('zstd', 'lz4', 'none'))).value
+        flush_messages = d('flush_every_messages', 1000, descriptor(
+            'close a chunk after this many messages', int_range=(1, 1_000_000))).value
+        flush_s = d('flush_interval_s', 0.5, descriptor('close a chunk after this much receive time, s',
+                                                        float_range=(0.001, 60.0))).value
+        if not path:
+            raise RecorderError('bag_path: required (a bag folder that does not exist yet)')
+        self.writer = BagWriter(path, compression=compression, flush_every_messages=flush_messages,
+                                flush_interval_ns=round(flush_s * 1e9))
+        self.writer.open()
+        self.error: str | None = None
+        self.received: dict[str, int] = {}
+        self.published: dict[str, int] = {}
+        self._types: dict[str, str] = {}
+        self._channels: set[str] = set()
+        for topic, type_name in m.GRAPH_TOPICS.items():
+            self._subscribe(topic, type_name, m.subscriber_qos(self.lock_step, RECORDER_DEPTH))
+        if self.discovery_period_s > 0:
+            self.create_timer(self.discovery_period_s, self.on_discovery, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    @property
+    def done(self) -> bool:
+        """The recorder runs until stopped (or a write fails)."""
+        return self.error is not None
+
+    def _subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
+        self._types[topic] = type_name
+        self.received[topic] = 0
+        self.create_subscription(message_class(type_name), topic, lambda data, t=topic: self._write(t, data), qos,
+                                 raw=True)
+
+    def on_discovery(self) -> None:
+        """Subscribe to topics that appeared, with QoS compatible with all their publishers."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._types or len(types) != 1:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+            qos = QoSProfile(depth=RECORDER_DEPTH,
+                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            try:
+                self._subscribe(topic, types[0], qos)
+            except RecorderError as err:
+                self.get_logger().warning(f'not recording {topic}: {err}')
+
+    def _add_channel(self, topic: str) -> None:
+        """Register the channel with the QoS its publishers offer (known once data arrives)."""
+        infos = self.get_publishers_info_by_topic(topic)
+        profiles = [m.qos_profile_dict(i.qos_profile) for i in infos] or [m.qos_profile_dict(m.PUBLISHER_QOS)]
+        self.writer.add_topic(topic, self._types[topic], yaml.safe_dump(profiles, sort_keys=False))
+        self._channels.add(topic)
+
+    def _write(self, topic: str, data: bytes) -> None:
+        log_ns = time.time_ns()
+        if self.error is not None:
+            return
+        try:
+            if topic not in self._channels:
+                self._add_channel(topic)
+            stamp = m.cdr_stamp_ns(self._types[topic], data)
+            self.writer.write(topic, data, log_ns, self.get_clock().now().nanoseconds if stamp is None else stamp)
+        except RecorderError as err:
+            self.error = f'recording {topic}: {err}'
+            self.get_logger().error(self.error)
+            return
+        self.received[topic] += 1
+
+    def drain(self, quiet_s: float = 0.2, timeout_s: float = 10.0) -> None:
+        """Spin until no message has arrived for ``quiet_s`` (wall clock), at most ``timeout_s``."""
+        end = time.monotonic() + timeout_s
+        last, quiet_since = -1, time.monotonic()
+        while time.monotonic() < end and self.executor is not None:
+            self.executor.spin_once(timeout_sec=0.02)
+            count = sum(self.received.values())
+            if count != last:
+                last, quiet_since = count, time.monotonic()
+            elif time.monotonic() - quiet_since > quiet_s:
+                return
+
+    def finish(self) -> None:
+        """Drain the queues, then close the bag (summary, metadata record, metadata.yaml)."""
+        self.drain()
+        self.writer.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run jaw_lab recorder --ros-args -p bag_path:=out/run [--params-file config/recorder.yaml]``."""
+    return run_node(RecorderNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

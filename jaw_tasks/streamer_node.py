@@ -1,0 +1,107 @@
+"""ROS 2 node ``task_streamer``: streams the targets of a task (:mod:`jaw_tasks.tasks`) in sim time.
+
+At start it publishes the target pose for ``t_0``; on each ``/clock`` tick ``t_i`` it publishes the
+targets for the end of the step, stamped ``t_{i+1} = t_i + h`` (with ``lookahead_steps`` L > 1: it
+starts with ``t_0 .. t_{L-1}`` and publishes ``t_{i+L}`` at tick ``t_i``, so the controller already
+holds the targets when a state arrives and the streamer is off the lock-step critical path): ``/jaw/target_pose`` (the task's
+pose at ``t_{i+1}``) and ``/jaw/target_constraint_forces`` (``task.bite_target_N(t_{i+1})`` on
+``RBITE`` for clenches, empty arrays otherwise, so a lock-step controller knows the step's targets
+are complete). It computes ``t_{i+1}`` by adding ``h`` to its own ``t_i`` exactly as the simulator
+does, so the samples are the library's to the last bit. After the task's last step it is done.
+
+Any other publisher of the same topics (motion capture) can replace it. Callbacks take one argument
+(rclpy 7.1.6's EventsExecutor fails on two).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from jaw_sim.model import ModelConfig
+from jaw_tasks import messages as m
+from jaw_tasks.parameters import declare_config, descriptor
+from jaw_tasks.ros_env import run_node, wait_for_acks
+from jaw_tasks.tasks import BITE_CONSTRAINT, TASKS, make_task
+
+#: ``task_options.*`` parameters: name -> (description, value meaning "the task's default").
+TASK_OPTIONS = {
+    'duration_s': ('length of the run, s (0: the task default)', 0.0),
+    'bite_force_N': ('clench: target bite force, N (0: the paper value)', 0.0),
+    'force_ramp_s': ('clench: force ramp time, s (-1: the task default)', -1.0),
+}
+
+
+class TaskStreamerNode(Node):
+    """Publishes a task's targets one step ahead of the simulator's clock (see the module doc)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('task_streamer', **kwargs)
+        d = self.declare_parameter
+        name = d('task', 'rest_to_open', descriptor('task to stream', choices=sorted(TASKS))).value
+        self.h_s = d('h_s', 1e-3, descriptor('time step of the simulation, s', float_range=(1e-6, 0.01))).value
+        options = {key: d(f'task_options.{key}', default, descriptor(text, float_range=(default, 1e6))).value
+                   for key, (text, default) in TASK_OPTIONS.items()}
+        self.lookahead = d('lookahead_steps', 1, descriptor(
+            'at tick t_i publish the targets of t_(i+L); L > 1 takes the streamer off the lock-step critical path',
+            int_range=(1, 50))).value
+        model_config = declare_config(self, 'model', ModelConfig)
+        self.task = make_task(name, model_config, **{k: v for k, v in options.items() if v != TASK_OPTIONS[k][1]})
+        self.n_steps = self.task.n_steps(self.h_s)
+        self.error: str | None = None
+        self.published: dict[str, int] = {m.TARGET_POSE: 0, m.TARGET_FORCES: 0}
+        self._tick_s = 0.0  # the next expected tick, accumulated like the simulator's time
+        self._sample_s = 0.0  # the last published sample
+        self._pose_pub = self.create_publisher(PoseStamped, m.TARGET_POSE, m.PUBLISHER_QOS)
+        self._forces_pub = self.create_publisher(JointState, m.TARGET_FORCES, m.PUBLISHER_QOS)
+        self.create_subscription(Clock, m.CLOCK, self.on_clock, m.subscriber_qos(True), raw=True)
+        self._publish_pose(0.0)
+        for _ in range(self.lookahead - 1):
+            self._publish_next()
+
+    @property
+    def done(self) -> bool:
+        """True once the targets of the task's last step (stamped t_n) are out."""
+        return self.published[m.TARGET_FORCES] >= self.n_steps
+
+    def _publish_pose(self, t_s: float) -> None:
+        R, p = self.task.trajectory.pose_at(t_s)
+        self._pose_pub.publish(m.pose_cdr(R, p, m.to_ns(t_s)))
+        self.published[m.TARGET_POSE] += 1
+
+    def _publish_next(self) -> None:
+        """Publish the pose and force targets one step after the last sample."""
+        if self.done:
+            return
+        t_s = self._sample_s + self.h_s
+        self._publish_pose(t_s)
+        forces = {BITE_CONSTRAINT: self.task.bite_target_N(t_s)} if self.task.is_clench else {}
+        self._forces_pub.publish(m.forces_cdr(forces, m.to_ns(t_s)))
+        self.published[m.TARGET_FORCES] += 1
+        self._sample_s = t_s
+
+    def on_clock(self, data: bytes) -> None:
+        """At the expected tick t_i, publish the targets of t_(i + lookahead_steps).
+
+        Raw subscription: only the stamp is needed, read from the CDR bytes.
+        """
+        if m.cdr_stamp_ns('rosgraph_msgs/msg/Clock', data) != m.to_ns(self._tick_s):
+            return  # a tick already answered (or not the simulator's clock)
+        self._tick_s += self.h_s
+        self._publish_next()
+
+    def finish(self) -> None:
+        """Wait until subscribers have acknowledged every published target."""
+        wait_for_acks((self._pose_pub, self._forces_pub))
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run jaw_lab task_streamer [--ros-args --params-file config/task_streamer.yaml]``."""
+    return run_node(TaskStreamerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,492 @@
+"""The ROS 2 graph: lock-step equality with the library, recording, shutdown, parameters, real time.
+
+Every test runs DDS in shared memory only (tests/conftest.py). Runs are short (0.1 s of sim time).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from jaw_inverse.settings import ControllerConfig
+from jaw_sim.rotations import quaternion_xyzw
+from jaw_tasks import messages as m
+from jaw_tasks.bag_reader import read_bag
+from jaw_tasks.experiment import RunConfig, run_task
+from jaw_tasks.graph import graph_parameters, node_command, node_environment, run_graph
+from jaw_tasks.tasks import make_task
+from jaw_tasks.timeseries import TimeSeries
+
+ROOT = Path(__file__).resolve().parent.parent
+SHORT = {'duration_s': 0.1}
+CLENCH = {'duration_s': 0.1, 'force_ramp_s': 0.05}
+#: Columns compared between the graph and the library (activations, pose, muscle and constraint forces).
+COMPARED = ('activation', 'p_m', 'quaternion', 'twist', 'incisor_m', 'muscle_length_m', 'muscle_tension_N',
+            'muscle_active_N', 'constraint_force_N', 'target_p_m', 'target_quaternion', 'target_force_N',
+            'position_error_m', 'orientation_error_rad', 'qp_iterations', 'held')
+
+
+def library(task_name: str, options: dict[str, float]) -> TimeSeries:
+    """The library run of the same task (the reference the graph must reproduce)."""
+    return run_task(make_task(task_name, **options))
+
+
+def assert_series_equal(graph: TimeSeries, library: TimeSeries, *, atol: float, rtol: float = 0.0) -> None:
+    """Column-by-column comparison; the message names the first column that differs."""
+    assert graph.n == library.n
+    for column in COMPARED:
+        np.testing.assert_allclose(graph[column], library[column], atol=atol, rtol=rtol, err_msg=column)
+    assert graph.qp_status == library.qp_status
+
+
+@pytest.fixture(scope='module')
+def one_process(tmp_path_factory: pytest.TempPathFactory):
+    """REST->OPEN (0.1 s) through the one-process graph."""
+    return run_graph('rest_to_open', RunConfig(), tmp_path_factory.mktemp('one'), task_options=SHORT, timeout_s=120)
+
+
+@pytest.fixture(scope='module')
+def processes(tmp_path_factory: pytest.TempPathFactory):
+    """REST->OPEN (0.1 s) with one process per node."""
+    return run_graph('rest_to_open', RunConfig(), tmp_path_factory.mktemp('procs'), processes=True,
+                     task_options=SHORT, timeout_s=180)
+
+
+# --------------------------------------------------------------------------- lock-step == library
+
+def test_lock_step_graph_equals_library_loop(one_process) -> None:
+    assert one_process.exit_status == 0, one_process.errors
+    assert one_process.steps == 100
+    assert_series_equal(one_process.series, library('rest_to_open', SHORT), atol=1e-9)
+
+
+def test_lock_step_clench_equals_library_loop(tmp_path: Path) -> None:
+    run = run_graph('clench_dev15', RunConfig(), tmp_path, task_options=CLENCH, marker_rate_hz=0.0, timeout_s=120)
+    assert run.exit_status == 0, run.errors
+    reference = library('clench_dev15', CLENCH)
+    assert reference['target_force_N'].max() > 100.0
+    assert_series_equal(run.series, reference, atol=1e-9)
+
+
+def test_processes_graph_equals_library_loop(processes) -> None:
+    assert processes.exit_status == 0, processes.errors
+    assert_series_equal(processes.series, library('rest_to_open', SHORT), atol=1e-9)
+
+
+# --------------------------------------------------------------------------- recording
+
+@pytest.mark.parametrize('which', ['one_process', 'processes'])
+def test_every_published_message_is_in_the_bag(which: str, request: pytest.FixtureRequest) -> None:
+    run = request.getfixturevalue(which)
+    assert set(run.published) == set(m.GRAPH_TOPICS)
+    for topic, count in run.published.items():
+        assert run.recorded.get(topic) == count, topic
+    assert run.published[m.STATE] == run.published[m.ACTIVATIONS] == 100
+    assert run.published[m.TARGET_POSE] == 101
+
+
+def test_bag_reads_back_with_rosbags_and_mcap_ros2(one_process) -> None:
+    from mcap_ros2.reader import read_ros2_messages
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([one_process.bag_path]) as reader:
+        counts = Counter()
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] += 1
+    assert dict(counts) == one_process.recorded
+    stamps = []
+    counts = Counter()
+    for msg in read_ros2_messages(str(one_process.bag_path / 'bag_0.mcap')):
+        counts[msg.channel.topic] += 1
+        if msg.channel.topic == m.STATE:
+            stamps.append(msg.ros_msg.header.stamp.sec * 10**9 + msg.ros_msg.header.stamp.nanosec)
+            assert msg.publish_time_ns == stamps[-1]
+    assert dict(counts) == one_process.recorded
+    assert stamps == [i * 1_000_000 for i in range(100)]
+    metadata = yaml.safe_load((one_process.bag_path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert metadata['message_count'] == sum(one_process.recorded.values())
+    qos = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']
+           for t in metadata['topics_with_message_count']}
+    assert qos[m.STATE][0]['durability'] == 'transient_local'
+    assert len(qos[m.MARKERS]) == 2  # the dynamic and the static (latched skull) publisher
+
+
+def _start_nodes(tmp_path: Path, task_options: dict[str, float], *, overrides: dict[str, dict] | None = None):
+    """Start the four node processes (as ros2 run would) on a params file of the graph."""
+    task = make_task('rest_to_open', **task_options)
+    params = graph_parameters('rest_to_open', task, RunConfig(), tmp_path / 'bag', task_options=task_options)
+    for node, values in (overrides or {}).items():
+        params[node].update(values)
+    params_file = tmp_path / 'params.yaml'
+    params_file.write_text(yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}))
+    env = node_environment()
+    return {name: subprocess.Popen(node_command(name, params_file, tmp_path / f'{name}.yaml'), env=env,
+                                   stderr=subprocess.PIPE) for name in ('recorder', 'inverse_controller',
+                                                                        'task_streamer', 'simulator')}
+
+
+def _stop(procs: dict[str, subprocess.Popen]) -> None:
+    for proc in procs.values():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    for proc in procs.values():
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def test_recorder_killed_with_sigkill_leaves_a_readable_bag(tmp_path: Path) -> None:
+    procs = _start_nodes(tmp_path, {'duration_s': 20.0})
+    mcap = tmp_path / 'bag' / 'bag_0.mcap'
+    try:
+        deadline = time.monotonic() + 90
+        while (not mcap.exists() or mcap.stat().st_size < 200_000) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        procs['recorder'].kill()
+        procs['recorder'].wait()
+    finally:
+        _stop(procs)
+    assert not (tmp_path / 'bag' / 'metadata.yaml').exists()
+    contents = read_bag(tmp_path / 'bag', allow_truncated=True)
+    assert contents.truncated
+    stamps = [msg.clock.sec * 10**9 + msg.clock.nanosec for msg in contents.decode(m.CLOCK)]
+    assert len(stamps) > 100
+    assert stamps == [i * 1_000_000 for i in range(len(stamps))]  # a gap-free prefix of the run
+
+
+SIGINT_SCRIPT = textwrap.dedent("""
+    import json, sys
+    from pathlib import Path
+    from jaw_tasks.experiment import RunConfig
+    from jaw_tasks.graph import run_graph
+    run = run_graph('rest_to_open', RunConfig(), Path(sys.argv[1]), task_options={'duration_s': 20.0})
+    print(json.dumps({'status': run.exit_status, 'published': run.published, 'recorded': run.recorded}))
+""")
+
+
+def test_sigint_finalises_the_bag(tmp_path: Path) -> None:
+    env = node_environment()
+    proc = subprocess.Popen([sys.executable, '-c', SIGINT_SCRIPT, str(tmp_path)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    mcap = tmp_path / 'bag' / 'bag_0.mcap'
+    deadline = time.monotonic() + 90
+    while (not mcap.exists() or mcap.stat().st_size < 100_000) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err.decode()
+    report = json.loads(out.decode().strip().splitlines()[-1])
+    assert report['status'] == 130
+    metadata = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    in_metadata = {t['topic_metadata']['name']: t['message_count'] for t in metadata['topics_with_message_count']}
+    contents = read_bag(tmp_path / 'bag')
+    assert not contents.truncated
+    assert in_metadata == {t.name: contents.message_count(t.name) for t in contents.topics} == report['recorded']
+    for topic, count in report['published'].items():
+        assert report['recorded'][topic] == count, topic
+
+
+# --------------------------------------------------------------------------- parameters
+
+def _run_module(module: str, *args: str, timeout: float = 60) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, '-m', module, '--ros-args', *args], env=node_environment(),
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize(('module', 'param', 'value'), [
+    ('jaw_inverse.node', 'controller.w_l2', '-1.0'),
+    ('jaw_inverse.node', 'controller.bounds', 'RSM:0.5:0.2'),
+    ('jaw_sim.node', 'model.variant', 'dog'),
+    ('jaw_sim.node', 'h_s', '0.5'),
+    ('jaw_tasks.streamer_node', 'task', 'chew'),
+])
+def test_invalid_parameter_refuses_start_up(module: str, param: str, value: str) -> None:
+    result = _run_module(module, '-p', f'{param}:={value}')
+    assert result.returncode == 2
+    assert param.split('.')[-1] in result.stderr and 'invalid parameter' in result.stderr
+
+
+#: Parameters every rclpy node declares itself.
+ROS_BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+
+def _flatten(tree: dict, prefix: str = '') -> dict:
+    out = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f'{prefix}{key}.'))
+        else:
+            out[f'{prefix}{key}'] = value
+    return out
+
+
+def test_yaml_defaults_equal_library_defaults(tmp_path: Path) -> None:
+    """Every node's declared defaults (= the libraries') equal config/<node>.yaml, and are described."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from jaw_inverse.node import InverseControllerNode
+    from jaw_sim.node import SimulatorNode
+    from jaw_tasks.recorder_node import RecorderNode
+    from jaw_tasks.streamer_node import TaskStreamerNode
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        for cls, name in ((SimulatorNode, 'simulator'), (InverseControllerNode, 'inverse_controller'),
+                          (TaskStreamerNode, 'task_streamer'), (RecorderNode, 'recorder')):
+            extra = [Parameter('bag_path', value=str(tmp_path / 'bag'))] if name == 'recorder' else []
+            node = cls(context=context, parameter_overrides=extra)
+            names = [p for p in node.get_parameters_by_prefix('') if p not in ROS_BUILTIN_PARAMETERS]
+            declared = {p: node.get_parameter(p).value for p in names}
+            declared.pop('bag_path', None)
+            text = yaml.safe_load((ROOT / 'config' / f'{name}.yaml').read_text())[name]['ros__parameters']
+            in_yaml = _flatten(text)
+            assert in_yaml.pop('use_sim_time') is True
+            in_yaml.pop('bag_path', None)
+            if name == 'simulator':
+                assert in_yaml.pop('duration_s') == 0.5 and declared.pop('duration_s') == 0.0
+            assert declared == in_yaml, name
+            for p in names:
+                assert node.describe_parameter(p).description, p
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+# --------------------------------------------------------------------------- failures
+
+def test_controller_failure_is_an_error(tmp_path: Path) -> None:
+    config = RunConfig(controller=ControllerConfig(max_target_displacement_m=1e-6))
+    run = run_graph('rest_to_open', config, tmp_path, task_options=SHORT, timeout_s=120)
+    assert run.exit_status == 1
+    assert any('inverse_controller' in e and 'unreachable' in e for e in run.errors), run.errors
+    levels = [m.diagnostics_from_cdr(r.data).level for r in read_bag(run.bag_path).records[m.DIAGNOSTICS]]
+    assert levels == [m.ERROR]
+
+
+def test_missing_answer_times_out_as_an_error() -> None:
+    """A controller that never answers: the simulator fails after activation_timeout_s, exit status 1."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+
+    from jaw_sim.node import SimulatorNode
+    from jaw_tasks.ros_env import StopSignal, make_executor, spin_until
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        sim = SimulatorNode(context=context, parameter_overrides=[
+            Parameter('activation_timeout_s', value=0.3), Parameter('marker_rate_hz', value=0.0),
+            Parameter('min_subscribers', value=0)])
+        silent = Node('silent_controller', context=context)
+        silent.create_publisher(JointState, m.ACTIVATIONS, m.PUBLISHER_QOS)
+        executor = make_executor(context=context)
+        executor.add_node(sim)
+        executor.add_node(silent)
+        with StopSignal() as stop:
+            start = time.monotonic()
+            assert spin_until(executor, lambda: sim.done, stop, timeout_s=30)
+        assert 'activation_timeout_s = 0.3' in sim.error
+        assert 0.3 <= time.monotonic() - start < 10
+        assert sim.published[m.SIM_DIAGNOSTICS] == 1
+        executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+# --------------------------------------------------------------------------- real time
+
+def test_real_time_tracks_a_motion_capture_stream(tmp_path: Path) -> None:
+    """Real-time graph driven by our own 'motion capture' publisher of /jaw/target_pose (volatile QoS).
+
+    At h = 5 ms (200 Hz): one process runs the graph at about 1 ms per step, so the wall clock paces it.
+    """
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.clock import Clock, ClockType
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from jaw_inverse.node import InverseControllerNode
+    from jaw_sim.node import SimulatorNode
+    from jaw_tasks.ros_env import StopSignal, make_executor, spin_until
+
+    task = make_task('rest_to_open', duration_s=0.3)
+    params = graph_parameters('rest_to_open', task, RunConfig(h_s=0.005), tmp_path / 'bag', realtime=True)
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        def overrides(name: str) -> list[Parameter]:
+            values = {**params[name], 'marker_rate_hz': 0.0, 'min_subscribers': 1} if name == 'simulator' \
+                else params[name]
+            return [Parameter(k, value=v) for k, v in values.items()]
+        sim = SimulatorNode(context=context, parameter_overrides=overrides('simulator'))
+        controller = InverseControllerNode(context=context, parameter_overrides=overrides('inverse_controller'))
+        mocap = Node('mocap', context=context)
+        pub = mocap.create_publisher(PoseStamped, m.TARGET_POSE, 10)  # default QoS: reliable, volatile
+        start = time.monotonic()
+
+        def publish_pose() -> None:  # an rclpy message object, as an external source would publish
+            t_s = time.monotonic() - start
+            R, p = task.trajectory.pose_at(t_s)
+            msg = PoseStamped()
+            msg.header.frame_id = m.FRAME_ID
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(m.to_ns(t_s), 10**9)
+            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = p.tolist()
+            o = msg.pose.orientation
+            o.x, o.y, o.z, o.w = quaternion_xyzw(R).tolist()
+            pub.publish(msg)
+        mocap.create_timer(1 / 200, publish_pose, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        executor = make_executor(context=context)
+        for node in (sim, controller, mocap):
+            executor.add_node(node)
+        with StopSignal() as stop:
+            assert spin_until(executor, lambda: sim.done, stop, timeout_s=30)
+        wall_s = time.monotonic() - start
+        assert sim.error is None and controller.error is None
+        assert sim.steps == 60
+        answered = controller.published[m.ACTIVATIONS]
+        assert answered > 40
+        assert sim.late_steps < 30  # counted; most steps had fresh activations
+        assert wall_s > 0.25  # paced by the wall clock, not faster
+        incisor_b = sim.model.body_points_m[sim.model.point_index('lower_incisor')]
+        state = sim.simulator.state
+        R_t, p_t = task.trajectory.pose_at(0.3)
+        error_m = np.linalg.norm(state.R @ incisor_b + state.body_origin_m(sim.model.com_body_m) - (R_t @ incisor_b + p_t))
+        assert error_m < 2e-3  # tracks the stream (lag of a few samples)
+        executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_environment_is_loopback_only() -> None:
+    from jaw_tasks.ros_env import apply_loopback_defaults
+
+    env = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_LOCALHOST_ONLY': '1'}
+    apply_loopback_defaults(env)
+    assert env['FASTDDS_BUILTIN_TRANSPORTS'] == 'SHM' and 'ROS_AUTOMATIC_DISCOVERY_RANGE' not in env
+    assert 'ROS_LOCALHOST_ONLY' not in env and env['AMENT_PREFIX_PATH'] == sys.prefix
+    opted = {'JAW_LAB_NETWORK_DISCOVERY': '1', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    apply_loopback_defaults(opted)
+    assert opted['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST' and 'FASTDDS_BUILTIN_TRANSPORTS' not in opted
+    assert node_environment()['FASTDDS_BUILTIN_TRANSPORTS'] == 'SHM'
+    assert math.isfinite(float(os.environ.get('ROS_DOMAIN_ID', '0')))
+
+
+# --------------------------------------------------------------------------- CDR codec
+
+def _sample_messages():
+    """(type, our CDR bytes, the same content as an rclpy message object) for every hot type."""
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    from jaw_sim.rotations import exp_so3
+    from jaw_sim.state import JawState
+
+    R, t_ns = exp_so3(np.array([0.1, -0.2, 0.3])), 1_234_567_891
+    p, com_b = np.array([1e-3, -2e-3, 3e-3]), np.array([0.01, 0.02, -0.03])
+    state = JawState(R, p + R @ com_b, np.array([0.1, 0.2, 0.3]), np.array([-1.0, 2.0, -3.0]), t_ns * 1e-9)
+    q = quaternion_xyzw(R).tolist()
+    stamp = {'sec': 1, 'nanosec': 234_567_891}
+    odom = Odometry()
+    odom.header.stamp.sec, odom.header.stamp.nanosec = stamp['sec'], stamp['nanosec']
+    odom.header.frame_id, odom.child_frame_id = 'skull', 'jaw'
+    pp, oo = odom.pose.pose.position, odom.pose.pose.orientation
+    pp.x, pp.y, pp.z = (state.com_m - R @ com_b).tolist()  # what the encoder sends as the body origin
+    oo.x, oo.y, oo.z, oo.w = q
+    lin, ang = odom.twist.twist.linear, odom.twist.twist.angular
+    lin.x, lin.y, lin.z = 0.1, 0.2, 0.3
+    ang.x, ang.y, ang.z = -1.0, 2.0, -3.0
+    pose = PoseStamped()
+    pose.header = odom.header
+    pose.pose.orientation = odom.pose.pose.orientation
+    pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = p.tolist()
+    names = ['RAT', 'LDI', 'RMY']
+    joints = JointState(name=names, position=[0.1, 0.2, 0.3], velocity=[math.nan] * 3, effort=[1.0, 2.0, 3.5])
+    joints.header = odom.header
+    clock = Clock()
+    clock.clock.sec, clock.clock.nanosec = stamp['sec'], stamp['nanosec']
+    empty = JointState()
+    empty.header = odom.header
+    return [
+        (JointState, m.forces_cdr({}, t_ns), empty),
+        (Clock, m.clock_cdr(t_ns), clock),
+        (Odometry, m.odometry_cdr(state, com_b, t_ns), odom),
+        (PoseStamped, m.pose_cdr(R, p, t_ns), pose),
+        (JointState, m.joint_state_cdr(names, t_ns, [0.1, 0.2, 0.3], [math.nan] * 3, [1.0, 2.0, 3.5]), joints),
+    ]
+
+
+def test_cdr_bytes_are_those_rmw_fastrtps_publishes() -> None:
+    """Our encoding == the bytes a raw subscription receives when rclpy publishes the same message."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.context import Context
+    from rclpy.node import Node
+
+    from jaw_tasks.ros_env import make_executor
+
+    diagnostics = m.diagnostics_cdr('simulator', m.WARN, 'late', 5, {'steps': 3, 'x': 'y'})
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = Node('cdr_check', context=context)
+        executor = make_executor(context=context)
+        executor.add_node(node)
+        from rclpy.serialization import deserialize_message
+        for i, (cls, ours, obj) in enumerate([*_sample_messages(), (DiagnosticArray, diagnostics, None)]):
+            if obj is None:
+                obj = deserialize_message(ours, cls)
+                assert obj.status[0].level == bytes([m.WARN]) and obj.status[0].values[1].value == 'y'
+            topic = f'/cdr_check/t{i}'
+            got: list[bytes] = []
+            pub = node.create_publisher(cls, topic, 10)
+            node.create_subscription(cls, topic, got.append, 10, raw=True)
+            deadline = time.monotonic() + 10
+            while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.01)
+            pub.publish(obj)
+            while not got and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.01)
+            assert got and got[0] == ours, cls.__name__
+        executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_cdr_round_trips() -> None:
+    for cls, ours, _ in _sample_messages()[1:]:
+        assert m.cdr_stamp_ns(f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}', ours) == 1_234_567_891
+    _, odom, _ = _sample_messages()[2]
+    t_ns, state = m.state_from_cdr(odom, np.array([0.01, 0.02, -0.03]))
+    assert t_ns == 1_234_567_891
+    np.testing.assert_allclose(state.v_m_s, [0.1, 0.2, 0.3])
+    joints = m.joint_state_from_cdr(_sample_messages()[4][1])
+    assert joints.names == ['RAT', 'LDI', 'RMY'] and joints.effort.tolist() == [1.0, 2.0, 3.5]
+    d = m.diagnostics_from_cdr(m.diagnostics_cdr('n', m.ERROR, 'bad', 7, {'a': 1}))
+    assert (d.t_ns, d.level, d.name, d.message, d.values) == (7, m.ERROR, 'n', 'bad', {'a': '1'})
+    from jaw_tasks.cdr import CdrError
+    with pytest.raises(CdrError, match='more bytes expected'):
+        m.joint_state_from_cdr(_sample_messages()[4][1][:-3])
