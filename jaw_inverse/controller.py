@@ -25,7 +25,7 @@ from jaw_inverse.errors import ControllerConfigError, SolverError
 from jaw_inverse.kernels import add_least_squares, frame_rows
 from jaw_inverse.qp import BoxQP, Solution, make_solver
 from jaw_inverse.settings import PRESET_SCALES, ControllerConfig
-from jaw_inverse.targets import StepTarget, check_target
+from jaw_inverse.targets import FrameTarget, StepTarget, check_target
 from jaw_sim.model import JawModel
 from jaw_sim.rotations import skew
 from jaw_sim.simulator import Linearization, Simulator
@@ -108,6 +108,20 @@ class TrackingController:
         self._incisor_b = model.body_points_m[model.point_index('lower_incisor')]
         self._previous = np.zeros(n)
         self._last_x: Array | None = None
+
+    def warm_up(self) -> None:
+        """Compile the numba kernels of a control step now (one throwaway step at IP).
+
+        On a fresh machine the first call compiles for ~10-25 s (cached on disk afterwards); a
+        node calls this before it announces itself, so that the first real answer is not late.
+        The previous activations and the warm start are kept.
+        """
+        state = JawState.from_pose(np.eye(3), np.zeros(3), self.model.com_body_m).as_received(self.model.com_body_m)
+        frame = FrameTarget(state.R, np.zeros(3), np.zeros(3), np.zeros(3))
+        forces = {name: 1.0 for name in self.model.constraint_names if name.endswith('BITE')}
+        previous, last_x = self._previous, self._last_x
+        self.compute(state, StepTarget(frame=frame, constraint_forces_N=forces))
+        self._previous, self._last_x = previous, last_x
 
     @property
     def previous_activations(self) -> Array:

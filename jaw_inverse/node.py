@@ -50,6 +50,7 @@ class InverseControllerNode(Node):
         self.model = build_model(declare_config(self, 'model', ModelConfig))
         config = declare_config(self, 'controller', ControllerConfig, read_only=False)
         self.controller = TrackingController(self.model, self.h_s, config)
+        self.controller.warm_up()  # compile before the graph starts: the first answer is then on time
         self.error: str | None = None
         self.held_steps = self.failed_steps = 0
         self.published: dict[str, int] = {}

@@ -60,6 +60,7 @@ class SimulatorNode(Node):
                                                                     int_range=(4, 100000))).value
         self.model = build_model(declare_config(self, 'model', ModelConfig))
         self.simulator = Simulator(self.model, self.h_s, posture(start, self.model.config).state(self.model))
+        self.simulator.warm_up()  # compile before the graph starts (real time: no late first steps)
         self.n_steps = round(self.duration_s / self.h_s) if self.duration_s > 0 else None
         self.steps = self.late_steps = 0
         self.error: str | None = None

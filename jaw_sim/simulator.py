@@ -124,6 +124,15 @@ class Simulator:
         self._active = ~self.unilateral
         self._evaluation = None
 
+    def warm_up(self) -> None:
+        """Compile the step kernels now (a throwaway copy takes one step; this one is unchanged).
+
+        The first call on a fresh machine compiles for ~10-25 s (cached on disk afterwards).
+        """
+        copy = Simulator(self.model, self.h_s, self._state)
+        copy.linearize()
+        copy.step(np.zeros(self.model.n_activations))
+
     def evaluate(self) -> Evaluation:
         """Forces, Jacobians and constraint rows at the current state (cached until it changes)."""
         if self._evaluation is None or self._evaluation.state is not self._state:

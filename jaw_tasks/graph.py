@@ -5,7 +5,8 @@
 (default; one ``EventsExecutor``, see :mod:`jaw_tasks.ros_env`) or as four processes started the way
 ``ros2 run`` starts them (``python -m <module> --ros-args --params-file <out>/graph_params.yaml``). It
 waits for the end of the task, shuts every node down cleanly (also on SIGINT/SIGTERM), and rebuilds
-the run's :class:`~jaw_tasks.timeseries.TimeSeries` from the bag (:func:`series_from_bag`). In
+the run's :class:`~jaw_tasks.timeseries.TimeSeries` from the bag
+(:func:`jaw_tasks.bag_series.series_from_bag`). In
 lock-step the series equals the library's to round-off (tests: 1e-9).
 
 Process mode shutdown order: the simulator and the streamer exit by themselves at the end of the
@@ -25,19 +26,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
-from jaw_sim.evaluation import Evaluator
-from jaw_sim.model import JawModel, build_model
-from jaw_tasks import messages as m
-from jaw_tasks.bag_reader import BagContents, read_bag
-from jaw_tasks.errors import GraphError
+from jaw_sim.model import build_model
+from jaw_tasks.bag_reader import read_bag
+from jaw_tasks.bag_series import series_from_bag
+from jaw_tasks.errors import BagError, GraphError
 from jaw_tasks.experiment import RunConfig
 from jaw_tasks.parameters import parameter_overrides
 from jaw_tasks.ros_env import StopSignal, apply_loopback_defaults, make_executor, spin_until
 from jaw_tasks.tasks import Task, make_task
-from jaw_tasks.timeseries import TimeSeries, TimeSeriesBuilder
+from jaw_tasks.timeseries import TimeSeries
 
 #: Node name -> module whose ``main()`` runs it (``ros2 run jaw_lab <name>`` runs the same).
 NODE_MODULES = {'recorder': 'jaw_tasks.recorder_node', 'inverse_controller': 'jaw_inverse.node',
@@ -152,7 +151,11 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     published, errors, interrupted = run(params, params_file, timeout_s)
     contents = read_bag(bag_path, allow_truncated=True)
     model = build_model(task.model_config(run_config.model))
-    series = series_from_bag(contents, model, run_config.h_s)
+    try:
+        series = series_from_bag(contents, model, run_config.h_s, complete_steps_only=True)
+    except BagError as err:  # no complete step: the run failed before its first answer
+        errors.append(str(err))
+        series = None
     status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
     return GraphRun(bag_path, series, published, {t.name: contents.message_count(t.name) for t in contents.topics},
                     series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start)
@@ -289,55 +292,3 @@ def _stop_process(proc: subprocess.Popen[bytes], timeout_s: float = 20.0) -> Non
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()
-
-
-def _raw(contents: BagContents, topic: str) -> list[bytes]:
-    return [r.data for r in contents.records.get(topic, ())]
-
-
-def series_from_bag(contents: BagContents, model: JawModel, h_s: float) -> TimeSeries | None:
-    """Rebuild the run's time series from a bag of the graph (one row per answered, recorded step).
-
-    Rows follow :func:`jaw_tasks.experiment.run_task`: the state at ``t_i`` (``/jaw/state``), the
-    target pose at ``t_i``, the activations, muscle and constraint forces of the step from ``t_i``,
-    the force target for ``t_{i+1}`` and the controller's diagnostics. ``incisor_m``,
-    ``muscle_active_N`` and ``scar_force_N`` are not on any topic; they are evaluated with the
-    library's :class:`jaw_sim.evaluation.Evaluator` at the recorded state.
-    """
-    states = dict(m.state_from_cdr(d, model.com_body_m) for d in _raw(contents, m.STATE))
-    poses = {t: (R, p) for t, R, p in map(m.pose_from_cdr, _raw(contents, m.TARGET_POSE))}
-    forces = dict(map(m.forces_from_cdr, _raw(contents, m.TARGET_FORCES)))
-    joints = {topic: {j.t_ns: j for j in map(m.joint_state_from_cdr, _raw(contents, topic))}
-              for topic in (m.ACTIVATIONS, m.MUSCLES, m.CONSTRAINT_FORCES)}
-    diagnostics = {d.t_ns: d for d in map(m.diagnostics_from_cdr, _raw(contents, m.DIAGNOSTICS))}
-    evaluator = Evaluator(model)
-    incisor_b = model.body_points_m[model.point_index('lower_incisor')]
-    builder = TimeSeriesBuilder(model.activation_names, model.line_names, model.constraint_names)
-    force_stamps = sorted(forces)
-    rows = 0
-    for t_ns in sorted(states):
-        later = [t for t in force_stamps if t > t_ns]
-        act, muscles, constraints = (joints[topic].get(t_ns) for topic in (m.ACTIVATIONS, m.MUSCLES,
-                                                                          m.CONSTRAINT_FORCES))
-        diag = diagnostics.get(t_ns)
-        if t_ns not in poses or not later or act is None or muscles is None or constraints is None \
-                or diag is None or diag.level == m.ERROR:
-            continue
-        state = states[t_ns]
-        ev = evaluator.evaluate(state, h_s)
-        origin = state.body_origin_m(model.com_body_m)
-        target_R, target_p = poses[t_ns]
-        target_forces = forces[later[0]]
-        values = diag.values
-        builder.append(
-            t_s=t_ns * 1e-9, R=state.R, p_m=origin, twist=state.twist, incisor_m=state.R @ incisor_b + origin,
-            target_R=target_R, target_p_m=target_p, target_incisor_m=target_R @ incisor_b + target_p,
-            activation=act.position, muscle_length_m=muscles.position, muscle_tension_N=muscles.effort,
-            muscle_active_N=(model.activation_map @ act.position) * ev.unit_active_N,
-            constraint_force_N=constraints.effort,
-            target_force_N=np.array([target_forces.get(n, 0.0) for n in model.constraint_names]),
-            scar_force_N=ev.scar_force_N, qp_status=diag.message,
-            **{key: float(values[key]) for key in ('position_error_m', 'orientation_error_rad', 'qp_iterations',
-                                                   'qp_solve_time_s', 'compute_time_s', 'held')})
-        rows += 1
-    return builder.build() if rows else None

@@ -231,3 +231,15 @@ def test_several_weighted_points_fit_the_whole_pose():
                        for b, w in zip(body, (1.0, 0.5, 2.0)))
         record = sim.step(controller.compute(sim.state, StepTarget(points=points)).activations)
         assert np.linalg.norm(log_so3(R0 @ record.R.T)) < np.radians(0.5)
+
+
+def test_warm_up_leaves_no_trace():
+    model = build_model(ModelConfig(bite_planes=('RBITE',)))
+    controller = TrackingController(model, 1e-3)
+    controller.reset(np.full(model.n_activations, 0.3))
+    controller.warm_up()
+    np.testing.assert_array_equal(controller.previous_activations, 0.3)
+    sim = Simulator(model, 1e-3, posture('DEV15').state(model))
+    before = sim.state
+    sim.warm_up()
+    assert sim.state is before
