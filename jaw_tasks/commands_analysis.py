@@ -9,6 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from jaw_tasks.commands_run import default_out_dir
 from jaw_tasks.errors import TaskError
 
 #: ``--open-loop`` fails (exit 1) above this incisor deviation, m.
@@ -23,7 +24,7 @@ def add_report(sub: argparse._SubParsersAction) -> None:
                        description='Write tables and figures like the paper\'s for one or more bags, one column '
                        'group per bag. Exit 1 if a bag cannot be read (the others are still reported).')
     p.add_argument('bags', nargs='+', type=Path, help='bag folders or .mcap files')
-    p.add_argument('--out', type=Path, default=Path('report'), help='output folder (default: report)')
+    p.add_argument('--out', type=Path, help='output folder (default: out/report-<UTC date-time>)')
     p.set_defaults(func=report_command)
 
 
@@ -32,7 +33,7 @@ def report_command(args: argparse.Namespace) -> int:
     from jaw_tasks.report import write_report  # noqa: PLC0415 - matplotlib only when needed
 
     try:
-        result = write_report(args.bags, args.out, fork=True)  # this process has no DDS threads
+        result = write_report(args.bags, args.out or default_out_dir('report'), fork=True)  # this process has no DDS threads
     except TaskError as err:
         print(f'error: {err}', file=sys.stderr)
         return 2
@@ -84,8 +85,8 @@ def add_experiments(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('experiments', help="run the paper's experiments through the ROS graph and report them",
                        description="REST->OPEN, OPEN->CLOSE, and the clenches at DEV15, DEV10 and IP at their "
                        "bite-force capacity and at the paper's target, one bag each, then the combined report.")
-    p.add_argument('--out', type=Path, default=Path('out/experiments'),
-                   help='output folder (default: out/experiments); must not exist or be empty')
+    p.add_argument('--out', type=Path, help='output folder (default: out/experiments-<UTC date-time>); '
+                   'must not exist or be empty')
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
     p.set_defaults(func=experiments_command)
 
@@ -95,7 +96,7 @@ def experiments_command(args: argparse.Namespace) -> int:
     from jaw_tasks.experiments import run_experiments  # noqa: PLC0415 - rclpy only when needed
 
     try:
-        result = run_experiments(args.out, processes=args.processes)
+        result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes)
     except TaskError as err:
         print(f'error: {err}', file=sys.stderr)
         return 2

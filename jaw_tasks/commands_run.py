@@ -28,7 +28,8 @@ def add_run(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('run', help='run one task and print its paper-style summary',
                        description=__doc__.splitlines()[0])
     p.add_argument('task', choices=TASK_NAMES, help='task to run')
-    p.add_argument('--out', type=Path, help='output folder (default: out/<task>); must not exist or be empty')
+    p.add_argument('--out', type=Path, help='output folder (default: out/<task>-<UTC date-time>); must not '
+                   'exist or be empty')
     p.add_argument('--config', type=Path, help='YAML run configuration (keys: h_s, model, controller, '
                    'controller_model; see config/run.yaml)')
     p.add_argument('--h-s', type=float, help='time step, s (overrides the configuration)')
@@ -47,6 +48,11 @@ def load_run_config(path: Path | None, h_s: float | None = None) -> Any:
     if h_s is not None:
         mapping['h_s'] = h_s
     return dataclass_from_mapping(RunConfig, mapping, str(path) if path else 'run')
+
+
+def default_out_dir(name: str) -> Path:
+    """``out/<name>-<UTC date-time>``: a fresh folder for each run, so re-running never collides."""
+    return Path('out') / f'{name}-{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}'
 
 
 def prepare_out_dir(out: Path) -> Path:
@@ -68,7 +74,7 @@ def run_command(args: argparse.Namespace) -> int:
         options = {k: v for k, v in (('bite_force_N', args.bite_force_N), ('duration_s', args.duration_s))
                    if v is not None}
         task = make_task(args.task, config.model, **options)
-        out = prepare_out_dir(args.out or Path('out') / args.task)
+        out = prepare_out_dir(args.out or default_out_dir(args.task))
     except (JawSimError, InverseError, TaskError) as err:
         print(f'jaw-lab run: {err}', file=sys.stderr)
         return 2
