@@ -272,22 +272,35 @@ class Table:
                 f'{groups}</tr><tr>{columns}</tr></thead><tbody>{body}</tbody></table>')
 
 
+#: Runs per muscle table (six columns each).
+MUSCLE_RUNS_PER_TABLE = 2
+
+
 def _fmt(value: float | None, digits: int) -> str:
     return '–' if value is None or not np.isfinite(value) else f'{value:.{digits}f}'
 
 
-def muscle_table(runs: Sequence[RunReport]) -> Table:
-    """Per muscle: activation (%) and force (N) at start, peak and end; one column group per run."""
+def muscle_tables(runs: Sequence[RunReport], per_table: int = MUSCLE_RUNS_PER_TABLE) -> list[Table]:
+    """Per muscle: activation (%) and force (N) at start, peak and end; one column group per run.
+
+    At most ``per_table`` runs share a table (six columns each), so tables stay readable; the
+    experiment set pairs its runs (two movements, then each posture's two clenches).
+    """
     names = list(dict.fromkeys(n for run in runs for n in run.series.activation_names))
-    rows = []
-    for name in names:
-        row = [name]
-        for run in runs:
-            m = run.summary['muscles'].get(name)
-            row += [_fmt(m and m[phase][key], 1) for phase in PHASES for key in ('activation_pct', 'force_N')]
-        rows.append(tuple(row))
-    columns = ('muscle',) + tuple(f'{phase} {unit}' for _ in runs for phase in PHASES for unit in ('%', 'N'))
-    return Table('Muscle activation (%) and force (N)', tuple((r.label, 6) for r in runs), columns, tuple(rows))
+    tables = []
+    for first in range(0, len(runs), per_table):
+        chunk = runs[first:first + per_table]
+        rows = []
+        for name in names:
+            row = [name]
+            for run in chunk:
+                m = run.summary['muscles'].get(name)
+                row += [_fmt(m and m[phase][key], 1) for phase in PHASES for key in ('activation_pct', 'force_N')]
+            rows.append(tuple(row))
+        columns = ('muscle',) + tuple(f'{phase} {unit}' for _ in chunk for phase in PHASES for unit in ('%', 'N'))
+        title = 'Muscle activation (%) and force (N): ' + ', '.join(r.label for r in chunk)
+        tables.append(Table(title, tuple((r.label, 6) for r in chunk), columns, tuple(rows)))
+    return tables
 
 
 def error_table(runs: Sequence[RunReport]) -> Table:
@@ -411,7 +424,7 @@ def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] |
                 errors[bag] = str(err)
                 warn(f'error: {err}')
         paper = pending.result() if pending is not None else plot_paper_postures(paper_png)
-    standard = [t for t in (muscle_table(runs), error_table(runs), bite_table(runs), qp_table(runs))
+    standard = [t for t in (*muscle_tables(runs), error_table(runs), bite_table(runs), qp_table(runs))
                 if t is not None] if runs else []
     tables = standard + list(tables)
     markdown = out_dir / 'report.md'

@@ -247,8 +247,8 @@ def test_tables_show_each_bag_as_a_column_group(runs: dict[str, LibraryRun], rep
         assert f'<th colspan="6">{name}</th>' in page
         for muscle, values in summary['muscles'].items():
             cells = [f'{values[p][k]:.1f}' for p in ('start', 'peak', 'end') for k in ('activation_pct', 'force_N')]
-            row = next(line for line in text.splitlines() if line.startswith(f'| {muscle} |'))
-            assert ' | '.join(cells) in row, (name, muscle)
+            rows = [line for line in text.splitlines() if line.startswith(f'| {muscle} |')]
+            assert any(' | '.join(cells) in row for row in rows), (name, muscle)
         for axis, error_mm in summary['incisor_error_mm']['mean_abs'].items():
             row = next(line for line in text.splitlines() if line.startswith(f'| {axis} |'))
             assert f'{error_mm:.3f}' in row
