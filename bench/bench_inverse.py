@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_qp import benchmark_solvers, print_table  # noqa: E402
 
 from jaw_inverse.settings import ControllerConfig  # noqa: E402
-from jaw_tasks.experiment import Run, RunConfig  # noqa: E402
+from jaw_tasks.experiment import Run, RunConfig, run_task  # noqa: E402
 from jaw_tasks.tasks import make_task  # noqa: E402
 
 
@@ -42,13 +42,16 @@ def main() -> None:
     print()
     print('QP backends on the 500 recorded REST->OPEN problems (x vs scipy BVLS):')
     print_table(benchmark_solvers(problems))
-    for solver in ('osqp_refined', 'osqp'):
-        run = Run(task, RunConfig(controller=ControllerConfig(solver=solver)))
+    print()
+    print('REST->OPEN per backend (failure_policy hold_previous, so a failed solve holds and is counted):')
+    print(f'{"solver":14}{"wall s":>8}{"held steps":>12}{"mean |incisor error| x/y/z (mm)":>36}')
+    for solver in ('daqp', 'osqp_refined', 'osqp'):
+        config = RunConfig(controller=ControllerConfig(solver=solver, failure_policy='hold_previous'))
         t0 = time.perf_counter()
-        for _ in range(task.n_steps(1e-3)):
-            run.step()
-        print(f'REST->OPEN with {solver}: {time.perf_counter() - t0:.3f} s')
-
+        series = run_task(task, config)
+        wall = time.perf_counter() - t0
+        error = 1e3 * np.abs(series['incisor_m'] - series['target_incisor_m']).mean(axis=0)
+        print(f'{solver:14}{wall:>8.3f}{int(series["held"].sum()):>12}{" / ".join(f"{e:.3f}" for e in error):>36}')
 
 if __name__ == '__main__':
     main()
