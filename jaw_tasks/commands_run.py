@@ -37,6 +37,8 @@ def add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--duration-s', type=float, help='movement duration, s')
     p.add_argument('--no-ros', action='store_true', help='run the library loop without ROS')
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
+    p.add_argument('--realtime', action='store_true', help='simulate on the wall clock instead of lock-step '
+                   '(late activations hold the previous ones and are counted)')
     p.set_defaults(func=run_command)
 
 
@@ -81,16 +83,24 @@ def run_command(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     try:
         if args.no_ros:
+            if args.processes or args.realtime:
+                print('jaw-lab run: --processes and --realtime need the ROS graph (drop --no-ros)', file=sys.stderr)
+                return 2
             series = run_task(task, config)
             bag = None
         else:
             from jaw_tasks.graph import run_graph
-            graph = run_graph(args.task, config, out, processes=args.processes, task_options=options)
+            graph = run_graph(args.task, config, out, processes=args.processes, realtime=args.realtime,
+                              task_options=options)
             if graph.exit_status != 0 or graph.series is None:
                 print(f'jaw-lab run: {task.name}: the graph failed (exit {graph.exit_status}): '
                       f'{"; ".join(graph.errors) or "incomplete run"}; bag kept at {graph.bag_path}', file=sys.stderr)
                 return 1
             series, bag = graph.series, graph.bag_path
+            if graph.late_steps:
+                print(f'jaw-lab run: warning: real time: {graph.late_steps} of {graph.steps} steps had no fresh '
+                      f'activations and held the previous ones (the graph is slower than 1/h_s; see README '
+                      f'"Speed"; try a larger --h-s)', file=sys.stderr)
     except (JawSimError, InverseError, TaskError) as err:
         print(f'jaw-lab run: {task.name} failed: {err}', file=sys.stderr)
         return 1

@@ -29,7 +29,8 @@ from typing import Any
 import yaml
 
 from jaw_sim.model import build_model
-from jaw_tasks.bag_reader import read_bag
+from jaw_tasks import messages as m
+from jaw_tasks.bag_reader import BagContents, read_bag
 from jaw_tasks.bag_series import series_from_bag
 from jaw_tasks.errors import BagError, GraphError
 from jaw_tasks.experiment import RunConfig
@@ -68,6 +69,9 @@ class GraphRun:
         What failed, per node.
     wall_time_s : float
         Wall time of the run, s.
+    late_steps : int
+        Real time: steps the simulator took without fresh activations (it held the previous
+        ones), from its last ``/jaw/simulator/diagnostics``; 0 in lock-step.
     """
 
     bag_path: Path
@@ -78,6 +82,7 @@ class GraphRun:
     exit_status: int
     errors: tuple[str, ...]
     wall_time_s: float
+    late_steps: int = 0
 
 
 def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path: Path, *, realtime: bool = False,
@@ -158,7 +163,14 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         series = None
     status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
     return GraphRun(bag_path, series, published, {t.name: contents.message_count(t.name) for t in contents.topics},
-                    series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start)
+                    series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start,
+                    _late_steps(contents))
+
+
+def _late_steps(contents: BagContents) -> int:
+    """Late steps reported by the simulator's last diagnostics message (0 if there is none)."""
+    records = contents.records.get(m.SIM_DIAGNOSTICS, ())
+    return int(m.diagnostics_from_cdr(records[-1].data).values.get('late_steps', 0)) if records else 0
 
 
 def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,
