@@ -69,3 +69,11 @@ def test_cli_task_names_are_the_registered_tasks():
     from jaw_tasks.commands_run import TASK_NAMES
     from jaw_tasks.tasks import TASKS
     assert TASK_NAMES == tuple(sorted(TASKS))
+
+
+def test_cli_refuses_graph_options_without_ros(tmp_path, capsys):
+    from jaw_tasks.cli import main
+    assert main(['run', 'rest_to_open', '--no-ros', '--realtime', '--out', str(tmp_path / 'o')]) == 2
+    assert '--processes and --realtime need the ROS graph' in capsys.readouterr().err
+    assert main(['run', 'rest_to_open', '--no-ros', '--h-s', '0.5', '--out', str(tmp_path / 'p')]) == 2
+    assert 'h_s: 0.5 is out of range' in capsys.readouterr().err
