@@ -19,18 +19,6 @@ def skew(w: Array) -> Array:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
-def skew_stack(w: Array) -> Array:
-    """Return the cross-product matrices of an (n, 3) array of vectors, shape (n, 3, 3)."""
-    s = np.zeros((w.shape[0], 3, 3))
-    s[:, 0, 1] = -w[:, 2]
-    s[:, 0, 2] = w[:, 1]
-    s[:, 1, 0] = w[:, 2]
-    s[:, 1, 2] = -w[:, 0]
-    s[:, 2, 0] = -w[:, 1]
-    s[:, 2, 1] = w[:, 0]
-    return s
-
-
 def exp_so3(w: Array) -> Array:
     """Rotation matrix of the rotation vector ``w`` (rad), Rodrigues' formula."""
     return kernels.exp_so3(np.asarray(w, dtype=float))

@@ -48,11 +48,6 @@ class JawState(NamedTuple):
         """World position(s) of body point(s) given in body coordinates, m (shape (3,) or (n, 3))."""
         return self.com_m + (np.asarray(body_point_m) - com_body_m) @ self.R.T
 
-    def point_velocity_m_s(self, body_point_m: Array, com_body_m: Array) -> Array:
-        """World velocity of body point(s), m/s."""
-        rho = (np.asarray(body_point_m) - com_body_m) @ self.R.T
-        return self.v_m_s + np.cross(self.omega_rad_s, rho)
-
     @property
     def twist(self) -> Array:
         """Generalised velocity ``u = (v_com, omega)`` (m/s, rad/s), shape (6,)."""

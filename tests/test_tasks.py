@@ -77,3 +77,16 @@ def test_cli_refuses_graph_options_without_ros(tmp_path, capsys):
     assert '--processes and --realtime need the ROS graph' in capsys.readouterr().err
     assert main(['run', 'rest_to_open', '--no-ros', '--h-s', '0.5', '--out', str(tmp_path / 'p')]) == 2
     assert 'h_s: 0.5 is out of range' in capsys.readouterr().err
+
+
+def test_time_series_csv_round_trip(tmp_path):
+    from jaw_tasks.experiment import run_task
+    from jaw_tasks.timeseries import TimeSeries
+    series = run_task(make_task('clench_ip', duration_s=0.02, force_ramp_s=0.01))
+    path = series.to_csv(tmp_path / 'timeseries.csv')
+    back = TimeSeries.from_csv(path, series.activation_names, series.line_names, series.constraint_names)
+    assert back.qp_status == series.qp_status and back.n == series.n == 20
+    for name, column in series.columns.items():
+        np.testing.assert_array_equal(back[name], column, err_msg=name)  # full precision
+    with pytest.raises(TaskError, match=r'timeseries.csv: not a time series of this model'):
+        TimeSeries.from_csv(path, series.activation_names[:-1], series.line_names, series.constraint_names)
