@@ -38,7 +38,7 @@ Array = NDArray[np.float64]
 FRAME_ID = 'skull'
 SKULL_MESH_NAMES = ('maxilla', 'cranium_t', 'hyoid_t')
 FRAGMENT_MESH_NAME = 'postcan'
-SKULL_MAX_TRIANGLES = 4000
+SKULL_MAX_TRIANGLES = 2000  # 3 meshes: the static MarkerArray stays below 512 kB (see the test)
 FRAGMENT_MAX_TRIANGLES = 3000
 BITE_SCALE_M_PER_N = 1e-3
 

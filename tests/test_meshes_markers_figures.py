@@ -208,6 +208,17 @@ def test_static_markers_are_skull_meshes(builder) -> None:
         assert len(marker.points) == 3 * mesh.n_triangles
 
 
+def test_default_marker_messages_fit_a_fast_dds_shared_memory_segment() -> None:
+    """Fast DDS's shared-memory segment is 512 kB; a larger message can make others in its burst be lost."""
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import serialize_message
+    from jaw_tasks.markers import MarkerBuilder
+    default = MarkerBuilder([f'm{i}' for i in range(N_MUSCLES)])
+    assert len(serialize_message(default.static_markers(Time(sec=1)))) < 512 * 1024
+    frame, _, _ = _dynamic(default, (np.eye(3), np.zeros(3)))
+    assert len(serialize_message(frame)) < 512 * 1024
+
+
 def test_marker_array_serialization_round_trip(builder, pose) -> None:
     from builtin_interfaces.msg import Time
     from rclpy.serialization import deserialize_message, serialize_message

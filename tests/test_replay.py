@@ -166,8 +166,9 @@ def graph_movement(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
 
 def test_replay_of_a_graph_bag_is_byte_identical(graph_movement: GraphRun) -> None:
     # Recorded in one process, the payloads are unpadded; across processes DDS pads them to 4 bytes.
-    # Without markers: the graph's 717 kB skull message overflows the 512 kB shared-memory segment
-    # and messages of the same burst can then be lost (see test_report.SKULL_TRIANGLES).
+    # Without markers: a skull message over the 512 kB shared-memory segment (717 kB before the
+    # skull meshes were cut to 2000 triangles each) let messages of the same burst be lost (see
+    # test_report.SKULL_TRIANGLES); the test keeps the burst small either way.
     recorder, _ = _replayed(graph_movement.bag_path, 1.0)
     for topic, records in recorder.contents.records.items():
         assert recorder.received[topic] == [_padded(r.data) for r in records], topic

@@ -54,7 +54,7 @@ SHARED_COLUMNS = ('t_s', 'p_m', 'twist', 'incisor_m', 'target_p_m', 'target_inci
 #: Short graph runs, and how close their numbers come to the library loop's (activation %, N).
 GRAPH_TASKS = {'open_to_close': {'duration_s': 0.1}, 'clench_dev15': {'duration_s': 0.1, 'force_ramp_s': 0.05}}
 GRAPH_VS_LIBRARY = 1e-4
-#: Marker mesh sizes of the fixture. With the defaults (a 717 kB skull message and 218 kB fragment
+#: Marker mesh sizes of the fixture. With the first defaults (a 717 kB skull message and 218 kB fragment
 #: messages) the first burst exceeds Fast DDS's 512 kB shared-memory segment, and messages
 #: published in the same burst are then sometimes lost to a subscriber in another process, even
 #: though they are acknowledged (seen in tests/test_replay.py; not with these sizes).
