@@ -1,4 +1,4 @@
-"""Compiled (numba) assembly of the tracking QP: frame-target rows and least-squares terms.
+"""Compiled (numba) kernels of a control step: frame-target checks and rows, least-squares terms.
 
 Called once or twice per control step; the numpy version of the same algebra costs ~40 µs of
 per-call overhead on this machine, these ~3 µs (``bench/bench_inverse.py``).
@@ -51,3 +51,30 @@ def add_least_squares(P, q, H, b, weight, normalize):
             weight = weight / (norm * norm)
     P += weight * (H.T @ H)
     q -= weight * (H.T @ b)
+
+
+@_jit
+def frame_check(R, p, v, omega, reference_point):
+    """Measures of a frame target that its checks compare with their limits.
+
+    Returns ``finite`` (every entry of the four fields is finite), ``max |R^T R - I|``,
+    ``det R`` and the distance ``|R r + p - r|`` that the target moves the reference point
+    ``r``. The last three are meaningful only when ``finite``.
+    """
+    finite = True
+    for i in range(3):
+        finite &= math.isfinite(p[i]) and math.isfinite(v[i]) and math.isfinite(omega[i])
+        for j in range(3):
+            finite &= math.isfinite(R[i, j])
+    orthonormality = 0.0
+    moved = 0.0
+    for i in range(3):
+        for j in range(3):
+            gram = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j]
+            orthonormality = max(orthonormality, abs(gram - (1.0 if i == j else 0.0)))
+        d = R[i, 0] * reference_point[0] + R[i, 1] * reference_point[1] + R[i, 2] * reference_point[2] + p[i] \
+            - reference_point[i]
+        moved += d * d
+    det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+           + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
+    return finite, orthonormality, det, math.sqrt(moved)

@@ -18,10 +18,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from jaw_inverse.errors import TargetError
+from jaw_inverse.kernels import frame_check
 from jaw_sim.rotations import log_so3
 
 Array = NDArray[np.float64]
-_EYE = np.eye(3)
+_FLOAT = np.dtype(np.float64)
 
 
 class FrameTarget(NamedTuple):
@@ -145,19 +146,27 @@ def check_target(target: StepTarget, constraint_names: Sequence[str], *, max_dis
                               f'allowed [-{max_force_N:g}, {max_force_N:g}] N')
 
 
+_FRAME_FIELDS = (('frame.R', (3, 3)), ('frame.p_m', (3,)), ('frame.v_m_s', (3,)), ('frame.omega_rad_s', (3,)))
+
+
+def _frame_arrays(frame: FrameTarget) -> tuple[Array, ...]:
+    """The frame's fields as float64 arrays; raises TargetError for the first malformed or non-finite one."""
+    return tuple(np.ascontiguousarray(_finite(name, value, shape)) for value, (name, shape) in zip(frame, _FRAME_FIELDS))
+
+
 def _check_frame(frame: FrameTarget, max_displacement_m: float, reference_point_m: Array) -> None:
-    """Frame checks; the common case (well-formed and finite) costs one sum per field."""
-    fields = (('frame.R', frame.R, (3, 3)), ('frame.p_m', frame.p_m, (3,)), ('frame.v_m_s', frame.v_m_s, (3,)),
-              ('frame.omega_rad_s', frame.omega_rad_s, (3,)))
-    for name, value, shape in fields:
-        if not (isinstance(value, np.ndarray) and value.shape == shape and math.isfinite(value.sum())):
-            _finite(name, value, shape)  # raises with the details (or accepts an array-like)
-    R = np.asarray(frame.R, dtype=float)
-    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    if np.abs(R.T @ R - _EYE).max() > 1e-6 or det < 0:
+    """Frame checks; the common case (float64 arrays of the right shapes) costs one compiled call."""
+    fields = tuple(frame)
+    for value, (_, shape) in zip(fields, _FRAME_FIELDS):
+        if not (type(value) is np.ndarray and value.shape == shape and value.dtype == _FLOAT
+                and value.flags.c_contiguous):
+            fields = _frame_arrays(frame)  # raises with the details (or accepts an array-like)
+            break
+    finite, orthonormality, det, moved = frame_check(*fields, np.ascontiguousarray(reference_point_m, dtype=float))
+    if not finite:
+        _frame_arrays(frame)  # raises naming the first non-finite field
+    if orthonormality > 1e-6 or det < 0:
         raise TargetError('frame.R: not a rotation matrix (R^T R = I, det R = +1 within 1e-6)')
-    moved = R @ reference_point_m + np.asarray(frame.p_m, dtype=float) - reference_point_m
-    if math.sqrt(moved @ moved) > max_displacement_m:
-        raise TargetError(f'frame: target moves the incisor {math.sqrt(moved @ moved) * 1e3:.1f} mm from the '
+    if moved > max_displacement_m:
+        raise TargetError(f'frame: target moves the incisor {moved * 1e3:.1f} mm from the '
                           f'intercuspal position; allowed at most {max_displacement_m * 1e3:.1f} mm (unreachable)')
