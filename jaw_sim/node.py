@@ -141,7 +141,7 @@ class SimulatorNode(Node):
         self._publish(m.CONSTRAINT_FORCES, m.constraints_cdr(record, self.model.constraint_names, t_ns))
         if self._marker_period_ns and t_ns >= self._next_marker_ns:
             self._next_marker_ns += self._marker_period_ns
-            self._publish(m.MARKERS, m.jaw_markers(self._markers, self.model, record, t_ns, self._target_pose))
+            self._publish(m.MARKERS, m.jaw_markers_cdr(self._markers, self.model, record, t_ns, self._target_pose))
         if self.done:
             self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(m.OK, 'finished'))
 

@@ -56,6 +56,23 @@ class CdrWriter:
         self._align(4)
         self._buf += _U32.pack(value)
 
+    def int32s(self, *values: int) -> None:
+        """Consecutive ``int32`` fields."""
+        self._align(4)
+        self._buf += struct.pack(f'<{len(values)}i', *values)
+
+    def floats(self, values: Array | list[float] | tuple[float, ...]) -> None:
+        """Consecutive ``float32`` fields (e.g. a ``std_msgs/ColorRGBA``, or the elements of a sequence)."""
+        arr = np.asarray(values, dtype='<f4')
+        if arr.size:
+            self._align(4)
+            self._buf += arr.tobytes()
+
+    def octets(self, data: bytes) -> None:
+        """A ``uint8[]`` sequence."""
+        self.uint32(len(data))
+        self._buf += data
+
     def string(self, text: str) -> None:
         """One ``string``."""
         data = text.encode('utf-8')
@@ -70,10 +87,14 @@ class CdrWriter:
             self.string(text)
 
     def doubles(self, values: Array | list[float] | tuple[float, ...], *, sequence: bool = True) -> None:
-        """A ``float64[]`` sequence (``sequence=False``: a fixed-size ``float64[n]`` array)."""
+        """A ``float64[]`` sequence (``sequence=False``: a fixed-size ``float64[n]`` array).
+
+        A 2-D array is a sequence of ``len(values)`` structs of ``values.shape[1]`` doubles each
+        (e.g. ``geometry_msgs/Point[]``).
+        """
         arr = np.asarray(values, dtype='<f8')
         if sequence:
-            self.uint32(arr.size)
+            self.uint32(len(arr))
         if arr.size:
             self._align(8)
             self._buf += arr.tobytes()

@@ -31,6 +31,7 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from jaw_sim.rotations import quaternion_xyzw
+from jaw_tasks.marker_cdr import marker_array_cdr
 from jaw_tasks.meshes import TriangleMesh, load_model_mesh
 
 Array = NDArray[np.float64]
@@ -119,6 +120,8 @@ class MarkerBuilder:
         self._skull = [_mesh_marker(mesh, NS_SKULL, i, SKULL_RGBA)
                        for i, mesh in enumerate(self.skull_meshes.values())]
         self._fragment = _mesh_marker(fragment_mesh, NS_FRAGMENT, 0, FRAGMENT_RGBA)
+        self._fragment_corners_m = np.ascontiguousarray(fragment_mesh.triangle_corners_m().reshape(-1, 3),
+                                                        dtype=np.float64)
         self._muscles = _template(NS_MUSCLES, 0, Marker.LINE_LIST, (MUSCLE_LINE_WIDTH_M, 0.0, 0.0),
                                   MUSCLE_REST_RGBA)
         self._target_point = _template(NS_TARGET, TARGET_POINT_ID, Marker.SPHERE,
@@ -169,14 +172,39 @@ class MarkerBuilder:
             that are not given (or a zero bite force) are sent as DELETE, so a stale marker
             from an earlier frame disappears.
         """
+        return MarkerArray(markers=self._dynamic(stamp, R, p, muscle_endpoints_m, activations, target_point_m,
+                                                 target_pose, bite_point_m, bite_direction, bite_force_N))
+
+    def dynamic_markers_cdr(self, stamp: Time, R: ArrayLike, p: ArrayLike,
+                            muscle_endpoints_m: ArrayLike, activations: ArrayLike, *,
+                            target_point_m: ArrayLike | None = None,
+                            target_pose: TargetPose | None = None,
+                            bite_point_m: ArrayLike | None = None,
+                            bite_direction: ArrayLike | None = None,
+                            bite_force_N: float | None = None) -> bytes:
+        """:meth:`dynamic_markers` as CDR bytes (same arguments), ~50x cheaper than rclpy's conversion.
+
+        Returns
+        -------
+        bytes
+            The serialized MarkerArray, ready for ``Publisher.publish``.
+        """
+        markers = self._dynamic(stamp, R, p, muscle_endpoints_m, activations, target_point_m, target_pose,
+                                bite_point_m, bite_direction, bite_force_N)
+        return marker_array_cdr(markers, {0: self._fragment_corners_m})
+
+    def _dynamic(self, stamp: Time, R: ArrayLike, p: ArrayLike, muscle_endpoints_m: ArrayLike,
+                 activations: ArrayLike, target_point_m: ArrayLike | None, target_pose: TargetPose | None,
+                 bite_point_m: ArrayLike | None, bite_direction: ArrayLike | None,
+                 bite_force_N: float | None) -> list[Marker]:
         header = self._header(stamp)
-        return MarkerArray(markers=[
+        return [
             _posed(self._fragment, header, R, p),
             self._muscle_lines(header, muscle_endpoints_m, activations),
             self._target_point_marker(header, target_point_m),
             self._target_pose_marker(header, target_pose),
             self._bite_marker(header, bite_point_m, bite_direction, bite_force_N),
-        ])
+        ]
 
     def _header(self, stamp: Time) -> Header:
         """Return a header in this builder's frame."""

@@ -28,7 +28,6 @@ from builtin_interfaces.msg import Time
 from numpy.typing import NDArray
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from visualization_msgs.msg import MarkerArray
 
 from jaw_inverse.controller import ControlResult
 from jaw_sim.model import JawModel
@@ -288,8 +287,8 @@ def constraints_cdr(record: StepRecord, constraint_names: Sequence[str], t_ns: i
 
 # --------------------------------------------------------------------------- markers
 
-def jaw_markers(builder: MarkerBuilder, model: JawModel, record: StepRecord, t_ns: int,
-                target_pose: tuple[Array, Array] | None) -> MarkerArray:
+def jaw_markers_cdr(builder: MarkerBuilder, model: JawModel, record: StepRecord, t_ns: int,
+                    target_pose: tuple[Array, Array] | None) -> bytes:
     """``/jaw/markers`` of one step: fragment at the jaw pose, muscles coloured by activation,
     the target pose triad, and the bite-force arrow (``RBITE`` force, along the plane normal)."""
     R, p = record.R, record.p_m
@@ -300,8 +299,8 @@ def jaw_markers(builder: MarkerBuilder, model: JawModel, record: StepRecord, t_n
         plane = model.constraints[k]
         bite = {'bite_point_m': R @ model.body_points_m[plane.point_index] + p, 'bite_direction': plane.normals[0],
                 'bite_force_N': float(record.constraint_force_N[k])}
-    return builder.dynamic_markers(time_msg(t_ns), R, p, ends, model.activation_map @ record.activations,
-                                   target_pose=target_pose, **bite)
+    return builder.dynamic_markers_cdr(time_msg(t_ns), R, p, ends, model.activation_map @ record.activations,
+                                       target_pose=target_pose, **bite)
 
 
 # --------------------------------------------------------------------------- diagnostics

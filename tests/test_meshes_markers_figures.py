@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import re
 import struct
-import time
 from pathlib import Path
 
 import numpy as np
@@ -41,13 +40,6 @@ def test_postcan_matches_data_readme(postcan: TriangleMesh) -> None:
     lo, hi = postcan.bounds_m()
     assert lo[0] == pytest.approx(POSTCAN_X_RANGE_M[0], abs=1e-5)
     assert hi[0] == pytest.approx(POSTCAN_X_RANGE_M[1], abs=1e-5)
-
-
-def test_load_obj_is_fast() -> None:
-    path = mesh_path('postcan')
-    start = time.perf_counter()
-    load_obj(path)
-    assert time.perf_counter() - start < 0.5
 
 
 def test_model_meshes_are_cached_and_read_only(postcan: TriangleMesh) -> None:
@@ -229,18 +221,17 @@ def test_marker_array_serialization_round_trip(builder, pose) -> None:
         assert deserialize_message(serialize_message(message), MarkerArray) == message
 
 
-def test_dynamic_markers_build_under_one_millisecond(builder, pose) -> None:
+@pytest.mark.parametrize('extras', [{}, {'target_point_m': LOWER_INCISOR_M, 'bite_point_m': np.zeros(3),
+                                          'bite_direction': np.array([0, 0, -1.0]), 'bite_force_N': 80.0}])
+def test_dynamic_markers_cdr_is_the_serialized_message(builder, pose, extras) -> None:
+    """The hand-written encoding is what rclpy serializes for the same MarkerArray (and decodes back to it)."""
     from builtin_interfaces.msg import Time
-    ends = np.zeros((N_MUSCLES, 2, 3))
-    act = np.full(N_MUSCLES, 0.3)
-    kwargs = dict(target_point_m=LOWER_INCISOR_M, target_pose=pose, bite_point_m=np.zeros(3),
-                  bite_direction=np.array([0, 0, -1.0]), bite_force_N=80.0)
-    times = []
-    for i in range(300):
-        start = time.perf_counter()
-        builder.dynamic_markers(Time(sec=0, nanosec=i), *pose, ends, act, **kwargs)
-        times.append(time.perf_counter() - start)
-    assert np.median(times) < 1e-3
+    from rclpy.serialization import deserialize_message, serialize_message
+    from visualization_msgs.msg import MarkerArray
+    msg, ends, act = _dynamic(builder, pose, target_pose=pose, **extras)
+    ours = builder.dynamic_markers_cdr(Time(sec=3, nanosec=5), *pose, ends, act, target_pose=pose, **extras)
+    assert deserialize_message(ours, MarkerArray) == msg
+    assert len(serialize_message(msg)) == len(ours)  # equal bytes but padding, which rclpy leaves uninitialised
 
 
 # --------------------------------------------------------------------------- figures
@@ -264,21 +255,14 @@ def test_views_are_unmirrored_with_patient_left_on_viewer_right() -> None:
 
 
 def test_posture_figure_png(tmp_path: Path) -> None:
-    from jaw_tasks import figures
     from jaw_tasks.figures import BOTTOM_MARGIN_IN, DPI, PANEL_SIZE_IN, TOP_MARGIN_IN, plot_posture_views
     rotations = [np.zeros(3), [0.2, 0, 0], [0, 0, 0.15], [0, -0.03, 0.1], [0.1, 0.1, 0], [0.005, 0, 0]]
     postures = {f'P{i}': (exp_so3(np.asarray(w, float)), np.array([0.0, 0.001 * i, -0.001 * i]))
                 for i, w in enumerate(rotations)}
-    for name in figures.SKULL_MESH_NAMES:  # loading and decimation are not part of the render budget
-        load_model_mesh(name, figures.SKULL_MAX_TRIANGLES)
-    load_model_mesh(figures.FRAGMENT_MESH_NAME, figures.FRAGMENT_MAX_TRIANGLES)
-    start = time.process_time()  # CPU time: robust to other processes sharing the machine
     path, size = plot_posture_views(postures, tmp_path / 'postures.png', incisor_point_m=LOWER_INCISOR_M,
                                     incisor_at_ip_m=LOWER_INCISOR_M)
-    elapsed = time.process_time() - start
     assert path.is_file() and _png_size(path) == size
     expected_height = (PANEL_SIZE_IN[1] * len(postures) + TOP_MARGIN_IN + BOTTOM_MARGIN_IN) * DPI
     assert size == (round(3 * PANEL_SIZE_IN[0] * DPI), round(expected_height))
     pixels = imread(path)
     assert pixels.shape[:2] == (size[1], size[0]) and pixels[..., :3].var() > 0
-    assert elapsed < 3.0

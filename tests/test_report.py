@@ -36,7 +36,7 @@ from jaw_tasks.meshes import load_model_mesh
 from jaw_tasks.messages import (ACTIVATIONS, CLOCK, CONSTRAINT_FORCES, DIAGNOSTICS, GRAPH_TOPICS, MARKER_QOS, MARKERS,
                                 MUSCLES, OK, PUBLISHER_QOS, SIM_DIAGNOSTICS, STATE, TARGET_FORCES, TARGET_POSE,
                                 activations_cdr, clock_cdr, constraints_cdr, controller_diagnostics_cdr,
-                                diagnostics_cdr, forces_cdr, jaw_markers, muscles_cdr, odometry_cdr, pose_cdr,
+                                diagnostics_cdr, forces_cdr, jaw_markers_cdr, muscles_cdr, odometry_cdr, pose_cdr,
                                 qos_profile_dict, state_from_cdr, time_msg, to_ns)
 from jaw_tasks.report import (DPI, FIGURE_SIZE_IN, hold_from_s, muscles_that_matter,
                               paper_postures, write_report)
@@ -127,8 +127,7 @@ def record_library_run(task: Task, folder: Path, *, marker_every: int = 10,
             write(SIM_DIAGNOSTICS, t_ns, diagnostics_cdr('simulator', OK, 'stepping', t_ns, {'step': i}), i)
             if i % marker_every == 0:
                 frame = task.target(record.t_s, h).frame
-                write(MARKERS, t_ns, serialize_message(jaw_markers(markers, model, record, t_ns,
-                                                                   (frame.R, frame.p_m))), i)
+                write(MARKERS, t_ns, jaw_markers_cdr(markers, model, record, t_ns, (frame.R, frame.p_m)), i)
     return LibraryRun(task, folder, run.builder.build(), incisor_body_m=incisor_b)
 
 

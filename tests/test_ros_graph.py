@@ -448,7 +448,20 @@ def test_cdr_bytes_are_those_rmw_fastrtps_publishes() -> None:
 
     from jaw_tasks.ros_env import make_executor
 
+    from builtin_interfaces.msg import Time
+    from visualization_msgs.msg import MarkerArray
+
+    from jaw_sim.rotations import exp_so3
+    from jaw_tasks.markers import MarkerBuilder
+
     diagnostics = m.diagnostics_cdr('simulator', m.WARN, 'late', 5, {'steps': 3, 'x': 'y'})
+    builder = MarkerBuilder(['RAT', 'LDI'], target_axes_origin_m=[0.01, 0.0, -0.02])
+    pose = exp_so3(np.array([0.1, 0.0, -0.05])), np.array([1e-3, 2e-3, -3e-3])
+    marker_args = (Time(sec=2, nanosec=7), *pose, np.arange(12.0).reshape(2, 2, 3) * 1e-3, np.array([0.2, 0.9]))
+    marker_kwargs = {'target_pose': pose, 'bite_point_m': np.zeros(3), 'bite_direction': np.array([0, 0, -1.0]),
+                     'bite_force_N': 30.0}
+    markers = (MarkerArray, builder.dynamic_markers_cdr(*marker_args, **marker_kwargs),
+               builder.dynamic_markers(*marker_args, **marker_kwargs))
     context = Context()
     rclpy.init(context=context)
     try:
@@ -456,7 +469,7 @@ def test_cdr_bytes_are_those_rmw_fastrtps_publishes() -> None:
         executor = make_executor(context=context)
         executor.add_node(node)
         from rclpy.serialization import deserialize_message
-        for i, (cls, ours, obj) in enumerate([*_sample_messages(), (DiagnosticArray, diagnostics, None)]):
+        for i, (cls, ours, obj) in enumerate([*_sample_messages(), (DiagnosticArray, diagnostics, None), markers]):
             if obj is None:
                 obj = deserialize_message(ours, cls)
                 assert obj.status[0].level == bytes([m.WARN]) and obj.status[0].values[1].value == 'y'
