@@ -78,3 +78,23 @@ def frame_check(R, p, v, omega, reference_point):
     det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
            + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
     return finite, orthonormality, det, math.sqrt(moved)
+
+
+@_jit
+def box_qp_valid(P, q, lb, ub, symmetry_rtol):
+    """True iff every entry is finite, ``max |P - P^T| <= rtol max |P|`` and ``lb <= ub``.
+
+    Shapes must already match (``P`` n x n, the vectors of length n).
+    """
+    n = q.shape[0]
+    p_max = 0.0
+    asym = 0.0
+    for i in range(n):
+        if not (math.isfinite(q[i]) and math.isfinite(lb[i]) and math.isfinite(ub[i]) and lb[i] <= ub[i]):
+            return False
+        for j in range(n):
+            if not math.isfinite(P[i, j]):
+                return False
+            p_max = max(p_max, abs(P[i, j]))
+            asym = max(asym, abs(P[i, j] - P[j, i]))
+    return asym <= symmetry_rtol * p_max

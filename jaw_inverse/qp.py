@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 from scipy.linalg.lapack import dposv
 
 from jaw_inverse.errors import ProblemError, SettingError, SolverNotFound
+from jaw_inverse.kernels import box_qp_valid
 
 Array = NDArray[np.float64]
 
@@ -102,8 +103,8 @@ class BoxQP:
     def check(self) -> None:
         """Validate shapes, finiteness, symmetry of ``P`` and ``lb <= ub``.
 
-        A fast test (a few array reductions) accepts valid data; only data it cannot
-        accept are examined element by element to name the defect.
+        One compiled pass accepts valid data; only data it cannot accept are examined again,
+        in Python, to name the defect.
 
         Raises
         ------
@@ -111,21 +112,8 @@ class BoxQP:
             Naming the first offending field, what is allowed and what was found.
         """
         self._check_shapes()
-        # Sufficient tests made of dot products (cheap): NaN or inf in any field makes a
-        # dot non-finite, and n |P - P^T|_F <= rtol |P|_F implies the max-norm test.
-        # Data they do not accept go to the exact, element-wise check.
-        # (np.dot has less overhead than @ on small arrays.)
-        dot = np.dot
-        p_flat = self.P.ravel()
-        p_sq = dot(p_flat, p_flat)
-        if math.isfinite(p_sq):
-            asym = (self.P - self.P.T).ravel()
-            if (self.n ** 2 * dot(asym, asym) <= SYMMETRY_RTOL ** 2 * p_sq
-                    and math.isfinite(dot(self.q, self.q) + dot(self.lb, self.lb)
-                                      + dot(self.ub, self.ub))
-                    and (self.ub - self.lb).min() >= 0.0):
-                return
-        self._raise_defect()
+        if not box_qp_valid(self.P, self.q, self.lb, self.ub, SYMMETRY_RTOL):
+            self._raise_defect()
 
     def _check_shapes(self) -> None:
         """Raise ProblemError unless P is (n, n) and q, lb, ub are (n,), n >= 1."""
