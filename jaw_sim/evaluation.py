@@ -136,13 +136,15 @@ class Evaluator:
             points - model.com_body_m, lines, scars, body, cons_points - model.com_body_m,
             segs.reshape(-1, 9), seg_offset, model.body_points_m - model.com_body_m, model.activation_map,
             self._offsets))
-        self._slices = [slice(self._offsets[i], self._offsets[i + 1]) for i in range(len(sizes))]
+        # (slice, shape) of each block; shape None for vectors, which need no reshape
+        self._blocks = [(slice(int(self._offsets[i]), int(self._offsets[i + 1])), shape if len(shape) > 1 else None)
+                        for i, shape in enumerate(self._shapes)]
         self._mass = model.mass_kg
 
     def evaluate(self, state: JawState, h_s: float) -> Evaluation:
         """Evaluate forces, Jacobians and constraint rows at ``state`` for a step of ``h_s`` s."""
         s = self._static
         packed = prepare_step(state.R, state.com_m, state.v_m_s, state.omega_rad_s, h_s, self._mass, *s)
-        blocks = [packed[sl].reshape(shape) for sl, shape in zip(self._slices, self._shapes)]
+        blocks = [packed[sl] if shape is None else packed[sl].reshape(shape) for sl, shape in self._blocks]
         lines = blocks[0]
         return Evaluation(state, lines[:, 0], lines[:, 1], lines[:, 2], lines[:, 3], lines[:, 4:].T, *blocks[1:])

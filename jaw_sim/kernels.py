@@ -341,6 +341,15 @@ def solve_kkt(M_hat, G, rhs_free, g, impulses, free, active):
 
 
 @_jit
+def all_within(a, lo, hi):
+    """True iff ``lo <= a[i] <= hi`` for every entry (NaN is not)."""
+    for x in a:
+        if not (x >= lo and x <= hi):
+            return False
+    return True
+
+
+@_jit
 def exp_so3(w):
     """Rotation matrix of the rotation vector ``w`` (rad), Rodrigues' formula."""
     theta2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from jaw_sim.config import check_range
 from jaw_sim.errors import SimulationError
 from jaw_sim.evaluation import Evaluation, Evaluator
-from jaw_sim.kernels import integrate, solve_kkt
+from jaw_sim.kernels import all_within, integrate, solve_kkt
 from jaw_sim.model import JawModel
 from jaw_sim.state import JawState
 
@@ -104,11 +104,15 @@ class Simulator:
         self.evaluator = Evaluator(model)
         self.constraint_names = model.constraint_names
         self.unilateral = np.array([c.unilateral for c in model.constraints], dtype=bool)
+        self._any_unilateral = bool(self.unilateral.any())
         self._incisor = model.point_index('lower_incisor')
         self._condyle = model.point_index('right_condyle')
         self._origin = model.point_index('body_origin')
         self._all_free = np.ones(1)
         self._lin_free = np.r_[1.0, np.zeros(model.n_activations)]
+        # Right-hand sides of linearize: column 0 stays zero, the others receive h A.
+        self._lin_impulses = np.zeros((6, model.n_activations + 1))
+        self._lin_activation_impulses = self._lin_impulses[:, 1:]
         self._active = ~self.unilateral
         self._evaluation: Evaluation | None = None
         self._state = state or JawState.from_pose(np.eye(3), np.zeros(3), model.com_body_m)
@@ -161,9 +165,8 @@ class Simulator:
         response is affine only while that set holds.
         """
         ev = self.evaluate()
-        impulses = np.zeros((6, self.model.n_activations + 1))
-        impulses[:, 1:] = self.h_s * ev.A
-        u, lam = self._solve(ev, self._active, impulses, self._lin_free)
+        np.multiply(self.h_s, ev.A, out=self._lin_activation_impulses)
+        u, lam = self._solve(ev, self._active, self._lin_impulses, self._lin_free)
         return Linearization(u[:, 0], u[:, 1:], lam[:, 0], lam[:, 1:], self.h_s,
                              self.constraint_names, self._active.copy())
 
@@ -172,7 +175,7 @@ class Simulator:
         n = self.model.n_activations
         if a.shape != (n,):
             raise SimulationError(f'activations: expected shape ({n},) for {list(self.model.activation_names)}, got {a.shape}')
-        if not (a.min() >= -ACTIVATION_TOLERANCE and a.max() <= 1.0 + ACTIVATION_TOLERANCE):  # NaN fails too
+        if not all_within(np.ascontiguousarray(a), -ACTIVATION_TOLERANCE, 1.0 + ACTIVATION_TOLERANCE):  # NaN fails too
             i = int(np.argmin((a >= -ACTIVATION_TOLERANCE) & (a <= 1.0 + ACTIVATION_TOLERANCE)))
             raise SimulationError(f'activations[{self.model.activation_names[i]}] = {float(a[i])!r} is outside [0, 1]')
         return a
@@ -185,7 +188,7 @@ class Simulator:
         for _ in range(2 * len(active) + 1):
             u, lam = self._solve(ev, active, impulse, self._all_free)
             u, lam = u[:, 0], lam[:, 0]
-            if not self.unilateral.any():
+            if not self._any_unilateral:
                 return u, lam, active
             predicted = ev.violation_m + h * (ev.G @ u)
             pulling = active & self.unilateral & (lam < 0.0)
