@@ -119,11 +119,11 @@ class SimulatorNode(Node):
         return m.diagnostics_cdr('simulator', level, message, m.to_ns(self.simulator.state.t_s), values)
 
     def _publish_state(self) -> None:
-        """Publish /clock and /jaw/state at the current time (the step the controller must answer)."""
+        """Publish /jaw/state and /clock at the current time (the state first: the controller must answer it)."""
         t_ns = m.to_ns(self.simulator.state.t_s)
-        self._publish(m.CLOCK, m.clock_cdr(t_ns))
-        self._publish(m.STATE, m.odometry_cdr(self.simulator.state, self.model.com_body_m, t_ns))
         self._waiting_since = time.monotonic()
+        self._publish(m.STATE, m.odometry_cdr(self.simulator.state, self.model.com_body_m, t_ns))
+        self._publish(m.CLOCK, m.clock_cdr(t_ns))
 
     def _step(self) -> None:
         """One step with the current activations; publish what happened, then the next state."""

@@ -239,12 +239,9 @@ class BagWriter:
         publish_time_ns = log_time_ns if publish_time_ns is None else publish_time_ns
         count = self._counts[topic] + 1
         sequence = count % 2**32 if sequence is None else sequence
-        for name, value, bits in (('log_time_ns', log_time_ns, 64),
-                                  ('publish_time_ns', publish_time_ns, 64),
-                                  ('sequence', sequence, 32)):
-            if not isinstance(value, int) or not 0 <= value < 2**bits:
-                msg = f'{name} for {topic!r} must be an int in [0, 2**{bits}), got {value!r}'
-                raise RecorderError(msg)
+        if not (type(log_time_ns) is int and type(publish_time_ns) is int and type(sequence) is int  # noqa: E721
+                and 0 <= log_time_ns < 2**64 and 0 <= publish_time_ns < 2**64 and 0 <= sequence < 2**32):
+            _refuse_times(topic, log_time_ns, publish_time_ns, sequence)
         writer.add_message(entry.channel_id, log_time_ns, bytes(data), publish_time_ns,
                            sequence)
         self._counts[topic] = count
@@ -372,3 +369,14 @@ def _parse_qos(topic: str, qos_profiles_yaml: str) -> list[Any]:
 
 def _dump(data: object) -> str:
     return yaml.safe_dump(data, sort_keys=False, default_flow_style=False)
+
+
+def _refuse_times(topic: str, log_time_ns: object, publish_time_ns: object, sequence: object) -> None:
+    """Raise the RecorderError naming the first time or sequence number that is not a valid int."""
+    for name, value, bits in (('log_time_ns', log_time_ns, 64), ('publish_time_ns', publish_time_ns, 64),
+                              ('sequence', sequence, 32)):
+        if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value < 2**bits:
+            msg = f'{name} for {topic!r} must be an int in [0, 2**{bits}), got {value!r}'
+            raise RecorderError(msg)
+    msg = f'times for {topic!r} must be plain ints, got {log_time_ns!r}, {publish_time_ns!r}, {sequence!r}'
+    raise RecorderError(msg)

@@ -12,6 +12,7 @@ length (including the NUL), the bytes and a NUL; sequences a uint32 count and th
 from __future__ import annotations
 
 import struct
+from collections.abc import Iterable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +24,7 @@ Array = NDArray[np.float64]
 CDR_LE_HEADER = b'\x00\x01\x00\x00'
 _U32 = struct.Struct('<I')
 _TIME = struct.Struct('<iI')
+_PADDING = (b'', b'\0', b'\0\0', b'\0\0\0')
 
 
 class CdrError(TaskError):
@@ -75,16 +77,22 @@ class CdrWriter:
 
     def string(self, text: str) -> None:
         """One ``string``."""
-        data = text.encode('utf-8')
-        self.uint32(len(data) + 1)
-        self._buf += data
-        self._buf.append(0)
+        self.texts((text,))
+
+    def texts(self, texts: Iterable[str]) -> None:
+        """Consecutive ``string`` fields (one call for many: the hot path of diagnostics)."""
+        buf, pack = self._buf, _U32.pack
+        for text in texts:
+            data = text.encode('utf-8')
+            buf += _PADDING[-len(buf) % 4]  # the header is 4 bytes: 4-alignment is absolute
+            buf += pack(len(data) + 1)
+            buf += data
+            buf.append(0)
 
     def strings(self, texts: tuple[str, ...] | list[str]) -> None:
         """A ``string[]`` sequence."""
         self.uint32(len(texts))
-        for text in texts:
-            self.string(text)
+        self.texts(texts)
 
     def doubles(self, values: Array | list[float] | tuple[float, ...], *, sequence: bool = True) -> None:
         """A ``float64[]`` sequence (``sequence=False``: a fixed-size ``float64[n]`` array).

@@ -268,7 +268,11 @@ def activations_cdr(names: Sequence[str], activations: Array, t_ns: int) -> byte
 
 def activations_from_cdr(data: bytes, names: Sequence[str]) -> tuple[int, Array]:
     """Stamp (ns) and activations in the order ``names``; ValueError if the names differ."""
-    msg = joint_state_from_cdr(data, names)
+    fast = _joint_layout(tuple(names)).unpack(data)
+    if fast is not None:  # the layout holds the names: they match
+        t_ns, (position, _, _) = fast
+        return t_ns, np.array(position)
+    msg = joint_state_from_cdr(data)
     if msg.names != list(names):
         raise ValueError(f'activations: names {msg.names} differ from the model\'s {list(names)}')
     return msg.t_ns, msg.position
@@ -324,12 +328,9 @@ def diagnostics_cdr(name: str, level: int, message: str, t_ns: int, values: Mapp
     _header(w, t_ns)
     w.uint32(1)
     w.octet(level)
-    for text in (name, message, 'jaw'):
-        w.string(text)
+    w.texts((name, message, 'jaw'))
     w.uint32(len(values))
-    for key, value in values.items():
-        w.string(key)
-        w.string(str(value))
+    w.texts([text for key, value in values.items() for text in (key, str(value))])
     return w.bytes()
 
 
