@@ -102,6 +102,8 @@ class TrackingController:
         if config.preset == 'normalized':
             inv_w = inv_w / inv_w.sum()
         self._l2 = config.w_l2 * np.diag(inv_w) + config.w_damping * np.eye(n)
+        self._l1 = config.w_l1 * np.ones(n)
+        self._normalize = config.preset == 'normalized'
         self._v_scale, w_scale, self._impulse_scale = PRESET_SCALES[config.preset]
         self._frame_scale = np.array([self._v_scale] * 3 + [w_scale] * 3)
         self._solver = make_solver(config.solver, n)
@@ -162,7 +164,7 @@ class TrackingController:
         cfg = self.config
         rows, desired, position_error, orientation_error = self._motion_rows(state, target)
         P = self._l2.copy()
-        q = cfg.w_l1 * np.ones(self.model.n_activations) - cfg.w_damping * self._previous
+        q = self._l1 - cfg.w_damping * self._previous
         if rows:
             J = rows[0] if len(rows) == 1 else np.vstack(rows)
             H = J @ lin.Hu
@@ -178,7 +180,7 @@ class TrackingController:
         return BoxQP(P, q, self.lower, self.upper), position_error, orientation_error
 
     def _add_least_squares(self, P: Array, q: Array, H: Array, b: Array, weight: float) -> None:
-        add_least_squares(P, q, np.ascontiguousarray(H), b, weight, self.config.preset == 'normalized')
+        add_least_squares(P, q, np.ascontiguousarray(H), b, weight, self._normalize)
 
     def compute(self, state: JawState, target: StepTarget) -> ControlResult:
         """Activations for the step from ``state`` towards ``target``.
@@ -205,11 +207,11 @@ class TrackingController:
                                   f'({solution.solver}, {solution.iterations} iterations)', solution)
             activations = self._previous.copy()
         else:
-            activations = np.clip(solution.x, self.lower, self.upper)
+            activations = solution.x.clip(self.lower, self.upper)
             self._last_x = solution.x
         self._previous = activations
         forces = lin.impulses(activations) / self.h_s
-        force_error = np.zeros_like(forces)
+        force_error = np.zeros(forces.shape)
         for name, xi in target.constraint_forces_N.items():
             i = lin.constraint_names.index(name)
             force_error[i] = forces[i] - xi

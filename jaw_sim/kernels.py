@@ -417,3 +417,9 @@ def matrix_from_quaternion(q):
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+@_jit
+def through_quaternion(r):
+    """``matrix_from_quaternion(quaternion_from_matrix(r))`` in one call."""
+    return matrix_from_quaternion(quaternion_from_matrix(r))

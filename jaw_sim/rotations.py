@@ -46,4 +46,4 @@ def through_quaternion(r: Array) -> Array:
     enough to amplify that to ~5e-8 in activations over 100 steps, so the library runner passes
     the controller's inputs through the same rounding as the ROS graph does.
     """
-    return kernels.matrix_from_quaternion(kernels.quaternion_from_matrix(np.ascontiguousarray(r, dtype=float)))
+    return kernels.through_quaternion(np.ascontiguousarray(r, dtype=float))
