@@ -106,6 +106,7 @@ class TrackingController:
         self._normalize = config.preset == 'normalized'
         self._v_scale, w_scale, self._impulse_scale = PRESET_SCALES[config.preset]
         self._frame_scale = np.array([self._v_scale] * 3 + [w_scale] * 3)
+        self._frame_J, self._frame_v_star = np.empty((6, 6)), np.empty(6)  # reused by every step
         self._solver = make_solver(config.solver, n)
         self._incisor_b = model.body_points_m[model.point_index('lower_incisor')]
         self._previous = np.zeros(n)
@@ -136,18 +137,21 @@ class TrackingController:
         self._last_x = None
 
     def _motion_rows(self, state: JawState, target: StepTarget) -> tuple[list[Array], list[Array], float, float]:
-        """Rows J (k x 6) and desired velocities v* (k,), scaled by the preset, per target."""
+        """Rows J (k x 6) and desired velocities v* (k,), scaled by the preset, per target.
+
+        The frame target's rows are buffers that the next call overwrites.
+        """
         com_b = self.model.com_body_m
         T = self.config.chase_time_s or self.h_s
         rows, desired = [], []
         position_error = orientation_error = 0.0
         if target.frame is not None:
             frame = target.frame
-            J, v_star, position_error, orientation_error = frame_rows(
+            position_error, orientation_error = frame_rows(
                 state.R, state.com_m, com_b, frame.R, frame.p_m, frame.v_m_s, frame.omega_rad_s, T,
-                self._frame_scale)
-            rows.append(J)
-            desired.append(v_star)
+                self._frame_scale, self._frame_J, self._frame_v_star)
+            rows.append(self._frame_J)
+            desired.append(self._frame_v_star)
         for i, point in enumerate(target.points):
             where = state.point_m(point.body_point_m, com_b)
             J = np.hstack([np.eye(3), -skew(where - state.com_m)])

@@ -16,22 +16,23 @@ _jit = numba.njit(cache=True, nogil=True, error_model='numpy')
 
 
 @_jit
-def frame_rows(R, com, com_body, R_t, p_t, v_t, omega_t, chase_time, scale):
-    """Scaled rows ``J`` (6 x 6) and desired velocity ``v*`` of a 6-DOF frame target.
+def frame_rows(R, com, com_body, R_t, p_t, v_t, omega_t, chase_time, scale, J, v_star):
+    """Scaled rows ``J`` (6 x 6) and desired velocity ``v*`` (6,) of a 6-DOF frame target, into ``J``, ``v_star``.
 
     ``J u`` is the body-origin velocity and the angular velocity for ``u = (v_com, omega)``;
     ``v* = v_t + e / T`` with the position error of the origin and ``log(R_t R^T)``. Returns
-    ``J, v*, |position error|, |orientation error|``.
+    ``|position error|, |orientation error|``.
     """
     origin = com - R @ com_body
     lever = origin - com
-    J = np.eye(6)
+    J[:, :] = 0.0
+    for i in range(6):
+        J[i, i] = 1.0
     J[0, 4], J[0, 5] = lever[2], -lever[1]
     J[1, 3], J[1, 5] = -lever[2], lever[0]
     J[2, 3], J[2, 4] = lever[1], -lever[0]
     e_p = p_t - origin
     e_r = log_so3(R_t @ R.T)
-    v_star = np.empty(6)
     for i in range(3):
         v_star[i] = v_t[i] + e_p[i] / chase_time
         v_star[i + 3] = omega_t[i] + e_r[i] / chase_time
@@ -39,7 +40,7 @@ def frame_rows(R, com, com_body, R_t, p_t, v_t, omega_t, chase_time, scale):
         v_star[i] *= scale[i]
         for j in range(6):
             J[i, j] *= scale[i]
-    return J, v_star, math.sqrt(e_p @ e_p), math.sqrt(e_r @ e_r)
+    return math.sqrt(e_p @ e_p), math.sqrt(e_r @ e_r)
 
 
 @_jit

@@ -13,6 +13,7 @@ activation, the paper's section 2.1).
 """
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -219,17 +220,15 @@ class Simulator:
         ev = self.evaluate()
         state, h = ev.state, self.h_s
         u, lam, active = self._solve_step(ev, ev.A @ a)
-        if not np.isfinite(u).all():
+        if not (math.isfinite(np.dot(u, u)) or np.isfinite(u).all()):  # the dot is the cheap test
             raise SimulationError(f't = {state.t_s:.6f} s: non-finite velocity after the step')
         self._active = active
-        m = self.model
+        landmarks = ev.landmarks_m
+        # Positional, in field order (keywords cost ~1 µs more per step).
         record = StepRecord(
-            t_s=state.t_s, R=state.R, p_m=ev.landmarks_m[self._origin],
-            com_m=state.com_m, twist=state.twist, incisor_m=ev.landmarks_m[self._incisor],
-            condyle_m=ev.landmarks_m[self._condyle], activations=a, muscle_length_m=ev.length_m,
-            muscle_rate_m_s=ev.rate_m_s, muscle_active_N=(m.activation_map @ a) * ev.unit_active_N,
-            muscle_passive_N=ev.passive_tension_N, constraint_force_N=lam / h,
-            constraint_violation_m=ev.violation_m, scar_force_N=ev.scar_force_N)
+            state.t_s, state.R, landmarks[self._origin], state.com_m, state.twist, landmarks[self._incisor],
+            landmarks[self._condyle], a, ev.length_m, ev.rate_m_s, (self.model.activation_map @ a) * ev.unit_active_N,
+            ev.passive_tension_N, lam / h, ev.violation_m, ev.scar_force_N)
         pose = integrate(state.R, state.com_m, u, h)
         self._state = JawState(pose[:9].reshape(3, 3), pose[9:], u[:3], u[3:], state.t_s + h)
         return record
