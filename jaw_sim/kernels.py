@@ -341,6 +341,34 @@ def solve_kkt(M_hat, G, rhs_free, g, impulses, free, active):
 
 
 @_jit
+def solve_kkt_split(M_hat, G, rhs_free, g, impulses, free, active):
+    """:func:`solve_kkt`, split into the velocities (6, k) and the impulses of every constraint (nc, k).
+
+    The velocities are a view of the solution; the impulses are a new C-ordered array, zero for
+    the inactive constraints.
+    """
+    solution = solve_kkt(M_hat, G, rhs_free, g, impulses, free, active)
+    lam = np.zeros((active.shape[0], solution.shape[1]))
+    row = 6
+    for c in range(active.shape[0]):
+        if active[c]:
+            lam[c] = solution[row]
+            row += 1
+    return solution[:6], lam
+
+
+@_jit
+def linear_response(M_hat, G, rhs_free, g, A, h, active):
+    """:func:`solve_kkt_split` for the free term (column 0) and each unit activation (impulse ``h A``)."""
+    k = A.shape[1] + 1
+    impulses = np.zeros((6, k))
+    impulses[:, 1:] = h * A
+    free = np.zeros(k)
+    free[0] = 1.0
+    return solve_kkt_split(M_hat, G, rhs_free, g, impulses, free, active)
+
+
+@_jit
 def all_within(a, lo, hi):
     """True iff ``lo <= a[i] <= hi`` for every entry (NaN is not)."""
     for x in a:

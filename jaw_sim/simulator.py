@@ -14,7 +14,8 @@ activation, the paper's section 2.1).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,7 +23,7 @@ from numpy.typing import NDArray
 from jaw_sim.config import check_range
 from jaw_sim.errors import SimulationError
 from jaw_sim.evaluation import Evaluation, Evaluator
-from jaw_sim.kernels import all_within, integrate, solve_kkt
+from jaw_sim.kernels import all_within, integrate, linear_response, solve_kkt_split
 from jaw_sim.model import JawModel
 from jaw_sim.state import JawState
 
@@ -110,10 +111,6 @@ class Simulator:
         self._condyle = model.point_index('right_condyle')
         self._origin = model.point_index('body_origin')
         self._all_free = np.ones(1)
-        self._lin_free = np.r_[1.0, np.zeros(model.n_activations)]
-        # Right-hand sides of linearize: column 0 stays zero, the others receive h A.
-        self._lin_impulses = np.zeros((6, model.n_activations + 1))
-        self._lin_activation_impulses = self._lin_impulses[:, 1:]
         self._active = ~self.unilateral
         self._evaluation: Evaluation | None = None
         self._state = state or JawState.from_pose(np.eye(3), np.zeros(3), model.com_body_m)
@@ -144,19 +141,16 @@ class Simulator:
             self._evaluation = self.evaluator.evaluate(self._state, self.h_s)
         return self._evaluation
 
-    def _solve(self, ev: Evaluation, active: NDArray[np.bool_], impulses: Array, free: Array) -> tuple[Array, Array]:
-        """Velocities (6, k) and impulses (nc, k) of the KKT system for the active rows.
+    def _solve(self, ev: Evaluation, kernel: Callable[..., tuple[Array, Array]], *args: Any) -> tuple[Array, Array]:
+        """Velocities (6, k) and impulses (nc, k) of the KKT system: ``kernel(M^, G, rhs_free, g, *args)``.
 
-        ``impulses`` (6, k) are force impulses on the right-hand side; ``free`` (k,) says for
-        each column whether it also carries the free terms (momentum, passive forces, g).
+        ``kernel`` is :func:`~jaw_sim.kernels.solve_kkt_split` or
+        :func:`~jaw_sim.kernels.linear_response`.
         """
         try:
-            solution = solve_kkt(ev.M_hat, ev.G, ev.rhs_free, ev.g, impulses, free, active)
+            return kernel(ev.M_hat, ev.G, ev.rhs_free, ev.g, *args)
         except np.linalg.LinAlgError as err:
             raise SimulationError(f't = {ev.state.t_s:.6f} s: KKT system is singular ({err})') from err
-        lam = np.zeros((len(active), solution.shape[1]))
-        lam[active] = solution[6:]
-        return solution[:6], lam
 
     def linearize(self) -> Linearization:
         """Affine response of the next velocity and impulses to the activations at the current state.
@@ -166,8 +160,7 @@ class Simulator:
         response is affine only while that set holds.
         """
         ev = self.evaluate()
-        np.multiply(self.h_s, ev.A, out=self._lin_activation_impulses)
-        u, lam = self._solve(ev, self._active, self._lin_impulses, self._lin_free)
+        u, lam = self._solve(ev, linear_response, ev.A, self.h_s, self._active)
         return Linearization(u[:, 0], u[:, 1:], lam[:, 0], lam[:, 1:], self.h_s,
                              self.constraint_names, self._active.copy())
 
@@ -187,7 +180,7 @@ class Simulator:
         h = self.h_s
         impulse = (h * active_wrench)[:, None]
         for _ in range(2 * len(active) + 1):
-            u, lam = self._solve(ev, active, impulse, self._all_free)
+            u, lam = self._solve(ev, solve_kkt_split, impulse, self._all_free, active)
             u, lam = u[:, 0], lam[:, 0]
             if not self._any_unilateral:
                 return u, lam, active
