@@ -111,6 +111,7 @@ class TrackingController:
         self._incisor_b = model.body_points_m[model.point_index('lower_incisor')]
         self._previous = np.zeros(n)
         self._last_x: Array | None = None
+        self._constraint_rows: dict[tuple[tuple[str, ...], tuple[str, ...]], NDArray[np.intp]] = {}
 
     def warm_up(self) -> None:
         """Compile the numba kernels of a control step now (one throwaway step at IP).
@@ -175,13 +176,21 @@ class TrackingController:
             b = (desired[0] if len(desired) == 1 else np.concatenate(desired)) - J @ lin.u0
             self._add_least_squares(P, q, H, b, cfg.w_motion)
         if target.constraint_forces_N:
-            idx = [lin.constraint_names.index(name) for name in target.constraint_forces_N]
+            idx = self._rows_of(tuple(target.constraint_forces_N), lin.constraint_names)
             xi = np.array(list(target.constraint_forces_N.values()), dtype=float)
             s = self._impulse_scale
             H = s * lin.Hlam[idx]
             b = s * (self.h_s * xi - lin.lam0[idx])
             self._add_least_squares(P, q, H, b, cfg.w_force)
         return BoxQP(P, q, self.lower, self.upper), position_error, orientation_error
+
+    def _rows_of(self, names: tuple[str, ...], constraint_names: tuple[str, ...]) -> NDArray[np.intp]:
+        """Indices of the constraints ``names`` in ``constraint_names`` (cached)."""
+        key = (names, constraint_names)
+        rows = self._constraint_rows.get(key)
+        if rows is None:
+            rows = self._constraint_rows[key] = np.array([constraint_names.index(n) for n in names], dtype=np.intp)
+        return rows
 
     def _add_least_squares(self, P: Array, q: Array, H: Array, b: Array, weight: float) -> None:
         add_least_squares(P, q, np.ascontiguousarray(H), b, weight, self._normalize)
