@@ -6,9 +6,9 @@ Run from the checkout (the graph keeps DDS in shared memory itself)::
 
 Prints one row per configuration: the library loop alone (controller + simulator, no ROS), the
 one-process graph (EventsExecutor) with and without markers, and the graph with one process per
-node. Steps/s are measured between the first and the last recorded ``/jaw/state`` (receive times
-in the bag), so start-up (imports, DDS discovery, REST posture) is excluded; the start-up wall time
-is shown separately. Then a breakdown of the per-message ROS costs measured in this process.
+node. Steps/s are the simulator's steps over its stepping wall time (first to last step, from its
+final ``/jaw/simulator/diagnostics``), so start-up (imports, DDS discovery, REST posture) is
+excluded; the whole wall time is shown separately. Then a breakdown of the per-message ROS costs measured in this process.
 Medians of ``--repeats`` runs (the machine is shared and noisy).
 """
 from __future__ import annotations
@@ -28,7 +28,6 @@ apply_loopback_defaults()
 
 import numpy as np  # noqa: E402
 
-from jaw_tasks.bag_reader import read_bag  # noqa: E402
 from jaw_tasks.experiment import Run, RunConfig  # noqa: E402
 from jaw_tasks.graph import run_graph  # noqa: E402
 from jaw_tasks.tasks import make_task  # noqa: E402
@@ -55,9 +54,7 @@ def graph_steps_per_s(duration_s: float, *, processes: bool, marker_rate_hz: flo
                         marker_rate_hz=marker_rate_hz, timeout_s=600)
         if run.exit_status != 0:
             raise SystemExit(f'graph run failed: {run.errors}')
-        states = read_bag(run.bag_path).records['/jaw/state']
-        span_s = (states[-1].log_time_ns - states[0].log_time_ns) * 1e-9
-        return (len(states) - 1) / span_s, run.wall_time_s, sum(run.recorded.values())
+        return run.steps / run.stepping_time_s, run.wall_time_s, sum(run.recorded.values())
 
 
 def message_costs() -> list[tuple[str, float]]:

@@ -10,6 +10,7 @@ simulator:
     activation_timeout_s: 10.0       # lock-step: wall time to wait for an answer, s (then: error)
     start_timeout_s: 60.0            # wall time to wait for a controller and subscribers, s
     min_subscribers: 1               # matched /jaw/state subscribers before the first step
+    clock_period_s: 0.0              # sim time between /clock messages, s (0: every step; jaw-lab run: 10 steps)
     marker_rate_hz: 30.0             # /jaw/markers rate in sim time, Hz (0: off)
     marker_fragment_triangles: 1500  # fragment mesh size of the markers
     model:                           # the simulated patient (jaw_sim.model.ModelConfig)

@@ -1,6 +1,7 @@
 """ROS 2 node ``simulator``: steps the jaw model and publishes ``/clock`` and the state topics.
 
-Lock-step (``lock_step: true``, default): publishes ``/clock`` and ``/jaw/state`` at ``t_i``, then
+Lock-step (``lock_step: true``, default): publishes ``/jaw/state`` (and ``/clock``, every step or
+every ``clock_period_s`` of sim time) at ``t_i``, then
 steps only when ``/jaw/activations`` stamped ``t_i`` arrives; no answer within
 ``activation_timeout_s`` (wall clock) is an error (logged, ``/jaw/simulator/diagnostics`` ERROR,
 non-zero exit). Real time (``lock_step: false``): steps on the wall clock; activations that have
@@ -54,6 +55,10 @@ class SimulatorNode(Node):
             float_range=(0.0, 3600.0))).value
         self.min_subscribers = d('min_subscribers', 1, descriptor(
             'matched /jaw/state subscribers required before the first step', int_range=(0, 100))).value
+        clock_period_s = d('clock_period_s', 0.0, descriptor(
+            'sim time between /clock messages, s (0: every step); a lock-step task streamer must look at least '
+            'this far ahead', float_range=(0.0, 1.0))).value
+        self._clock_every = max(1, round(clock_period_s / self.h_s))
         marker_hz = d('marker_rate_hz', 30.0, descriptor('/jaw/markers rate in sim time, Hz (0: off)',
                                                          float_range=(0.0, 1000.0))).value
         triangles = d('marker_fragment_triangles', 1500, descriptor('triangles of the fragment marker mesh',
@@ -115,7 +120,9 @@ class SimulatorNode(Node):
         self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(m.ERROR, error))
 
     def _diagnostics(self, level: int, message: str) -> bytes:
-        values = {'steps': self.steps, 'late_steps': self.late_steps, 'lock_step': self.lock_step}
+        stepping_s = time.monotonic() - self._start_wall if self._started else 0.0
+        values = {'steps': self.steps, 'late_steps': self.late_steps, 'lock_step': self.lock_step,
+                  'stepping_wall_time_s': repr(stepping_s)}
         return m.diagnostics_cdr('simulator', level, message, m.to_ns(self.simulator.state.t_s), values)
 
     def _publish_state(self) -> None:
@@ -123,7 +130,8 @@ class SimulatorNode(Node):
         t_ns = m.to_ns(self.simulator.state.t_s)
         self._waiting_since = time.monotonic()
         self._publish(m.STATE, m.odometry_cdr(self.simulator.state, self.model.com_body_m, t_ns))
-        self._publish(m.CLOCK, m.clock_cdr(t_ns))
+        if self.steps % self._clock_every == 0:
+            self._publish(m.CLOCK, m.clock_cdr(t_ns))
 
     def _step(self) -> None:
         """One step with the current activations; publish what happened, then the next state."""

@@ -32,7 +32,7 @@ from jaw_sim.model import build_model
 from jaw_tasks import messages as m
 from jaw_tasks.bag_reader import BagContents, read_bag
 from jaw_tasks.bag_series import series_from_bag
-from jaw_tasks.errors import BagError, GraphError
+from jaw_tasks.errors import BagError, GraphError, TaskError
 from jaw_tasks.experiment import RunConfig
 from jaw_tasks.parameters import parameter_overrides
 from jaw_tasks.ros_env import StopSignal, apply_loopback_defaults, make_executor, spin_until
@@ -44,6 +44,9 @@ NODE_MODULES = {'recorder': 'jaw_tasks.recorder_node', 'inverse_controller': 'ja
                 'task_streamer': 'jaw_tasks.streamer_node', 'simulator': 'jaw_sim.node'}
 #: Exit status of a run stopped by SIGINT/SIGTERM.
 EXIT_INTERRUPTED = 130
+#: Lock-step defaults: ``/clock`` every 10 steps; the streamer 20 steps ahead of it (see run_graph).
+CLOCK_PERIOD_STEPS = 10
+LOOKAHEAD_STEPS = 20
 
 
 @dataclass(frozen=True)
@@ -72,6 +75,9 @@ class GraphRun:
     late_steps : int
         Real time: steps the simulator took without fresh activations (it held the previous
         ones), from its last ``/jaw/simulator/diagnostics``; 0 in lock-step.
+    stepping_time_s : float
+        Wall time from the simulator's first step to its last, s (its last diagnostics; 0 if
+        none): ``steps / stepping_time_s`` is the graph's step rate without start-up.
     """
 
     bag_path: Path
@@ -83,12 +89,29 @@ class GraphRun:
     errors: tuple[str, ...]
     wall_time_s: float
     late_steps: int = 0
+    stepping_time_s: float = 0.0
 
 
 def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path: Path, *, realtime: bool = False,
                      task_options: Mapping[str, float] | None = None, marker_rate_hz: float = 30.0,
-                     activation_timeout_s: float = 10.0, lookahead_steps: int = 10) -> dict[str, dict[str, Any]]:
-    """Parameters of each node that reproduce ``run_task(task, run_config)``."""
+                     activation_timeout_s: float = 10.0, lookahead_steps: int = LOOKAHEAD_STEPS,
+                     clock_period_steps: int = CLOCK_PERIOD_STEPS) -> dict[str, dict[str, Any]]:
+    """Parameters of each node that reproduce ``run_task(task, run_config)`` (see :func:`run_graph`).
+
+    Raises
+    ------
+    TaskError
+        In lock-step, if ``lookahead_steps`` is below ``clock_period_steps`` (the graph would wait
+        for targets that only the next clock tick releases), or either is below 1.
+    """
+    if clock_period_steps < 1 or lookahead_steps < 1:
+        raise TaskError(f'clock_period_steps ({clock_period_steps}) and lookahead_steps ({lookahead_steps}) '
+                        'must be at least 1')
+    if realtime:
+        clock_period_steps = lookahead_steps = 1  # the controller tracks the latest target: one step ahead
+    elif lookahead_steps < clock_period_steps:
+        raise TaskError(f'lookahead_steps ({lookahead_steps}) must be at least clock_period_steps '
+                        f'({clock_period_steps}) in lock-step: the streamer releases targets on clock ticks')
     common = {'use_sim_time': True, 'h_s': run_config.h_s}
     lock = {'lock_step': not realtime}
     patient = task.model_config(run_config.model)
@@ -97,18 +120,20 @@ def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path
         'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), **lock},
         'inverse_controller': {**common, **lock, **parameter_overrides('model', own),
                                **parameter_overrides('controller', run_config.controller)},
-        'task_streamer': {**common, 'task': task_name, 'lookahead_steps': 1 if realtime else int(lookahead_steps),
+        'task_streamer': {**common, 'task': task_name, 'lookahead_steps': int(lookahead_steps),
                           **parameter_overrides('model', run_config.model),
                           **{f'task_options.{k}': float(v) for k, v in (task_options or {}).items()}},
         'simulator': {**common, **lock, **parameter_overrides('model', patient), 'initial_posture': task.start.name,
                       'duration_s': float(task.duration_s), 'min_subscribers': 2, 'marker_rate_hz': float(marker_rate_hz),
+                      'clock_period_s': clock_period_steps * run_config.h_s,
                       'activation_timeout_s': float(activation_timeout_s)},
     }
 
 
 def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes: bool = False,
               realtime: bool = False, task_options: dict[str, float] | None = None,
-              marker_rate_hz: float = 30.0, activation_timeout_s: float = 10.0, lookahead_steps: int = 10,
+              marker_rate_hz: float = 30.0, activation_timeout_s: float = 10.0,
+              lookahead_steps: int = LOOKAHEAD_STEPS, clock_period_steps: int = CLOCK_PERIOD_STEPS,
               timeout_s: float | None = None) -> GraphRun:
     """Run task ``task_name`` through the graph, record ``out_dir/bag``, and return the outcome.
 
@@ -132,8 +157,12 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         Lock-step: wall time the simulator waits for an answer before failing, s.
     lookahead_steps : int
         Lock-step: the streamer publishes the targets this many steps ahead of the clock (1: exactly
-        one step ahead, on the critical path; the default 10 takes it off). Real time: always 1 (the
-        controller tracks the latest target).
+        one step ahead, on the critical path; the default takes it off). At least
+        ``clock_period_steps``. Real time: always 1 (the controller tracks the latest target).
+    clock_period_steps : int
+        Lock-step: ``/clock`` every this many steps (1: every step). Every node receives each tick
+        (its sim-time clock), so fewer ticks save work; the stamps of the data topics, not
+        ``/clock``, drive the lock-step. Real time: always 1.
     timeout_s : float, optional
         Wall-time limit of the whole run, s (default: none).
 
@@ -148,7 +177,7 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     bag_path = out_dir / 'bag'
     params = graph_parameters(task_name, task, run_config, bag_path, realtime=realtime, task_options=task_options,
                               marker_rate_hz=marker_rate_hz, activation_timeout_s=activation_timeout_s,
-                              lookahead_steps=lookahead_steps)
+                              lookahead_steps=lookahead_steps, clock_period_steps=clock_period_steps)
     params_file = out_dir / 'graph_params.yaml'
     params_file.write_text(yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}, sort_keys=False))
     start = time.monotonic()
@@ -164,13 +193,16 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
     return GraphRun(bag_path, series, published, {t.name: contents.message_count(t.name) for t in contents.topics},
                     series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start,
-                    _late_steps(contents))
+                    *_simulator_report(contents))
 
 
-def _late_steps(contents: BagContents) -> int:
-    """Late steps reported by the simulator's last diagnostics message (0 if there is none)."""
+def _simulator_report(contents: BagContents) -> tuple[int, float]:
+    """Late steps and stepping wall time (s) in the simulator's last diagnostics message (0, 0.0 if none)."""
     records = contents.records.get(m.SIM_DIAGNOSTICS, ())
-    return int(m.diagnostics_from_cdr(records[-1].data).values.get('late_steps', 0)) if records else 0
+    if not records:
+        return 0, 0.0
+    values = m.diagnostics_from_cdr(records[-1].data).values
+    return int(values.get('late_steps', 0)), float(values.get('stepping_wall_time_s', 0.0))
 
 
 def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,

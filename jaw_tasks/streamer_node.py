@@ -1,12 +1,15 @@
 """ROS 2 node ``task_streamer``: streams the targets of a task (:mod:`jaw_tasks.tasks`) in sim time.
 
-At start it publishes the target pose for ``t_0``; on each ``/clock`` tick ``t_i`` it publishes the
-targets for the end of the step, stamped ``t_{i+1} = t_i + h`` (with ``lookahead_steps`` L > 1: it
-starts with ``t_0 .. t_{L-1}`` and publishes ``t_{i+L}`` at tick ``t_i``, so the controller already
-holds the targets when a state arrives and the streamer is off the lock-step critical path): ``/jaw/target_pose`` (the task's
-pose at ``t_{i+1}``) and ``/jaw/target_constraint_forces`` (``task.bite_target_N(t_{i+1})`` on
-``RBITE`` for clenches, empty arrays otherwise, so a lock-step controller knows the step's targets
-are complete). It computes ``t_{i+1}`` by adding ``h`` to its own ``t_i`` exactly as the simulator
+At start it publishes the target pose for ``t_0`` and the targets of ``t_1 .. t_{L-1}``
+(``lookahead_steps`` L); on each ``/clock`` tick ``t_i`` it publishes the targets up to
+``t_{i+L}``: ``/jaw/target_pose`` (the task's pose at ``t_k``) and ``/jaw/target_constraint_forces``
+(``task.bite_target_N(t_k)`` on ``RBITE`` for clenches, empty arrays otherwise, so a lock-step
+controller knows the step's targets are complete), stamped ``t_k``. With L > 1 the controller
+already holds the targets when a state arrives, so the streamer is off the lock-step critical path.
+The clock may tick less often than every step (the simulator's ``clock_period_s``): a tick then
+releases several samples at once, and L must be at least the clock period in steps, or the lock-step
+graph waits for targets that only the next tick would release (the simulator's activation timeout
+then reports it). It computes ``t_k`` by adding ``h`` to its own ``t_{k-1}`` exactly as the simulator
 does, so the samples are the library's to the last bit. After the task's last step it is done.
 
 Any other publisher of the same topics (motion capture) can replace it. Callbacks take one argument
@@ -46,14 +49,13 @@ class TaskStreamerNode(Node):
         options = {key: d(f'task_options.{key}', default, descriptor(text, float_range=(default, 1e6))).value
                    for key, (text, default) in TASK_OPTIONS.items()}
         self.lookahead = d('lookahead_steps', 1, descriptor(
-            'at tick t_i publish the targets of t_(i+L); L > 1 takes the streamer off the lock-step critical path',
-            int_range=(1, 50))).value
+            'at tick t_i publish the targets up to t_(i+L); L > 1 takes the streamer off the lock-step critical '
+            'path; L must be at least the clock period in steps', int_range=(1, 1000))).value
         model_config = declare_config(self, 'model', ModelConfig)
         self.task = make_task(name, model_config, **{k: v for k, v in options.items() if v != TASK_OPTIONS[k][1]})
         self.n_steps = self.task.n_steps(self.h_s)
         self.error: str | None = None
         self.published: dict[str, int] = {m.TARGET_POSE: 0, m.TARGET_FORCES: 0}
-        self._tick_s = 0.0  # the next expected tick, accumulated like the simulator's time
         self._sample_s = 0.0  # the last published sample
         self._pose_pub = self.create_publisher(PoseStamped, m.TARGET_POSE, m.PUBLISHER_QOS)
         self._forces_pub = self.create_publisher(JointState, m.TARGET_FORCES, m.PUBLISHER_QOS)
@@ -84,14 +86,14 @@ class TaskStreamerNode(Node):
         self._sample_s = t_s
 
     def on_clock(self, data: bytes) -> None:
-        """At the expected tick t_i, publish the targets of t_(i + lookahead_steps).
+        """At tick t_i, publish the targets up to t_(i + lookahead_steps) (none if they are out already).
 
         Raw subscription: only the stamp is needed, read from the CDR bytes.
         """
-        if m.cdr_stamp_ns('rosgraph_msgs/msg/Clock', data) != m.to_ns(self._tick_s):
-            return  # a tick already answered (or not the simulator's clock)
-        self._tick_s += self.h_s
-        self._publish_next()
+        t_ns = m.cdr_stamp_ns('rosgraph_msgs/msg/Clock', data) or 0
+        step = round(t_ns * 1e-9 / self.h_s)
+        while not self.done and self.published[m.TARGET_FORCES] < step + self.lookahead:
+            self._publish_next()
 
     def finish(self) -> None:
         """Wait until subscribers have acknowledged every published target."""

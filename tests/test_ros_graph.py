@@ -23,6 +23,7 @@ from jaw_inverse.settings import ControllerConfig
 from jaw_sim.rotations import quaternion_xyzw
 from jaw_tasks import messages as m
 from jaw_tasks.bag_reader import read_bag
+from jaw_tasks.errors import TaskError
 from jaw_tasks.experiment import RunConfig, run_task
 from jaw_tasks.graph import graph_parameters, node_command, node_environment, run_graph
 from jaw_tasks.tasks import make_task
@@ -69,6 +70,7 @@ def test_lock_step_graph_equals_library_loop(one_process) -> None:
     assert one_process.exit_status == 0, one_process.errors
     assert one_process.steps == 100
     assert_series_equal(one_process.series, library('rest_to_open', SHORT), atol=1e-9)
+    assert 0.0 < one_process.stepping_time_s < one_process.wall_time_s  # the step rate excludes start-up
 
 
 def test_lock_step_clench_equals_library_loop(tmp_path: Path) -> None:
@@ -77,6 +79,27 @@ def test_lock_step_clench_equals_library_loop(tmp_path: Path) -> None:
     reference = library('clench_dev15', CLENCH)
     assert reference['target_force_N'].max() > 100.0
     assert_series_equal(run.series, reference, atol=1e-9)
+
+
+@pytest.mark.parametrize('period', [1, 10])
+def test_streamer_on_the_critical_path_equals_library_loop(tmp_path: Path, period: int) -> None:
+    """Lookahead = clock period: the targets of the last step of each period come with the next tick."""
+    run = run_graph('rest_to_open', RunConfig(), tmp_path, task_options=SHORT, marker_rate_hz=0.0,
+                    clock_period_steps=period, lookahead_steps=period, timeout_s=120)
+    assert run.exit_status == 0, run.errors
+    assert run.recorded[m.CLOCK] == 100 // period  # t_0 .. t_99: the state after the last step is not published
+    assert_series_equal(run.series, library('rest_to_open', SHORT), atol=1e-9)
+
+
+def test_default_clock_ticks_every_ten_steps(one_process) -> None:
+    stamps = [msg.clock.sec * 10**9 + msg.clock.nanosec for msg in read_bag(one_process.bag_path).decode(m.CLOCK)]
+    assert stamps == [i * 10_000_000 for i in range(10)]
+
+
+def test_lookahead_must_cover_the_clock_period(tmp_path: Path) -> None:
+    with pytest.raises(TaskError, match=r'lookahead_steps \(9\) must be at least clock_period_steps \(10\)'):
+        run_graph('rest_to_open', RunConfig(), tmp_path, lookahead_steps=9, clock_period_steps=10)
+    assert not (tmp_path / 'bag').exists()
 
 
 def test_processes_graph_equals_library_loop(processes) -> None:
@@ -163,7 +186,7 @@ def test_recorder_killed_with_sigkill_leaves_a_readable_bag(tmp_path: Path) -> N
     assert not (tmp_path / 'bag' / 'metadata.yaml').exists()
     contents = read_bag(tmp_path / 'bag', allow_truncated=True)
     assert contents.truncated
-    stamps = [msg.clock.sec * 10**9 + msg.clock.nanosec for msg in contents.decode(m.CLOCK)]
+    stamps = [msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec for msg in contents.decode(m.STATE)]
     assert len(stamps) > 100
     assert stamps == [i * 1_000_000 for i in range(len(stamps))]  # a gap-free prefix of the run
 
