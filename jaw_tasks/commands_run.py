@@ -39,6 +39,9 @@ def add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
     p.add_argument('--realtime', action='store_true', help='simulate on the wall clock instead of lock-step '
                    '(late activations hold the previous ones and are counted)')
+    p.add_argument('--clock-period-steps', type=int, metavar='N',
+                   help='lock-step: publish /clock every N steps (1: every step; default '
+                   'jaw_tasks.graph.CLOCK_PERIOD_STEPS, see README "Timing")')
     p.set_defaults(func=run_command)
 
 
@@ -76,6 +79,8 @@ def run_command(args: argparse.Namespace) -> int:
         options = {k: v for k, v in (('bite_force_N', args.bite_force_N), ('duration_s', args.duration_s))
                    if v is not None}
         task = make_task(args.task, config.model, **options)
+        if args.clock_period_steps is not None and args.clock_period_steps < 1:
+            raise TaskError(f'--clock-period-steps: {args.clock_period_steps} is not a whole number >= 1')
         out = prepare_out_dir(args.out or default_out_dir(args.task))
     except (JawSimError, InverseError, TaskError) as err:
         print(f'jaw-lab run: {err}', file=sys.stderr)
@@ -89,9 +94,11 @@ def run_command(args: argparse.Namespace) -> int:
             series = run_task(task, config)
             bag = None
         else:
-            from jaw_tasks.graph import run_graph
+            from jaw_tasks.graph import CLOCK_PERIOD_STEPS, LOOKAHEAD_STEPS, run_graph
+            period = args.clock_period_steps or CLOCK_PERIOD_STEPS
             graph = run_graph(args.task, config, out, processes=args.processes, realtime=args.realtime,
-                              task_options=options)
+                              task_options=options, clock_period_steps=period,
+                              lookahead_steps=max(LOOKAHEAD_STEPS, period))
             if graph.exit_status != 0 or graph.series is None:
                 print(f'jaw-lab run: {task.name}: the graph failed (exit {graph.exit_status}): '
                       f'{"; ".join(graph.errors) or "incomplete run"}; bag kept at {graph.bag_path}', file=sys.stderr)

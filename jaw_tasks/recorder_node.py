@@ -19,6 +19,7 @@ SIGINT/SIGTERM it drains its queues and closes the bag (``metadata.yaml``).
 from __future__ import annotations
 
 import time
+from functools import partial
 from typing import Any
 
 import yaml
@@ -62,6 +63,7 @@ class RecorderNode(Node):
         self.published: dict[str, int] = {}
         self._types: dict[str, str] = {}
         self._channels: set[str] = set()
+        self._clock = self.get_clock()
         for topic, type_name in m.GRAPH_TOPICS.items():
             self._subscribe(topic, type_name, m.subscriber_qos(self.lock_step, RECORDER_DEPTH))
         if self.discovery_period_s > 0:
@@ -75,8 +77,7 @@ class RecorderNode(Node):
     def _subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
         self._types[topic] = type_name
         self.received[topic] = 0
-        self.create_subscription(message_class(type_name), topic, lambda data, t=topic: self._write(t, data), qos,
-                                 raw=True)
+        self.create_subscription(message_class(type_name), topic, partial(self._write, topic), qos, raw=True)
 
     def on_discovery(self) -> None:
         """Subscribe to topics that appeared, with QoS compatible with all their publishers."""
@@ -111,7 +112,7 @@ class RecorderNode(Node):
             if topic not in self._channels:
                 self._add_channel(topic)
             stamp = m.cdr_stamp_ns(self._types[topic], data)
-            self.writer.write(topic, data, log_ns, self.get_clock().now().nanoseconds if stamp is None else stamp)
+            self.writer.write(topic, data, log_ns, self._clock.now().nanoseconds if stamp is None else stamp)
         except RecorderError as err:
             self.error = f'recording {topic}: {err}'
             self.get_logger().error(self.error)

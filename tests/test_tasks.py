@@ -77,6 +77,9 @@ def test_cli_refuses_graph_options_without_ros(tmp_path, capsys):
     assert '--processes and --realtime need the ROS graph' in capsys.readouterr().err
     assert main(['run', 'rest_to_open', '--no-ros', '--h-s', '0.5', '--out', str(tmp_path / 'p')]) == 2
     assert 'h_s: 0.5 is out of range' in capsys.readouterr().err
+    assert main(['run', 'rest_to_open', '--clock-period-steps', '0', '--out', str(tmp_path / 'q')]) == 2
+    assert '--clock-period-steps: 0 is not a whole number >= 1' in capsys.readouterr().err
+    assert not (tmp_path / 'q').exists()  # refused before anything is written
 
 
 def test_time_series_csv_round_trip(tmp_path):
