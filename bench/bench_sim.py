@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from jaw_sim.kernels import integrate, prepare_step, solve_kkt
+from jaw_sim.kernels import integrate, linear_response, prepare_step
 from jaw_sim.model import build_model
 from jaw_sim.simulator import Simulator
 from jaw_tasks.experiment import Run, RunConfig
@@ -40,8 +40,6 @@ def main() -> None:
     ev = sim.evaluator
     args = (state.R, state.com_m, state.v_m_s, state.omega_rad_s, 1e-3, sim.model.mass_kg, *ev._static)
     e = sim.evaluate()
-    impulses = np.hstack([np.zeros((6, 1)), 1e-3 * e.A])
-    free = np.r_[1.0, np.zeros(13)]
     active = np.ones(2, dtype=bool)
 
     def step_and_linearize() -> None:
@@ -56,7 +54,7 @@ def main() -> None:
     rows = [
         ('forces + Jacobians + constraint rows (kernel)', timed(lambda: prepare_step(*args))),
         ('evaluation incl. unpacking', timed(lambda: ev.evaluate(state, 1e-3))),
-        ('KKT solve, 14 right-hand sides (kernel)', timed(lambda: solve_kkt(e.M_hat, e.G, e.rhs_free, e.g, impulses, free, active))),
+        ('KKT solve, 14 right-hand sides (kernel)', timed(lambda: linear_response(e.M_hat, e.G, e.rhs_free, e.g, e.A, 1e-3, active))),
         ('integration on SE(3) (kernel)', timed(lambda: integrate(state.R, state.com_m, state.twist, 1e-3))),
         ('Simulator.step', timed(step_only)),
         ('Simulator.step + linearize', timed(step_and_linearize)),
