@@ -56,6 +56,7 @@ class InverseControllerNode(Node):
         self.published: dict[str, int] = {}
         self._poses: dict[int, Pose] = {}
         self._forces: dict[int, dict[str, float]] = {}
+        self._force_names: tuple[str, ...] = ()  # those of the last force target (the decoder's fast path)
         self._state: tuple[int, JawState] | None = None
         qos = m.subscriber_qos(self.lock_step)
         self.create_subscription(Odometry, m.STATE, self.on_state, qos, raw=True)
@@ -101,7 +102,8 @@ class InverseControllerNode(Node):
         """Keep the force target by stamp (real time: the latest)."""
         if not self.lock_step:
             self._forces.clear()
-        t_ns, forces = m.forces_from_cdr(data)
+        t_ns, forces = m.forces_from_cdr(data, self._force_names)
+        self._force_names = tuple(forces)
         self._forces[t_ns] = forces
         self._answer()
 

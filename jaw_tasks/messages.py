@@ -254,8 +254,16 @@ def forces_cdr(forces_N: Mapping[str, float], t_ns: int) -> bytes:
     return joint_state_cdr(list(forces_N), t_ns, nan, nan, list(forces_N.values()))
 
 
-def forces_from_cdr(data: bytes) -> tuple[int, dict[str, float]]:
-    """Stamp (ns) and constraint-force targets (N) of a message."""
+def forces_from_cdr(data: bytes, likely_names: Sequence[str] = ()) -> tuple[int, dict[str, float]]:
+    """Stamp (ns) and constraint-force targets (N) of a message.
+
+    ``likely_names`` (e.g. those of the previous message; default none, as in a movement task)
+    selects a fast path when the message has exactly these names; any other message decodes too.
+    """
+    fast = _joint_layout(tuple(likely_names)).unpack(data)
+    if fast is not None:
+        t_ns, (_, _, effort) = fast
+        return t_ns, dict(zip(likely_names, effort))
     msg = joint_state_from_cdr(data)
     return msg.t_ns, dict(zip(msg.names, msg.effort.tolist()))
 

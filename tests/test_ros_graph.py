@@ -521,6 +521,10 @@ def test_cdr_round_trips() -> None:
     np.testing.assert_allclose(state.v_m_s, [0.1, 0.2, 0.3])
     joints = m.joint_state_from_cdr(_sample_messages()[4][1])
     assert joints.names == ['RAT', 'LDI', 'RMY'] and joints.effort.tolist() == [1.0, 2.0, 3.5]
+    bite, none = m.forces_cdr({'RBITE': 12.5}, 7), m.forces_cdr({}, 9)
+    for likely in ((), ('RBITE',), ('RTMJ', 'RBITE')):  # the fast path, or the general decoder
+        assert m.forces_from_cdr(bite, likely) == (7, {'RBITE': 12.5})
+        assert m.forces_from_cdr(none, likely) == (9, {})
     d = m.diagnostics_from_cdr(m.diagnostics_cdr('n', m.ERROR, 'bad', 7, {'a': 1}))
     assert (d.t_ns, d.level, d.name, d.message, d.values) == (7, m.ERROR, 'n', 'bad', {'a': '1'})
     from jaw_tasks.cdr import CdrError
