@@ -6,9 +6,11 @@ Run from the checkout (the graph keeps DDS in shared memory itself)::
 
 Prints one row per configuration: the library loop alone (controller + simulator, no ROS), the
 one-process graph (EventsExecutor) with and without markers, and the graph with one process per
-node. Steps/s are the simulator's steps over its stepping wall time (first to last step, from its
-final ``/jaw/simulator/diagnostics``), so start-up (imports, DDS discovery, REST posture) is
-excluded; the whole wall time is shown separately. Then a breakdown of the per-message ROS costs measured in this process.
+node; with ``/clock`` every 10 steps (the ``jaw-lab run`` default) and every step. Steps/s are the
+simulator's steps over its stepping wall time (first to last step, from its final
+``/jaw/simulator/diagnostics``), so start-up (imports, DDS discovery, REST posture) is excluded;
+the whole wall time is shown separately. Then a breakdown of the per-message ROS costs measured in
+this process, and the cost of one ``/jaw/markers`` message through rclpy and through our encoder.
 Medians of ``--repeats`` runs (the machine is shared and noisy).
 """
 from __future__ import annotations
@@ -29,7 +31,7 @@ apply_loopback_defaults()
 import numpy as np  # noqa: E402
 
 from jaw_tasks.experiment import Run, RunConfig  # noqa: E402
-from jaw_tasks.graph import run_graph  # noqa: E402
+from jaw_tasks.graph import CLOCK_PERIOD_STEPS, run_graph  # noqa: E402
 from jaw_tasks.tasks import make_task  # noqa: E402
 
 TASK = 'rest_to_open'
@@ -47,14 +49,32 @@ def library_steps_per_s(duration_s: float) -> float:
     return n / (time.perf_counter() - start)
 
 
-def graph_steps_per_s(duration_s: float, *, processes: bool, marker_rate_hz: float) -> tuple[float, float, int]:
+def graph_steps_per_s(duration_s: float, *, processes: bool, marker_rate_hz: float,
+                      clock_period_steps: int = CLOCK_PERIOD_STEPS) -> tuple[float, float, int]:
     """Steady lock-step steps/s, total wall time (s) and messages recorded, of one graph run."""
     with tempfile.TemporaryDirectory() as tmp:
         run = run_graph(TASK, RunConfig(), Path(tmp), processes=processes, task_options={'duration_s': duration_s},
-                        marker_rate_hz=marker_rate_hz, timeout_s=600)
+                        marker_rate_hz=marker_rate_hz, clock_period_steps=clock_period_steps, timeout_s=600)
         if run.exit_status != 0:
             raise SystemExit(f'graph run failed: {run.errors}')
         return run.steps / run.stepping_time_s, run.wall_time_s, sum(run.recorded.values())
+
+
+def marker_costs(per_call_us) -> list[tuple[str, float]]:
+    """One dynamic ``/jaw/markers`` (1500-triangle fragment): serialized by rclpy, and by our encoder."""
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import serialize_message
+
+    from jaw_tasks.markers import FRAGMENT_MESH_NAME, MarkerBuilder
+    from jaw_tasks.meshes import load_model_mesh
+
+    muscles = [f'm{i}' for i in range(14)]
+    builder = MarkerBuilder(muscles, fragment_mesh=load_model_mesh(FRAGMENT_MESH_NAME, 1500))
+    args = (Time(sec=1), np.eye(3), np.zeros(3), np.zeros((14, 2, 3)), np.full(14, 0.5))
+    return [('MarkerArray: build + rclpy serialize_message',
+             per_call_us(lambda: serialize_message(builder.dynamic_markers(*args)), 20)),
+            ('MarkerArray: build + encode CDR (jaw_tasks.marker_cdr)',
+             per_call_us(lambda: builder.dynamic_markers_cdr(*args), 200))]
 
 
 def message_costs() -> list[tuple[str, float]]:
@@ -84,7 +104,8 @@ def message_costs() -> list[tuple[str, float]]:
         return msg
 
     rows = [('JointState (13 names): build rclpy object', per_call_us(rclpy_message)),
-            ('JointState (13 names): encode CDR (jaw_tasks.cdr)', per_call_us(lambda: m.activations_cdr(names, a, 5)))]
+            ('JointState (13 names): encode CDR (jaw_tasks.cdr)', per_call_us(lambda: m.activations_cdr(names, a, 5))),
+            *marker_costs(per_call_us)]
     context = Context()
     rclpy.init(context=context)
     try:
@@ -139,17 +160,20 @@ def main() -> None:
     library_steps_per_s(0.05)  # compile / warm the caches
     graph_steps_per_s(0.05, processes=False, marker_rate_hz=0.0)
     print(f'REST->OPEN, h = 1 ms, {args.duration} s of sim time, medians of {args.repeats} runs\n')
-    print(f'{"configuration":48s} {"steps/s":>9s} {"us/step":>9s} {"wall s":>8s} {"messages":>9s}')
+    print(f'{"configuration":56s} {"steps/s":>9s} {"us/step":>9s} {"wall s":>8s} {"messages":>9s}')
     lib = statistics.median(library_steps_per_s(args.duration) for _ in range(args.repeats))
-    print(f'{"library loop (controller + simulator, no ROS)":48s} {lib:9.0f} {1e6 / lib:9.0f} {"":>8s} {"":>9s}')
-    for label, processes, markers in (('graph, one process, markers 30 Hz', False, 30.0),
-                                      ('graph, one process, no markers', False, 0.0),
-                                      ('graph, one process per node, markers 30 Hz', True, 30.0)):
-        runs = [graph_steps_per_s(args.duration, processes=processes, marker_rate_hz=markers)
-                for _ in range(args.repeats)]
+    print(f'{"library loop (controller + simulator, no ROS)":56s} {lib:9.0f} {1e6 / lib:9.0f} {"":>8s} {"":>9s}')
+    for label, processes, markers, period in (
+            ('graph, one process, markers 30 Hz', False, 30.0, CLOCK_PERIOD_STEPS),
+            ('graph, one process, no markers', False, 0.0, CLOCK_PERIOD_STEPS),
+            ('graph, one process, markers, /clock every step', False, 30.0, 1),
+            ('graph, one process per node, markers 30 Hz', True, 30.0, CLOCK_PERIOD_STEPS),
+            ('graph, one process per node, markers, /clock every step', True, 30.0, 1)):
+        runs = [graph_steps_per_s(args.duration, processes=processes, marker_rate_hz=markers,
+                                  clock_period_steps=period) for _ in range(args.repeats)]
         rate = statistics.median(r[0] for r in runs)
         wall = statistics.median(r[1] for r in runs)
-        print(f'{label:48s} {rate:9.0f} {1e6 / rate:9.0f} {wall:8.2f} {runs[0][2]:9d}')
+        print(f'{label:56s} {rate:9.0f} {1e6 / rate:9.0f} {wall:8.2f} {runs[0][2]:9d}')
     print(f'\n{"per-message cost in one process":56s} {"us":>9s}')
     for name, us in message_costs():
         print(f'{name:56s} {us:9.1f}')
