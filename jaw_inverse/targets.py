@@ -151,7 +151,8 @@ _FRAME_FIELDS = (('frame.R', (3, 3)), ('frame.p_m', (3,)), ('frame.v_m_s', (3,))
 
 def _frame_arrays(frame: FrameTarget) -> tuple[Array, ...]:
     """The frame's fields as float64 arrays; raises TargetError for the first malformed or non-finite one."""
-    return tuple(np.ascontiguousarray(_finite(name, value, shape)) for value, (name, shape) in zip(frame, _FRAME_FIELDS))
+    return tuple(np.ascontiguousarray(_finite(name, value, shape))
+                 for value, (name, shape) in zip(frame, _FRAME_FIELDS))
 
 
 def _check_frame(frame: FrameTarget, max_displacement_m: float, reference_point_m: Array) -> None:
