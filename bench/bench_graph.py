@@ -6,9 +6,11 @@ Run from the checkout (the graph keeps DDS in shared memory itself)::
 
 Prints one row per configuration: the library loop alone (controller + simulator, no ROS), the
 one-process graph (EventsExecutor) with and without markers, and the graph with one process per
-node; with ``/clock`` every 10 steps (the ``jaw-lab run`` default) and every step. Steps/s are the
+node (pinned to CPUs as ``jaw-lab run --processes`` does, and not); with ``/clock`` every 10 steps
+(the ``jaw-lab run`` default) and every step. Steps/s are the
 simulator's steps over its stepping wall time (first to last step, from its final
-``/jaw/simulator/diagnostics``), so start-up (imports, DDS discovery, REST posture) is excluded;
+``/jaw/simulator/diagnostics``), so start-up (imports, DDS discovery, REST posture, waiting for
+the first targets) is excluded;
 the whole wall time is shown separately. Then a breakdown of the per-message ROS costs measured in
 this process, and the cost of one ``/jaw/markers`` message through rclpy and through our encoder.
 Medians of ``--repeats`` runs (the machine is shared and noisy).
@@ -50,14 +52,15 @@ def library_steps_per_s(duration_s: float) -> float:
 
 
 def graph_steps_per_s(duration_s: float, *, processes: bool, marker_rate_hz: float,
-                      clock_period_steps: int = CLOCK_PERIOD_STEPS) -> tuple[float, float, int]:
+                      clock_period_steps: int = CLOCK_PERIOD_STEPS, pin_cpus: bool = True) -> tuple[float, float, int]:
     """Steady lock-step steps/s, total wall time (s) and messages recorded, of one graph run."""
     with tempfile.TemporaryDirectory() as tmp:
         run = run_graph(TASK, RunConfig(), Path(tmp), processes=processes, task_options={'duration_s': duration_s},
-                        marker_rate_hz=marker_rate_hz, clock_period_steps=clock_period_steps, timeout_s=600)
+                        marker_rate_hz=marker_rate_hz, clock_period_steps=clock_period_steps, pin_cpus=pin_cpus,
+                        timeout_s=600)
         if run.exit_status != 0:
             raise SystemExit(f'graph run failed: {run.errors}')
-        return run.steps / run.stepping_time_s, run.wall_time_s, sum(run.recorded.values())
+        return (run.steps - 1) / run.stepping_time_s, run.wall_time_s, sum(run.recorded.values())
 
 
 def marker_costs(per_call_us) -> list[tuple[str, float]]:
@@ -163,14 +166,15 @@ def main() -> None:
     print(f'{"configuration":56s} {"steps/s":>9s} {"us/step":>9s} {"wall s":>8s} {"messages":>9s}')
     lib = statistics.median(library_steps_per_s(args.duration) for _ in range(args.repeats))
     print(f'{"library loop (controller + simulator, no ROS)":56s} {lib:9.0f} {1e6 / lib:9.0f} {"":>8s} {"":>9s}')
-    for label, processes, markers, period in (
-            ('graph, one process, markers 30 Hz', False, 30.0, CLOCK_PERIOD_STEPS),
-            ('graph, one process, no markers', False, 0.0, CLOCK_PERIOD_STEPS),
-            ('graph, one process, markers, /clock every step', False, 30.0, 1),
-            ('graph, one process per node, markers 30 Hz', True, 30.0, CLOCK_PERIOD_STEPS),
-            ('graph, one process per node, markers, /clock every step', True, 30.0, 1)):
+    for label, processes, markers, period, pin in (
+            ('graph, one process, markers 30 Hz', False, 30.0, CLOCK_PERIOD_STEPS, False),
+            ('graph, one process, no markers', False, 0.0, CLOCK_PERIOD_STEPS, False),
+            ('graph, one process, markers, /clock every step', False, 30.0, 1, False),
+            ('graph, one process per node, markers 30 Hz', True, 30.0, CLOCK_PERIOD_STEPS, True),
+            ('graph, one process per node, markers, not pinned', True, 30.0, CLOCK_PERIOD_STEPS, False),
+            ('graph, one process per node, markers, /clock every step', True, 30.0, 1, True)):
         runs = [graph_steps_per_s(args.duration, processes=processes, marker_rate_hz=markers,
-                                  clock_period_steps=period) for _ in range(args.repeats)]
+                                  clock_period_steps=period, pin_cpus=pin) for _ in range(args.repeats)]
         rate = statistics.median(r[0] for r in runs)
         wall = statistics.median(r[1] for r in runs)
         print(f'{label:56s} {rate:9.0f} {1e6 / rate:9.0f} {wall:8.2f} {runs[0][2]:9d}')

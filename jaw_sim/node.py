@@ -120,7 +120,7 @@ class SimulatorNode(Node):
         self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(m.ERROR, error))
 
     def _diagnostics(self, level: int, message: str) -> bytes:
-        stepping_s = time.monotonic() - self._start_wall if self._started else 0.0
+        stepping_s = time.monotonic() - self._first_step_wall if self.steps else 0.0
         values = {'steps': self.steps, 'late_steps': self.late_steps, 'lock_step': self.lock_step,
                   'stepping_wall_time_s': repr(stepping_s)}
         return m.diagnostics_cdr('simulator', level, message, m.to_ns(self.simulator.state.t_s), values)
@@ -140,6 +140,8 @@ class SimulatorNode(Node):
         except SimulationError as err:
             self._fail(str(err))
             return
+        if self.steps == 0:
+            self._first_step_wall = time.monotonic()
         self.steps += 1
         self._fresh = False
         if not self.done:

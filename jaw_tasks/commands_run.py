@@ -39,6 +39,8 @@ def add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
     p.add_argument('--realtime', action='store_true', help='simulate on the wall clock instead of lock-step '
                    '(late activations hold the previous ones and are counted)')
+    p.add_argument('--no-pin-cpus', action='store_true', help='with --processes: leave the CPU placement of the '
+                   'node processes to the scheduler (default: simulator and controller share one CPU)')
     p.add_argument('--clock-period-steps', type=int, metavar='N',
                    help='lock-step: publish /clock every N steps (1: every step; default '
                    'jaw_tasks.graph.CLOCK_PERIOD_STEPS, see README "Timing")')
@@ -98,7 +100,7 @@ def run_command(args: argparse.Namespace) -> int:
             period = args.clock_period_steps or CLOCK_PERIOD_STEPS
             graph = run_graph(args.task, config, out, processes=args.processes, realtime=args.realtime,
                               task_options=options, clock_period_steps=period,
-                              lookahead_steps=max(LOOKAHEAD_STEPS, period))
+                              lookahead_steps=max(LOOKAHEAD_STEPS, period), pin_cpus=not args.no_pin_cpus)
             if graph.exit_status != 0 or graph.series is None:
                 print(f'jaw-lab run: {task.name}: the graph failed (exit {graph.exit_status}): '
                       f'{"; ".join(graph.errors) or "incomplete run"}; bag kept at {graph.bag_path}', file=sys.stderr)

@@ -25,7 +25,7 @@ from jaw_tasks import messages as m
 from jaw_tasks.bag_reader import read_bag
 from jaw_tasks.errors import TaskError
 from jaw_tasks.experiment import RunConfig, run_task
-from jaw_tasks.graph import graph_parameters, node_command, node_environment, run_graph
+from jaw_tasks.graph import NODE_MODULES, cpu_plan, graph_parameters, node_command, node_environment, run_graph
 from jaw_tasks.tasks import make_task
 from jaw_tasks.timeseries import TimeSeries
 
@@ -100,6 +100,14 @@ def test_lookahead_must_cover_the_clock_period(tmp_path: Path) -> None:
     with pytest.raises(TaskError, match=r'lookahead_steps \(9\) must be at least clock_period_steps \(10\)'):
         run_graph('rest_to_open', RunConfig(), tmp_path, lookahead_steps=9, clock_period_steps=10)
     assert not (tmp_path / 'bag').exists()
+
+
+@pytest.mark.parametrize(('available', 'pair', 'rest'), [({0, 1}, {0}, {1}), ({5, 2, 7}, {2}, {5, 7}), ({3}, {3}, {3})])
+def test_cpu_plan_puts_the_lock_step_pair_on_one_cpu(available, pair, rest) -> None:
+    plan = cpu_plan(available)
+    assert set(plan) == set(NODE_MODULES)
+    assert plan['simulator'] == plan['inverse_controller'] == pair
+    assert plan['recorder'] == plan['task_streamer'] == rest
 
 
 def test_processes_graph_equals_library_loop(processes) -> None:
