@@ -56,7 +56,7 @@ class ControllerConfig:
         Time constant ``T`` of the position correction ``v* = v_t + (x_t - x) / T``, s;
         0 means one step (the paper's finite-difference scheme).
     solver : {'daqp', 'osqp', 'osqp_refined'}
-        QP backend (``jaw_inverse.qp``).
+        QP backend (``jaw_inverse.solvers``).
     failure_policy : {'raise', 'hold_previous'}
         On a failed QP solve: raise :class:`~jaw_inverse.errors.SolverError`, or apply the
         previous activations and report the step as ``held`` in the diagnostics.

@@ -10,7 +10,8 @@ from scipy.optimize import lsq_linear
 
 from jaw_inverse.controller import TrackingController
 from jaw_inverse.errors import ControllerConfigError, SolverError, TargetError
-from jaw_inverse.qp import OsqpSolver, make_solver
+from jaw_inverse.qp_osqp import OsqpSolver
+from jaw_inverse.solvers import make_solver
 from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import FrameTarget, PointTarget, StepTarget
 from jaw_sim.model import ModelConfig, build_model, posture_data

@@ -1,4 +1,4 @@
-"""Tests of jaw_inverse.qp: hand-solved box QPs, ill-conditioned random QPs against BVLS,
+"""Tests of jaw_inverse.qp and its solvers (qp_daqp, qp_osqp, solvers): hand-solved box QPs, ill-conditioned random QPs against BVLS,
 warm-started sequences, input validation and honest failure statuses."""
 from __future__ import annotations
 
@@ -11,8 +11,10 @@ from scipy.optimize import lsq_linear
 
 from jaw_inverse.errors import (InverseError, ProblemError, SettingError, SolverError,
                                 SolverNotFound)
-from jaw_inverse.qp import (SOLVERS, STATUSES, BoxQP, DaqpSolver, KKTResiduals, OsqpSolver,
-                            RefinedOsqpSolver, Solution, make_solver)
+from jaw_inverse.qp import STATUSES, BoxQP, KKTResiduals, Solution
+from jaw_inverse.qp_daqp import DaqpSolver
+from jaw_inverse.qp_osqp import OsqpSolver, RefinedOsqpSolver
+from jaw_inverse.solvers import SOLVERS, make_solver
 
 EXACT = ('daqp', 'osqp_refined')
 N = 13
