@@ -150,7 +150,7 @@ class FixedLayout:
         self._slots = [(offset, struct.Struct(f'<{n}d')) for offset, n in double_slots]
         marks = sorted([(time_offset, 8)] + [(o, 8 * n) for o, n in double_slots])
         edges = [0, *(x for o, size in marks for x in (o, o + size)), len(template)]
-        self._constant = [(a, b) for a, b in zip(edges[::2], edges[1::2]) if b > a]
+        self._constant = [(a, template[a:b]) for a, b in zip(edges[::2], edges[1::2]) if b > a]
 
     def pack(self, t_ns: int, *arrays: Array | list[float] | tuple[float, ...]) -> bytes:
         """The message with stamp ``t_ns`` and one array of doubles per slot."""
@@ -162,8 +162,10 @@ class FixedLayout:
 
     def unpack(self, data: bytes) -> tuple[int, list[tuple[float, ...]]] | None:
         """Stamp (ns) and the doubles of each slot, or None if ``data`` has another shape."""
-        if len(data) != len(self.template) or any(data[a:b] != self.template[a:b] for a, b in self._constant):
-            return None
+        if not isinstance(data, (bytes, bytearray)):
+            data = bytes(data)  # e.g. a memoryview
+        if len(data) != len(self.template) or not all(data.startswith(part, a) for a, part in self._constant):
+            return None  # (startswith compares in place, without copying slices)
         sec, nanosec = _TIME.unpack_from(data, self.time_offset)
         return sec * 1_000_000_000 + nanosec, [fmt.unpack_from(data, offset) for offset, fmt in self._slots]
 

@@ -520,6 +520,18 @@ def test_cdr_bytes_are_those_rmw_fastrtps_publishes() -> None:
         rclpy.try_shutdown(context=context)
 
 
+def test_fixed_layout_unpacks_only_its_own_shape() -> None:
+    from jaw_tasks.cdr import CdrWriter
+    w = CdrWriter()
+    t = w.time_slot()
+    w.string('skull')
+    layout = w.layout(t, [(w.doubles_slot(3), 3)])
+    data = layout.pack(1_500_000_007, [1.0, -2.0, 3.5])
+    assert layout.unpack(data) == layout.unpack(memoryview(data)) == (1_500_000_007, [(1.0, -2.0, 3.5)])
+    assert layout.unpack(data.replace(b'skull', b'jaw\0\0')) is None  # another constant part
+    assert layout.unpack(data[:-8]) is None  # another length
+
+
 def test_cdr_round_trips() -> None:
     for cls, ours, _ in _sample_messages()[1:]:
         assert m.cdr_stamp_ns(f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}', ours) == 1_234_567_891
