@@ -21,7 +21,8 @@ from pathlib import Path
 from jaw_tasks.capacity import Capacity, CapacityCriteria, find_capacity
 from jaw_tasks.errors import TaskError
 from jaw_tasks.experiment import RunConfig
-from jaw_tasks.report import ReportResult, Table, write_report
+from jaw_tasks.report import ReportResult, write_report
+from jaw_tasks.report_tables import Table
 from jaw_tasks.tasks import make_task
 
 MOVEMENTS = ('rest_to_open', 'open_to_close')

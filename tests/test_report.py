@@ -1,4 +1,4 @@
-"""Tests of jaw_tasks.bag_series and jaw_tasks.report.
+"""Tests of jaw_tasks.bag_series and jaw_tasks.report (with report_figures and report_tables).
 
 The bags are recorded from library runs (:class:`jaw_tasks.experiment.Run`), written in the
 graph's topic layout by :func:`record_library_run` (also used by the replay and Foxglove tests),
@@ -38,8 +38,8 @@ from jaw_tasks.messages import (ACTIVATIONS, CLOCK, CONSTRAINT_FORCES, DIAGNOSTI
                                 activations_cdr, clock_cdr, constraints_cdr, controller_diagnostics_cdr,
                                 diagnostics_cdr, forces_cdr, jaw_markers_cdr, muscles_cdr, odometry_cdr, pose_cdr,
                                 qos_profile_dict, state_from_cdr, time_msg, to_ns)
-from jaw_tasks.report import (DPI, FIGURE_SIZE_IN, hold_from_s, muscles_that_matter,
-                              paper_postures, write_report)
+from jaw_tasks.report import hold_from_s, write_report
+from jaw_tasks.report_figures import DPI, FIGURE_SIZE_IN, muscles_that_matter, paper_postures
 from jaw_tasks.summary import muscle_forces_N, summarize
 from jaw_tasks.tasks import MAX_BITE_FORCE_N, Task, make_task
 from jaw_tasks.timeseries import TimeSeries
