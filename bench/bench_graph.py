@@ -11,7 +11,9 @@ node (pinned to CPUs as ``jaw-lab run --processes`` does, and not); with ``/cloc
 simulator's steps over its stepping wall time (first to last step, from its final
 ``/jaw/simulator/diagnostics``), so start-up (imports, DDS discovery, REST posture, waiting for
 the first targets) is excluded;
-the whole wall time is shown separately. Then a breakdown of the per-message ROS costs measured in
+the whole wall time is shown separately. Then real time at h = 1 ms (late steps: those that held
+the previous activations; err: the largest per-axis mean incisor error), one line per run as it
+depends on the machine's load. Then a breakdown of the per-message ROS costs measured in
 this process, and the cost of one ``/jaw/markers`` message through rclpy and through our encoder.
 Medians of ``--repeats`` runs (the machine is shared and noisy).
 """
@@ -61,6 +63,17 @@ def graph_steps_per_s(duration_s: float, *, processes: bool, marker_rate_hz: flo
         if run.exit_status != 0:
             raise SystemExit(f'graph run failed: {run.errors}')
         return (run.steps - 1) / run.stepping_time_s, run.wall_time_s, sum(run.recorded.values())
+
+
+def realtime_run(duration_s: float) -> tuple[int, int, float]:
+    """Real time at h = 1 ms, one process: late steps, steps, and the largest mean |incisor error| (mm)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        run = run_graph(TASK, RunConfig(), Path(tmp), realtime=True, task_options={'duration_s': duration_s},
+                        timeout_s=600)
+        if run.exit_status != 0 or run.series is None:
+            raise SystemExit(f'real-time graph run failed: {run.errors}')
+        error_mm = 1e3 * np.abs(run.series['incisor_m'] - run.series['target_incisor_m']).mean(axis=0)
+        return run.late_steps, run.steps, float(error_mm.max())
 
 
 def marker_costs(per_call_us) -> list[tuple[str, float]]:
@@ -178,6 +191,10 @@ def main() -> None:
         rate = statistics.median(r[0] for r in runs)
         wall = statistics.median(r[1] for r in runs)
         print(f'{label:56s} {rate:9.0f} {1e6 / rate:9.0f} {wall:8.2f} {runs[0][2]:9d}')
+    print(f'\n{"real time, h = 1 ms, one process, markers 30 Hz":56s} {"late":>9s} {"of steps":>9s} {"err mm":>8s}')
+    for i in range(args.repeats):
+        late, steps, error_mm = realtime_run(args.duration)
+        print(f'{f"run {i + 1}":56s} {late:9d} {steps:9d} {error_mm:8.3f}')
     print(f'\n{"per-message cost in one process":56s} {"us":>9s}')
     for name, us in message_costs():
         print(f'{name:56s} {us:9.1f}')

@@ -4,13 +4,15 @@ Lock-step (``lock_step: true``, default): publishes ``/jaw/state`` (and ``/clock
 every ``clock_period_s`` of sim time) at ``t_i``, then
 steps only when ``/jaw/activations`` stamped ``t_i`` arrives; no answer within
 ``activation_timeout_s`` (wall clock) is an error (logged, ``/jaw/simulator/diagnostics`` ERROR,
-non-zero exit). Real time (``lock_step: false``): steps on the wall clock; activations that have
-not arrived for the current step are replaced by the previous ones and counted (``late_steps``).
+non-zero exit). Real time (``lock_step: false``): steps on the wall clock; a due step waits up to
+``realtime_wait_s`` for the answer to its state, then holds the previous activations and counts a
+late step (``late_steps``); see :meth:`SimulatorNode.on_wall_tick`.
 
 Every callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
 """
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -36,6 +38,10 @@ from jaw_tasks.postures import POSTURES, posture
 from jaw_tasks.ros_env import run_node, wait_for_acks
 
 
+#: Real time: wall-clock ticks per step (see SimulatorNode.on_wall_tick).
+REALTIME_TICKS_PER_STEP = 4
+
+
 class SimulatorNode(Node):
     """The patient: a :class:`jaw_sim.simulator.Simulator` behind ROS topics (see the module doc)."""
 
@@ -50,6 +56,10 @@ class SimulatorNode(Node):
         self.timeout_s = d('activation_timeout_s', 10.0, descriptor(
             'lock-step: wall time to wait for the activations of a step, s', read_only=False,
             float_range=(1e-3, 3600.0))).value
+        self.realtime_wait_s = d('realtime_wait_s', 1e-3, descriptor(
+            'real time: how long a due step waits for the answer to its state (from the due time, or from '
+            'when the state went out if later), s; then it holds the previous activations (a late step)',
+            float_range=(0.0, 1.0))).value
         self.start_timeout_s = d('start_timeout_s', 60.0, descriptor(
             'wall time to wait for the controller and subscribers before the first step, s',
             float_range=(0.0, 3600.0))).value
@@ -92,6 +102,8 @@ class SimulatorNode(Node):
             self.create_subscription(PoseStamped, m.TARGET_POSE, self.on_target_pose, 1, raw=True)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
+        self._start_wall: float | None = None  # real time: the wall clock starts at the first answer
+        self._published_at = 0.0  # wall time (monotonic, s) the current state went out
         self._created_at = self._waiting_since = time.monotonic()
         self._watchdog = self.create_timer(0.02, self.on_watchdog, clock=self._wall)
         self.add_on_set_parameters_callback(self._on_set)
@@ -129,6 +141,7 @@ class SimulatorNode(Node):
         """Publish /jaw/state and /clock at the current time (the state first: the controller must answer it)."""
         t_ns = m.to_ns(self.simulator.state.t_s)
         self._waiting_since = time.monotonic()
+        self._published_at = time.monotonic()
         self._publish(m.STATE, m.odometry_cdr(self.simulator.state, self.model.com_body_m, t_ns))
         if self.steps % self._clock_every == 0:
             self._publish(m.CLOCK, m.clock_cdr(t_ns))
@@ -166,8 +179,10 @@ class SimulatorNode(Node):
         if self.lock_step and not current or self.done:
             return
         self._activations, self._fresh = a, current
-        if self.lock_step:
-            self._step()
+        if not self.lock_step and self._start_wall is None and current:
+            self._start_wall = time.monotonic() - self.h_s  # the wall clock starts with step 0, now
+        if self.lock_step or (current and time.monotonic() >= self._due_s()):
+            self._step()  # real time: the answer came after its step was due; take it at once
 
     def on_target_pose(self, data: bytes) -> None:
         """Keep the latest target pose for the marker triad."""
@@ -180,14 +195,14 @@ class SimulatorNode(Node):
 
     def _start(self) -> None:
         self._started = True
-        self._start_wall = time.monotonic()
         if self._marker_period_ns:
             self._static_pub.publish(self._markers.static_markers(m.time_msg(0)))
             self.published[m.MARKERS] = self.published.get(m.MARKERS, 0) + 1
         self._publish_state()
         if not self.lock_step:
             self._watchdog.cancel()
-            self._watchdog = self.create_timer(self.h_s, self.on_wall_tick, clock=self._wall)
+            self._watchdog = self.create_timer(self.h_s / REALTIME_TICKS_PER_STEP, self.on_wall_tick,
+                                               clock=self._wall)
 
     def on_watchdog(self) -> None:
         """Start when the graph is ready; in lock-step, fail when an answer is overdue."""
@@ -204,12 +219,26 @@ class SimulatorNode(Node):
             self._fail(f'lock-step: no {m.ACTIVATIONS} for t = {self.simulator.state.t_s:.6f} s within '
                        f'activation_timeout_s = {self.timeout_s} s')
 
+    def _due_s(self) -> float:
+        """Real time: wall time (monotonic, s) at which the next step is due (never before the first answer)."""
+        return math.inf if self._start_wall is None else self._start_wall + (self.steps + 1) * self.h_s
+
     def on_wall_tick(self) -> None:
-        """Real time: take the steps that are due; a step without fresh activations holds the previous."""
-        due = int((time.monotonic() - self._start_wall) / self.h_s) - self.steps
-        for _ in range(min(due, 10)):
-            if self.done:
-                return
+        """Real time: take the next step once due, with fresh activations or, after the wait, late.
+
+        Step ``i`` is due at ``start + (i + 1) h``, where step 0 is due when the first answer arrives
+        (start-up and the first answer's latency are not counted against the graph). With the answer to the current state already
+        there, it is taken at the first tick after that; an answer that arrives later takes it at
+        once (:meth:`on_activations`). Without an answer the step waits ``realtime_wait_s`` (from
+        the due time, or from when the state went out if that was later), then holds the previous
+        activations and counts as late. One step per tick, never a burst: rclpy's EventsExecutor
+        runs a due timer before messages already queued, so a burst would step past answers that
+        have arrived.
+        """
+        if self.done:
+            return
+        now, due = time.monotonic(), self._due_s()
+        if now >= due and (self._fresh or now >= max(due, self._published_at) + self.realtime_wait_s):
             self.late_steps += not self._fresh
             self._step()
 
