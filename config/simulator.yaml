@@ -7,7 +7,7 @@ simulator:
     initial_posture: REST            # IP, OPEN, CLOSE, DEV15, DEV10, REST
     duration_s: 0.5                  # sim time to run, s (0: until stopped); REST->OPEN lasts 0.5 s
     lock_step: true                  # step on /jaw/activations (true) or on the wall clock (false)
-    activation_timeout_s: 10.0       # lock-step: wall time to wait for an answer, s (then: error)
+    activation_timeout_s: 10.0       # wall time to wait for an answer (real time: the first), s (then: error)
     realtime_wait_s: 0.001           # real time: how long a due step waits for its answer, s (then: late, holds)
     start_timeout_s: 60.0            # wall time to wait for a controller and subscribers, s
     min_subscribers: 1               # matched /jaw/state subscribers before the first step

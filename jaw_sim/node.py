@@ -54,7 +54,8 @@ class SimulatorNode(Node):
                                                           float_range=(0.0, 1e6))).value
         self.lock_step = d('lock_step', True, descriptor('step on activations (true) or on the wall clock')).value
         self.timeout_s = d('activation_timeout_s', 10.0, descriptor(
-            'lock-step: wall time to wait for the activations of a step, s', read_only=False,
+            'lock-step: wall time to wait for the activations of a step; real time: for the first answer, s',
+            read_only=False,
             float_range=(1e-3, 3600.0))).value
         self.realtime_wait_s = d('realtime_wait_s', 1e-3, descriptor(
             'real time: how long a due step waits for the answer to its state (from the due time, or from '
@@ -238,6 +239,10 @@ class SimulatorNode(Node):
         if self.done:
             return
         now, due = time.monotonic(), self._due_s()
+        if self._start_wall is None and now - self._waiting_since > self.timeout_s:
+            self._fail(f'real time: no {m.ACTIVATIONS} for the first state within activation_timeout_s = '
+                       f'{self.timeout_s} s')
+            return
         if now >= due and (self._fresh or now >= max(due, self._published_at) + self.realtime_wait_s):
             self.late_steps += not self._fresh
             self._step()

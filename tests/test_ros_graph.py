@@ -311,8 +311,10 @@ def test_controller_failure_is_an_error(tmp_path: Path) -> None:
     assert levels == [m.ERROR]
 
 
-def test_missing_answer_times_out_as_an_error() -> None:
-    """A controller that never answers: the simulator fails after activation_timeout_s, exit status 1."""
+@pytest.mark.parametrize('lock_step', [True, False])
+def test_missing_answer_times_out_as_an_error(lock_step: bool) -> None:
+    """A controller that never answers: the simulator fails after activation_timeout_s (real time: the
+    first answer, which starts its wall clock, never comes)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.node import Node
@@ -327,7 +329,7 @@ def test_missing_answer_times_out_as_an_error() -> None:
     try:
         sim = SimulatorNode(context=context, parameter_overrides=[
             Parameter('activation_timeout_s', value=0.3), Parameter('marker_rate_hz', value=0.0),
-            Parameter('min_subscribers', value=0)])
+            Parameter('min_subscribers', value=0), Parameter('lock_step', value=lock_step)])
         silent = Node('silent_controller', context=context)
         silent.create_publisher(JointState, m.ACTIVATIONS, m.PUBLISHER_QOS)
         executor = make_executor(context=context)
@@ -336,7 +338,7 @@ def test_missing_answer_times_out_as_an_error() -> None:
         with StopSignal() as stop:
             start = time.monotonic()
             assert spin_until(executor, lambda: sim.done, stop, timeout_s=30)
-        assert 'activation_timeout_s = 0.3' in sim.error
+        assert 'activation_timeout_s = 0.3' in sim.error and sim.steps == 0
         assert 0.3 <= time.monotonic() - start < 10
         assert sim.published[m.SIM_DIAGNOSTICS] == 1
         executor.shutdown()
