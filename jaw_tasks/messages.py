@@ -332,13 +332,27 @@ class Diagnostics(NamedTuple):
 
 def diagnostics_cdr(name: str, level: int, message: str, t_ns: int, values: Mapping[str, object]) -> bytes:
     """A DiagnosticArray with one status (hardware_id ``jaw``); values as strings."""
-    w = CdrWriter()
-    _header(w, t_ns)
-    w.uint32(1)
+    return _diagnostics_texts_cdr(name, level, message, t_ns,
+                                  [text for key, value in values.items() for text in (key, str(value))])
+
+
+def _diagnostics_texts_cdr(name: str, level: int, message: str, t_ns: int, key_values: list[str]) -> bytes:
+    """:func:`diagnostics_cdr` with the values given as a flat ``[key, value, key, value, ...]`` list."""
+    w = CdrWriter(_diagnostics_prefix())
+    w.set_time(4, t_ns)
     w.octet(level)
     w.texts((name, message, 'jaw'))
-    w.uint32(len(values))
-    w.texts([text for key, value in values.items() for text in (key, str(value))])
+    w.uint32(len(key_values) // 2)
+    w.texts(key_values)
+    return w.bytes()
+
+
+@lru_cache(maxsize=1)
+def _diagnostics_prefix() -> bytes:
+    """The constant start of a one-status DiagnosticArray: header (stamp slot at byte 4) and the count."""
+    w = CdrWriter()
+    _header(w, 0)
+    w.uint32(1)
     return w.bytes()
 
 
@@ -370,18 +384,18 @@ def controller_diagnostics_cdr(control: ControlResult | None, t_ns: int, *, held
     counters ``held_steps`` and ``failed_steps``, and ``force_error_N.<name>`` (predicted minus
     target force) of each targeted constraint.
     """
-    counters = {'held_steps': held_steps, 'failed_steps': failed_steps}
+    counters = ['held_steps', str(held_steps), 'failed_steps', str(failed_steps)]
     if control is None:
-        return diagnostics_cdr(CONTROLLER_STATUS, ERROR, error or 'failed', t_ns, counters)
+        return _diagnostics_texts_cdr(CONTROLLER_STATUS, ERROR, error or 'failed', t_ns, counters)
     s = control.solution
-    values: dict[str, object] = {
-        'qp_iterations': s.iterations, 'qp_solve_time_s': repr(float(s.solve_time_s)),
-        'compute_time_s': repr(control.compute_time_s), 'position_error_m': repr(control.position_error_m),
-        'orientation_error_rad': repr(control.orientation_error_rad), 'held': int(control.held)}
-    values.update({f'force_error_N.{n}': repr(e) for n, e in zip(constraint_names, control.force_error_N.tolist())
-                   if e != 0.0})
-    return diagnostics_cdr(CONTROLLER_STATUS, WARN if control.held else OK, str(s.status), t_ns,
-                           {**values, **counters})
+    texts = ['qp_iterations', str(s.iterations), 'qp_solve_time_s', repr(float(s.solve_time_s)),
+             'compute_time_s', repr(control.compute_time_s), 'position_error_m', repr(control.position_error_m),
+             'orientation_error_rad', repr(control.orientation_error_rad), 'held', str(int(control.held))]
+    for name, force_error in zip(constraint_names, control.force_error_N.tolist()):
+        if force_error != 0.0:
+            texts += (f'force_error_N.{name}', repr(force_error))
+    return _diagnostics_texts_cdr(CONTROLLER_STATUS, WARN if control.held else OK, str(s.status), t_ns,
+                                  texts + counters)
 
 
 # --------------------------------------------------------------------------- QoS metadata
