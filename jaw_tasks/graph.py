@@ -167,9 +167,8 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         ``/clock``, drive the lock-step. Real time: always 1.
     pin_cpus : bool
         Process mode: pin the simulator and the controller to one CPU and the other nodes to the
-        remaining CPUs (:func:`cpu_plan`). On 2 cores, lock-step measured 976 -> 1,065 steps/s on a
-        quiet machine and up to 1.8x faster in busy runs than leaving the placement to the
-        scheduler (``bench/bench_graph.py``).
+        remaining CPUs (:func:`cpu_plan`). On 2 cores, 4 alternating pairs measured 796-857 steps/s
+        pinned against 682-985 left to the scheduler (medians 820 and 745; ``bench/bench_graph.py``).
     timeout_s : float, optional
         Wall-time limit of the whole run, s (default: none).
 
