@@ -170,7 +170,7 @@ class SimulatorNode(Node):
             self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(m.OK, 'finished'))
 
     def on_activations(self, data: bytes) -> None:
-        """Store the activations; in lock-step, step if they answer the current state."""
+        """Store the activations; step if they answer the current state (real time: once it is due)."""
         try:
             t_ns, a = m.activations_from_cdr(data, self.model.activation_names)
         except (ValueError, CdrError) as err:
@@ -227,10 +227,10 @@ class SimulatorNode(Node):
     def on_wall_tick(self) -> None:
         """Real time: take the next step once due, with fresh activations or, after the wait, late.
 
-        Step ``i`` is due at ``start + (i + 1) h``, where step 0 is due when the first answer arrives
-        (start-up and the first answer's latency are not counted against the graph). With the answer to the current state already
-        there, it is taken at the first tick after that; an answer that arrives later takes it at
-        once (:meth:`on_activations`). Without an answer the step waits ``realtime_wait_s`` (from
+        Step ``i`` is due at ``start + (i + 1) h``, where step 0 is due when the first answer
+        arrives (start-up and the first answer's latency are not counted against the graph). With
+        the answer to the current state already there, it is taken at the first tick after that;
+        an answer that arrives later takes it at once (:meth:`on_activations`). Without an answer the step waits ``realtime_wait_s`` (from
         the due time, or from when the state went out if that was later), then holds the previous
         activations and counts as late. One step per tick, never a burst: rclpy's EventsExecutor
         runs a due timer before messages already queued, so a burst would step past answers that
