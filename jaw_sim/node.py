@@ -230,11 +230,11 @@ class SimulatorNode(Node):
         Step ``i`` is due at ``start + (i + 1) h``, where step 0 is due when the first answer
         arrives (start-up and the first answer's latency are not counted against the graph). With
         the answer to the current state already there, it is taken at the first tick after that;
-        an answer that arrives later takes it at once (:meth:`on_activations`). Without an answer the step waits ``realtime_wait_s`` (from
-        the due time, or from when the state went out if that was later), then holds the previous
-        activations and counts as late. One step per tick, never a burst: rclpy's EventsExecutor
-        runs a due timer before messages already queued, so a burst would step past answers that
-        have arrived.
+        an answer that arrives later takes it at once (:meth:`on_activations`). Without an answer
+        the step waits ``realtime_wait_s`` (from the due time, or from when the state went out if
+        that was later), then holds the previous activations and counts as late. One step per
+        tick, never a burst: rclpy's EventsExecutor runs a due timer before messages already
+        queued, so a burst would step past answers that have arrived.
         """
         if self.done:
             return
