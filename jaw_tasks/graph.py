@@ -110,7 +110,7 @@ def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path
         raise TaskError(f'clock_period_steps ({clock_period_steps}) and lookahead_steps ({lookahead_steps}) '
                         'must be at least 1')
     if realtime:
-        clock_period_steps = lookahead_steps = 1  # the controller tracks the latest target: one step ahead
+        lookahead_steps = 1  # the controller tracks the latest target, one step ahead (paced on the wall clock)
     elif lookahead_steps < clock_period_steps:
         raise TaskError(f'lookahead_steps ({lookahead_steps}) must be at least clock_period_steps '
                         f'({clock_period_steps}) in lock-step: the streamer releases targets on clock ticks')
@@ -123,6 +123,7 @@ def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path
         'inverse_controller': {**common, **lock, **parameter_overrides('model', own),
                                **parameter_overrides('controller', run_config.controller)},
         'task_streamer': {**common, 'task': task_name, 'lookahead_steps': int(lookahead_steps),
+                          'pace': 'wall' if realtime else 'clock',
                           **parameter_overrides('model', run_config.model),
                           **{f'task_options.{k}': float(v) for k, v in (task_options or {}).items()}},
         'simulator': {**common, **lock, **parameter_overrides('model', patient), 'initial_posture': task.start.name,
@@ -162,9 +163,10 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         one step ahead, on the critical path; the default takes it off). At least
         ``clock_period_steps``. Real time: always 1 (the controller tracks the latest target).
     clock_period_steps : int
-        Lock-step: ``/clock`` every this many steps (1: every step). Every node receives each tick
-        (its sim-time clock), so fewer ticks save work; the stamps of the data topics, not
-        ``/clock``, drive the lock-step. Real time: always 1.
+        ``/clock`` every this many steps (1: every step). Every node receives each tick (its
+        sim-time clock), so fewer ticks save work; the stamps of the data topics, not ``/clock``,
+        drive the lock-step. In real time the streamer paces itself on the wall clock
+        (``pace: wall``) and uses the ticks only to keep its sim time in step.
     pin_cpus : bool
         Process mode: pin the simulator and the controller to one CPU and the other nodes to the
         remaining CPUs (:func:`cpu_plan`). On 2 cores, 4 alternating pairs measured 796-857 steps/s

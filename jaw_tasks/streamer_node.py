@@ -12,14 +12,20 @@ graph waits for targets that only the next tick would release (the simulator's a
 then reports it). It computes ``t_k`` by adding ``h`` to its own ``t_{k-1}`` exactly as the simulator
 does, so the samples are the library's to the last bit. After the task's last step it is done.
 
+With ``pace: wall`` (real time) it releases the targets every ``h_s`` of wall time instead, up to
+the sim time extrapolated from the latest tick, as a motion-capture stream would: ``/clock`` can
+then tick less often than every step.
+
 Any other publisher of the same topics (motion capture) can replace it. Callbacks take one argument
 (rclpy 7.1.6's EventsExecutor fails on two).
 """
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from geometry_msgs.msg import PoseStamped
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -30,6 +36,8 @@ from jaw_tasks.parameters import declare_config, descriptor
 from jaw_tasks.ros_env import run_node, wait_for_acks
 from jaw_tasks.tasks import BITE_CONSTRAINT, TASKS, make_task
 
+#: How the streamer paces its targets (parameter ``pace``).
+PACES = ('clock', 'wall')
 #: ``task_options.*`` parameters: name -> (description, value meaning "the task's default").
 TASK_OPTIONS = {
     'duration_s': ('length of the run, s (0: the task default)', 0.0),
@@ -51,6 +59,10 @@ class TaskStreamerNode(Node):
         self.lookahead = d('lookahead_steps', 1, descriptor(
             'at tick t_i publish the targets up to t_(i+L); L > 1 takes the streamer off the lock-step critical '
             'path; L must be at least the clock period in steps', int_range=(1, 1000))).value
+        self.pace = d('pace', 'clock', descriptor(
+            "'clock': release targets on /clock ticks (lock-step); 'wall': every h_s of wall time, like a "
+            'motion-capture stream, at the sim time extrapolated from the latest tick (real time)',
+            choices=PACES)).value
         model_config = declare_config(self, 'model', ModelConfig)
         self.task = make_task(name, model_config, **{k: v for k, v in options.items() if v != TASK_OPTIONS[k][1]})
         self.n_steps = self.task.n_steps(self.h_s)
@@ -60,6 +72,9 @@ class TaskStreamerNode(Node):
         self._pose_pub = self.create_publisher(PoseStamped, m.TARGET_POSE, m.PUBLISHER_QOS)
         self._forces_pub = self.create_publisher(JointState, m.TARGET_FORCES, m.PUBLISHER_QOS)
         self.create_subscription(Clock, m.CLOCK, self.on_clock, m.subscriber_qos(True), raw=True)
+        self._anchor: tuple[int, float] | None = None  # pace 'wall': latest tick (sim ns, monotonic s)
+        if self.pace == 'wall':
+            self.create_timer(self.h_s, self.on_wall_tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self._publish_pose(0.0)
         for _ in range(self.lookahead - 1):
             self._publish_next()
@@ -88,9 +103,21 @@ class TaskStreamerNode(Node):
     def on_clock(self, data: bytes) -> None:
         """At tick t_i, publish the targets up to t_(i + lookahead_steps) (none if they are out already).
 
-        Raw subscription: only the stamp is needed, read from the CDR bytes.
+        Raw subscription: only the stamp is needed, read from the CDR bytes. Pace ``'wall'``: the
+        tick also anchors the wall-clock extrapolation of sim time.
         """
         t_ns = m.cdr_stamp_ns('rosgraph_msgs/msg/Clock', data) or 0
+        self._anchor = t_ns, time.monotonic()
+        self._release(t_ns)
+
+    def on_wall_tick(self) -> None:
+        """Pace ``'wall'``: publish the targets up to the extrapolated sim time + lookahead."""
+        if self._anchor is not None:
+            t_ns, at_s = self._anchor
+            self._release(t_ns + round((time.monotonic() - at_s) * 1e9))
+
+    def _release(self, t_ns: int) -> None:
+        """Publish the targets up to step ``t_ns / h + lookahead_steps``."""
         step = round(t_ns * 1e-9 / self.h_s)
         while not self.done and self.published[m.TARGET_FORCES] < step + self.lookahead:
             self._publish_next()

@@ -348,6 +348,21 @@ def test_missing_answer_times_out_as_an_error(lock_step: bool) -> None:
 
 # --------------------------------------------------------------------------- real time
 
+def test_real_time_streamer_paces_targets_on_the_wall_clock(tmp_path: Path) -> None:
+    """jaw-lab run --realtime: the streamer releases a target every h of wall time (pace 'wall'),
+    /clock ticks every 10 steps, and the graph tracks the task (h = 5 ms, 0.3 s)."""
+    run = run_graph('rest_to_open', RunConfig(h_s=0.005), tmp_path, realtime=True, task_options={'duration_s': 0.3},
+                    marker_rate_hz=0.0, timeout_s=60)
+    assert run.exit_status == 0, run.errors
+    assert run.recorded[m.CLOCK] == 6 and run.recorded[m.TARGET_POSE] == 61  # t_0 .. t_60
+    contents = read_bag(run.bag_path)
+    received = [r.log_time_ns for r in contents.records[m.TARGET_POSE]]
+    assert (received[-1] - received[1]) * 1e-9 > 0.2  # spread over the run's wall time, not a burst
+    assert run.late_steps < 30
+    error_mm = 1e3 * np.abs(run.series['incisor_m'] - run.series['target_incisor_m']).mean(axis=0)
+    assert error_mm.max() < 2.0, error_mm
+
+
 def test_real_time_tracks_a_motion_capture_stream(tmp_path: Path) -> None:
     """Real-time graph driven by our own 'motion capture' publisher of /jaw/target_pose (volatile QoS).
 
