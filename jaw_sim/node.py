@@ -100,7 +100,9 @@ class SimulatorNode(Node):
                                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self._static_pub = self.create_publisher(MarkerArray, m.MARKERS, static_qos)
             self._target_pose: tuple[np.ndarray, np.ndarray] | None = None
-            self.create_subscription(PoseStamped, m.TARGET_POSE, self.on_target_pose, 1, raw=True)
+            # latest target only; transient local in lock-step, so the first frame has one too
+            self.create_subscription(PoseStamped, m.TARGET_POSE, self.on_target_pose,
+                                     m.subscriber_qos(self.lock_step, depth=1), raw=True)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
         self._start_wall: float | None = None  # real time: the wall clock starts at the first answer

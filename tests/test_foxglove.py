@@ -92,8 +92,7 @@ def test_markers_show_mesh_muscles_target_and_bite_force(decoded: dict, bag: Pat
         assert fragment['pose']['orientation']['w'] == python['fragment', 0].pose.orientation.w
         (muscles,) = _markers(summary, 'muscles')
         assert muscles['type'] == Marker.LINE_LIST and muscles['points'] == muscles['colors'] == 2 * N_MUSCLE_LINES
-        triad = any(m['type'] == Marker.LINE_LIST and m['action'] == Marker.ADD for m in _markers(summary, 'target'))
-        assert triad or record is records[1]  # the first frame may come before the simulator has a target
+        assert any(m['type'] == Marker.LINE_LIST and m['action'] == Marker.ADD for m in _markers(summary, 'target'))
         assert all(m['frame_id'] == 'skull' for m in summary if m['action'] == Marker.ADD)
     arrows = [m for summary in dynamic for m in _markers(summary, 'bite_force') if m['action'] == Marker.ADD]
     assert arrows and all(m['type'] == Marker.ARROW and m['points'] == 2 for m in arrows)
