@@ -37,12 +37,8 @@ class CdrWriter:
     __slots__ = ('_buf',)
 
     def __init__(self, start: bytes = CDR_LE_HEADER) -> None:
-        """Start a message (``start``: the encapsulation header, or a prefix built by a writer)."""
+        """Start a message (``start``: the encapsulation header, or e.g. a packed :class:`FixedLayout`)."""
         self._buf = bytearray(start)
-
-    def set_time(self, offset: int, t_ns: int) -> None:
-        """Overwrite the ``builtin_interfaces/Time`` at byte ``offset`` (of a prefix) with ``t_ns``."""
-        _TIME.pack_into(self._buf, offset, *divmod(t_ns, 1_000_000_000))
 
     def _align(self, size: int) -> None:
         pad = -(len(self._buf) - 4) % size

@@ -74,8 +74,8 @@ def _marker(w: CdrWriter, marker: Marker, points_m: Array | None) -> None:
 
 def _header(w: CdrWriter, header: object) -> None:
     """Append a ``std_msgs/Header``."""
-    w.int32s(header.stamp.sec)  # type: ignore[attr-defined]
-    w.uint32(header.stamp.nanosec)  # type: ignore[attr-defined]
+    stamp = header.stamp  # type: ignore[attr-defined]
+    w.time(stamp.sec * 1_000_000_000 + stamp.nanosec)
     w.string(header.frame_id)  # type: ignore[attr-defined]
 
 

@@ -134,11 +134,6 @@ class JointStateData(NamedTuple):
     effort: Array
 
 
-def _header(w: CdrWriter, t_ns: int) -> None:
-    w.time(t_ns)
-    w.string(FRAME_ID)
-
-
 @lru_cache(maxsize=1)
 def _clock_layout() -> FixedLayout:
     w = CdrWriter()
@@ -235,13 +230,8 @@ def joint_state_cdr(names: Sequence[str], t_ns: int, position: Any, velocity: An
     return _joint_layout(tuple(names)).pack(t_ns, position, velocity, effort)
 
 
-def joint_state_from_cdr(data: bytes, names: Sequence[str] | None = None) -> JointStateData:
-    """Decode a ``sensor_msgs/JointState`` (fast when it has the expected ``names``)."""
-    if names is not None:
-        fast = _joint_layout(tuple(names)).unpack(data)
-        if fast is not None:
-            t_ns, arrays = fast
-            return JointStateData(t_ns, list(names), *(np.array(a) for a in arrays))
+def joint_state_from_cdr(data: bytes) -> JointStateData:
+    """Decode any ``sensor_msgs/JointState`` (the per-step decoders try their fixed layout first)."""
     r = CdrReader(data)
     t_ns = r.time()
     r.string()
@@ -338,8 +328,7 @@ def diagnostics_cdr(name: str, level: int, message: str, t_ns: int, values: Mapp
 
 def _diagnostics_texts_cdr(name: str, level: int, message: str, t_ns: int, key_values: list[str]) -> bytes:
     """:func:`diagnostics_cdr` with the values given as a flat ``[key, value, key, value, ...]`` list."""
-    w = CdrWriter(_diagnostics_prefix())
-    w.set_time(4, t_ns)
+    w = CdrWriter(_diagnostics_prefix().pack(t_ns))
     w.octet(level)
     w.texts((name, message, 'jaw'))
     w.uint32(len(key_values) // 2)
@@ -348,12 +337,13 @@ def _diagnostics_texts_cdr(name: str, level: int, message: str, t_ns: int, key_v
 
 
 @lru_cache(maxsize=1)
-def _diagnostics_prefix() -> bytes:
-    """The constant start of a one-status DiagnosticArray: header (stamp slot at byte 4) and the count."""
+def _diagnostics_prefix() -> FixedLayout:
+    """The constant start of a one-status DiagnosticArray: header (stamp slot) and the status count."""
     w = CdrWriter()
-    _header(w, 0)
+    t = w.time_slot()
+    w.string(FRAME_ID)
     w.uint32(1)
-    return w.bytes()
+    return w.layout(t, [])
 
 
 def diagnostics_from_cdr(data: bytes) -> Diagnostics:
