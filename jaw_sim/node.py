@@ -106,8 +106,8 @@ class SimulatorNode(Node):
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
         self._start_wall: float | None = None  # real time: the wall clock starts at the first answer
-        self._published_at = 0.0  # wall time (monotonic, s) the current state went out
-        self._created_at = self._waiting_since = time.monotonic()
+        self._first_step_wall = 0.0  # wall time (monotonic, s) of the first step
+        self._created_at = self._waiting_since = time.monotonic()  # _waiting_since: the current state went out
         self._watchdog = self.create_timer(0.02, self.on_watchdog, clock=self._wall)
         self.add_on_set_parameters_callback(self._on_set)
         self.get_logger().info(f'waiting for a controller on {m.ACTIVATIONS} and {self.min_subscribers} '
@@ -144,7 +144,6 @@ class SimulatorNode(Node):
         """Publish /jaw/state and /clock at the current time (the state first: the controller must answer it)."""
         t_ns = m.to_ns(self.simulator.state.t_s)
         self._waiting_since = time.monotonic()
-        self._published_at = time.monotonic()
         self._publish(m.STATE, m.odometry_cdr(self.simulator.state, self.model.com_body_m, t_ns))
         if self.steps % self._clock_every == 0:
             self._publish(m.CLOCK, m.clock_cdr(t_ns))
@@ -245,7 +244,7 @@ class SimulatorNode(Node):
             self._fail(f'real time: no {m.ACTIVATIONS} for the first state within activation_timeout_s = '
                        f'{self.timeout_s} s')
             return
-        if now >= due and (self._fresh or now >= max(due, self._published_at) + self.realtime_wait_s):
+        if now >= due and (self._fresh or now >= max(due, self._waiting_since) + self.realtime_wait_s):
             self.late_steps += not self._fresh
             self._step()
 
