@@ -5,10 +5,13 @@ Inputs: ``/jaw/state`` (the state at ``t_i``), ``/jaw/target_pose`` and
 ``/jaw/activations`` and ``/jaw/inverse/diagnostics``, stamped ``t_i``.
 
 Lock-step (default): answers the state at ``t_i`` once it holds the pose samples stamped ``t_i``
-and ``t_{i+1}`` and the force target stamped ``t_{i+1}``; the frame target is then exactly the
-library's (:func:`jaw_inverse.targets.frame_target_between` over ``h``). Real time: answers every
-state at once with the latest pose, the velocity of the two latest samples (their stamps give
-``dt``) and the latest force target; any publisher of ``/jaw/target_pose`` (motion capture) works.
+and ``t_{i+1}`` and, if its model has a bite plane, the force target stamped ``t_{i+1}``; the frame
+target is then exactly the library's (:func:`jaw_inverse.targets.frame_target_between` over ``h``).
+Force targets act on bite planes only, so without one no force target is awaited, and one that
+arrives is an error (the streamer publishes them only for a model with a bite plane). Real time:
+answers every state at once with the latest pose, the velocity of the two latest samples (their
+stamps give ``dt``) and the latest force target; any publisher of ``/jaw/target_pose`` (motion
+capture) works.
 
 ``controller.*`` parameters can change while running (validated; the QP is rebuilt). Every
 callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
@@ -30,7 +33,7 @@ from jaw_inverse.errors import InverseError
 from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import StepTarget, frame_target_between
 from jaw_sim.errors import ConfigError
-from jaw_sim.model import ModelConfig, build_model
+from jaw_sim.model import BITE_PLANES, ModelConfig, build_model
 from jaw_sim.state import JawState
 from jaw_tasks import messages as m
 from jaw_tasks.parameters import config_from_parameters, declare_config, descriptor
@@ -51,6 +54,8 @@ class InverseControllerNode(Node):
         config = declare_config(self, 'controller', ControllerConfig, read_only=False)
         self.controller = TrackingController(self.model, self.h_s, config)
         self.controller.warm_up()  # compile before the graph starts: the first answer is then on time
+        #: Lock-step: wait for a force target each step (the model has a bite plane to apply it to).
+        self.awaits_force_targets = any(name in BITE_PLANES for name in self.model.constraint_names)
         self.error: str | None = None
         self.held_steps = self.failed_steps = 0
         self.published: dict[str, int] = {}
@@ -99,10 +104,15 @@ class InverseControllerNode(Node):
         self._answer()
 
     def on_target_forces(self, data: bytes) -> None:
-        """Keep the force target by stamp (real time: the latest)."""
+        """Keep the force target by stamp (real time: the latest); lock-step without a bite plane: error."""
         if not self.lock_step:
             self._forces.clear()
         t_ns, forces = m.forces_from_cdr(data, self._force_names)
+        if self.lock_step and not self.awaits_force_targets and self.error is None:
+            self.error = (f'force target for {sorted(forces)} at t = {t_ns * 1e-9:.6f} s, but the model has no bite '
+                          f'plane (model.bite_planes) to apply it to; the lock-step controller does not use it')
+            self.get_logger().error(self.error)
+            return
         self._force_names = tuple(forces)
         self._forces[t_ns] = forces
         self._answer()
@@ -121,11 +131,11 @@ class InverseControllerNode(Node):
         if t_ns not in self._poses or not later:
             return None
         t_next = min(later)
-        if t_next not in self._forces:
+        if self.awaits_force_targets and t_next not in self._forces:
             return None
         (R0, p0), (R1, p1) = self._poses[t_ns], self._poses[t_next]
         target = StepTarget(frame=frame_target_between(R0, p0, R1, p1, self.h_s),
-                            constraint_forces_N=self._forces[t_next])
+                            constraint_forces_N=self._forces.get(t_next, {}))
         for store in (self._poses, self._forces):
             for t in [t for t in store if t < t_next]:
                 del store[t]

@@ -9,7 +9,9 @@ half a step):
 * at ``t_i``: ``/jaw/state`` (pose, twist), ``/jaw/muscles`` (length, tension),
   ``/jaw/constraint_forces``, ``/jaw/target_pose`` (the target at ``t_i``),
   ``/jaw/inverse/diagnostics``;
-* at ``t_i + h``: ``/jaw/target_constraint_forces`` (the target for the end of step ``i``).
+* at ``t_i + h``: ``/jaw/target_constraint_forces`` (the target for the end of step ``i``). Only a
+  run with a bite plane among its constraints has force targets; without one the topic may be
+  absent, and the target forces are 0 as in the library's series.
 
 The QP status is the diagnostics' message, the other controller columns their values
 (:data:`DIAGNOSTIC_COLUMNS`; a step whose solve failed has none: NaN).
@@ -29,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from jaw_sim.evaluation import Evaluator
-from jaw_sim.model import JawModel, build_model
+from jaw_sim.model import BITE_PLANES, JawModel, build_model
 from jaw_tasks.bag_reader import BagContents, read_bag
 from jaw_tasks.errors import BagError, TaskError
 from jaw_tasks.messages import (ACTIVATIONS, CONSTRAINT_FORCES, DIAGNOSTICS, MUSCLES, STATE, TARGET_FORCES,
@@ -108,11 +110,13 @@ def series_from_bag(bag: Path | str | BagContents, model: JawModel | None = None
 
     complete = np.ones(len(rows_ns), dtype=bool)
     matched: dict[str, tuple[list[Any], NDArray[np.intp]]] = {}
-    for topic, decode, stamp, offset_ns in (
-            (STATE, lambda data: (data, *state_from_cdr(data, _ORIGIN)), lambda m: m[1], 0),
-            (MUSCLES, joint_state_from_cdr, _joint_stamp, 0), (CONSTRAINT_FORCES, joint_state_from_cdr, _joint_stamp, 0),
-            (TARGET_POSE, pose_from_cdr, lambda m: m[0], 0), (DIAGNOSTICS, diagnostics_from_cdr, lambda m: m.t_ns, 0),
-            (TARGET_FORCES, joint_state_from_cdr, _joint_stamp, h_ns)):
+    sources: list[tuple[str, Callable[[bytes], Any], Callable[[Any], int], int]] = [
+        (STATE, lambda data: (data, *state_from_cdr(data, _ORIGIN)), lambda m: m[1], 0),
+        (MUSCLES, joint_state_from_cdr, _joint_stamp, 0), (CONSTRAINT_FORCES, joint_state_from_cdr, _joint_stamp, 0),
+        (TARGET_POSE, pose_from_cdr, lambda m: m[0], 0), (DIAGNOSTICS, diagnostics_from_cdr, lambda m: m.t_ns, 0)]
+    if _has_force_targets(contents):
+        sources.append((TARGET_FORCES, joint_state_from_cdr, _joint_stamp, h_ns))
+    for topic, decode, stamp, offset_ns in sources:
         messages, stamps = _decode(contents, topic, decode, stamp)
         pick, missing = _nearest(stamps, rows_ns + offset_ns, h_ns)
         if missing.any() and not complete_steps_only:
@@ -125,7 +129,7 @@ def series_from_bag(bag: Path | str | BagContents, model: JawModel | None = None
         raise BagError(f'{path}: none of the {len(rows_ns)} recorded steps has all its messages')
     rows_ns = rows_ns[complete]
     activations = [m for m, ok in zip(activations, complete) if ok]
-    states, muscles, constraints, targets, diagnostics, target_forces = (
+    states, muscles, constraints, targets, diagnostics, *target_forces = (
         [messages[k] for k in pick[complete]] for messages, pick in matched.values())
     activation_names = _names(path, ACTIVATIONS, activations)
     line_names = _names(path, MUSCLES, muscles)
@@ -150,7 +154,7 @@ def series_from_bag(bag: Path | str | BagContents, model: JawModel | None = None
         'muscle_tension_N': np.array([m.effort for m in muscles]),
         'muscle_active_N': np.full((n, len(line_names)), np.nan),
         'constraint_force_N': np.array([m.effort for m in constraints]),
-        'target_force_N': _target_forces(path, target_forces, constraint_names),
+        'target_force_N': _target_forces(path, target_forces[0] if target_forces else [], n, constraint_names),
         'scar_force_N': np.full((n, 3), np.nan),
     }
     if model is not None:
@@ -203,9 +207,26 @@ def _names(path: Path, topic: str, messages: list[JointStateData]) -> tuple[str,
     return names
 
 
-def _target_forces(path: Path, messages: list[JointStateData], constraint_names: tuple[str, ...]) -> Array:
-    """Target force per constraint (N, rows x constraints); constraints without a target get 0."""
-    out = np.zeros((len(messages), len(constraint_names)))
+def _has_force_targets(contents: BagContents) -> bool:
+    """Whether the run streamed force targets: a bite plane is among the recorded constraints.
+
+    Raises BagError if it has one but the bag has no force target (the controller waits for them).
+    """
+    recorded = {topic.name for topic in contents.topics}
+    first = next(iter(contents.records.get(CONSTRAINT_FORCES, ())), None)
+    bite = first is not None and any(name in BITE_PLANES for name in joint_state_from_cdr(first.data).names)
+    if bite and TARGET_FORCES not in recorded:
+        raise BagError(f'{contents.path}: no messages on {TARGET_FORCES}, but a bite plane is among the constraints '
+                       f'of {CONSTRAINT_FORCES}: the controller waits for a force target every step')
+    return TARGET_FORCES in recorded
+
+
+def _target_forces(path: Path, messages: list[JointStateData], n: int, constraint_names: tuple[str, ...]) -> Array:
+    """Target force per constraint (N, ``n`` rows x constraints); constraints without a target get 0.
+
+    ``messages`` is empty (all zeros) for a run without force targets, else one message per row.
+    """
+    out = np.zeros((n, len(constraint_names)))
     for i, m in enumerate(messages):
         for name, force in zip(m.names, m.effort):
             if name not in constraint_names:

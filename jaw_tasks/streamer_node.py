@@ -2,9 +2,10 @@
 
 At start it publishes the target pose for ``t_0`` and the targets of ``t_1 .. t_{L-1}``
 (``lookahead_steps`` L); on each ``/clock`` tick ``t_i`` it publishes the targets up to
-``t_{i+L}``: ``/jaw/target_pose`` (the task's pose at ``t_k``) and ``/jaw/target_constraint_forces``
-(``task.bite_target_N(t_k)`` on ``RBITE`` for clenches, empty arrays otherwise, so a lock-step
-controller knows the step's targets are complete), stamped ``t_k``. With L > 1 the controller
+``t_{i+L}``: ``/jaw/target_pose`` (the task's pose at ``t_k``) and, when the task's model has a bite
+plane (clenches), ``/jaw/target_constraint_forces`` (``task.bite_target_N(t_k)`` on ``RBITE``), stamped
+``t_k``. A lock-step controller whose model has a bite plane waits for both; without one there is
+no force target to stream or wait for. With L > 1 the controller
 already holds the targets when a state arrives, so the streamer is off the lock-step critical path.
 The clock may tick less often than every step (the simulator's ``clock_period_s``): a tick then
 releases several samples at once, and L must be at least the clock period in steps, or the lock-step
@@ -68,7 +69,10 @@ class TaskStreamerNode(Node):
         self.n_steps = self.task.n_steps(self.h_s)
         self.error: str | None = None
         self.published: dict[str, int] = {m.TARGET_POSE: 0, m.TARGET_FORCES: 0}
+        #: Clenches stream force targets (their model has the bite plane; the controller waits for them).
+        self.streams_forces = self.task.is_clench
         self._sample_s = 0.0  # the last published sample
+        self._samples = 0  # samples published after t_0
         self._pose_pub = self.create_publisher(PoseStamped, m.TARGET_POSE, m.PUBLISHER_QOS)
         self._forces_pub = self.create_publisher(JointState, m.TARGET_FORCES, m.PUBLISHER_QOS)
         self.create_subscription(Clock, m.CLOCK, self.on_clock, m.subscriber_qos(True), raw=True)
@@ -82,7 +86,7 @@ class TaskStreamerNode(Node):
     @property
     def done(self) -> bool:
         """True once the targets of the task's last step (stamped t_n) are out."""
-        return self.published[m.TARGET_FORCES] >= self.n_steps
+        return self._samples >= self.n_steps
 
     def _publish_pose(self, t_s: float) -> None:
         R, p = self.task.trajectory.pose_at(t_s)
@@ -95,10 +99,12 @@ class TaskStreamerNode(Node):
             return
         t_s = self._sample_s + self.h_s
         self._publish_pose(t_s)
-        forces = {BITE_CONSTRAINT: self.task.bite_target_N(t_s)} if self.task.is_clench else {}
-        self._forces_pub.publish(m.forces_cdr(forces, m.to_ns(t_s)))
-        self.published[m.TARGET_FORCES] += 1
+        if self.streams_forces:
+            forces = {BITE_CONSTRAINT: self.task.bite_target_N(t_s)}
+            self._forces_pub.publish(m.forces_cdr(forces, m.to_ns(t_s)))
+            self.published[m.TARGET_FORCES] += 1
         self._sample_s = t_s
+        self._samples += 1
 
     def on_clock(self, data: bytes) -> None:
         """At tick t_i, publish the targets up to t_(i + lookahead_steps) (none if they are out already).
@@ -119,7 +125,7 @@ class TaskStreamerNode(Node):
     def _release(self, t_ns: int) -> None:
         """Publish the targets up to step ``t_ns / h + lookahead_steps``."""
         step = round(t_ns * 1e-9 / self.h_s)
-        while not self.done and self.published[m.TARGET_FORCES] < step + self.lookahead:
+        while not self.done and self._samples < step + self.lookahead:
             self._publish_next()
 
     def finish(self) -> None:

@@ -79,6 +79,37 @@ def test_lock_step_clench_equals_library_loop(tmp_path: Path) -> None:
     reference = library('clench_dev15', CLENCH)
     assert reference['target_force_N'].max() > 100.0
     assert_series_equal(run.series, reference, atol=1e-9)
+    assert run.published[m.TARGET_FORCES] == run.recorded[m.TARGET_FORCES] == 100  # t_1 .. t_100
+
+
+def test_force_target_without_a_bite_plane_is_an_error() -> None:
+    """A lock-step controller whose model has no bite plane refuses a force target instead of ignoring it."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from jaw_inverse.node import InverseControllerNode
+    from jaw_tasks.ros_env import StopSignal, make_executor, spin_until
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        controller = InverseControllerNode(context=context)
+        assert not controller.awaits_force_targets
+        source = Node('force_source', context=context)
+        pub = source.create_publisher(JointState, m.TARGET_FORCES, m.PUBLISHER_QOS)
+        source.create_timer(0.05, lambda: pub.publish(m.forces_cdr({'RBITE': 50.0}, 2_000_000)))
+        executor = make_executor(context=context)
+        for node in (controller, source):
+            executor.add_node(node)
+        with StopSignal() as stop:
+            assert spin_until(executor, lambda: controller.done, stop, timeout_s=30)
+        assert "force target for ['RBITE'] at t = 0.002000 s" in controller.error
+        assert 'model.bite_planes' in controller.error
+        executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
 
 
 @pytest.mark.parametrize('period', [1, 10])
@@ -122,9 +153,10 @@ def test_every_published_message_is_in_the_bag(which: str, request: pytest.Fixtu
     run = request.getfixturevalue(which)
     assert set(run.published) == set(m.GRAPH_TOPICS)
     for topic, count in run.published.items():
-        assert run.recorded.get(topic) == count, topic
+        assert run.recorded.get(topic, 0) == count, topic
     assert run.published[m.STATE] == run.published[m.ACTIVATIONS] == 100
     assert run.published[m.TARGET_POSE] == 101
+    assert run.published[m.TARGET_FORCES] == 0  # no bite plane: no force target is streamed or awaited
 
 
 def test_bag_reads_back_with_rosbags_and_mcap_ros2(one_process) -> None:
