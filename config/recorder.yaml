@@ -9,3 +9,5 @@ recorder:
     compression: zstd                # zstd, lz4 or none
     flush_every_messages: 1000       # close a chunk after this many messages
     flush_interval_s: 0.5            # close a chunk after this much receive time, s
+    batch_messages: 64               # hand the queued messages to the writer process when this many are queued
+    batch_interval_s: 0.02           # ... or when the oldest was queued this long ago (wall clock), s

@@ -10,11 +10,18 @@ Per message: ``log_time`` = wall-clock receive time (ns since the epoch); ``publ
 message's header stamp (sim time, read from the CDR bytes) or, for types without a leading stamp, the
 sim time at receipt; channels carry the publishers' QoS (``offered_qos_profiles``) and the type hash.
 
-Crash guarantee (:class:`jaw_tasks.bag.BagWriter`): a chunk is closed and handed to the operating
-system at least every ``flush_every_messages`` messages and every ``flush_interval_s`` of receive
-time, so a recorder killed even by SIGKILL leaves a file readable up to its last complete chunk
-(``read_bag(..., allow_truncated=True)``); only the messages of the open chunk can be lost. On
-SIGINT/SIGTERM it drains its queues and closes the bag (``metadata.yaml``).
+The bag is written by a child process (:class:`jaw_tasks.bag_process.BagWriterProcess`): the
+callbacks only queue the bytes, and every ``batch_messages`` messages or ``batch_interval_s`` of wall
+time the queue goes to the child, which encodes and writes it on another CPU. In one process with
+the other nodes this takes the MCAP encoding off their thread (Python runs one thread at a time).
+
+Crash guarantee: a recorder killed even by SIGKILL loses only its unsent batch (fewer than
+``batch_messages`` messages, received within ``batch_interval_s``); its writer process then writes
+what it has and closes the bag (``metadata.yaml``). If the writer process is killed as well, the
+bag is readable up to its last complete chunk (:class:`jaw_tasks.bag.BagWriter`: a chunk is handed
+to the operating system at least every ``flush_every_messages`` messages and every
+``flush_interval_s`` of receive time; ``read_bag(..., allow_truncated=True)``). On SIGINT/SIGTERM
+the recorder drains its queues and closes the bag.
 """
 from __future__ import annotations
 
@@ -28,7 +35,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from jaw_tasks import messages as m
-from jaw_tasks.bag import BagWriter
+from jaw_tasks.bag_process import BagWriterProcess
 from jaw_tasks.bag_reader import message_class
 from jaw_tasks.errors import RecorderError
 from jaw_tasks.parameters import descriptor
@@ -53,10 +60,15 @@ class RecorderNode(Node):
             'close a chunk after this many messages', int_range=(1, 1_000_000))).value
         flush_s = d('flush_interval_s', 0.5, descriptor('close a chunk after this much receive time, s',
                                                         float_range=(0.001, 60.0))).value
+        batch_messages = d('batch_messages', 64, descriptor(
+            'send the queued messages to the writer process when this many are queued', int_range=(1, 10_000))).value
+        batch_s = d('batch_interval_s', 0.02, descriptor(
+            '... or when the oldest was queued this long ago (wall clock), s', float_range=(0.001, 10.0))).value
         if not path:
             raise RecorderError('bag_path: required (a bag folder that does not exist yet)')
-        self.writer = BagWriter(path, compression=compression, flush_every_messages=flush_messages,
-                                flush_interval_ns=round(flush_s * 1e9))
+        self.writer = BagWriterProcess(path, batch_messages=batch_messages, batch_interval_s=batch_s,
+                                       compression=compression, flush_every_messages=flush_messages,
+                                       flush_interval_ns=round(flush_s * 1e9))
         self.writer.open()
         self.error: str | None = None
         self.received: dict[str, int] = {}
@@ -66,8 +78,10 @@ class RecorderNode(Node):
         self._clock = self.get_clock()
         for topic, type_name in m.GRAPH_TOPICS.items():
             self._subscribe(topic, type_name, m.subscriber_qos(self.lock_step, RECORDER_DEPTH))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(batch_s, self.on_batch_timer, clock=steady)
         if self.discovery_period_s > 0:
-            self.create_timer(self.discovery_period_s, self.on_discovery, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(self.discovery_period_s, self.on_discovery, clock=steady)
 
     @property
     def done(self) -> bool:
@@ -104,6 +118,14 @@ class RecorderNode(Node):
         self.writer.add_topic(topic, self._types[topic], yaml.safe_dump(profiles, sort_keys=False))
         self._channels.add(topic)
 
+    def on_batch_timer(self) -> None:
+        """Send the queued messages to the writer process if the oldest waited ``batch_interval_s``."""
+        if self.error is None:
+            try:
+                self.writer.send_if_due()
+            except RecorderError as err:
+                self._fail(f'writing the bag: {err}')
+
     def _write(self, topic: str, data: bytes) -> None:
         log_ns = time.time_ns()
         if self.error is not None:
@@ -114,10 +136,13 @@ class RecorderNode(Node):
             stamp = m.cdr_stamp_ns(self._types[topic], data)
             self.writer.write(topic, data, log_ns, self._clock.now().nanoseconds if stamp is None else stamp)
         except RecorderError as err:
-            self.error = f'recording {topic}: {err}'
-            self.get_logger().error(self.error)
+            self._fail(f'recording {topic}: {err}')
             return
         self.received[topic] += 1
+
+    def _fail(self, error: str) -> None:
+        self.error = error
+        self.get_logger().error(error)
 
     def drain(self, quiet_s: float = 0.2, timeout_s: float = 10.0) -> None:
         """Spin until no message has arrived for ``quiet_s`` (wall clock), at most ``timeout_s``."""
@@ -132,9 +157,12 @@ class RecorderNode(Node):
                 return
 
     def finish(self) -> None:
-        """Drain the queues, then close the bag (summary, metadata record, metadata.yaml)."""
+        """Drain the queues, then close the bag (summary, metadata record, metadata.yaml); failures set ``error``."""
         self.drain()
-        self.writer.close()
+        try:
+            self.writer.close()
+        except RecorderError as err:
+            self._fail(f'closing the bag: {err}')
 
 
 def main(args: list[str] | None = None) -> int:

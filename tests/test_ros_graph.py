@@ -212,20 +212,34 @@ def _stop(procs: dict[str, subprocess.Popen]) -> None:
             proc.wait()
 
 
-def test_recorder_killed_with_sigkill_leaves_a_readable_bag(tmp_path: Path) -> None:
+def _children(pid: int) -> list[int]:
+    """Process ids of the children of ``pid`` (Linux /proc)."""
+    return [int(p) for p in Path(f'/proc/{pid}/task/{pid}/children').read_text().split()]
+
+
+@pytest.mark.parametrize('writer_too', [False, True])
+def test_recorder_killed_with_sigkill_leaves_a_readable_bag(tmp_path: Path, writer_too: bool) -> None:
+    """SIGKILL of the recorder: its writer process closes the bag with all it was sent. SIGKILL of
+    both: the bag is readable up to its last complete chunk."""
     procs = _start_nodes(tmp_path, {'duration_s': 20.0})
     mcap = tmp_path / 'bag' / 'bag_0.mcap'
     try:
         deadline = time.monotonic() + 90
         while (not mcap.exists() or mcap.stat().st_size < 200_000) and time.monotonic() < deadline:
             time.sleep(0.1)
+        (writer,) = _children(procs['recorder'].pid)
         procs['recorder'].kill()
+        if writer_too:
+            os.kill(writer, signal.SIGKILL)
         procs['recorder'].wait()
+        deadline = time.monotonic() + 30
+        while Path(f'/proc/{writer}').exists() and time.monotonic() < deadline:  # reparented: reaped by init
+            time.sleep(0.05)
     finally:
         _stop(procs)
-    assert not (tmp_path / 'bag' / 'metadata.yaml').exists()
-    contents = read_bag(tmp_path / 'bag', allow_truncated=True)
-    assert contents.truncated
+    assert (tmp_path / 'bag' / 'metadata.yaml').exists() != writer_too
+    contents = read_bag(tmp_path / 'bag', allow_truncated=writer_too)
+    assert contents.truncated == writer_too
     stamps = [msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec for msg in contents.decode(m.STATE)]
     assert len(stamps) > 100
     assert stamps == [i * 1_000_000 for i in range(len(stamps))]  # a gap-free prefix of the run
@@ -260,7 +274,7 @@ def test_sigint_finalises_the_bag(tmp_path: Path) -> None:
     assert not contents.truncated
     assert in_metadata == {t.name: contents.message_count(t.name) for t in contents.topics} == report['recorded']
     for topic, count in report['published'].items():
-        assert report['recorded'][topic] == count, topic
+        assert report['recorded'].get(topic, 0) == count, topic
 
 
 # --------------------------------------------------------------------------- parameters
