@@ -11,3 +11,4 @@ recorder:
     flush_interval_s: 0.5            # close a chunk after this much receive time, s
     batch_messages: 64               # hand the queued messages to the writer process when this many are queued
     batch_interval_s: 0.02           # ... or when the oldest was queued this long ago (wall clock), s
+    poll_period_s: 0.005             # take the received messages every ... s of wall time

@@ -6,9 +6,13 @@ start (transient local in lock-step, so nothing published before matching is los
 that appears (``/rosout``, ``/parameter_events``, a motion-capture stream) is added within
 ``discovery_period_s`` with QoS adapted to its publishers, as rosbag2 does.
 
-Per message: ``log_time`` = wall-clock receive time (ns since the epoch); ``publish_time`` = the
-message's header stamp (sim time, read from the CDR bytes) or, for types without a leading stamp, the
-sim time at receipt; channels carry the publishers' QoS (``offered_qos_profiles``) and the type hash.
+The subscriptions are not dispatched one message at a time: they belong to a helper node
+``<name>_readers`` that no executor spins, and a timer of the recorder takes what they hold every
+``poll_period_s`` (at most ``RECORDER_DEPTH`` messages per topic may wait), then writes them in order
+of arrival. Per message: ``log_time`` = the middleware's receive time (ns since the epoch);
+``publish_time`` = the message's header stamp (sim time, read from the CDR bytes) or, for types
+without a leading stamp, the sim time at the take; channels carry the publishers' QoS
+(``offered_qos_profiles``) and the type hash.
 
 The bag is written by a child process (:class:`jaw_tasks.bag_process.BagWriterProcess`): the
 callbacks only queue the bytes, and every ``batch_messages`` messages or ``batch_interval_s`` of wall
@@ -26,13 +30,14 @@ the recorder drains its queues and closes the bag.
 from __future__ import annotations
 
 import time
-from functools import partial
+from operator import itemgetter
 from typing import Any
 
 import yaml
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 
 from jaw_tasks import messages as m
 from jaw_tasks.bag_process import BagWriterProcess
@@ -64,6 +69,8 @@ class RecorderNode(Node):
             'send the queued messages to the writer process when this many are queued', int_range=(1, 10_000))).value
         batch_s = d('batch_interval_s', 0.02, descriptor(
             '... or when the oldest was queued this long ago (wall clock), s', float_range=(0.001, 10.0))).value
+        poll_s = d('poll_period_s', 0.005, descriptor(
+            'take the received messages every ... s of wall time', float_range=(0.0001, 0.1))).value
         if not path:
             raise RecorderError('bag_path: required (a bag folder that does not exist yet)')
         self.writer = BagWriterProcess(path, batch_messages=batch_messages, batch_interval_s=batch_s,
@@ -76,10 +83,13 @@ class RecorderNode(Node):
         self._types: dict[str, str] = {}
         self._channels: set[str] = set()
         self._clock = self.get_clock()
+        self._readers = Node(f'{self.get_name()}_readers', namespace=self.get_namespace(), context=self.context,
+                             start_parameter_services=False, enable_rosout=False)
+        self._polled: list[tuple[str, Subscription]] = []
         for topic, type_name in m.GRAPH_TOPICS.items():
             self._subscribe(topic, type_name, m.subscriber_qos(self.lock_step, RECORDER_DEPTH))
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(batch_s, self.on_batch_timer, clock=steady)
+        self.create_timer(poll_s, self.on_poll, clock=steady)
         if self.discovery_period_s > 0:
             self.create_timer(self.discovery_period_s, self.on_discovery, clock=steady)
 
@@ -91,7 +101,30 @@ class RecorderNode(Node):
     def _subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
         self._types[topic] = type_name
         self.received[topic] = 0
-        self.create_subscription(message_class(type_name), topic, partial(self._write, topic), qos, raw=True)
+        subscription = self._readers.create_subscription(message_class(type_name), topic, _never_called, qos, raw=True)
+        self._polled.append((topic, subscription))
+
+    def on_poll(self) -> None:
+        """Write what the subscriptions hold; send the writer's batch if it is due."""
+        self._poll()
+        if self.error is None:
+            try:
+                self.writer.send_if_due()
+            except RecorderError as err:
+                self._fail(f'writing the bag: {err}')
+
+    def _poll(self) -> int:
+        """Take every message the subscriptions hold and write them in order of arrival; return how many."""
+        taken = []
+        for topic, subscription in self._polled:
+            with subscription.handle:  # as rclpy's executors take a message
+                while (message := subscription.handle.take_message(subscription.msg_type, True)) is not None:
+                    data, info = message
+                    taken.append((info['received_timestamp'], topic, data))
+        taken.sort(key=itemgetter(0))
+        for received_ns, topic, data in taken:
+            self._write(topic, data, received_ns)
+        return len(taken)
 
     def on_discovery(self) -> None:
         """Subscribe to topics that appeared, with QoS compatible with all their publishers."""
@@ -118,16 +151,7 @@ class RecorderNode(Node):
         self.writer.add_topic(topic, self._types[topic], yaml.safe_dump(profiles, sort_keys=False))
         self._channels.add(topic)
 
-    def on_batch_timer(self) -> None:
-        """Send the queued messages to the writer process if the oldest waited ``batch_interval_s``."""
-        if self.error is None:
-            try:
-                self.writer.send_if_due()
-            except RecorderError as err:
-                self._fail(f'writing the bag: {err}')
-
-    def _write(self, topic: str, data: bytes) -> None:
-        log_ns = time.time_ns()
+    def _write(self, topic: str, data: bytes, log_ns: int) -> None:
         if self.error is not None:
             return
         try:
@@ -145,16 +169,20 @@ class RecorderNode(Node):
         self.get_logger().error(error)
 
     def drain(self, quiet_s: float = 0.2, timeout_s: float = 10.0) -> None:
-        """Spin until no message has arrived for ``quiet_s`` (wall clock), at most ``timeout_s``."""
+        """Take messages until none has arrived for ``quiet_s`` (wall clock), at most ``timeout_s``."""
         end = time.monotonic() + timeout_s
-        last, quiet_since = -1, time.monotonic()
-        while time.monotonic() < end and self.executor is not None:
-            self.executor.spin_once(timeout_sec=0.02)
-            count = sum(self.received.values())
-            if count != last:
-                last, quiet_since = count, time.monotonic()
+        quiet_since = time.monotonic()
+        while time.monotonic() < end:
+            if self._poll():
+                quiet_since = time.monotonic()
             elif time.monotonic() - quiet_since > quiet_s:
                 return
+            time.sleep(0.01)
+
+    def destroy_node(self) -> None:
+        """Destroy the readers' node too."""
+        self._readers.destroy_node()
+        super().destroy_node()
 
     def finish(self) -> None:
         """Drain the queues, then close the bag (summary, metadata record, metadata.yaml); failures set ``error``."""
@@ -163,6 +191,10 @@ class RecorderNode(Node):
             self.writer.close()
         except RecorderError as err:
             self._fail(f'closing the bag: {err}')
+
+
+def _never_called(_: bytes) -> None:
+    """Callback of the polled subscriptions, which no executor dispatches."""
 
 
 def main(args: list[str] | None = None) -> int:
