@@ -100,7 +100,8 @@ class SimulatorNode(Node):
                                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self._static_pub = self.create_publisher(MarkerArray, m.MARKERS, static_qos)
             self._target_pose: tuple[np.ndarray, np.ndarray] | None = None
-            # latest target only; transient local in lock-step, so the first frame has one too
+            # latest target only; transient local in lock-step, where the start waits for one (_ready):
+            # the first frame has a target too
             self.create_subscription(PoseStamped, m.TARGET_POSE, self.on_target_pose,
                                      m.subscriber_qos(self.lock_step, depth=1), raw=True)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -192,8 +193,10 @@ class SimulatorNode(Node):
         self._target_pose = R, p
 
     def _ready(self) -> bool:
+        """Controller and state subscribers matched (lock-step with markers: a target pose received)."""
         return (self._sub.get_publisher_count() > 0
-                and self._pubs[m.STATE].get_subscription_count() >= self.min_subscribers)
+                and self._pubs[m.STATE].get_subscription_count() >= self.min_subscribers
+                and (not self.lock_step or not self._marker_period_ns or self._target_pose is not None))
 
     def _start(self) -> None:
         self._started = True
@@ -215,8 +218,9 @@ class SimulatorNode(Node):
             if self._ready():
                 self._start()
             elif now - self._created_at > self.start_timeout_s:
-                self._fail(f'no controller on {m.ACTIVATIONS} or fewer than {self.min_subscribers} subscribers '
-                           f'on {m.STATE} after start_timeout_s = {self.start_timeout_s} s')
+                self._fail(f'no controller on {m.ACTIVATIONS}, fewer than {self.min_subscribers} subscribers '
+                           f'on {m.STATE} or (lock-step with markers) no {m.TARGET_POSE} after start_timeout_s = '
+                           f'{self.start_timeout_s} s')
         elif now - self._waiting_since > self.timeout_s:
             self._fail(f'lock-step: no {m.ACTIVATIONS} for t = {self.simulator.state.t_s:.6f} s within '
                        f'activation_timeout_s = {self.timeout_s} s')
