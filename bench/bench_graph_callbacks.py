@@ -4,7 +4,7 @@ Run from the checkout (the graph keeps DDS in shared memory itself)::
 
     python bench/bench_graph_callbacks.py [--duration 2.0] [--processes]
 
-Wraps every subscription callback and ``Publisher.publish`` of the graph's nodes with a timer
+Wraps every subscription and timer callback and ``Publisher.publish`` of the graph's nodes with a timer
 (``time.perf_counter``, about 1 µs of overhead each), runs REST->OPEN at h = 1 ms with markers at
 30 Hz once to compile and once measured, and prints one row per callback or published topic:
 calls, µs per call and µs per simulator step. A callback's time includes the publishes it makes,
@@ -58,7 +58,7 @@ def _timed(label: str, fn: Callable[..., Any]) -> Callable[..., Any]:
 
 
 def instrument() -> None:
-    """Time every subscription callback created from now on, and every publish."""
+    """Time every subscription and timer callback created from now on, and every publish."""
     create_subscription = rclpy.node.Node.create_subscription
     publish = rclpy.publisher.Publisher.publish
 
@@ -70,7 +70,15 @@ def instrument() -> None:
     def timed_publish(publisher: rclpy.publisher.Publisher, msg: Any) -> None:
         _timed(f'publish {publisher.topic_name}', publish)(publisher, msg)
 
+    create_timer = rclpy.node.Node.create_timer
+
+    def timed_timer(node: rclpy.node.Node, period_s: float, callback: Callable[[], None],
+                    *args: Any, **kwargs: Any) -> Any:
+        label = f'{node.get_name()} timer {getattr(callback, "__name__", "callback")}'
+        return create_timer(node, period_s, _timed(label, callback), *args, **kwargs)
+
     rclpy.node.Node.create_subscription = timed_subscription  # type: ignore[method-assign]
+    rclpy.node.Node.create_timer = timed_timer  # type: ignore[method-assign]
     rclpy.publisher.Publisher.publish = timed_publish  # type: ignore[method-assign]
 
 
