@@ -13,6 +13,11 @@ answers every state at once with the latest pose, the velocity of the two latest
 stamps give ``dt``) and the latest force target; any publisher of ``/jaw/target_pose`` (motion
 capture) works.
 
+The targets are not dispatched one message at a time: they wait in polled subscriptions
+(:class:`jaw_tasks.polled.PolledReaders`) and are taken when a state arrives, so a target stream
+costs the controller nothing between states. While a lock-step state waits for targets that have
+not arrived, they are taken again every ``TARGET_RETRY_S`` of wall time.
+
 ``controller.*`` parameters can change while running (validated; the QP is rebuilt). Every
 callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
 """
@@ -25,6 +30,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -37,9 +43,12 @@ from jaw_sim.model import BITE_PLANES, ModelConfig, build_model
 from jaw_sim.state import JawState
 from jaw_tasks import messages as m
 from jaw_tasks.parameters import config_from_parameters, declare_config, descriptor
+from jaw_tasks.polled import PolledReaders
 from jaw_tasks.ros_env import run_node, wait_for_acks
 
 Pose = tuple[np.ndarray, np.ndarray]
+#: Wall time between takes of the targets while a state waits for them, s.
+TARGET_RETRY_S = 1e-4
 
 
 class InverseControllerNode(Node):
@@ -65,8 +74,11 @@ class InverseControllerNode(Node):
         self._state: tuple[int, JawState] | None = None
         qos = m.subscriber_qos(self.lock_step)
         self.create_subscription(Odometry, m.STATE, self.on_state, qos, raw=True)
-        self.create_subscription(PoseStamped, m.TARGET_POSE, self.on_target_pose, qos, raw=True)
-        self.create_subscription(JointState, m.TARGET_FORCES, self.on_target_forces, qos, raw=True)
+        self._targets = PolledReaders(self)
+        self._targets.subscribe(m.TARGET_POSE, PoseStamped, qos)
+        self._targets.subscribe(m.TARGET_FORCES, JointState, qos)
+        self._retry = self.create_timer(TARGET_RETRY_S, self._answer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._retry.cancel()  # runs only while a state waits for its targets
         self._pubs = {m.ACTIVATIONS: self.create_publisher(JointState, m.ACTIVATIONS, m.PUBLISHER_QOS),
                       m.DIAGNOSTICS: self.create_publisher(DiagnosticArray, m.DIAGNOSTICS, m.PUBLISHER_QOS)}
         self.add_on_set_parameters_callback(self._on_set)
@@ -95,16 +107,18 @@ class InverseControllerNode(Node):
         self._state = m.state_from_cdr(data, self.model.com_body_m)
         self._answer()
 
-    def on_target_pose(self, data: bytes) -> None:
-        """Keep the pose sample by stamp (real time: the two latest)."""
-        t_ns, R, p = m.pose_from_cdr(data)
-        self._poses[t_ns] = R, p
-        if not self.lock_step and len(self._poses) > 2:
-            del self._poses[min(self._poses)]
-        self._answer()
+    def _take_targets(self) -> None:
+        """Take the targets that arrived: poses and force targets by stamp (real time: the latest)."""
+        for _, data in self._targets.take(m.TARGET_POSE):
+            t_ns, R, p = m.pose_from_cdr(data)
+            self._poses[t_ns] = R, p
+            if not self.lock_step and len(self._poses) > 2:
+                del self._poses[min(self._poses)]
+        for _, data in self._targets.take(m.TARGET_FORCES):
+            self._keep_forces(data)
 
-    def on_target_forces(self, data: bytes) -> None:
-        """Keep the force target by stamp (real time: the latest); lock-step without a bite plane: error."""
+    def _keep_forces(self, data: bytes) -> None:
+        """Keep a force target by stamp (real time: the latest); lock-step without a bite plane: error."""
         if not self.lock_step:
             self._forces.clear()
         t_ns, forces = m.forces_from_cdr(data, self._force_names)
@@ -115,7 +129,6 @@ class InverseControllerNode(Node):
             return
         self._force_names = tuple(forces)
         self._forces[t_ns] = forces
-        self._answer()
 
     def _target(self, t_ns: int) -> StepTarget | None:
         """The step target for the state at ``t_ns``, or None while incomplete."""
@@ -142,13 +155,24 @@ class InverseControllerNode(Node):
         return target
 
     def _answer(self) -> None:
-        """Compute and publish the activations of the current state if its targets are complete."""
+        """Compute and publish the activations of the current state if its targets are complete.
+
+        Takes the targets first; while they are incomplete the retry timer calls this again.
+        """
         if self._state is None or self.done:
+            self._retry.cancel()
+            return
+        self._take_targets()
+        if self.done:  # a refused force target
+            self._retry.cancel()
             return
         t_ns, state = self._state
         target = self._target(t_ns)
         if target is None:
+            if self._retry.is_canceled():
+                self._retry.reset()
             return
+        self._retry.cancel()
         self._state = None
         names = self.model.constraint_names
         try:
@@ -173,6 +197,11 @@ class InverseControllerNode(Node):
     def finish(self) -> None:
         """Wait until subscribers have acknowledged every published message."""
         wait_for_acks(list(self._pubs.values()))
+
+    def destroy_node(self) -> None:
+        """Destroy the polled target subscriptions too."""
+        self._targets.destroy()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

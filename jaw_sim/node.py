@@ -34,6 +34,7 @@ from jaw_tasks.cdr import CdrError
 from jaw_tasks.markers import FRAGMENT_MESH_NAME, MarkerBuilder
 from jaw_tasks.meshes import load_model_mesh
 from jaw_tasks.parameters import declare_config, descriptor
+from jaw_tasks.polled import PolledReaders
 from jaw_tasks.postures import POSTURES, posture
 from jaw_tasks.ros_env import run_node, wait_for_acks
 
@@ -100,10 +101,11 @@ class SimulatorNode(Node):
                                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self._static_pub = self.create_publisher(MarkerArray, m.MARKERS, static_qos)
             self._target_pose: tuple[np.ndarray, np.ndarray] | None = None
-            # latest target only; transient local in lock-step, where the start waits for one (_ready):
-            # the first frame has a target too
-            self.create_subscription(PoseStamped, m.TARGET_POSE, self.on_target_pose,
-                                     m.subscriber_qos(self.lock_step, depth=1), raw=True)
+            # the latest target, taken when a frame is drawn (polled: the stream costs nothing between
+            # frames); transient local in lock-step, where the start waits for one (_ready), so the
+            # first frame has a target too
+            self._targets = PolledReaders(self)
+            self._targets.subscribe(m.TARGET_POSE, PoseStamped, m.subscriber_qos(self.lock_step, depth=1))
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
         self._start_wall: float | None = None  # real time: the wall clock starts at the first answer
@@ -167,7 +169,8 @@ class SimulatorNode(Node):
         self._publish(m.CONSTRAINT_FORCES, m.constraints_cdr(record, self.model.constraint_names, t_ns))
         if self._marker_period_ns and t_ns >= self._next_marker_ns:
             self._next_marker_ns += self._marker_period_ns
-            self._publish(m.MARKERS, m.jaw_markers_cdr(self._markers, self.model, record, t_ns, self._target_pose))
+            self._publish(m.MARKERS, m.jaw_markers_cdr(self._markers, self.model, record, t_ns,
+                                                       self._latest_target_pose()))
         if self.done:
             self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(m.OK, 'finished'))
 
@@ -187,16 +190,19 @@ class SimulatorNode(Node):
         if self.lock_step or (current and time.monotonic() >= self._due_s()):
             self._step()  # real time: the answer came after its step was due; take it at once
 
-    def on_target_pose(self, data: bytes) -> None:
-        """Keep the latest target pose for the marker triad."""
-        _, R, p = m.pose_from_cdr(data)
-        self._target_pose = R, p
+    def _latest_target_pose(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The latest target pose for the marker triad (None before the first)."""
+        taken = self._targets.take(m.TARGET_POSE)
+        if taken:
+            _, R, p = m.pose_from_cdr(taken[-1][1])
+            self._target_pose = R, p
+        return self._target_pose
 
     def _ready(self) -> bool:
         """Controller and state subscribers matched (lock-step with markers: a target pose received)."""
         return (self._sub.get_publisher_count() > 0
                 and self._pubs[m.STATE].get_subscription_count() >= self.min_subscribers
-                and (not self.lock_step or not self._marker_period_ns or self._target_pose is not None))
+                and (not self.lock_step or not self._marker_period_ns or self._latest_target_pose() is not None))
 
     def _start(self) -> None:
         self._started = True
@@ -255,6 +261,12 @@ class SimulatorNode(Node):
     def finish(self) -> None:
         """Wait until subscribers have acknowledged every published message."""
         wait_for_acks(list(self._pubs.values()))
+
+    def destroy_node(self) -> None:
+        """Destroy the polled target subscription too."""
+        if self._marker_period_ns:
+            self._targets.destroy()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

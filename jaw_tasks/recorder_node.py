@@ -6,10 +6,9 @@ start (transient local in lock-step, so nothing published before matching is los
 that appears (``/rosout``, ``/parameter_events``, a motion-capture stream) is added within
 ``discovery_period_s`` with QoS adapted to its publishers, as rosbag2 does.
 
-The subscriptions are not dispatched one message at a time: they belong to a helper node
-``<name>_readers`` that no executor spins, and a timer of the recorder takes what they hold every
-``poll_period_s`` (at most ``RECORDER_DEPTH`` messages per topic may wait), then writes them in order
-of arrival. Per message: ``log_time`` = the middleware's receive time (ns since the epoch);
+The subscriptions are not dispatched one message at a time (:class:`jaw_tasks.polled.PolledReaders`):
+a timer of the recorder takes what they hold every ``poll_period_s`` (at most ``RECORDER_DEPTH``
+messages per topic may wait), then writes them in order of arrival. Per message: ``log_time`` = the middleware's receive time (ns since the epoch);
 ``publish_time`` = the message's header stamp (sim time, read from the CDR bytes) or, for types
 without a leading stamp, the sim time at the take; channels carry the publishers' QoS
 (``offered_qos_profiles``) and the type hash.
@@ -30,20 +29,19 @@ the recorder drains its queues and closes the bag.
 from __future__ import annotations
 
 import time
-from operator import itemgetter
 from typing import Any
 
 import yaml
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.subscription import Subscription
 
 from jaw_tasks import messages as m
 from jaw_tasks.bag_process import BagWriterProcess
 from jaw_tasks.bag_reader import message_class
 from jaw_tasks.errors import RecorderError
 from jaw_tasks.parameters import descriptor
+from jaw_tasks.polled import PolledReaders
 from jaw_tasks.ros_env import run_node
 
 #: Reader queue depth: the recorder may fall this far behind a topic without losing messages.
@@ -83,9 +81,7 @@ class RecorderNode(Node):
         self._types: dict[str, str] = {}
         self._channels: set[str] = set()
         self._clock = self.get_clock()
-        self._readers = Node(f'{self.get_name()}_readers', namespace=self.get_namespace(), context=self.context,
-                             start_parameter_services=False, enable_rosout=False)
-        self._polled: list[tuple[str, Subscription]] = []
+        self._readers = PolledReaders(self)
         for topic, type_name in m.GRAPH_TOPICS.items():
             self._subscribe(topic, type_name, m.subscriber_qos(self.lock_step, RECORDER_DEPTH))
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -101,8 +97,7 @@ class RecorderNode(Node):
     def _subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
         self._types[topic] = type_name
         self.received[topic] = 0
-        subscription = self._readers.create_subscription(message_class(type_name), topic, _never_called, qos, raw=True)
-        self._polled.append((topic, subscription))
+        self._readers.subscribe(topic, message_class(type_name), qos)
 
     def on_poll(self) -> None:
         """Write what the subscriptions hold; send the writer's batch if it is due."""
@@ -115,13 +110,7 @@ class RecorderNode(Node):
 
     def _poll(self) -> int:
         """Take every message the subscriptions hold and write them in order of arrival; return how many."""
-        taken = []
-        for topic, subscription in self._polled:
-            with subscription.handle:  # as rclpy's executors take a message
-                while (message := subscription.handle.take_message(subscription.msg_type, True)) is not None:
-                    data, info = message
-                    taken.append((info['received_timestamp'], topic, data))
-        taken.sort(key=itemgetter(0))
+        taken = self._readers.take_all()
         for received_ns, topic, data in taken:
             self._write(topic, data, received_ns)
         return len(taken)
@@ -181,7 +170,7 @@ class RecorderNode(Node):
 
     def destroy_node(self) -> None:
         """Destroy the readers' node too."""
-        self._readers.destroy_node()
+        self._readers.destroy()
         super().destroy_node()
 
     def finish(self) -> None:
@@ -191,10 +180,6 @@ class RecorderNode(Node):
             self.writer.close()
         except RecorderError as err:
             self._fail(f'closing the bag: {err}')
-
-
-def _never_called(_: bytes) -> None:
-    """Callback of the polled subscriptions, which no executor dispatches."""
 
 
 def main(args: list[str] | None = None) -> int:

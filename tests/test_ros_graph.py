@@ -83,8 +83,10 @@ def test_lock_step_clench_equals_library_loop(tmp_path: Path) -> None:
 
 
 def test_force_target_without_a_bite_plane_is_an_error() -> None:
-    """A lock-step controller whose model has no bite plane refuses a force target instead of ignoring it."""
+    """A lock-step controller whose model has no bite plane refuses a force target instead of ignoring it
+    (it takes its targets when a state arrives)."""
     import rclpy
+    from nav_msgs.msg import Odometry
     from rclpy.context import Context
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -99,7 +101,10 @@ def test_force_target_without_a_bite_plane_is_an_error() -> None:
         assert not controller.awaits_force_targets
         source = Node('force_source', context=context)
         pub = source.create_publisher(JointState, m.TARGET_FORCES, m.PUBLISHER_QOS)
-        source.create_timer(0.05, lambda: pub.publish(m.forces_cdr({'RBITE': 50.0}, 2_000_000)))
+        state_pub = source.create_publisher(Odometry, m.STATE, m.PUBLISHER_QOS)
+        state = make_task('rest_to_open').start.state(controller.model)
+        source.create_timer(0.05, lambda: (pub.publish(m.forces_cdr({'RBITE': 50.0}, 2_000_000)),
+                                           state_pub.publish(m.odometry_cdr(state, controller.model.com_body_m, 0))))
         executor = make_executor(context=context)
         for node in (controller, source):
             executor.add_node(node)
@@ -613,3 +618,45 @@ def test_cdr_round_trips() -> None:
     from jaw_tasks.cdr import CdrError
     with pytest.raises(CdrError, match='more bytes expected'):
         m.joint_state_from_cdr(_sample_messages()[4][1][:-3])
+
+
+def test_polled_readers_take_everything_in_arrival_order() -> None:
+    """PolledReaders: messages wait in the middleware until taken; take_all merges topics by receive time."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import JointState
+
+    from jaw_tasks.polled import PolledReaders
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        owner, source = Node('owner', context=context), Node('source', context=context)
+        readers = PolledReaders(owner)
+        qos = QoSProfile(depth=50)
+        for topic in ('/a', '/b'):
+            readers.subscribe(topic, JointState, qos)
+        pubs = {topic: source.create_publisher(JointState, topic, qos) for topic in ('/a', '/b')}
+        deadline = time.monotonic() + 10
+        while any(p.get_subscription_count() < 1 for p in pubs.values()) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        sent = []
+        for i in range(10):
+            topic = '/a' if i % 3 else '/b'
+            data = m.forces_cdr({'X': float(i)}, i)
+            pubs[topic].publish(data)
+            sent.append((topic, data))
+        deadline = time.monotonic() + 10
+        taken: list = []
+        while len(taken) < 10 and time.monotonic() < deadline:  # nobody spins: the bytes wait until taken
+            taken += readers.take_all()
+            time.sleep(0.01)
+        assert [(topic, data) for _, topic, data in taken] == sent
+        assert [t for t, _, _ in taken] == sorted(t for t, _, _ in taken)
+        assert abs(taken[0][0] - time.time_ns()) < 10 * 10**9  # receive times on the system clock
+        assert readers.take_all() == [] and readers.take('/a') == []
+        readers.destroy()
+    finally:
+        rclpy.try_shutdown(context=context)
