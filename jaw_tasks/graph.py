@@ -21,7 +21,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -169,8 +169,10 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         (``pace: wall``) and uses the ticks only to keep its sim time in step.
     pin_cpus : bool
         Process mode: pin the simulator and the controller to one CPU and the other nodes to the
-        remaining CPUs (:func:`cpu_plan`). On 2 cores, 4 alternating pairs measured 796-857 steps/s
-        pinned against 682-985 left to the scheduler (medians 820 and 745; ``bench/bench_graph.py``).
+        remaining CPUs (:func:`cpu_plan`), and give the pair's DDS threads ``SCHED_BATCH``
+        (:func:`batch_dds_threads`). On 2 cores, 4 alternating pairs measured 796-857 steps/s
+        pinned against 682-985 left to the scheduler (medians 820 and 745; ``bench/bench_graph.py``);
+        the batch DDS threads gave 860 against 753 steps/s (4 pairs).
     timeout_s : float, optional
         Wall-time limit of the whole run, s (default: none).
 
@@ -310,7 +312,11 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
                     raise GraphError(f'{name}: cannot start {NODE_MODULES[name]}: {err}') from err
             deadline = None if timeout_s is None else time.monotonic() + timeout_s
             ending = ('simulator', 'task_streamer')
+            batched: set[int] = set()
             while not stop.requested and any(procs[n].poll() is None for n in ending):
+                if pin_cpus:  # DDS creates its threads as the nodes start: look again each round
+                    for name in CRITICAL_PAIR:
+                        batched |= batch_dds_threads(procs[name].pid, batched)
                 if any(p.poll() not in (None, 0) for p in procs.values()):
                     break
                 if deadline is not None and time.monotonic() > deadline:
@@ -349,6 +355,31 @@ def cpu_plan(available: set[int] | None = None) -> dict[str, set[int]]:
     cpus = sorted(os.sched_getaffinity(0) if available is None else available)
     pair, rest = {cpus[0]}, set(cpus[1:]) or {cpus[0]}
     return {name: pair if name in CRITICAL_PAIR else rest for name in NODE_MODULES}
+
+
+def batch_dds_threads(pid: int, done: Collection[int] = ()) -> set[int]:
+    """Give the DDS threads of process ``pid`` (named ``dds.*`` by Fast DDS) ``SCHED_BATCH``.
+
+    A batch thread does not preempt the running thread when it wakes up. In the lock-step pair,
+    which shares one CPU, the DDS threads (shared-memory listener, events) otherwise woke up about
+    10 times per step and preempted the node's Python thread each time (``nonvoluntary_ctxt_switches``
+    of the main thread: 11 per step); as batch threads they run when it blocks, waiting for the
+    other's message. Threads in ``done`` are skipped; returns the thread ids now batch. A process
+    that has ended, or a platform without ``/proc`` or ``SCHED_BATCH``, gives an empty set.
+    """
+    batch = getattr(os, 'SCHED_BATCH', None)
+    if batch is None:
+        return set()
+    changed = set()
+    try:
+        for tid in map(int, os.listdir(f'/proc/{pid}/task')):
+            if tid in done or not Path(f'/proc/{pid}/task/{tid}/comm').read_text().startswith('dds.'):
+                continue
+            os.sched_setscheduler(tid, batch, os.sched_param(0))
+            changed.add(tid)
+    except (OSError, ValueError):  # the process or the thread has ended meanwhile
+        pass
+    return changed
 
 
 def _pin(pid: int, name: str) -> None:

@@ -660,3 +660,24 @@ def test_polled_readers_take_everything_in_arrival_order() -> None:
         readers.destroy()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_batch_dds_threads_demotes_only_the_dds_threads() -> None:
+    """Process mode gives the lock-step pair's DDS threads SCHED_BATCH; the node's own threads keep theirs."""
+    from jaw_tasks.graph import batch_dds_threads
+
+    script = 'import rclpy, sys, time\nrclpy.init()\nfrom rclpy.node import Node\nn = Node("x")\nprint(1, flush=True)\ntime.sleep(60)\n'
+    proc = subprocess.Popen([sys.executable, '-c', script], env=node_environment(), stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == '1'
+        changed = batch_dds_threads(proc.pid)
+        names = {tid: Path(f'/proc/{proc.pid}/task/{tid}/comm').read_text().strip()
+                 for tid in map(int, os.listdir(f'/proc/{proc.pid}/task'))}
+        assert changed and all(names[tid].startswith('dds.') for tid in changed)
+        assert all(os.sched_getscheduler(tid) == os.SCHED_BATCH for tid in changed)
+        assert os.sched_getscheduler(proc.pid) == os.SCHED_OTHER  # the Python thread
+        assert batch_dds_threads(proc.pid, changed) == {t for t, n in names.items() if n.startswith('dds.')} - changed
+    finally:
+        proc.kill()
+        proc.wait()
+    assert batch_dds_threads(proc.pid) == set()  # ended: nothing to do, no error
