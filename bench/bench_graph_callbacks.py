@@ -6,7 +6,7 @@ Run from the checkout (the graph keeps DDS in shared memory itself)::
 
 Wraps every subscription and timer callback and ``Publisher.publish`` of the graph's nodes with a timer
 (``time.perf_counter``, about 1 µs of overhead each), runs REST->OPEN at h = 1 ms with markers at
-30 Hz once to compile and once measured, and prints one row per callback or published topic:
+30 Hz (``--markers-hz``) once to compile and once measured, and prints one row per callback or published topic:
 calls, µs per call and µs per simulator step. A callback's time includes the publishes it makes,
 so the rows do not add up to the step time; the last line gives the wall time per step. With
 ``--processes`` each node runs in its own process (pinned as ``jaw-lab run --processes`` pins
@@ -105,6 +105,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--duration', type=float, default=2.0, help='sim time of the measured run, s')
     parser.add_argument('--processes', action='store_true', help='one process per node')
+    parser.add_argument('--markers-hz', type=float, default=30.0, help='/jaw/markers rate in sim time (0: off)')
     parser.add_argument('--no-pin-cpus', action='store_true', help='process mode: leave the CPUs to the scheduler')
     parser.add_argument('--thread-time', action='store_true', help='time CPU time of the thread, not wall time')
     parser.add_argument('--node', help=argparse.SUPPRESS)
@@ -124,6 +125,7 @@ def main() -> None:
                         processes=args.processes, pin_cpus=not args.no_pin_cpus, timeout_s=600)
         TOTALS.clear()
         run = graph.run_graph('rest_to_open', RunConfig(), folder / 'run', task_options={'duration_s': args.duration},
+                              marker_rate_hz=args.markers_hz,
                               processes=args.processes, pin_cpus=not args.no_pin_cpus, timeout_s=600)
         cpu_s: dict[str, float] = {}
         for totals_file in (folder / 'run').glob('*.totals.json'):
@@ -134,7 +136,7 @@ def main() -> None:
     if run.exit_status != 0:
         raise SystemExit(f'graph run failed: {run.errors}')
     where = 'one process per node' if args.processes else 'one process'
-    print(f'REST->OPEN, h = 1 ms, markers 30 Hz, {where}, {run.steps} steps\n')
+    print(f'REST->OPEN, h = 1 ms, markers {args.markers_hz:g} Hz, {where}, {run.steps} steps\n')
     print(f'{"callback or publish":56s} {"calls":>7s} {"us/call":>9s} {"us/step":>9s}')
     for label, (calls, total_s) in sorted(TOTALS.items(), key=lambda item: -item[1][1]):
         print(f'{label:56s} {int(calls):7d} {total_s / calls * 1e6:9.1f} {total_s / run.steps * 1e6:9.1f}')
