@@ -40,7 +40,8 @@ def add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--realtime', action='store_true', help='simulate on the wall clock instead of lock-step '
                    '(late activations hold the previous ones and are counted)')
     p.add_argument('--no-pin-cpus', action='store_true', help='with --processes: leave the CPU placement of the '
-                   'node processes to the scheduler (default: simulator and controller share one CPU)')
+                   'node processes and their threads to the scheduler (default: simulator and controller share '
+                   'one CPU, their DDS threads SCHED_BATCH)')
     p.add_argument('--clock-period-steps', type=int, metavar='N',
                    help='lock-step: publish /clock every N steps (1: every step; default '
                    'jaw_tasks.graph.CLOCK_PERIOD_STEPS, see README "Timing")')
