@@ -21,7 +21,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Collection, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,6 +35,7 @@ from jaw_tasks.bag_series import series_from_bag
 from jaw_tasks.errors import BagError, GraphError, TaskError
 from jaw_tasks.experiment import RunConfig
 from jaw_tasks.parameters import parameter_overrides
+from jaw_tasks.placement import CRITICAL_PAIR, batch_dds_threads, cpu_plan
 from jaw_tasks.ros_env import StopSignal, apply_loopback_defaults, make_executor, spin_until
 from jaw_tasks.tasks import Task, make_task
 from jaw_tasks.timeseries import TimeSeries
@@ -42,8 +43,6 @@ from jaw_tasks.timeseries import TimeSeries
 #: Node name -> module whose ``main()`` runs it (``ros2 run jaw_lab <name>`` runs the same).
 NODE_MODULES = {'recorder': 'jaw_tasks.recorder_node', 'inverse_controller': 'jaw_inverse.node',
                 'task_streamer': 'jaw_tasks.streamer_node', 'simulator': 'jaw_sim.node'}
-#: The nodes on the lock-step critical path (they take turns): one CPU in process mode (cpu_plan).
-CRITICAL_PAIR = ('simulator', 'inverse_controller')
 #: Exit status of a run stopped by SIGINT/SIGTERM.
 EXIT_INTERRUPTED = 130
 #: Lock-step defaults: ``/clock`` every 10 steps; the streamer 20 steps ahead of it (see run_graph).
@@ -169,8 +168,8 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         (``pace: wall``) and uses the ticks only to keep its sim time in step.
     pin_cpus : bool
         Process mode: pin the simulator and the controller to one CPU and the other nodes to the
-        remaining CPUs (:func:`cpu_plan`), and give the pair's DDS threads ``SCHED_BATCH``
-        (:func:`batch_dds_threads`). On 2 cores, 4 alternating pairs measured 796-857 steps/s
+        remaining CPUs (:func:`jaw_tasks.placement.cpu_plan`), and give the pair's DDS threads
+        ``SCHED_BATCH`` (:func:`jaw_tasks.placement.batch_dds_threads`). On 2 cores, 4 alternating pairs measured 796-857 steps/s
         pinned against 682-985 left to the scheduler (medians 820 and 745; ``bench/bench_graph.py``);
         the batch DDS threads gave 860 against 753 steps/s (4 pairs).
     timeout_s : float, optional
@@ -300,6 +299,7 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
     procs: dict[str, subprocess.Popen[bytes]] = {}
     errors: list[str] = []
     interrupted = False
+    plan = cpu_plan(NODE_MODULES)
     try:
         with StopSignal() as stop:
             for name in NODE_MODULES:
@@ -307,7 +307,7 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
                     procs[name] = subprocess.Popen(node_command(name, params_file, reports[name]), env=env,
                                                    stderr=subprocess.PIPE)
                     if pin_cpus:
-                        _pin(procs[name].pid, name)
+                        os.sched_setaffinity(procs[name].pid, plan[name])  # DDS threads, created later, inherit it
                 except OSError as err:
                     raise GraphError(f'{name}: cannot start {NODE_MODULES[name]}: {err}') from err
             deadline = None if timeout_s is None else time.monotonic() + timeout_s
@@ -343,51 +343,6 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
         for topic, count in report['published'].items():
             published[topic] = published.get(topic, 0) + count
     return published, errors, interrupted
-
-
-def cpu_plan(available: set[int] | None = None) -> dict[str, set[int]]:
-    """CPUs per node process for ``pin_cpus``: the lock-step pair on one CPU, the others on the rest.
-
-    The simulator and the controller take turns (each waits for the other's message), so sharing one
-    CPU costs them nothing and keeps the recorder and the streamer, which run beside them, off that
-    CPU. With a single CPU available every process gets it.
-    """
-    cpus = sorted(os.sched_getaffinity(0) if available is None else available)
-    pair, rest = {cpus[0]}, set(cpus[1:]) or {cpus[0]}
-    return {name: pair if name in CRITICAL_PAIR else rest for name in NODE_MODULES}
-
-
-def batch_dds_threads(pid: int, done: Collection[int] = ()) -> set[int]:
-    """Give the DDS threads of process ``pid`` (named ``dds.*`` by Fast DDS) ``SCHED_BATCH``.
-
-    A batch thread does not preempt the running thread when it wakes up. In the lock-step pair,
-    which shares one CPU, the DDS threads (shared-memory listener, events) otherwise woke up about
-    10 times per step and preempted the node's Python thread each time (``nonvoluntary_ctxt_switches``
-    of the main thread: 11 per step); as batch threads they run when it blocks, waiting for the
-    other's message. Threads in ``done`` are skipped; returns the thread ids now batch. A process
-    that has ended, or a platform without ``/proc`` or ``SCHED_BATCH``, gives an empty set.
-    """
-    batch = getattr(os, 'SCHED_BATCH', None)
-    if batch is None:
-        return set()
-    changed = set()
-    try:
-        for tid in map(int, os.listdir(f'/proc/{pid}/task')):
-            if tid in done or not Path(f'/proc/{pid}/task/{tid}/comm').read_text().startswith('dds.'):
-                continue
-            os.sched_setscheduler(tid, batch, os.sched_param(0))
-            changed.add(tid)
-    except (OSError, ValueError):  # the process or the thread has ended meanwhile
-        pass
-    return changed
-
-
-def _pin(pid: int, name: str) -> None:
-    """Restrict process ``pid`` (node ``name``, just started) to its CPUs of :func:`cpu_plan`.
-
-    Called right after the start: the node's DDS and executor threads, created later, inherit it.
-    """
-    os.sched_setaffinity(pid, cpu_plan()[name])
 
 
 def _stop_process(proc: subprocess.Popen[bytes], timeout_s: float = 20.0) -> None:

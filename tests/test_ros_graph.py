@@ -25,7 +25,8 @@ from jaw_tasks import messages as m
 from jaw_tasks.bag_reader import read_bag
 from jaw_tasks.errors import TaskError
 from jaw_tasks.experiment import RunConfig, run_task
-from jaw_tasks.graph import NODE_MODULES, cpu_plan, graph_parameters, node_command, node_environment, run_graph
+from jaw_tasks.graph import NODE_MODULES, graph_parameters, node_command, node_environment, run_graph
+from jaw_tasks.placement import batch_dds_threads, cpu_plan
 from jaw_tasks.tasks import make_task
 from jaw_tasks.timeseries import TimeSeries
 
@@ -140,7 +141,7 @@ def test_lookahead_must_cover_the_clock_period(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(('available', 'pair', 'rest'), [({0, 1}, {0}, {1}), ({5, 2, 7}, {2}, {5, 7}), ({3}, {3}, {3})])
 def test_cpu_plan_puts_the_lock_step_pair_on_one_cpu(available, pair, rest) -> None:
-    plan = cpu_plan(available)
+    plan = cpu_plan(NODE_MODULES, available)
     assert set(plan) == set(NODE_MODULES)
     assert plan['simulator'] == plan['inverse_controller'] == pair
     assert plan['recorder'] == plan['task_streamer'] == rest
@@ -664,8 +665,6 @@ def test_polled_readers_take_everything_in_arrival_order() -> None:
 
 def test_batch_dds_threads_demotes_only_the_dds_threads() -> None:
     """Process mode gives the lock-step pair's DDS threads SCHED_BATCH; the node's own threads keep theirs."""
-    from jaw_tasks.graph import batch_dds_threads
-
     script = 'import rclpy, sys, time\nrclpy.init()\nfrom rclpy.node import Node\nn = Node("x")\nprint(1, flush=True)\ntime.sleep(60)\n'
     proc = subprocess.Popen([sys.executable, '-c', script], env=node_environment(), stdout=subprocess.PIPE, text=True)
     try:
