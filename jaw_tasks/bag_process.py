@@ -18,8 +18,9 @@ What can be lost, and how failures show:
   that often, as the recorder does from a timer).
 * The child dies: the bag is readable up to its last complete chunk (``BagWriter``'s guarantee)
   and the parent's next send raises RecorderError.
-* The child ignores SIGINT and SIGTERM, so a Ctrl-C or a signal to the whole process group stops
-  the parent, which then closes the bag; the child ends when its parent closes the bag or is gone.
+* The child runs in its own session and ignores SIGINT and SIGTERM, so a Ctrl-C or a signal to the
+  parent's process group stops only the parent, which then closes the bag; the child ends when its
+  parent closes the bag or is gone.
 """
 from __future__ import annotations
 
@@ -148,7 +149,7 @@ class BagWriterProcess:
         try:
             self._process = subprocess.Popen(
                 [sys.executable, '-m', __name__, str(theirs.fileno())], pass_fds=(theirs.fileno(),),
-                stdin=subprocess.DEVNULL, env=env)
+                stdin=subprocess.DEVNULL, env=env, start_new_session=True)  # no terminal Ctrl-C
         except OSError as err:
             ours.close()
             raise RecorderError(f'cannot start the bag writer process for {self.folder}: {err}') from err
