@@ -52,7 +52,10 @@ def _serve(conn: Connection) -> None:
     """The child: open the bag it is sent, apply the batches, close the bag at ``close`` or end-of-file."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    folder, options = conn.recv()
+    try:
+        folder, options = conn.recv()
+    except EOFError:  # the parent is gone before it said what to open
+        return
     writer = BagWriter(folder, **options)
     try:
         writer.open()
