@@ -114,7 +114,7 @@ def series_from_bag(bag: Path | str | BagContents, model: JawModel | None = None
         (STATE, lambda data: (data, *state_from_cdr(data, _ORIGIN)), lambda m: m[1], 0),
         (MUSCLES, joint_state_from_cdr, _joint_stamp, 0), (CONSTRAINT_FORCES, joint_state_from_cdr, _joint_stamp, 0),
         (TARGET_POSE, pose_from_cdr, lambda m: m[0], 0), (DIAGNOSTICS, diagnostics_from_cdr, lambda m: m.t_ns, 0)]
-    if _has_force_targets(contents):
+    if contents.records.get(TARGET_FORCES):  # none without a bite plane
         sources.append((TARGET_FORCES, joint_state_from_cdr, _joint_stamp, h_ns))
     for topic, decode, stamp, offset_ns in sources:
         messages, stamps = _decode(contents, topic, decode, stamp)
@@ -134,6 +134,9 @@ def series_from_bag(bag: Path | str | BagContents, model: JawModel | None = None
     activation_names = _names(path, ACTIVATIONS, activations)
     line_names = _names(path, MUSCLES, muscles)
     constraint_names = _names(path, CONSTRAINT_FORCES, constraints)
+    if not target_forces and any(name in BITE_PLANES for name in constraint_names):
+        raise BagError(f'{path}: no messages on {TARGET_FORCES}, but a bite plane is among the constraints '
+                       f'of {CONSTRAINT_FORCES}: the controller waits for a force target every step')
 
     b = incisor_body_point_m()
     R = [s.R for _, _, s in states]
@@ -205,20 +208,6 @@ def _names(path: Path, topic: str, messages: list[JointStateData]) -> tuple[str,
             raise BagError(f'{path}: names on {topic} change from {list(names)} to {m.names} '
                            f'at t = {m.t_ns / 1e9:.6f} s')
     return names
-
-
-def _has_force_targets(contents: BagContents) -> bool:
-    """Whether the run streamed force targets: a bite plane is among the recorded constraints.
-
-    Raises BagError if it has one but the bag has no force target (the controller waits for them).
-    """
-    recorded = {topic.name for topic in contents.topics}
-    first = next(iter(contents.records.get(CONSTRAINT_FORCES, ())), None)
-    bite = first is not None and any(name in BITE_PLANES for name in joint_state_from_cdr(first.data).names)
-    if bite and TARGET_FORCES not in recorded:
-        raise BagError(f'{contents.path}: no messages on {TARGET_FORCES}, but a bite plane is among the constraints '
-                       f'of {CONSTRAINT_FORCES}: the controller waits for a force target every step')
-    return TARGET_FORCES in recorded
 
 
 def _target_forces(path: Path, messages: list[JointStateData], n: int, constraint_names: tuple[str, ...]) -> Array:

@@ -79,10 +79,13 @@ def _qos_yaml(qos) -> str:
 
 
 def record_library_run(task: Task, folder: Path, *, marker_every: int = 10,
-                       skip: dict[str, int] | None = None, exact_start: bool = False) -> LibraryRun:
+                       skip: dict[str, int] | None = None, exact_start: bool = False,
+                       force_targets: bool | None = None) -> LibraryRun:
     """Run ``task`` in the library and record it in the graph's topic layout (jaw_tasks.messages).
 
     ``skip`` maps a topic to a step whose message is left out (to make a damaged bag).
+    ``force_targets``: write ``/jaw/target_constraint_forces`` (default: for clenches only, as the
+    task streamer does; every topic's channel is registered either way).
     ``exact_start``: the simulator starts from the state its first ``/jaw/state`` message
     decodes to (the quaternion round trip changes the start posture by ~1e-13).
     """
@@ -123,7 +126,8 @@ def record_library_run(task: Task, folder: Path, *, marker_every: int = 10,
                                                                 constraint_names=model.constraint_names), i)
             target = task.target(record.t_s + h, h).frame
             write(TARGET_POSE, t_ns, pose_cdr(target.R, target.p_m, next_ns), i)
-            write(TARGET_FORCES, t_ns, forces_cdr(task.target(record.t_s, h).constraint_forces_N, next_ns), i)
+            if task.is_clench if force_targets is None else force_targets:
+                write(TARGET_FORCES, t_ns, forces_cdr(task.target(record.t_s, h).constraint_forces_N, next_ns), i)
             write(SIM_DIAGNOSTICS, t_ns, diagnostics_cdr('simulator', OK, 'stepping', t_ns, {'step': i}), i)
             if i % marker_every == 0:
                 frame = task.target(record.t_s, h).frame
@@ -182,6 +186,13 @@ def test_series_from_bag_names_the_file_of_a_bag_missing_a_step(tmp_path: Path) 
     kept = np.flatnonzero(np.abs(run.series['t_s'] - 0.007) > 1e-9)
     assert partial.n == run.series.n - 1 == len(kept)
     np.testing.assert_allclose(partial['muscle_tension_N'], run.series['muscle_tension_N'][kept], atol=EXACT)
+
+
+def test_a_clench_bag_without_force_targets_is_refused(tmp_path: Path) -> None:
+    run = record_library_run(make_task('clench_ip', duration_s=0.02, force_ramp_s=0.01), tmp_path / 'noforce',
+                             force_targets=False)
+    with pytest.raises(BagError, match=r'noforce.*no messages on /jaw/target_constraint_forces, but a bite plane'):
+        series_from_bag(run.bag)
 
 
 # --------------------------------------------------------------------------- tables
