@@ -95,7 +95,8 @@ def timed_node_command(node_command: Callable[[str, Path, Path], list[str]]) -> 
     """A stand-in for ``node_command`` that starts the node through this script (totals beside its report)."""
     def command(name: str, params_file: Path, report_file: Path) -> list[str]:
         ros_args = node_command(name, params_file, report_file)[3:]  # after 'python -m module'
-        return [sys.executable, __file__, *(['--thread-time'] if CLOCK is time.thread_time else []), '--node', graph.NODE_MODULES[name], '--totals',
+        timer = ['--thread-time'] if CLOCK is time.thread_time else []
+        return [sys.executable, __file__, *timer, '--node', graph.NODE_MODULES[name], '--totals',
                 str(report_file.parent / f'{name}.totals.json'), *ros_args]
     return command
 

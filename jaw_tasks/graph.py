@@ -169,8 +169,8 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     pin_cpus : bool
         Process mode: pin the simulator and the controller to one CPU and the other nodes to the
         remaining CPUs (:func:`jaw_tasks.placement.cpu_plan`), and give the pair's DDS threads
-        ``SCHED_BATCH`` (:func:`jaw_tasks.placement.batch_dds_threads`). On 2 cores, 4 alternating pairs measured 796-857 steps/s
-        pinned against 682-985 left to the scheduler (medians 820 and 745; ``bench/bench_graph.py``);
+        ``SCHED_BATCH`` (:func:`jaw_tasks.placement.batch_dds_threads`). On 2 cores, 4 alternating
+        pairs measured 796-857 steps/s pinned against 682-985 left to the scheduler (medians 820 and 745; ``bench/bench_graph.py``);
         the batch DDS threads gave 860 against 753 steps/s (4 pairs).
     timeout_s : float, optional
         Wall-time limit of the whole run, s (default: none).

@@ -8,13 +8,13 @@ that appears (``/rosout``, ``/parameter_events``, a motion-capture stream) is ad
 
 The subscriptions are not dispatched one message at a time (:class:`jaw_tasks.polled.PolledReaders`):
 a timer of the recorder takes what they hold every ``poll_period_s`` (at most ``RECORDER_DEPTH``
-messages per topic may wait), then writes them in order of arrival. Per message: ``log_time`` = the middleware's receive time (ns since the epoch);
-``publish_time`` = the message's header stamp (sim time, read from the CDR bytes) or, for types
-without a leading stamp, the sim time at the take; channels carry the publishers' QoS
-(``offered_qos_profiles``) and the type hash.
+messages per topic may wait), then writes them in order of arrival. Per message: ``log_time`` =
+the middleware's receive time (ns since the epoch); ``publish_time`` = the message's header stamp
+(sim time, read from the CDR bytes) or, for types without a leading stamp, the sim time at the
+take; channels carry the publishers' QoS (``offered_qos_profiles``) and the type hash.
 
 The bag is written by a child process (:class:`jaw_tasks.bag_process.BagWriterProcess`): the
-callbacks only queue the bytes, and every ``batch_messages`` messages or ``batch_interval_s`` of wall
+poll only queues the bytes, and every ``batch_messages`` messages or ``batch_interval_s`` of wall
 time the queue goes to the child, which encodes and writes it on another CPU. In one process with
 the other nodes this takes the MCAP encoding off their thread (Python runs one thread at a time).
 

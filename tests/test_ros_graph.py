@@ -665,7 +665,8 @@ def test_polled_readers_take_everything_in_arrival_order() -> None:
 
 def test_batch_dds_threads_demotes_only_the_dds_threads() -> None:
     """Process mode gives the lock-step pair's DDS threads SCHED_BATCH; the node's own threads keep theirs."""
-    script = 'import rclpy, sys, time\nrclpy.init()\nfrom rclpy.node import Node\nn = Node("x")\nprint(1, flush=True)\ntime.sleep(60)\n'
+    script = ('import rclpy, sys, time\nrclpy.init()\nfrom rclpy.node import Node\nn = Node("x")\n'
+              'print(1, flush=True)\ntime.sleep(60)\n')
     proc = subprocess.Popen([sys.executable, '-c', script], env=node_environment(), stdout=subprocess.PIPE, text=True)
     try:
         assert proc.stdout.readline().strip() == '1'
