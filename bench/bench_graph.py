@@ -11,11 +11,14 @@ node (pinned to CPUs as ``jaw-lab run --processes`` does, and not); with ``/cloc
 simulator's steps over its stepping wall time (first to last step, from its final
 ``/jaw/simulator/diagnostics``), so start-up (imports, DDS discovery, REST posture, waiting for
 the first targets) is excluded;
-the whole wall time is shown separately. Then real time at h = 1 ms (late steps: those that held
+the whole wall time is shown separately. The last row replays a library run's numerics
+(:func:`replayed_compute`): what the graph costs beyond the controller and the simulator.
+The machine's speed drifts (a shared VM), so the rows run in rounds, each configuration once per
+round, and each rate is also given over the library loop of its round (``x lib``). Then real time at h = 1 ms (late steps: those that held
 the previous activations; err: the largest per-axis mean incisor error), one line per run as it
 depends on the machine's load. Then a breakdown of the per-message ROS costs measured in
 this process, and the cost of one ``/jaw/markers`` message through rclpy and through our encoder.
-Medians of ``--repeats`` runs (the machine is shared and noisy).
+Medians of ``--repeats`` rounds, with their range.
 """
 from __future__ import annotations
 
@@ -24,6 +27,8 @@ import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -34,6 +39,10 @@ apply_loopback_defaults()
 
 import numpy as np  # noqa: E402
 
+from jaw_inverse.controller import ControlResult, TrackingController  # noqa: E402
+from jaw_inverse.targets import StepTarget  # noqa: E402
+from jaw_sim.simulator import Simulator, StepRecord  # noqa: E402
+from jaw_sim.state import JawState  # noqa: E402
 from jaw_tasks.experiment import Run, RunConfig  # noqa: E402
 from jaw_tasks.graph import CLOCK_PERIOD_STEPS, run_graph  # noqa: E402
 from jaw_tasks.tasks import make_task  # noqa: E402
@@ -167,6 +176,52 @@ def message_costs() -> list[tuple[str, float]]:
     return rows
 
 
+#: (label, processes, markers Hz, /clock period in steps, pin CPUs) of the graph rows.
+CONFIGURATIONS = (
+    ('graph, one process, markers 30 Hz', False, 30.0, CLOCK_PERIOD_STEPS, False),
+    ('graph, one process, no markers', False, 0.0, CLOCK_PERIOD_STEPS, False),
+    ('graph, one process, markers, /clock every step', False, 30.0, 1, False),
+    ('graph, one process per node, markers 30 Hz', True, 30.0, CLOCK_PERIOD_STEPS, True),
+    ('graph, one process per node, markers, not pinned', True, 30.0, CLOCK_PERIOD_STEPS, False),
+    ('graph, one process per node, markers, /clock every step', True, 30.0, 1, True))
+#: Issue 4's targets (steps/s) for the first one-process and the first process row.
+TARGETS = {CONFIGURATIONS[0][0]: 2000.0, CONFIGURATIONS[3][0]: 1000.0}
+
+
+@contextmanager
+def replayed_compute(duration_s: float) -> Iterator[None]:
+    """Within: ``TrackingController.compute`` and ``Simulator.step`` return a library run's results.
+
+    The graph then does everything but the numerics (messages, DDS, executor, recording), so its
+    rate is the ROS and node overhead alone. The states are the library run's, so every stamp and
+    message is as in a real run.
+    """
+    task = make_task(TASK, duration_s=duration_s)
+    run = Run(task, RunConfig())
+    h_s = run.config.h_s
+    controls, records, states = [], [], [run.simulator.state]
+    for _ in range(task.n_steps(h_s) + 1):
+        control = run.controller.compute(run.simulator.state, run.target())
+        controls.append(control)
+        records.append(run.simulator.step(control.activations))
+        states.append(run.simulator.state)
+
+    def compute(self: TrackingController, state: JawState, target: StepTarget) -> ControlResult:
+        return controls[round(state.t_s / h_s)]
+
+    def step(self: Simulator, activations: np.ndarray) -> StepRecord:
+        i = round(self.state.t_s / h_s)
+        self.reset(states[i + 1])
+        return records[i]
+
+    originals = TrackingController.compute, Simulator.step
+    TrackingController.compute, Simulator.step = compute, step  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        TrackingController.compute, Simulator.step = originals  # type: ignore[method-assign]
+
+
 def main() -> None:
     """Print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -175,22 +230,35 @@ def main() -> None:
     args = parser.parse_args()
     library_steps_per_s(0.05)  # compile / warm the caches
     graph_steps_per_s(0.05, processes=False, marker_rate_hz=0.0)
-    print(f'REST->OPEN, h = 1 ms, {args.duration} s of sim time, medians of {args.repeats} runs\n')
-    print(f'{"configuration":56s} {"steps/s":>9s} {"us/step":>9s} {"wall s":>8s} {"messages":>9s}')
-    lib = statistics.median(library_steps_per_s(args.duration) for _ in range(args.repeats))
-    print(f'{"library loop (controller + simulator, no ROS)":56s} {lib:9.0f} {1e6 / lib:9.0f} {"":>8s} {"":>9s}')
-    for label, processes, markers, period, pin in (
-            ('graph, one process, markers 30 Hz', False, 30.0, CLOCK_PERIOD_STEPS, False),
-            ('graph, one process, no markers', False, 0.0, CLOCK_PERIOD_STEPS, False),
-            ('graph, one process, markers, /clock every step', False, 30.0, 1, False),
-            ('graph, one process per node, markers 30 Hz', True, 30.0, CLOCK_PERIOD_STEPS, True),
-            ('graph, one process per node, markers, not pinned', True, 30.0, CLOCK_PERIOD_STEPS, False),
-            ('graph, one process per node, markers, /clock every step', True, 30.0, 1, True)):
-        runs = [graph_steps_per_s(args.duration, processes=processes, marker_rate_hz=markers,
-                                  clock_period_steps=period, pin_cpus=pin) for _ in range(args.repeats)]
+    library: list[float] = []
+    rows: dict[str, list[tuple[float, float, int, float]]] = {c[0]: [] for c in CONFIGURATIONS}
+    floor_label = 'graph, one process, markers 30 Hz, compute replayed'
+    rows[floor_label] = []
+    for _ in range(args.repeats):  # rounds: every configuration once, so all see the same machine
+        lib = library_steps_per_s(args.duration)
+        library.append(lib)
+        for label, processes, markers, period, pin in CONFIGURATIONS:
+            rate, wall, messages = graph_steps_per_s(args.duration, processes=processes, marker_rate_hz=markers,
+                                                     clock_period_steps=period, pin_cpus=pin)
+            rows[label].append((rate, wall, messages, rate / lib))
+        with replayed_compute(args.duration):
+            rate, wall, messages = graph_steps_per_s(args.duration, processes=False, marker_rate_hz=30.0)
+        rows[floor_label].append((rate, wall, messages, rate / lib))
+    print(f'REST->OPEN, h = 1 ms, {args.duration} s of sim time; {args.repeats} rounds of every row, medians '
+          '(range); x lib: steps/s over the library loop of the same round\n')
+    print(f'{"configuration":56s} {"steps/s":>7s} {"range":>11s} {"us/step":>7s} {"x lib":>5s} {"wall s":>6s} '
+          f'{"msgs":>5s}')
+    lib = statistics.median(library)
+    print(f'{"library loop (controller + simulator, no ROS)":56s} {lib:7.0f} {min(library):5.0f}-{max(library):<5.0f} '
+          f'{1e6 / lib:7.0f}')
+    for label, runs in rows.items():
         rate = statistics.median(r[0] for r in runs)
-        wall = statistics.median(r[1] for r in runs)
-        print(f'{label:56s} {rate:9.0f} {1e6 / rate:9.0f} {wall:8.2f} {runs[0][2]:9d}')
+        spread = f'{min(r[0] for r in runs):5.0f}-{max(r[0] for r in runs):<5.0f}'
+        print(f'{label:56s} {rate:7.0f} {spread} {1e6 / rate:7.0f} {statistics.median(r[3] for r in runs):5.2f} '
+              f'{statistics.median(r[1] for r in runs):6.2f} {runs[0][2]:5d}')
+    for label, target in TARGETS.items():
+        rate = statistics.median(r[0] for r in rows[label])
+        print(f'target >= {target:.0f} steps/s, {label}: {"met" if rate >= target else "NOT met"} ({rate:.0f})')
     print(f'\n{"real time, h = 1 ms, one process, markers 30 Hz":56s} {"late":>9s} {"of steps":>9s} {"err mm":>8s}')
     for i in range(args.repeats):
         late, steps, error_mm = realtime_run(args.duration)
