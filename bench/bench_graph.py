@@ -7,18 +7,18 @@ Run from the checkout (the graph keeps DDS in shared memory itself)::
 Prints one row per configuration: the library loop alone (controller + simulator, no ROS), the
 one-process graph (EventsExecutor) with and without markers, and the graph with one process per
 node (pinned to CPUs as ``jaw-lab run --processes`` does, and not); with ``/clock`` every 10 steps
-(the ``jaw-lab run`` default) and every step. Steps/s are the
-simulator's steps over its stepping wall time (first to last step, from its final
-``/jaw/simulator/diagnostics``), so start-up (imports, DDS discovery, REST posture, waiting for
-the first targets) is excluded;
-the whole wall time is shown separately. The last row replays a library run's numerics
+(the ``jaw-lab run`` default) and every step. Steps/s are the simulator's steps over its stepping
+wall time (first to last step, from its final ``/jaw/simulator/diagnostics``), so start-up
+(imports, DDS discovery, REST posture, waiting for the first targets) is excluded; the whole wall
+time is shown separately. The last row replays a library run's numerics
 (:func:`replayed_compute`): what the graph costs beyond the controller and the simulator.
+
 The machine's speed drifts (a shared VM), so the rows run in rounds, each configuration once per
-round, and each rate is also given over the library loop of its round (``x lib``). Then real time at h = 1 ms (late steps: those that held
+round, and each rate is also given over the library loop of its round (``x lib``). Medians of
+``--repeats`` rounds, with their range. Then real time at h = 1 ms (late steps: those that held
 the previous activations; err: the largest per-axis mean incisor error), one line per run as it
-depends on the machine's load. Then a breakdown of the per-message ROS costs measured in
-this process, and the cost of one ``/jaw/markers`` message through rclpy and through our encoder.
-Medians of ``--repeats`` rounds, with their range.
+depends on the machine's load. Then a breakdown of the per-message ROS costs measured in this
+process, and the cost of one ``/jaw/markers`` message through rclpy and through our encoder.
 """
 from __future__ import annotations
 
