@@ -42,6 +42,7 @@ from jaw_sim.errors import ConfigError
 from jaw_sim.model import BITE_PLANES, ModelConfig, build_model
 from jaw_sim.state import JawState
 from jaw_tasks import messages as m
+from jaw_tasks.diagnostics import controller_diagnostics_cdr
 from jaw_tasks.parameters import config_from_parameters, declare_config, descriptor
 from jaw_tasks.polled import PolledReaders
 from jaw_tasks.ros_env import run_node, wait_for_acks
@@ -181,13 +182,13 @@ class InverseControllerNode(Node):
             self.failed_steps += 1
             self.error = f't = {state.t_s:.6f} s: {err}'
             self.get_logger().error(self.error)
-            self._publish(m.DIAGNOSTICS, m.controller_diagnostics_cdr(
+            self._publish(m.DIAGNOSTICS, controller_diagnostics_cdr(
                 None, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps,
                 constraint_names=names, error=str(err)))
             return
         self.held_steps += control.held
         self._publish(m.ACTIVATIONS, m.activations_cdr(self.model.activation_names, control.activations, t_ns))
-        self._publish(m.DIAGNOSTICS, m.controller_diagnostics_cdr(
+        self._publish(m.DIAGNOSTICS, controller_diagnostics_cdr(
             control, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps, constraint_names=names))
 
     def _publish(self, topic: str, msg: object) -> None:

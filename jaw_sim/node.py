@@ -31,6 +31,7 @@ from jaw_sim.model import ModelConfig, build_model
 from jaw_sim.simulator import Simulator
 from jaw_tasks import messages as m
 from jaw_tasks.cdr import CdrError
+from jaw_tasks.diagnostics import ERROR, OK, diagnostics_cdr
 from jaw_tasks.markers import FRAGMENT_MESH_NAME, MarkerBuilder
 from jaw_tasks.meshes import load_model_mesh
 from jaw_tasks.parameters import declare_config, descriptor
@@ -135,13 +136,13 @@ class SimulatorNode(Node):
     def _fail(self, error: str) -> None:
         self.error = error
         self.get_logger().error(error)
-        self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(m.ERROR, error))
+        self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(ERROR, error))
 
     def _diagnostics(self, level: int, message: str) -> bytes:
         stepping_s = time.monotonic() - self._first_step_wall if self.steps else 0.0
         values = {'steps': self.steps, 'late_steps': self.late_steps, 'lock_step': self.lock_step,
                   'stepping_wall_time_s': repr(stepping_s)}
-        return m.diagnostics_cdr('simulator', level, message, m.to_ns(self.simulator.state.t_s), values)
+        return diagnostics_cdr('simulator', level, message, m.to_ns(self.simulator.state.t_s), values)
 
     def _publish_state(self) -> None:
         """Publish /jaw/state and /clock at the current time (the state first: the controller must answer it)."""
@@ -172,7 +173,7 @@ class SimulatorNode(Node):
             self._publish(m.MARKERS, m.jaw_markers_cdr(self._markers, self.model, record, t_ns,
                                                        self._latest_target_pose()))
         if self.done:
-            self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(m.OK, 'finished'))
+            self._publish(m.SIM_DIAGNOSTICS, self._diagnostics(OK, 'finished'))
 
     def on_activations(self, data: bytes) -> None:
         """Store the activations; step if they answer the current state (real time: once it is due)."""

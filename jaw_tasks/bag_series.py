@@ -33,10 +33,11 @@ from numpy.typing import NDArray
 from jaw_sim.evaluation import Evaluator
 from jaw_sim.model import BITE_PLANES, JawModel, build_model
 from jaw_tasks.bag_reader import BagContents, read_bag
+from jaw_tasks.diagnostics import diagnostics_from_cdr
 from jaw_tasks.errors import BagError, TaskError
 from jaw_tasks.messages import (ACTIVATIONS, CONSTRAINT_FORCES, DIAGNOSTICS, MUSCLES, STATE, TARGET_FORCES,
-                                TARGET_POSE, JointStateData, diagnostics_from_cdr, joint_state_from_cdr, pose_from_cdr,
-                                quaternion_xyzw, state_from_cdr)
+                                TARGET_POSE, JointStateData, joint_state_from_cdr, pose_from_cdr, quaternion_xyzw,
+                                state_from_cdr)
 from jaw_tasks.timeseries import TimeSeries
 
 Array = NDArray[np.float64]

@@ -32,6 +32,7 @@ from jaw_sim.model import build_model
 from jaw_tasks import messages as m
 from jaw_tasks.bag_reader import BagContents, read_bag
 from jaw_tasks.bag_series import series_from_bag
+from jaw_tasks.diagnostics import diagnostics_from_cdr
 from jaw_tasks.errors import BagError, GraphError, TaskError
 from jaw_tasks.experiment import RunConfig
 from jaw_tasks.parameters import parameter_overrides
@@ -212,7 +213,7 @@ def _simulator_report(contents: BagContents) -> tuple[int, float]:
     records = contents.records.get(m.SIM_DIAGNOSTICS, ())
     if not records:
         return 0, 0.0
-    values = m.diagnostics_from_cdr(records[-1].data).values
+    values = diagnostics_from_cdr(records[-1].data).values
     return int(values.get('late_steps', 0)), float(values.get('stepping_wall_time_s', 0.0))
 
 

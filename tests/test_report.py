@@ -33,11 +33,11 @@ from jaw_tasks.experiments import run_experiments
 from jaw_tasks.graph import GraphRun, run_graph
 from jaw_tasks.markers import FRAGMENT_MESH_NAME, SKULL_MESH_NAMES, MarkerBuilder
 from jaw_tasks.meshes import load_model_mesh
+from jaw_tasks.diagnostics import OK, controller_diagnostics_cdr, diagnostics_cdr
 from jaw_tasks.messages import (ACTIVATIONS, CLOCK, CONSTRAINT_FORCES, DIAGNOSTICS, GRAPH_TOPICS, MARKER_QOS, MARKERS,
-                                MUSCLES, OK, PUBLISHER_QOS, SIM_DIAGNOSTICS, STATE, TARGET_FORCES, TARGET_POSE,
-                                activations_cdr, clock_cdr, constraints_cdr, controller_diagnostics_cdr,
-                                diagnostics_cdr, forces_cdr, jaw_markers_cdr, muscles_cdr, odometry_cdr, pose_cdr,
-                                qos_profile_dict, state_from_cdr, time_msg, to_ns)
+                                MUSCLES, PUBLISHER_QOS, SIM_DIAGNOSTICS, STATE, TARGET_FORCES, TARGET_POSE,
+                                activations_cdr, clock_cdr, constraints_cdr, forces_cdr, jaw_markers_cdr, muscles_cdr,
+                                odometry_cdr, pose_cdr, qos_profile_dict, state_from_cdr, time_msg, to_ns)
 from jaw_tasks.report import hold_from_s, write_report
 from jaw_tasks.report_figures import DPI, FIGURE_SIZE_IN, muscles_that_matter, paper_postures
 from jaw_tasks.summary import muscle_forces_N, summarize

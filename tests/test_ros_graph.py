@@ -21,6 +21,7 @@ import yaml
 
 from jaw_inverse.settings import ControllerConfig
 from jaw_sim.rotations import quaternion_xyzw
+from jaw_tasks import diagnostics as diag
 from jaw_tasks import messages as m
 from jaw_tasks.bag_reader import read_bag
 from jaw_tasks.errors import TaskError
@@ -359,8 +360,8 @@ def test_controller_failure_is_an_error(tmp_path: Path) -> None:
     run = run_graph('rest_to_open', config, tmp_path, task_options=SHORT, timeout_s=120)
     assert run.exit_status == 1
     assert any('inverse_controller' in e and 'unreachable' in e for e in run.errors), run.errors
-    levels = [m.diagnostics_from_cdr(r.data).level for r in read_bag(run.bag_path).records[m.DIAGNOSTICS]]
-    assert levels == [m.ERROR]
+    levels = [diag.diagnostics_from_cdr(r.data).level for r in read_bag(run.bag_path).records[m.DIAGNOSTICS]]
+    assert levels == [diag.ERROR]
 
 
 @pytest.mark.parametrize('lock_step', [True, False])
@@ -554,7 +555,7 @@ def test_cdr_bytes_are_those_rmw_fastrtps_publishes() -> None:
     from jaw_sim.rotations import exp_so3
     from jaw_tasks.markers import MarkerBuilder
 
-    diagnostics = m.diagnostics_cdr('simulator', m.WARN, 'late', 5, {'steps': 3, 'x': 'y'})
+    diagnostics = diag.diagnostics_cdr('simulator', diag.WARN, 'late', 5, {'steps': 3, 'x': 'y'})
     builder = MarkerBuilder(['RAT', 'LDI'], target_axes_origin_m=[0.01, 0.0, -0.02])
     pose = exp_so3(np.array([0.1, 0.0, -0.05])), np.array([1e-3, 2e-3, -3e-3])
     marker_args = (Time(sec=2, nanosec=7), *pose, np.arange(12.0).reshape(2, 2, 3) * 1e-3, np.array([0.2, 0.9]))
@@ -572,7 +573,7 @@ def test_cdr_bytes_are_those_rmw_fastrtps_publishes() -> None:
         for i, (cls, ours, obj) in enumerate([*_sample_messages(), (DiagnosticArray, diagnostics, None), markers]):
             if obj is None:
                 obj = deserialize_message(ours, cls)
-                assert obj.status[0].level == bytes([m.WARN]) and obj.status[0].values[1].value == 'y'
+                assert obj.status[0].level == bytes([diag.WARN]) and obj.status[0].values[1].value == 'y'
             topic = f'/cdr_check/t{i}'
             got: list[bytes] = []
             pub = node.create_publisher(cls, topic, 10)
@@ -614,8 +615,8 @@ def test_cdr_round_trips() -> None:
     for likely in ((), ('RBITE',), ('RTMJ', 'RBITE')):  # the fast path, or the general decoder
         assert m.forces_from_cdr(bite, likely) == (7, {'RBITE': 12.5})
         assert m.forces_from_cdr(none, likely) == (9, {})
-    d = m.diagnostics_from_cdr(m.diagnostics_cdr('n', m.ERROR, 'bad', 7, {'a': 1}))
-    assert (d.t_ns, d.level, d.name, d.message, d.values) == (7, m.ERROR, 'n', 'bad', {'a': '1'})
+    d = diag.diagnostics_from_cdr(diag.diagnostics_cdr('n', diag.ERROR, 'bad', 7, {'a': 1}))
+    assert (d.t_ns, d.level, d.name, d.message, d.values) == (7, diag.ERROR, 'n', 'bad', {'a': '1'})
     from jaw_tasks.cdr import CdrError
     with pytest.raises(CdrError, match='more bytes expected'):
         m.joint_state_from_cdr(_sample_messages()[4][1][:-3])
