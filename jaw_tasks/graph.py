@@ -122,7 +122,9 @@ def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path
         'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), **lock},
         'inverse_controller': {**common, **lock, **parameter_overrides('model', own),
                                **parameter_overrides('controller', run_config.controller)},
+        # the streamer's readers: the controller, the recorder and, drawing the target triad, the simulator
         'task_streamer': {**common, 'task': task_name, 'lookahead_steps': int(lookahead_steps),
+                          'min_subscribers': 3 if marker_rate_hz > 0 else 2,
                           'pace': 'wall' if realtime else 'clock',
                           **parameter_overrides('model', run_config.model),
                           **{f'task_options.{k}': float(v) for k, v in (task_options or {}).items()}},

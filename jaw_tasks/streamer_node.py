@@ -1,7 +1,9 @@
 """ROS 2 node ``task_streamer``: streams the targets of a task (:mod:`jaw_tasks.tasks`) in sim time.
 
-At start it publishes the target pose for ``t_0`` and the targets of ``t_1 .. t_{L-1}``
-(``lookahead_steps`` L); on each ``/clock`` tick ``t_i`` it publishes the targets up to
+Once ``min_subscribers`` readers of ``/jaw/target_pose`` have matched (in the graph: the controller,
+the recorder and, with markers, the simulator; so that none misses the first targets, however late
+its process discovers this one) it publishes the target pose for ``t_0`` and the targets of
+``t_1 .. t_{L-1}`` (``lookahead_steps`` L); on each ``/clock`` tick ``t_i`` it publishes the targets up to
 ``t_{i+L}``: ``/jaw/target_pose`` (the task's pose at ``t_k``) and, when the task's model has a bite
 plane (clenches), ``/jaw/target_constraint_forces`` (``task.bite_target_N(t_k)`` on ``RBITE``), stamped
 ``t_k``. A lock-step controller whose model has a bite plane waits for both; without one there is
@@ -37,6 +39,8 @@ from jaw_tasks.parameters import declare_config, descriptor
 from jaw_tasks.ros_env import run_node, wait_for_acks
 from jaw_tasks.tasks import BITE_CONSTRAINT, TASKS, make_task
 
+#: Wall-clock period (s) of the check for subscribers before the first target goes out.
+MATCH_PERIOD_S = 0.005
 #: How the streamer paces its targets (parameter ``pace``).
 PACES = ('clock', 'wall')
 #: ``task_options.*`` parameters: name -> (description, value meaning "the task's default").
@@ -64,6 +68,8 @@ class TaskStreamerNode(Node):
             "'clock': release targets on /clock ticks (lock-step); 'wall': every h_s of wall time, like a "
             'motion-capture stream, at the sim time extrapolated from the latest tick (real time)',
             choices=PACES)).value
+        self.min_subscribers = d('min_subscribers', 1, descriptor(
+            f'matched {m.TARGET_POSE} subscribers before the first target goes out', int_range=(0, 100))).value
         model_config = declare_config(self, 'model', ModelConfig)
         self.task = make_task(name, model_config, **{k: v for k, v in options.items() if v != TASK_OPTIONS[k][1]})
         self.n_steps = self.task.n_steps(self.h_s)
@@ -73,15 +79,18 @@ class TaskStreamerNode(Node):
         self.streams_forces = self.task.is_clench
         self._sample_s = 0.0  # the last published sample
         self._samples = 0  # samples published after t_0
+        self._released = self.lookahead - 1  # samples after t_0 that may go out (the ticks raise it)
+        self._matched = False  # min_subscribers reached once: the stream runs from then on
         self._pose_pub = self.create_publisher(PoseStamped, m.TARGET_POSE, m.PUBLISHER_QOS)
         self._forces_pub = self.create_publisher(JointState, m.TARGET_FORCES, m.PUBLISHER_QOS)
         self.create_subscription(Clock, m.CLOCK, self.on_clock, m.subscriber_qos(True), raw=True)
         self._anchor: tuple[int, float] | None = None  # pace 'wall': latest tick (sim ns, monotonic s)
+        steady = RosClock(clock_type=ClockType.STEADY_TIME)
         if self.pace == 'wall':
-            self.create_timer(self.h_s, self.on_wall_tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
-        self._publish_pose(0.0)
-        for _ in range(self.lookahead - 1):
-            self._publish_next()
+            self.create_timer(self.h_s, self.on_wall_tick, clock=steady)
+        self._match_timer = self.create_timer(MATCH_PERIOD_S, self._flush, clock=steady)
+        self.get_logger().info(f'waiting for {self.min_subscribers} subscriber(s) on {m.TARGET_POSE}')
+        self._flush()
 
     @property
     def done(self) -> bool:
@@ -124,8 +133,18 @@ class TaskStreamerNode(Node):
 
     def _release(self, t_ns: int) -> None:
         """Publish the targets up to step ``t_ns / h + lookahead_steps``."""
-        step = round(t_ns * 1e-9 / self.h_s)
-        while not self.done and self._samples < step + self.lookahead:
+        self._released = max(self._released, round(t_ns * 1e-9 / self.h_s) + self.lookahead)
+        self._flush()
+
+    def _flush(self) -> None:
+        """Publish the released targets, once ``min_subscribers`` have matched (t_0 first)."""
+        if not self._matched:
+            if self._pose_pub.get_subscription_count() < self.min_subscribers:
+                return
+            self._matched = True
+            self.destroy_timer(self._match_timer)
+            self._publish_pose(0.0)
+        while not self.done and self._samples < self._released:
             self._publish_next()
 
     def finish(self) -> None:

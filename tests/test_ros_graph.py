@@ -395,6 +395,57 @@ def test_missing_answer_times_out_as_an_error(lock_step: bool) -> None:
         assert 0.3 <= time.monotonic() - start < 10
         assert sim.published[m.SIM_DIAGNOSTICS] == 1
         executor.shutdown()
+        for node in (sim, silent):  # its transient-local /clock must not reach the next test
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_streamer_sends_nothing_before_its_subscribers_match() -> None:
+    """min_subscribers: no target goes out before that many readers matched; then every reader, even a
+    volatile one that would miss earlier messages, gets t_0 .. t_{L-1}, and each target once."""
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from jaw_tasks.ros_env import make_executor
+    from jaw_tasks.streamer_node import TaskStreamerNode
+
+    lookahead = 5
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        streamer = TaskStreamerNode(context=context, parameter_overrides=[
+            Parameter('min_subscribers', value=2), Parameter('lookahead_steps', value=lookahead)])
+        readers = Node('readers', context=context)
+        executor = make_executor(context=context)
+        executor.add_node(streamer)
+        executor.add_node(readers)
+        volatile = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        stamps: list[list[int]] = [[], []]
+
+        def subscribe(i: int) -> None:
+            readers.create_subscription(PoseStamped, m.TARGET_POSE, lambda data: stamps[i].append(
+                m.pose_from_cdr(data)[0]), volatile, raw=True)
+
+        def spin(seconds: float) -> None:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+        subscribe(0)
+        spin(0.3)
+        assert streamer.published[m.TARGET_POSE] == 0 and stamps[0] == []
+        subscribe(1)
+        spin(0.3)
+        published = streamer.published[m.TARGET_POSE]  # more than L only if some /clock ticked meanwhile
+        assert published >= lookahead
+        assert stamps[0] == stamps[1] == [k * m.to_ns(streamer.h_s) for k in range(published)]
+        executor.shutdown()
+        for node in (streamer, readers):
+            node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
 
