@@ -70,7 +70,8 @@ def graph_steps_per_s(duration_s: float, *, processes: bool, marker_rate_hz: flo
                         marker_rate_hz=marker_rate_hz, clock_period_steps=clock_period_steps, pin_cpus=pin_cpus,
                         timeout_s=600)
         if run.exit_status != 0:
-            raise SystemExit(f'graph run failed: {run.errors}')
+            raise SystemExit(f'graph run failed (processes={processes}, markers {marker_rate_hz} Hz, /clock every '
+                             f'{clock_period_steps} steps, pinned {pin_cpus}): {run.errors}')
         return (run.steps - 1) / run.stepping_time_s, run.wall_time_s, sum(run.recorded.values())
 
 
@@ -234,7 +235,7 @@ def main() -> None:
     rows: dict[str, list[tuple[float, float, int, float]]] = {c[0]: [] for c in CONFIGURATIONS}
     floor_label = 'graph, one process, markers 30 Hz, compute replayed'
     rows[floor_label] = []
-    for _ in range(args.repeats):  # rounds: every configuration once, so all see the same machine
+    for round_number in range(1, args.repeats + 1):  # every configuration once: all see the same machine
         lib = library_steps_per_s(args.duration)
         library.append(lib)
         for label, processes, markers, period, pin in CONFIGURATIONS:
@@ -244,6 +245,9 @@ def main() -> None:
         with replayed_compute(args.duration):
             rate, wall, messages = graph_steps_per_s(args.duration, processes=False, marker_rate_hz=30.0)
         rows[floor_label].append((rate, wall, messages, rate / lib))
+        rates = ' '.join(f'{r[-1][0]:.0f}' for r in rows.values())
+        print(f'round {round_number}: library {lib:.0f}, graph rows {rates}', flush=True)  # kept if a later run fails
+    print()
     print(f'REST->OPEN, h = 1 ms, {args.duration} s of sim time; {args.repeats} rounds of every row, medians '
           '(range); x lib: steps/s over the library loop of the same round\n')
     print(f'{"configuration":56s} {"steps/s":>7s} {"range":>11s} {"us/step":>7s} {"x lib":>5s} {"wall s":>6s} '

@@ -6,7 +6,7 @@ task_streamer:
     task: rest_to_open               # rest_to_open, open_to_close, clench_dev15, clench_dev10, clench_ip
     h_s: 0.001                       # time step of the simulation, s
     lookahead_steps: 1               # at tick t_i publish the targets up to t_(i+L); L >= clock period in steps (jaw-lab run: 20)
-    min_subscribers: 1               # matched /jaw/target_pose subscribers before the first target (jaw-lab run: 2, 3 with markers)
+    min_subscribers: 1               # /jaw/target_pose readers before the first target (jaw-lab run: 2, 3 with markers)
     pace: clock                      # clock: release targets on /clock ticks; wall: every h_s of wall time (real time)
     task_options:
       duration_s: 0.0                # length of the run, s (0: the task default)
