@@ -94,7 +94,8 @@ def run_timed_node(module: str, totals_file: Path, ros_args: list[str]) -> int:
 def timed_node_command(node_command: Callable[[str, Path, Path], list[str]]) -> Callable[[str, Path, Path], list[str]]:
     """A stand-in for ``node_command`` that starts the node through this script (totals beside its report)."""
     def command(name: str, params_file: Path, report_file: Path) -> list[str]:
-        ros_args = node_command(name, params_file, report_file)[3:]  # after 'python -m module'
+        line = node_command(name, params_file, report_file)
+        ros_args = line[line.index('--ros-args'):]
         timer = ['--thread-time'] if CLOCK is time.thread_time else []
         return [sys.executable, __file__, *timer, '--node', graph.NODE_MODULES[name], '--totals',
                 str(report_file.parent / f'{name}.totals.json'), *ros_args]

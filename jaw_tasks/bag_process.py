@@ -42,7 +42,7 @@ if TYPE_CHECKING:
 
 __all__ = ['BagWriterProcess']
 
-# Operations sent to the child, each a tuple starting with its code.
+# Operations sent to the child, each a tuple starting with its code (``_WRITE``: a list of messages).
 _WRITE, _TOPIC, _FLUSH, _CLOSE = 'write', 'topic', 'flush', 'close'
 # Replies of the child: (code, payload).
 _READY, _DONE, _FAILED = 'ready', 'done', 'failed'
@@ -71,7 +71,8 @@ def _serve(conn: Connection) -> None:
                 return
             for op in batch:
                 if op[0] == _WRITE:
-                    writer.write(*op[1:])
+                    for message in op[1]:
+                        writer.write(*message)
                 elif op[0] == _TOPIC:
                     writer.add_topic(*op[1:])
                 elif op[0] == _FLUSH:
@@ -124,6 +125,7 @@ class BagWriterProcess:
         self._start_timeout_s = float(start_timeout_s)
         self._batch: list[tuple[Any, ...]] = []
         self._batch_since_s = 0.0
+        self._batch_count = 0  # messages in the batch
         self._conn: Connection | None = None
         self._process: subprocess.Popen[bytes] | None = None
         self._state = 'new'
@@ -146,12 +148,12 @@ class BagWriterProcess:
         if self._state != 'new':
             raise RecorderError(f'bag {self.folder} was opened before; a BagWriterProcess cannot be reopened')
         ours, theirs = socket.socketpair()
-        env = dict(os.environ)  # this checkout importable, as for the node processes
+        env = dict(os.environ)  # this checkout importable, as for the node processes (-P: not the cwd's)
         root = str(Path(__file__).resolve().parent.parent)
         env['PYTHONPATH'] = os.pathsep.join([root, *filter(None, [env.get('PYTHONPATH')])])
         try:
             self._process = subprocess.Popen(
-                [sys.executable, '-m', __name__, str(theirs.fileno())], pass_fds=(theirs.fileno(),),
+                [sys.executable, '-P', '-m', __name__, str(theirs.fileno())], pass_fds=(theirs.fileno(),),
                 stdin=subprocess.DEVNULL, env=env, start_new_session=True)  # no terminal Ctrl-C
         except OSError as err:
             ours.close()
@@ -168,13 +170,21 @@ class BagWriterProcess:
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Queue one serialized message (see :meth:`BagWriter.write`); send the batch if it is full or due."""
-        batch = self._batch
-        if not batch:
-            self._require_open()
-            self._batch_since_s = time.monotonic()
-        batch.append((_WRITE, topic, data, log_time_ns, publish_time_ns))
-        self.message_count += 1
-        if len(batch) >= self._batch_messages or time.monotonic() - self._batch_since_s >= self._batch_interval_s:
+        self.write_many([(topic, data, log_time_ns, publish_time_ns)])
+
+    def write_many(self, messages: list[tuple[str, bytes, int, int | None]]) -> None:
+        """Queue ``(topic, data, log_time_ns, publish_time_ns)`` messages as one operation (see :meth:`write`).
+
+        The child checks and writes them in order. Cheaper per message than :meth:`write`: the
+        recorder hands each poll over this way.
+        """
+        if not messages:
+            return
+        self._queue((_WRITE, messages))
+        self.message_count += len(messages)
+        self._batch_count += len(messages)
+        if (self._batch_count >= self._batch_messages
+                or time.monotonic() - self._batch_since_s >= self._batch_interval_s):
             self.send()
 
     def send_if_due(self) -> None:
@@ -200,7 +210,7 @@ class BagWriterProcess:
             conn.send(self._batch)
         except OSError as err:
             raise RecorderError(self._ended(f'cannot send to it: {err}')) from err
-        self._batch = []
+        self._batch, self._batch_count = [], 0
 
     def flush(self, *, fsync: bool = False) -> None:
         """Send everything queued and wait until the child has closed its chunk (see :meth:`BagWriter.flush`)."""

@@ -288,8 +288,12 @@ def node_environment() -> dict[str, str]:
 
 
 def node_command(name: str, params_file: Path, report_file: Path) -> list[str]:
-    """Command line of node ``name``, as ``ros2 run jaw_lab <name> --ros-args ...`` would run it."""
-    return [sys.executable, '-m', NODE_MODULES[name], '--ros-args', '--params-file', str(params_file),
+    """Command line of node ``name``, as ``ros2 run jaw_lab <name> --ros-args ...`` would run it.
+
+    ``-P``: the modules come from this checkout (:func:`node_environment`), never from the working
+    directory, which may hold another one.
+    """
+    return [sys.executable, '-P', '-m', NODE_MODULES[name], '--ros-args', '--params-file', str(params_file),
             '-p', f'report_file:={report_file}']
 
 

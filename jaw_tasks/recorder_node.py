@@ -109,10 +109,25 @@ class RecorderNode(Node):
                 self._fail(f'writing the bag: {err}')
 
     def _poll(self) -> int:
-        """Take every message the subscriptions hold and write them in order of arrival; return how many."""
+        """Take every message the subscriptions hold and write them in order of arrival; return how many.
+
+        Publish time: the header stamp, or for types without one the sim time of this poll.
+        """
         taken = self._readers.take_all()
-        for received_ns, topic, data in taken:
-            self._write(topic, data, received_ns)
+        if not taken or self.error is not None:
+            return len(taken)
+        now_ns = self._clock.now().nanoseconds
+        types, received, messages = self._types, self.received, []
+        try:
+            for received_ns, topic, data in taken:
+                if topic not in self._channels:
+                    self._add_channel(topic)
+                stamp = m.cdr_stamp_ns(types[topic], data)
+                messages.append((topic, data, received_ns, now_ns if stamp is None else stamp))
+                received[topic] += 1
+            self.writer.write_many(messages)
+        except RecorderError as err:
+            self._fail(f'recording: {err}')
         return len(taken)
 
     def on_discovery(self) -> None:
@@ -139,19 +154,6 @@ class RecorderNode(Node):
         profiles = [m.qos_profile_dict(i.qos_profile) for i in infos] or [m.qos_profile_dict(m.PUBLISHER_QOS)]
         self.writer.add_topic(topic, self._types[topic], yaml.safe_dump(profiles, sort_keys=False))
         self._channels.add(topic)
-
-    def _write(self, topic: str, data: bytes, log_ns: int) -> None:
-        if self.error is not None:
-            return
-        try:
-            if topic not in self._channels:
-                self._add_channel(topic)
-            stamp = m.cdr_stamp_ns(self._types[topic], data)
-            self.writer.write(topic, data, log_ns, self._clock.now().nanoseconds if stamp is None else stamp)
-        except RecorderError as err:
-            self._fail(f'recording {topic}: {err}')
-            return
-        self.received[topic] += 1
 
     def _fail(self, error: str) -> None:
         self.error = error

@@ -69,6 +69,37 @@ def test_writes_the_records_the_inline_writer_writes(tmp_path: Path) -> None:
         assert sum(1 for _ in reader.messages()) == 500
 
 
+def test_write_many_writes_what_write_writes(tmp_path: Path) -> None:
+    """Lists of messages (as the recorder hands over each poll), across batch boundaries, in order."""
+    with BagWriter(tmp_path / 'inline') as inline:
+        write_schedule(inline, 100)
+    with BagWriterProcess(tmp_path / 'child', batch_messages=7) as child:
+        child.add_topic('/one', TYPE)
+        child.add_topic('/two', TYPE)
+        messages = [('/one' if i % 3 else '/two', joint_state(i), i * MS + 1000, i * MS) for i in range(100)]
+        start = 0
+        for size in (1, 0, 5, 9, 30, 55):
+            child.write_many(messages[start:start + size])
+            start += size
+    assert child.message_count == 100
+    expected, got = read_bag(tmp_path / 'inline'), read_bag(tmp_path / 'child')
+    for topic in ('/one', '/two'):
+        assert [(r.data, r.log_time_ns, r.publish_time_ns, r.sequence) for r in got.records[topic]] == \
+            [(r.data, r.log_time_ns, r.publish_time_ns, r.sequence) for r in expected.records[topic]]
+
+
+def test_child_imports_this_checkout_not_the_working_directorys(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """``python -m`` would put the working directory first on the path; the child is started with -P."""
+    other = tmp_path / 'other'
+    (other / 'jaw_tasks').mkdir(parents=True)
+    (other / 'jaw_tasks' / '__init__.py').write_text("raise ImportError('the working directory's jaw_tasks')\n")
+    monkeypatch.chdir(other)
+    with BagWriterProcess(tmp_path / 'bag') as writer:
+        write_schedule(writer, 10)
+    assert read_bag(tmp_path / 'bag').message_count() == 10
+
+
 def test_options_are_checked_before_the_child_starts(tmp_path: Path) -> None:
     with pytest.raises(RecorderError, match="compression 'gzip' is not one of"):
         BagWriterProcess(tmp_path / 'a', compression='gzip')

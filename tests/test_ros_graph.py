@@ -304,6 +304,18 @@ def test_invalid_parameter_refuses_start_up(module: str, param: str, value: str)
     assert param.split('.')[-1] in result.stderr and 'invalid parameter' in result.stderr
 
 
+def test_node_processes_import_this_checkout_not_the_working_directorys(tmp_path: Path) -> None:
+    """node_command starts ``python -P -m``: a working directory with another jaw_sim is not imported."""
+    (tmp_path / 'jaw_sim').mkdir()
+    (tmp_path / 'jaw_sim' / '__init__.py').write_text("raise ImportError('the working directory jaw_sim')\n")
+    params = tmp_path / 'params.yaml'
+    params.write_text(yaml.safe_dump({'simulator': {'ros__parameters': {'h_s': 0.5}}}))
+    result = subprocess.run(node_command('simulator', params, tmp_path / 'report.yaml'), env=node_environment(),
+                            cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert 'the working directory jaw_sim' not in result.stderr
+    assert result.returncode == 2 and 'h_s' in result.stderr and 'invalid parameter' in result.stderr
+
+
 #: Parameters every rclpy node declares itself.
 ROS_BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
