@@ -49,6 +49,10 @@ EXIT_INTERRUPTED = 130
 #: Lock-step defaults: ``/clock`` every 10 steps; the streamer 20 steps ahead of it (see run_graph).
 CLOCK_PERIOD_STEPS = 10
 LOOKAHEAD_STEPS = 20
+#: One process: wall time (s) the streamer may take, after the simulator's last step, to publish its
+#: last targets (real time: paced on the wall clock, it can lag a step or two; process mode waits
+#: for it to exit as well).
+STREAMER_GRACE_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -245,7 +249,12 @@ def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,
                 nodes[name] = cls(context=context, parameter_overrides=overrides)
                 executor.add_node(nodes[name])
             sim = nodes['simulator']
-            spin_until(executor, lambda: sim.done or any(n.error for n in nodes.values()), stop, timeout_s)
+
+            def failed() -> bool:
+                return any(n.error for n in nodes.values())
+            spin_until(executor, lambda: sim.done or failed(), stop, timeout_s)
+            if sim.done and not failed():  # real time: the wall-paced streamer may be a step behind
+                spin_until(executor, lambda: nodes['task_streamer'].done or failed(), stop, STREAMER_GRACE_S)
             interrupted = stop.requested
             for name in ('simulator', 'task_streamer', 'inverse_controller'):
                 executor.remove_node(nodes[name])  # nothing new is published while the recorder drains
