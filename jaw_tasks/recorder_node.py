@@ -116,14 +116,16 @@ class RecorderNode(Node):
         taken = self._readers.take_all()
         if not taken or self.error is not None:
             return len(taken)
-        now_ns = self._clock.now().nanoseconds
+        now_ns: int | None = None  # sim time of the poll, read only for a message without a stamp
         types, received, messages = self._types, self.received, []
         try:
             for received_ns, topic, data in taken:
                 if topic not in self._channels:
                     self._add_channel(topic)
                 stamp = m.cdr_stamp_ns(types[topic], data)
-                messages.append((topic, data, received_ns, now_ns if stamp is None else stamp))
+                if stamp is None:
+                    stamp = now_ns = self._clock.now().nanoseconds if now_ns is None else now_ns
+                messages.append((topic, data, received_ns, stamp))
                 received[topic] += 1
             self.writer.write_many(messages)
         except RecorderError as err:
