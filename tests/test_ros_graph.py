@@ -479,6 +479,39 @@ def test_real_time_streamer_paces_targets_on_the_wall_clock(tmp_path: Path) -> N
     assert error_mm.max() < 2.0, error_mm
 
 
+def test_real_time_graph_waits_for_a_streamer_that_lags_at_the_end(tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """Real time, one process: the streamer's last two targets go out 0.3 s late, after the simulator's
+    last step; the graph still records them (it gives the streamer STREAMER_GRACE_S), so the bag holds
+    every target t_0 .. t_60 and the series every step. (With a grace of 0 it records 59 targets.)"""
+    from jaw_tasks.streamer_node import TaskStreamerNode
+
+    lag_s = 0.3
+    flush = TaskStreamerNode._flush
+    held_since: list[float] = []
+
+    def lagging_flush(self: TaskStreamerNode) -> None:
+        free = self.n_steps - 2  # samples after t_0 that go out on time
+        if self._released > free:
+            held_since[:] = held_since or [time.monotonic()]
+            if time.monotonic() - held_since[0] < lag_s:
+                released, self._released = self._released, free
+                try:
+                    flush(self)
+                finally:
+                    self._released = released
+                return
+        flush(self)
+    monkeypatch.setattr(TaskStreamerNode, '_flush', lagging_flush)
+    run = run_graph('rest_to_open', RunConfig(h_s=0.005), tmp_path, realtime=True, task_options={'duration_s': 0.3},
+                    marker_rate_hz=0.0, timeout_s=60)
+    assert run.exit_status == 0, run.errors
+    assert run.recorded[m.TARGET_POSE] == run.published[m.TARGET_POSE] == 61
+    assert run.steps == 60
+    records = read_bag(run.bag_path).records
+    assert records[m.TARGET_POSE][-1].log_time_ns - records[m.MUSCLES][-1].log_time_ns > 0.2e9  # after the end
+
+
 def test_real_time_tracks_a_motion_capture_stream(tmp_path: Path) -> None:
     """Real-time graph driven by our own 'motion capture' publisher of /jaw/target_pose (volatile QoS).
 
