@@ -1,0 +1,60 @@
+"""How much work on the other CPU slows the library loop: do this machine's CPUs share a core?
+
+Run from the checkout::
+
+    python bench/bench_machine.py [--repeats 3]
+
+Pins this process to CPU 0 and times the library loop (controller + simulator, REST->OPEN at
+h = 1 ms, no ROS; median of 5 runs) with the other CPU idle, then with a busy loop of the lowest
+priority (``SCHED_IDLE``) pinned to it, alternating ``--repeats`` times. On separate cores the two
+rates agree; on SMT siblings, or vCPUs that share a host core's budget, the loaded rate is lower.
+The graph benchmarks (``bench_graph.py``) are only comparable between runs whose idle rates agree.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_graph import library_steps_per_s  # noqa: E402
+
+#: A busy loop that runs only when nothing else wants its CPU.
+SPINNER = 'import os\nos.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))\nwhile True:\n    pass\n'
+
+
+def library_rate(runs: int = 5) -> float:
+    """Median steps/s of ``runs`` library loops (0.5 s of sim time each)."""
+    return statistics.median(library_steps_per_s(0.5) for _ in range(runs))
+
+
+def main() -> None:
+    """Print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--repeats', type=int, default=3)
+    args = parser.parse_args()
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        raise SystemExit(f'needs two CPUs; this process may use {cpus}')
+    own, other = cpus[0], cpus[1]
+    os.sched_setaffinity(0, {own})
+    library_steps_per_s(0.05)  # compile / warm the caches
+    print(f'library loop on CPU {own}, steps/s{"":14s} {"idle":>8s} {"loaded":>8s} {"ratio":>6s}')
+    for i in range(args.repeats):
+        idle = library_rate()
+        spinner = subprocess.Popen([sys.executable, '-c', SPINNER])
+        try:
+            os.sched_setaffinity(spinner.pid, {other})
+            loaded = library_rate()
+        finally:
+            spinner.kill()
+            spinner.wait()
+        print(f'{f"round {i + 1} (CPU {other} idle / busy)":38s} {idle:8.0f} {loaded:8.0f} {loaded / idle:6.2f}')
+
+
+if __name__ == '__main__':
+    main()
