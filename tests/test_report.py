@@ -27,13 +27,13 @@ from jaw_tasks.bag import BagWriter
 from jaw_tasks.bag_series import series_from_bag
 from jaw_tasks import capacity
 from jaw_tasks.capacity import CapacityCriteria, Trial
+from jaw_tasks.diagnostics import OK, controller_diagnostics_cdr, diagnostics_cdr
 from jaw_tasks.errors import BagError, TaskError
 from jaw_tasks.experiment import Run, RunConfig, run_task
 from jaw_tasks.experiments import run_experiments
 from jaw_tasks.graph import GraphRun, run_graph
 from jaw_tasks.markers import FRAGMENT_MESH_NAME, SKULL_MESH_NAMES, MarkerBuilder
 from jaw_tasks.meshes import load_model_mesh
-from jaw_tasks.diagnostics import OK, controller_diagnostics_cdr, diagnostics_cdr
 from jaw_tasks.messages import (ACTIVATIONS, CLOCK, CONSTRAINT_FORCES, DIAGNOSTICS, GRAPH_TOPICS, MARKER_QOS, MARKERS,
                                 MUSCLES, PUBLISHER_QOS, SIM_DIAGNOSTICS, STATE, TARGET_FORCES, TARGET_POSE,
                                 activations_cdr, clock_cdr, constraints_cdr, forces_cdr, jaw_markers_cdr, muscles_cdr,
