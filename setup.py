@@ -25,11 +25,11 @@ setup(
     license='BSD-3-Clause',
     entry_points={
         'console_scripts': [
-            'jaw-lab = jaw_tasks.cli:main',
-            'simulator = jaw_sim.node:main',
-            'inverse_controller = jaw_inverse.node:main',
-            'task_streamer = jaw_tasks.streamer_node:main',
-            'recorder = jaw_tasks.recorder_node:main',
+            'jaw-lab = jaw_tasks.app.cli:main',
+            'simulator = jaw_tasks.ros.nodes.simulator:main',
+            'inverse_controller = jaw_tasks.ros.nodes.controller:main',
+            'task_streamer = jaw_tasks.ros.nodes.streamer:main',
+            'recorder = jaw_tasks.ros.nodes.recorder:main',
         ],
     },
 )

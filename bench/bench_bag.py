@@ -30,8 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from jaw_tasks.bag import BagWriter  # noqa: E402
-from jaw_tasks.bag_reader import read_bag  # noqa: E402
+from jaw_tasks.bag.reader import read_bag  # noqa: E402
+from jaw_tasks.bag.writer import BagWriter  # noqa: E402
 
 MUSCLES = 24
 PERIOD_NS = 1_000_000  # one message per ms of log time, as a 1 kHz simulation

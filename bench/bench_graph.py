@@ -33,7 +33,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from jaw_tasks.ros_env import apply_loopback_defaults  # noqa: E402
+from jaw_tasks.ros.env import apply_loopback_defaults  # noqa: E402
 
 apply_loopback_defaults()
 
@@ -43,9 +43,9 @@ from jaw_inverse.controller import ControlResult, TrackingController  # noqa: E4
 from jaw_inverse.targets import StepTarget  # noqa: E402
 from jaw_sim.simulator import Simulator, StepRecord  # noqa: E402
 from jaw_sim.state import JawState  # noqa: E402
-from jaw_tasks.experiment import Run, RunConfig  # noqa: E402
-from jaw_tasks.graph import CLOCK_PERIOD_STEPS, run_graph  # noqa: E402
-from jaw_tasks.tasks import make_task  # noqa: E402
+from jaw_tasks.core.loop import Run, RunConfig  # noqa: E402
+from jaw_tasks.core.tasks import make_task  # noqa: E402
+from jaw_tasks.ros.graph import CLOCK_PERIOD_STEPS, run_graph  # noqa: E402
 
 TASK = 'rest_to_open'
 
@@ -91,15 +91,15 @@ def marker_costs(per_call_us) -> list[tuple[str, float]]:
     from builtin_interfaces.msg import Time
     from rclpy.serialization import serialize_message
 
-    from jaw_tasks.markers import FRAGMENT_MESH_NAME, MarkerBuilder
-    from jaw_tasks.meshes import load_model_mesh
+    from jaw_sim.meshes import load_model_mesh
+    from jaw_tasks.ros.markers import FRAGMENT_MESH_NAME, MarkerBuilder
 
     muscles = [f'm{i}' for i in range(14)]
     builder = MarkerBuilder(muscles, fragment_mesh=load_model_mesh(FRAGMENT_MESH_NAME, 1500))
     args = (Time(sec=1), np.eye(3), np.zeros(3), np.zeros((14, 2, 3)), np.full(14, 0.5))
     return [('MarkerArray: build + rclpy serialize_message',
              per_call_us(lambda: serialize_message(builder.dynamic_markers(*args)), 20)),
-            ('MarkerArray: build + encode CDR (jaw_tasks.marker_cdr)',
+            ('MarkerArray: build + encode CDR (jaw_tasks.ros.marker_cdr)',
              per_call_us(lambda: builder.dynamic_markers_cdr(*args), 200))]
 
 
@@ -110,9 +110,10 @@ def message_costs() -> list[tuple[str, float]]:
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from jaw_tasks import messages as m
-    from jaw_tasks.bag import BagWriter
-    from jaw_tasks.ros_env import make_executor
+    from jaw_tasks.bag.writer import BagWriter
+    from jaw_tasks.ros.env import make_executor
+    from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
+    from jaw_tasks.wire import messages as m
 
     names = [f'm{i}' for i in range(13)]
     a = np.linspace(0, 1, 13)
@@ -130,7 +131,7 @@ def message_costs() -> list[tuple[str, float]]:
         return msg
 
     rows = [('JointState (13 names): build rclpy object', per_call_us(rclpy_message)),
-            ('JointState (13 names): encode CDR (jaw_tasks.cdr)', per_call_us(lambda: m.activations_cdr(names, a, 5))),
+            ('JointState (13 names): encode CDR (jaw_tasks.wire.cdr)', per_call_us(lambda: m.activations_cdr(names, a, 5))),
             *marker_costs(per_call_us)]
     context = Context()
     rclpy.init(context=context)
@@ -142,14 +143,14 @@ def message_costs() -> list[tuple[str, float]]:
         for label, msg, raw in (('rclpy object, deserialize', rclpy_message(), False),
                                 ('CDR bytes, raw + decode', m.activations_cdr(names, a, 5), True)):
             topic = f'/bench_{int(raw)}'
-            pub = pub_node.create_publisher(JointState, topic, m.PUBLISHER_QOS)
+            pub = pub_node.create_publisher(JointState, topic, PUBLISHER_QOS)
             got = [0]
 
             def take(data: object, got: list[int] = got, raw: bool = raw) -> None:
                 if raw:
                     m.activations_from_cdr(data, names)  # type: ignore[arg-type]
                 got[0] += 1
-            sub_node.create_subscription(JointState, topic, take, m.subscriber_qos(True), raw=raw)
+            sub_node.create_subscription(JointState, topic, take, subscriber_qos(True), raw=raw)
             while pub.get_subscription_count() < 1:
                 executor.spin_once(timeout_sec=0.01)
             publish_us, callback_us = [], []

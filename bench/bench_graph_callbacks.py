@@ -28,15 +28,15 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from jaw_tasks.ros_env import apply_loopback_defaults  # noqa: E402
+from jaw_tasks.ros.env import apply_loopback_defaults  # noqa: E402
 
 apply_loopback_defaults()
 
 import rclpy.node  # noqa: E402
 import rclpy.publisher  # noqa: E402
 
-from jaw_tasks import graph  # noqa: E402
-from jaw_tasks.experiment import RunConfig  # noqa: E402
+from jaw_tasks.core.loop import RunConfig  # noqa: E402
+from jaw_tasks.ros import graph  # noqa: E402
 
 #: The timer of the wrappers: wall time, or with ``--thread-time`` the CPU time of the calling thread
 #: (which leaves out the time other threads run while it is preempted, e.g. a woken subscriber).

@@ -17,8 +17,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_qp import benchmark_solvers, print_table  # noqa: E402
 
 from jaw_inverse.settings import ControllerConfig  # noqa: E402
-from jaw_tasks.experiment import Run, RunConfig, run_task  # noqa: E402
-from jaw_tasks.tasks import make_task  # noqa: E402
+from jaw_tasks.core.loop import Run, RunConfig, run_task  # noqa: E402
+from jaw_tasks.core.tasks import make_task  # noqa: E402
 
 
 def main() -> None:

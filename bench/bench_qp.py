@@ -24,8 +24,8 @@ from scipy.optimize import lsq_linear
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from jaw_inverse.qp import BoxQP, BoxQPSolver, Solution  # noqa: E402
-from jaw_inverse.solvers import SOLVERS, make_solver  # noqa: E402
+from jaw_inverse.qp.problem import BoxQP, BoxQPSolver, Solution  # noqa: E402
+from jaw_inverse.qp.registry import SOLVERS, make_solver  # noqa: E402
 
 _WARMUP = 200
 
@@ -103,7 +103,7 @@ def benchmark_solvers(problems: list[BoxQP], solvers: Iterable[str] = tuple(SOLV
     problems : list of BoxQP
         A sequence of problems of one size, e.g. recorded from the controller.
     solvers : iterable of str
-        Names from :data:`jaw_inverse.solvers.SOLVERS`.
+        Names from :data:`jaw_inverse.qp.registry.SOLVERS`.
     warm_modes : iterable of bool
         True: warm-start each solve from the previous ``x``; False: cold.
 

@@ -5,7 +5,7 @@ Run with the ROS environment set (``source shared/ros_env.sh``)::
     python bench/bench_report.py [--repeats 3] [--skip-experiments]
 
 Records a 500-step OPEN->CLOSE bag through the ROS graph (markers at 30 Hz, as ``jaw-lab run``
-records), then times each command in a fresh process (``python -m jaw_tasks.cli ...``, so imports
+records), then times each command in a fresh process (``python -m jaw_tasks.app.cli ...``, so imports
 count, as for a user) and prints one row per command: median and worst wall time of ``--repeats``
 runs, and the budget of issue 5 (report < 5 s, experiments < 2 min). Nothing here is a test: the
 machine is shared and noisy.
@@ -25,12 +25,12 @@ from typing import NamedTuple
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from jaw_tasks.ros_env import apply_loopback_defaults  # noqa: E402
+from jaw_tasks.ros.env import apply_loopback_defaults  # noqa: E402
 
 apply_loopback_defaults()
 
-from jaw_tasks.experiment import RunConfig  # noqa: E402
-from jaw_tasks.graph import run_graph  # noqa: E402
+from jaw_tasks.core.loop import RunConfig  # noqa: E402
+from jaw_tasks.ros.graph import run_graph  # noqa: E402
 
 STEPS = 500
 BUDGET_S = {'report': 5.0, 'experiments': 120.0}
@@ -44,12 +44,12 @@ class Row(NamedTuple):
 
 
 def _timed(args: list[str], repeats: int) -> list[float]:
-    """Wall times of ``python -m jaw_tasks.cli ARGS`` (fresh process each); exits on failure."""
+    """Wall times of ``python -m jaw_tasks.app.cli ARGS`` (fresh process each); exits on failure."""
     env = {**os.environ, 'PYTHONPATH': f'{ROOT}{os.pathsep}{os.environ.get("PYTHONPATH", "")}'}
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
-        done = subprocess.run([sys.executable, '-m', 'jaw_tasks.cli', *args], env=env, capture_output=True, text=True)
+        done = subprocess.run([sys.executable, '-m', 'jaw_tasks.app.cli', *args], env=env, capture_output=True, text=True)
         times.append(time.perf_counter() - start)
         if done.returncode != 0:
             sys.exit(f'jaw-lab {" ".join(args)} failed ({done.returncode}):\n{done.stdout}\n{done.stderr}')

@@ -12,8 +12,8 @@ import numpy as np
 from jaw_sim.kernels import integrate, linear_response, prepare_step
 from jaw_sim.model import build_model
 from jaw_sim.simulator import Simulator
-from jaw_tasks.experiment import Run, RunConfig
-from jaw_tasks.tasks import make_task
+from jaw_tasks.core.loop import Run, RunConfig
+from jaw_tasks.core.tasks import make_task
 
 N = 5000
 

@@ -1,4 +1,4 @@
-# Parameters of the inverse_controller node (jaw_inverse/node.py); defaults = the library's.
+# Parameters of the inverse_controller node (jaw_tasks/ros/nodes/controller.py); defaults = the library's.
 #   ros2 run jaw_lab inverse_controller --ros-args --params-file config/inverse_controller.yaml
 inverse_controller:
   ros__parameters:

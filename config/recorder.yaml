@@ -1,4 +1,4 @@
-# Parameters of the recorder node (jaw_tasks/recorder_node.py).
+# Parameters of the recorder node (jaw_tasks/ros/nodes/recorder.py).
 #   ros2 run jaw_lab recorder --ros-args --params-file config/recorder.yaml -p bag_path:=out/bag
 recorder:
   ros__parameters:

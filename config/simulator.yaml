@@ -1,4 +1,4 @@
-# Parameters of the simulator node (jaw_sim/node.py); defaults = the library's (tests/test_ros_graph.py).
+# Parameters of the simulator node (jaw_tasks/ros/nodes/simulator.py); defaults = the library's (tests/test_ros_graph.py).
 #   ros2 run jaw_lab simulator --ros-args --params-file config/simulator.yaml
 simulator:
   ros__parameters:

@@ -1,4 +1,4 @@
-# Parameters of the task_streamer node (jaw_tasks/streamer_node.py); defaults = the library's.
+# Parameters of the task_streamer node (jaw_tasks/ros/nodes/streamer.py); defaults = the library's.
 #   ros2 run jaw_lab task_streamer --ros-args --params-file config/task_streamer.yaml
 task_streamer:
   ros__parameters:

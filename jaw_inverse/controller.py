@@ -23,8 +23,8 @@ from numpy.typing import NDArray
 
 from jaw_inverse.errors import ControllerConfigError, SolverError
 from jaw_inverse.kernels import add_least_squares, frame_rows
-from jaw_inverse.qp import BoxQP, Solution
-from jaw_inverse.solvers import make_solver
+from jaw_inverse.qp.problem import BoxQP, Solution
+from jaw_inverse.qp.registry import make_solver
 from jaw_inverse.settings import PRESET_SCALES, ControllerConfig
 from jaw_inverse.targets import FrameTarget, StepTarget, check_target
 from jaw_sim.model import JawModel

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 from jaw_sim.errors import ConfigError
 
 if TYPE_CHECKING:
-    from jaw_inverse.qp import Solution
+    from jaw_inverse.qp.problem import Solution
 
 __all__ = ['ControllerConfigError', 'InverseError', 'ProblemError', 'SettingError', 'SolverError',
            'SolverNotFound', 'TargetError']

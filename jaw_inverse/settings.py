@@ -22,10 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from jaw_inverse.errors import ControllerConfigError
 from jaw_sim.config import check_choice, check_range
 from jaw_sim.errors import ConfigError
-
-from jaw_inverse.errors import ControllerConfigError
 
 PRESET_SCALES = {
     # preset: (translational velocity scale, angular velocity scale, impulse scale)
@@ -56,7 +55,7 @@ class ControllerConfig:
         Time constant ``T`` of the position correction ``v* = v_t + (x_t - x) / T``, s;
         0 means one step (the paper's finite-difference scheme).
     solver : {'daqp', 'osqp', 'osqp_refined'}
-        QP backend (``jaw_inverse.solvers``).
+        QP backend (``jaw_inverse.qp.registry``).
     failure_policy : {'raise', 'hold_previous'}
         On a failed QP solve: raise :class:`~jaw_inverse.errors.SolverError`, or apply the
         previous activations and report the step as ``held`` in the diagnostics.

@@ -50,7 +50,7 @@ def frame_target_between(R0: Array, p0_m: Array, R1: Array, p1_m: Array, dt_s: f
     """Frame target from two pose samples: the pose at ``t0`` and the finite-difference velocity to ``t0 + dt_s``.
 
     ``v = (p1 - p0) / dt``, ``omega = log(R1 R0^T) / dt`` (world axes). The one place this formula
-    lives: trajectories (:meth:`jaw_tasks.trajectories.PoseTrajectory.frame_target`) and the ROS
+    lives: trajectories (:meth:`jaw_tasks.core.trajectories.PoseTrajectory.frame_target`) and the ROS
     controller node (streamed samples) both call it.
 
     Parameters

@@ -1,4 +1,4 @@
-"""Tests of jaw_tasks.bag, jaw_tasks.bag_reader and jaw_tasks.msgdefs.
+"""Tests of jaw_tasks.bag.writer, jaw_tasks.bag.reader and jaw_tasks.wire.msgdefs.
 
 A bag of the message types the project uses is written once, then read back by
 two independent readers (rosbags' AnyReader, mcap_ros2) and by our read_bag.
@@ -39,10 +39,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from jaw_tasks.bag import DEFAULT_QOS_PROFILES_YAML, BagWriter
-from jaw_tasks.bag_reader import BagContents, read_bag
-from jaw_tasks.errors import BagError, RecorderError
-from jaw_tasks.msgdefs import message_definition
+from jaw_tasks.bag.reader import BagContents, read_bag
+from jaw_tasks.bag.writer import DEFAULT_QOS_PROFILES_YAML, BagWriter
+from jaw_tasks.core.errors import BagError, RecorderError
+from jaw_tasks.ros.message_types import decode_topic
+from jaw_tasks.wire.msgdefs import message_definition
 
 REPO = Path(__file__).resolve().parents[1]
 MS = 1_000_000
@@ -245,7 +246,7 @@ def test_read_bag_returns_identical_bytes(written: WrittenBag, which: str) -> No
         assert [r.log_time_ns for r in records] == [s.log_time_ns for s in sent]
         assert [r.publish_time_ns for r in records] == [s.publish_time_ns for s in sent]
         assert [r.sequence for r in records] == list(range(1, len(sent) + 1))
-        assert bag.decode(topic) == [s.msg for s in sent]
+        assert decode_topic(bag, topic) == [s.msg for s in sent]
         assert bag.topic(topic).type_hash == message_definition(TOPICS[topic][0]).type_hash
     assert bag.message_count() == sum(len(s) for s in written.sent.values())
     with pytest.raises(BagError, match="no topic '/nope'"):
@@ -379,7 +380,7 @@ CHILD = textwrap.dedent("""
     import sys, time
     from pathlib import Path
     from rclpy.serialization import serialize_message
-    from jaw_tasks.bag import BagWriter
+    from jaw_tasks.bag.writer import BagWriter
     from test_bag import joint_state
 
     folder, ready_after, total = Path(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
@@ -435,7 +436,7 @@ def test_killed_writer_leaves_readable_prefix(tmp_path: Path) -> None:
     assert [r.log_time_ns for r in records] == [i * MS for i in range(len(records))]
     # rclpy leaves CDR alignment padding uninitialised, so bytes differ between
     # processes; compare decoded values.
-    assert bag.decode('/joint_states') == [joint_state(i) for i in range(len(records))]
+    assert decode_topic(bag, '/joint_states') == [joint_state(i) for i in range(len(records))]
 
 
 def test_cut_file_reads_complete_chunks(written: WrittenBag, tmp_path: Path) -> None:

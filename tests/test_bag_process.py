@@ -1,4 +1,4 @@
-"""Tests of jaw_tasks.bag_process: the bag written by a child process, its errors and crashes."""
+"""Tests of jaw_tasks.bag.writer_process: the bag written by a child process, its errors and crashes."""
 from __future__ import annotations
 
 import os
@@ -15,10 +15,10 @@ from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 
-from jaw_tasks.bag import BagWriter
-from jaw_tasks.bag_process import BagWriterProcess
-from jaw_tasks.bag_reader import read_bag
-from jaw_tasks.errors import RecorderError
+from jaw_tasks.bag.reader import read_bag
+from jaw_tasks.bag.writer import BagWriter
+from jaw_tasks.bag.writer_process import BagWriterProcess
+from jaw_tasks.core.errors import RecorderError
 
 REPO = Path(__file__).resolve().parent.parent
 MS = 1_000_000
@@ -143,7 +143,7 @@ PARENT = textwrap.dedent("""\
     import os, signal, sys
     sys.path.insert(0, os.environ['TEST_TESTS'])
     from test_bag_process import joint_state, write_schedule
-    from jaw_tasks.bag_process import BagWriterProcess
+    from jaw_tasks.bag.writer_process import BagWriterProcess
     writer = BagWriterProcess(sys.argv[1], batch_messages=10_000, batch_interval_s=600)
     writer.open()
     write_schedule(writer, 300)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from jaw_tasks.graph import node_environment
+from jaw_tasks.ros.graph import node_environment
 
 ROOT = Path(__file__).resolve().parent.parent
 COLCON = Path(sys.prefix) / 'bin' / 'colcon'

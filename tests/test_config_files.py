@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 
 from jaw_sim.errors import ConfigError
-from jaw_tasks.commands_run import load_run_config
-from jaw_tasks.experiment import RunConfig
+from jaw_tasks.app.commands_run import load_run_config
+from jaw_tasks.core.loop import RunConfig
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 

@@ -18,10 +18,16 @@ import pytest
 from rclpy.serialization import deserialize_message
 from visualization_msgs.msg import Marker, MarkerArray
 
-from jaw_tasks.bag_reader import read_bag
-from jaw_tasks.experiment import RunConfig
-from jaw_tasks.graph import run_graph
-from jaw_tasks.messages import MARKERS, MUSCLES, STATE, joint_state_from_cdr, state_from_cdr
+from jaw_tasks.bag.reader import read_bag
+from jaw_tasks.core.loop import RunConfig
+from jaw_tasks.ros.graph import run_graph
+from jaw_tasks.wire.messages import (
+    MARKERS,
+    MUSCLES,
+    STATE,
+    joint_state_from_cdr,
+    state_from_cdr,
+)
 
 NPM = shutil.which('npm')
 DECODER = Path(__file__).resolve().parent / 'foxglove'

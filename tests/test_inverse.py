@@ -10,16 +10,21 @@ from scipy.optimize import lsq_linear
 
 from jaw_inverse.controller import TrackingController
 from jaw_inverse.errors import ControllerConfigError, SolverError, TargetError
-from jaw_inverse.qp_osqp import OsqpSolver
-from jaw_inverse.solvers import make_solver
+from jaw_inverse.qp.osqp_backend import OsqpSolver
+from jaw_inverse.qp.registry import make_solver
 from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import FrameTarget, PointTarget, StepTarget
 from jaw_sim.model import ModelConfig, build_model, posture_data
-from jaw_sim.rotations import exp_so3, log_so3, matrix_from_quaternion_xyzw, quaternion_xyzw
+from jaw_sim.rotations import (
+    exp_so3,
+    log_so3,
+    matrix_from_quaternion_xyzw,
+    quaternion_xyzw,
+)
 from jaw_sim.simulator import Simulator
-from jaw_tasks.experiment import Run, RunConfig, run_task
-from jaw_tasks.postures import posture
-from jaw_tasks.tasks import make_task
+from jaw_tasks.core.loop import Run, RunConfig, run_task
+from jaw_tasks.core.postures import posture
+from jaw_tasks.core.tasks import make_task
 
 
 @lru_cache(maxsize=None)

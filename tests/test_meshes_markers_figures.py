@@ -1,4 +1,4 @@
-"""Tests for jaw_tasks.meshes, jaw_tasks.markers and jaw_tasks.figures."""
+"""Tests for jaw_sim.meshes, jaw_tasks.ros.markers and jaw_tasks.analysis.posture_views."""
 from __future__ import annotations
 
 import re
@@ -9,9 +9,17 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
+from jaw_sim.meshes import (
+    TriangleMesh,
+    decimate,
+    decimate_to,
+    load_model_mesh,
+    load_obj,
+    mesh_path,
+    mesh_volume_m3,
+    transform,
+)
 from jaw_sim.rotations import exp_so3, matrix_from_quaternion_xyzw
-from jaw_tasks.meshes import (TriangleMesh, decimate, decimate_to, load_model_mesh, load_obj, mesh_path,
-                              mesh_volume_m3, transform)
 
 POSTCAN_VERTICES = 14855
 POSTCAN_VOLUME_M3 = 34.181e-6
@@ -116,7 +124,7 @@ def test_transform_points_and_mesh(postcan: TriangleMesh) -> None:
 
 @pytest.fixture(scope='module')
 def builder():
-    from jaw_tasks.markers import MarkerBuilder
+    from jaw_tasks.ros.markers import MarkerBuilder
     return MarkerBuilder([f'm{i}' for i in range(N_MUSCLES)], target_axes_origin_m=LOWER_INCISOR_M)
 
 
@@ -204,7 +212,8 @@ def test_default_marker_messages_fit_a_fast_dds_shared_memory_segment() -> None:
     """Fast DDS's shared-memory segment is 512 kB; a larger message can make others in its burst be lost."""
     from builtin_interfaces.msg import Time
     from rclpy.serialization import serialize_message
-    from jaw_tasks.markers import MarkerBuilder
+
+    from jaw_tasks.ros.markers import MarkerBuilder
     default = MarkerBuilder([f'm{i}' for i in range(N_MUSCLES)])
     assert len(serialize_message(default.static_markers(Time(sec=1)))) < 512 * 1024
     frame, _, _ = _dynamic(default, (np.eye(3), np.zeros(3)))
@@ -243,7 +252,7 @@ def _png_size(path: Path) -> tuple[int, int]:
 
 
 def test_views_are_unmirrored_with_patient_left_on_viewer_right() -> None:
-    from jaw_tasks.figures import VIEWS
+    from jaw_tasks.analysis.posture_views import VIEWS
     for view in VIEWS:
         h, v = (np.eye(3)[i] for i in view.axes)
         h = -h if view.invert_horizontal else h
@@ -255,7 +264,13 @@ def test_views_are_unmirrored_with_patient_left_on_viewer_right() -> None:
 
 
 def test_posture_figure_png(tmp_path: Path) -> None:
-    from jaw_tasks.figures import BOTTOM_MARGIN_IN, DPI, PANEL_SIZE_IN, TOP_MARGIN_IN, plot_posture_views
+    from jaw_tasks.analysis.posture_views import (
+        BOTTOM_MARGIN_IN,
+        DPI,
+        PANEL_SIZE_IN,
+        TOP_MARGIN_IN,
+        plot_posture_views,
+    )
     rotations = [np.zeros(3), [0.2, 0, 0], [0, 0, 0.15], [0, -0.03, 0.1], [0.1, 0.1, 0], [0.005, 0, 0]]
     postures = {f'P{i}': (exp_so3(np.asarray(w, float)), np.array([0.0, 0.001 * i, -0.001 * i]))
                 for i, w in enumerate(rotations)}

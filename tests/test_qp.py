@@ -1,4 +1,4 @@
-"""Tests of jaw_inverse.qp and its solvers (qp_daqp, qp_osqp, solvers): hand-solved box QPs, ill-conditioned random QPs against BVLS,
+"""Tests of jaw_inverse.qp.problem and its solvers (qp_daqp, qp_osqp, solvers): hand-solved box QPs, ill-conditioned random QPs against BVLS,
 warm-started sequences, input validation and honest failure statuses."""
 from __future__ import annotations
 
@@ -9,12 +9,17 @@ import pytest
 from scipy.linalg import solve_triangular
 from scipy.optimize import lsq_linear
 
-from jaw_inverse.errors import (InverseError, ProblemError, SettingError, SolverError,
-                                SolverNotFound)
-from jaw_inverse.qp import STATUSES, BoxQP, KKTResiduals, Solution
-from jaw_inverse.qp_daqp import DaqpSolver
-from jaw_inverse.qp_osqp import OsqpSolver, RefinedOsqpSolver
-from jaw_inverse.solvers import SOLVERS, make_solver
+from jaw_inverse.errors import (
+    InverseError,
+    ProblemError,
+    SettingError,
+    SolverError,
+    SolverNotFound,
+)
+from jaw_inverse.qp.daqp_backend import DaqpSolver
+from jaw_inverse.qp.osqp_backend import OsqpSolver, RefinedOsqpSolver
+from jaw_inverse.qp.problem import STATUSES, BoxQP, KKTResiduals, Solution
+from jaw_inverse.qp.registry import SOLVERS, make_solver
 
 EXACT = ('daqp', 'osqp_refined')
 N = 13

@@ -1,4 +1,4 @@
-"""Tests of jaw_tasks.replay: byte-identical republishing and open-loop re-simulation.
+"""Tests of jaw_tasks.ros.replay: byte-identical republishing and open-loop re-simulation.
 
 The replay runs in its own process (it sets the loopback-only DDS defaults itself); this process
 subscribes raw to every recorded topic and compares bytes and order with the bag.
@@ -14,15 +14,16 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from jaw_tasks.bag_reader import message_class, read_bag
-from jaw_tasks.errors import BagError, TaskError
-from jaw_tasks.experiment import RunConfig
-from jaw_tasks.graph import GraphRun, run_graph
-from jaw_tasks.replay import DEFAULT_DEPTH, open_loop, qos_from_recorded, replay
-from jaw_tasks.ros_env import apply_loopback_defaults
-from jaw_tasks.tasks import make_task
 from test_report import LibraryRun, record_library_run
+
+from jaw_tasks.bag.reader import read_bag
+from jaw_tasks.core.errors import BagError, TaskError
+from jaw_tasks.core.loop import RunConfig
+from jaw_tasks.core.tasks import make_task
+from jaw_tasks.ros.env import apply_loopback_defaults
+from jaw_tasks.ros.graph import GraphRun, run_graph
+from jaw_tasks.ros.message_types import message_class
+from jaw_tasks.ros.replay import DEFAULT_DEPTH, open_loop, qos_from_recorded, replay
 
 REPO = Path(__file__).resolve().parents[1]
 OPEN_LOOP_BOUND_M = 1e-6
@@ -78,7 +79,12 @@ class RawRecorder:
         apply_loopback_defaults()
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.qos import (
+            DurabilityPolicy,
+            HistoryPolicy,
+            QoSProfile,
+            ReliabilityPolicy,
+        )
 
         self.contents = read_bag(bag)
         self.expected = sum(len(r) for r in self.contents.records.values())
@@ -119,7 +125,7 @@ class RawRecorder:
 
 
 def _replay_process(bag: Path, rate: float) -> subprocess.Popen:
-    code = (f'from jaw_tasks.replay import replay; '
+    code = (f'from jaw_tasks.ros.replay import replay; '
             f'print(replay({str(bag)!r}, rate={rate}, wait_for_subscribers=1, delay_s={MATCH_DELAY_S}))')
     env = {**os.environ, 'PYTHONPATH': f'{REPO}{os.pathsep}{os.environ.get("PYTHONPATH", "")}'}
     return subprocess.Popen([sys.executable, '-c', code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -1,6 +1,6 @@
-"""Tests of jaw_tasks.bag_series and jaw_tasks.report (with report_figures and report_tables).
+"""Tests of jaw_tasks.analysis.series and jaw_tasks.analysis.report (with report_figures and report_tables).
 
-The bags are recorded from library runs (:class:`jaw_tasks.experiment.Run`), written in the
+The bags are recorded from library runs (:class:`jaw_tasks.core.loop.Run`), written in the
 graph's topic layout by :func:`record_library_run` (also used by the replay and Foxglove tests),
 so every number of the report can be checked against the library's own time series of the
 same run.
@@ -17,32 +17,60 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from matplotlib.image import imread
-
 import yaml
+from matplotlib.image import imread
 from rclpy.serialization import serialize_message
 
+from jaw_sim.meshes import load_model_mesh
 from jaw_sim.model import ModelConfig, build_model
-from jaw_tasks.bag import BagWriter
-from jaw_tasks.bag_series import series_from_bag
-from jaw_tasks import capacity
-from jaw_tasks.capacity import CapacityCriteria, Trial
-from jaw_tasks.diagnostics import OK, controller_diagnostics_cdr, diagnostics_cdr
-from jaw_tasks.errors import BagError, TaskError
-from jaw_tasks.experiment import Run, RunConfig, run_task
-from jaw_tasks.experiments import run_experiments
-from jaw_tasks.graph import GraphRun, run_graph
-from jaw_tasks.markers import FRAGMENT_MESH_NAME, SKULL_MESH_NAMES, MarkerBuilder
-from jaw_tasks.meshes import load_model_mesh
-from jaw_tasks.messages import (ACTIVATIONS, CLOCK, CONSTRAINT_FORCES, DIAGNOSTICS, GRAPH_TOPICS, MARKER_QOS, MARKERS,
-                                MUSCLES, PUBLISHER_QOS, SIM_DIAGNOSTICS, STATE, TARGET_FORCES, TARGET_POSE,
-                                activations_cdr, clock_cdr, constraints_cdr, forces_cdr, jaw_markers_cdr, muscles_cdr,
-                                odometry_cdr, pose_cdr, qos_profile_dict, state_from_cdr, time_msg, to_ns)
-from jaw_tasks.report import hold_from_s, write_report
-from jaw_tasks.report_figures import DPI, FIGURE_SIZE_IN, muscles_that_matter, paper_postures
-from jaw_tasks.summary import muscle_forces_N, summarize
-from jaw_tasks.tasks import MAX_BITE_FORCE_N, Task, make_task
-from jaw_tasks.timeseries import TimeSeries
+from jaw_tasks.analysis.report import hold_from_s, write_report
+from jaw_tasks.analysis.report_figures import (
+    DPI,
+    FIGURE_SIZE_IN,
+    muscles_that_matter,
+    paper_postures,
+)
+from jaw_tasks.analysis.series import series_from_bag
+from jaw_tasks.app.paper_experiments import run_experiments
+from jaw_tasks.bag.writer import BagWriter
+from jaw_tasks.core import capacity
+from jaw_tasks.core.capacity import CapacityCriteria, Trial
+from jaw_tasks.core.errors import BagError, TaskError
+from jaw_tasks.core.loop import Run, RunConfig, run_task
+from jaw_tasks.core.summary import muscle_forces_N, summarize
+from jaw_tasks.core.tasks import MAX_BITE_FORCE_N, Task, make_task
+from jaw_tasks.core.timeseries import TimeSeries
+from jaw_tasks.ros.graph import GraphRun, run_graph
+from jaw_tasks.ros.markers import (
+    FRAGMENT_MESH_NAME,
+    SKULL_MESH_NAMES,
+    MarkerBuilder,
+    jaw_markers_cdr,
+)
+from jaw_tasks.ros.qos import MARKER_QOS, PUBLISHER_QOS, qos_profile_dict, time_msg
+from jaw_tasks.wire.diagnostics import OK, controller_diagnostics_cdr, diagnostics_cdr
+from jaw_tasks.wire.messages import (
+    ACTIVATIONS,
+    CLOCK,
+    CONSTRAINT_FORCES,
+    DIAGNOSTICS,
+    GRAPH_TOPICS,
+    MARKERS,
+    MUSCLES,
+    SIM_DIAGNOSTICS,
+    STATE,
+    TARGET_FORCES,
+    TARGET_POSE,
+    activations_cdr,
+    clock_cdr,
+    constraints_cdr,
+    forces_cdr,
+    muscles_cdr,
+    odometry_cdr,
+    pose_cdr,
+    state_from_cdr,
+    to_ns,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 EXACT = 1e-9
@@ -81,7 +109,7 @@ def _qos_yaml(qos) -> str:
 def record_library_run(task: Task, folder: Path, *, marker_every: int = 10,
                        skip: dict[str, int] | None = None, exact_start: bool = False,
                        force_targets: bool | None = None) -> LibraryRun:
-    """Run ``task`` in the library and record it in the graph's topic layout (jaw_tasks.messages).
+    """Run ``task`` in the library and record it in the graph's topic layout (jaw_tasks.wire.messages).
 
     ``skip`` maps a topic to a step whose message is left out (to make a damaged bag).
     ``force_targets``: write ``/jaw/target_constraint_forces`` (default: for clenches only, as the
@@ -239,7 +267,7 @@ def test_report_of_graph_bags_equals_their_runs(graph_runs: dict[str, GraphRun],
     assert result.ok and [r.label for r in result.runs] == list(graph_runs)
     for (name, run), reported in zip(graph_runs.items(), result.runs):
         assert run.exit_status == 0, run.errors
-        # the graph's own series of the run (jaw_tasks.graph rebuilds it from the same bag)
+        # the graph's own series of the run (jaw_tasks.ros.graph rebuilds it from the same bag)
         _assert_same_numbers(reported.summary, summarize(run.series, hold_from_s=reported.hold_from_s),
                              ignore=('median_compute_time_s',))
         # the library loop: equal up to the QP's sensitivity to the quaternion rounding of the
@@ -377,7 +405,7 @@ def test_a_damaged_bag_is_named_and_the_rest_is_reported(runs: dict[str, Library
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
     """``jaw-lab ARGS`` with the analysis commands, in a fresh process (as a user runs it)."""
-    code = ('import argparse, sys; from jaw_tasks import commands_analysis as c; '
+    code = ('import argparse, sys; from jaw_tasks.app import commands_analysis as c; '
             'p = argparse.ArgumentParser(); s = p.add_subparsers(); '
             '[add(s) for add in (c.add_report, c.add_replay, c.add_experiments)]; '
             'a = p.parse_args(sys.argv[1:]); sys.exit(a.func(a))')

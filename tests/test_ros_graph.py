@@ -21,15 +21,23 @@ import yaml
 
 from jaw_inverse.settings import ControllerConfig
 from jaw_sim.rotations import quaternion_xyzw
-from jaw_tasks import diagnostics as diag
-from jaw_tasks import messages as m
-from jaw_tasks.bag_reader import read_bag
-from jaw_tasks.errors import TaskError
-from jaw_tasks.experiment import RunConfig, run_task
-from jaw_tasks.graph import NODE_MODULES, graph_parameters, node_command, node_environment, run_graph
-from jaw_tasks.placement import batch_dds_threads, cpu_plan
-from jaw_tasks.tasks import make_task
-from jaw_tasks.timeseries import TimeSeries
+from jaw_tasks.bag.reader import read_bag
+from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.loop import RunConfig, run_task
+from jaw_tasks.core.tasks import make_task
+from jaw_tasks.core.timeseries import TimeSeries
+from jaw_tasks.ros.graph import (
+    NODE_MODULES,
+    graph_parameters,
+    node_command,
+    node_environment,
+    run_graph,
+)
+from jaw_tasks.ros.message_types import decode_topic
+from jaw_tasks.ros.placement import batch_dds_threads, cpu_plan
+from jaw_tasks.ros.qos import PUBLISHER_QOS
+from jaw_tasks.wire import diagnostics as diag
+from jaw_tasks.wire import messages as m
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = {'duration_s': 0.1}
@@ -93,8 +101,8 @@ def test_force_target_without_a_bite_plane_is_an_error() -> None:
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from jaw_inverse.node import InverseControllerNode
-    from jaw_tasks.ros_env import StopSignal, make_executor, spin_until
+    from jaw_tasks.ros.env import StopSignal, make_executor, spin_until
+    from jaw_tasks.ros.nodes.controller import InverseControllerNode
 
     context = Context()
     rclpy.init(context=context)
@@ -102,8 +110,8 @@ def test_force_target_without_a_bite_plane_is_an_error() -> None:
         controller = InverseControllerNode(context=context)
         assert not controller.awaits_force_targets
         source = Node('force_source', context=context)
-        pub = source.create_publisher(JointState, m.TARGET_FORCES, m.PUBLISHER_QOS)
-        state_pub = source.create_publisher(Odometry, m.STATE, m.PUBLISHER_QOS)
+        pub = source.create_publisher(JointState, m.TARGET_FORCES, PUBLISHER_QOS)
+        state_pub = source.create_publisher(Odometry, m.STATE, PUBLISHER_QOS)
         state = make_task('rest_to_open').start.state(controller.model)
         source.create_timer(0.05, lambda: (pub.publish(m.forces_cdr({'RBITE': 50.0}, 2_000_000)),
                                            state_pub.publish(m.odometry_cdr(state, controller.model.com_body_m, 0))))
@@ -130,7 +138,7 @@ def test_streamer_on_the_critical_path_equals_library_loop(tmp_path: Path, perio
 
 
 def test_default_clock_ticks_every_ten_steps(one_process) -> None:
-    stamps = [msg.clock.sec * 10**9 + msg.clock.nanosec for msg in read_bag(one_process.bag_path).decode(m.CLOCK)]
+    stamps = [msg.clock.sec * 10**9 + msg.clock.nanosec for msg in decode_topic(read_bag(one_process.bag_path), m.CLOCK)]
     assert stamps == [i * 10_000_000 for i in range(10)]
 
 
@@ -247,7 +255,7 @@ def test_recorder_killed_with_sigkill_leaves_a_readable_bag(tmp_path: Path, writ
     assert (tmp_path / 'bag' / 'metadata.yaml').exists() != writer_too
     contents = read_bag(tmp_path / 'bag', allow_truncated=writer_too)
     assert contents.truncated == writer_too
-    stamps = [msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec for msg in contents.decode(m.STATE)]
+    stamps = [msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec for msg in decode_topic(contents, m.STATE)]
     assert len(stamps) > 100
     assert stamps == [i * 1_000_000 for i in range(len(stamps))]  # a gap-free prefix of the run
 
@@ -255,8 +263,8 @@ def test_recorder_killed_with_sigkill_leaves_a_readable_bag(tmp_path: Path, writ
 SIGINT_SCRIPT = textwrap.dedent("""
     import json, sys
     from pathlib import Path
-    from jaw_tasks.experiment import RunConfig
-    from jaw_tasks.graph import run_graph
+    from jaw_tasks.core.loop import RunConfig
+    from jaw_tasks.ros.graph import run_graph
     run = run_graph('rest_to_open', RunConfig(), Path(sys.argv[1]), task_options={'duration_s': 20.0})
     print(json.dumps({'status': run.exit_status, 'published': run.published, 'recorded': run.recorded}))
 """)
@@ -292,11 +300,11 @@ def _run_module(module: str, *args: str, timeout: float = 60) -> subprocess.Comp
 
 
 @pytest.mark.parametrize(('module', 'param', 'value'), [
-    ('jaw_inverse.node', 'controller.w_l2', '-1.0'),
-    ('jaw_inverse.node', 'controller.bounds', 'RSM:0.5:0.2'),
-    ('jaw_sim.node', 'model.variant', 'dog'),
-    ('jaw_sim.node', 'h_s', '0.5'),
-    ('jaw_tasks.streamer_node', 'task', 'chew'),
+    ('jaw_tasks.ros.nodes.controller', 'controller.w_l2', '-1.0'),
+    ('jaw_tasks.ros.nodes.controller', 'controller.bounds', 'RSM:0.5:0.2'),
+    ('jaw_tasks.ros.nodes.simulator', 'model.variant', 'dog'),
+    ('jaw_tasks.ros.nodes.simulator', 'h_s', '0.5'),
+    ('jaw_tasks.ros.nodes.streamer', 'task', 'chew'),
 ])
 def test_invalid_parameter_refuses_start_up(module: str, param: str, value: str) -> None:
     result = _run_module(module, '-p', f'{param}:={value}')
@@ -336,10 +344,10 @@ def test_yaml_defaults_equal_library_defaults(tmp_path: Path) -> None:
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
-    from jaw_inverse.node import InverseControllerNode
-    from jaw_sim.node import SimulatorNode
-    from jaw_tasks.recorder_node import RecorderNode
-    from jaw_tasks.streamer_node import TaskStreamerNode
+    from jaw_tasks.ros.nodes.controller import InverseControllerNode
+    from jaw_tasks.ros.nodes.recorder import RecorderNode
+    from jaw_tasks.ros.nodes.simulator import SimulatorNode
+    from jaw_tasks.ros.nodes.streamer import TaskStreamerNode
 
     context = Context()
     rclpy.init(context=context)
@@ -386,8 +394,8 @@ def test_missing_answer_times_out_as_an_error(lock_step: bool) -> None:
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
-    from jaw_sim.node import SimulatorNode
-    from jaw_tasks.ros_env import StopSignal, make_executor, spin_until
+    from jaw_tasks.ros.env import StopSignal, make_executor, spin_until
+    from jaw_tasks.ros.nodes.simulator import SimulatorNode
 
     context = Context()
     rclpy.init(context=context)
@@ -396,7 +404,7 @@ def test_missing_answer_times_out_as_an_error(lock_step: bool) -> None:
             Parameter('activation_timeout_s', value=0.3), Parameter('marker_rate_hz', value=0.0),
             Parameter('min_subscribers', value=0), Parameter('lock_step', value=lock_step)])
         silent = Node('silent_controller', context=context)
-        silent.create_publisher(JointState, m.ACTIVATIONS, m.PUBLISHER_QOS)
+        silent.create_publisher(JointState, m.ACTIVATIONS, PUBLISHER_QOS)
         executor = make_executor(context=context)
         executor.add_node(sim)
         executor.add_node(silent)
@@ -423,8 +431,8 @@ def test_streamer_sends_nothing_before_its_subscribers_match() -> None:
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from jaw_tasks.ros_env import make_executor
-    from jaw_tasks.streamer_node import TaskStreamerNode
+    from jaw_tasks.ros.env import make_executor
+    from jaw_tasks.ros.nodes.streamer import TaskStreamerNode
 
     lookahead = 5
     context = Context()
@@ -484,7 +492,7 @@ def test_real_time_graph_waits_for_a_streamer_that_lags_at_the_end(tmp_path: Pat
     """Real time, one process: the streamer's last two targets go out 0.3 s late, after the simulator's
     last step; the graph still records them (it gives the streamer STREAMER_GRACE_S), so the bag holds
     every target t_0 .. t_60 and the series every step. (With a grace of 0 it records 59 targets.)"""
-    from jaw_tasks.streamer_node import TaskStreamerNode
+    from jaw_tasks.ros.nodes.streamer import TaskStreamerNode
 
     lag_s = 0.3
     flush = TaskStreamerNode._flush
@@ -524,9 +532,9 @@ def test_real_time_tracks_a_motion_capture_stream(tmp_path: Path) -> None:
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    from jaw_inverse.node import InverseControllerNode
-    from jaw_sim.node import SimulatorNode
-    from jaw_tasks.ros_env import StopSignal, make_executor, spin_until
+    from jaw_tasks.ros.env import StopSignal, make_executor, spin_until
+    from jaw_tasks.ros.nodes.controller import InverseControllerNode
+    from jaw_tasks.ros.nodes.simulator import SimulatorNode
 
     task = make_task('rest_to_open', duration_s=0.3)
     params = graph_parameters('rest_to_open', task, RunConfig(h_s=0.005), tmp_path / 'bag', realtime=True)
@@ -577,7 +585,7 @@ def test_real_time_tracks_a_motion_capture_stream(tmp_path: Path) -> None:
 
 
 def test_environment_is_loopback_only() -> None:
-    from jaw_tasks.ros_env import apply_loopback_defaults
+    from jaw_tasks.ros.env import apply_loopback_defaults
 
     env = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_LOCALHOST_ONLY': '1'}
     apply_loopback_defaults(env)
@@ -639,17 +647,15 @@ def _sample_messages():
 def test_cdr_bytes_are_those_rmw_fastrtps_publishes() -> None:
     """Our encoding == the bytes a raw subscription receives when rclpy publishes the same message."""
     import rclpy
+    from builtin_interfaces.msg import Time
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.context import Context
     from rclpy.node import Node
-
-    from jaw_tasks.ros_env import make_executor
-
-    from builtin_interfaces.msg import Time
     from visualization_msgs.msg import MarkerArray
 
     from jaw_sim.rotations import exp_so3
-    from jaw_tasks.markers import MarkerBuilder
+    from jaw_tasks.ros.env import make_executor
+    from jaw_tasks.ros.markers import MarkerBuilder
 
     diagnostics = diag.diagnostics_cdr('simulator', diag.WARN, 'late', 5, {'steps': 3, 'x': 'y'})
     builder = MarkerBuilder(['RAT', 'LDI'], target_axes_origin_m=[0.01, 0.0, -0.02])
@@ -687,7 +693,7 @@ def test_cdr_bytes_are_those_rmw_fastrtps_publishes() -> None:
 
 
 def test_fixed_layout_unpacks_only_its_own_shape() -> None:
-    from jaw_tasks.cdr import CdrWriter
+    from jaw_tasks.wire.cdr import CdrWriter
     w = CdrWriter()
     t = w.time_slot()
     w.string('skull')
@@ -713,7 +719,7 @@ def test_cdr_round_trips() -> None:
         assert m.forces_from_cdr(none, likely) == (9, {})
     d = diag.diagnostics_from_cdr(diag.diagnostics_cdr('n', diag.ERROR, 'bad', 7, {'a': 1}))
     assert (d.t_ns, d.level, d.name, d.message, d.values) == (7, diag.ERROR, 'n', 'bad', {'a': '1'})
-    from jaw_tasks.cdr import CdrError
+    from jaw_tasks.wire.cdr import CdrError
     with pytest.raises(CdrError, match='more bytes expected'):
         m.joint_state_from_cdr(_sample_messages()[4][1][:-3])
 
@@ -726,7 +732,7 @@ def test_polled_readers_take_everything_in_arrival_order() -> None:
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import JointState
 
-    from jaw_tasks.polled import PolledReaders
+    from jaw_tasks.ros.polled import PolledReaders
 
     context = Context()
     rclpy.init(context=context)

@@ -6,10 +6,10 @@ import pytest
 
 from jaw_sim.model import ModelConfig, posture_data
 from jaw_sim.rotations import log_so3
-from jaw_tasks.errors import TaskError
-from jaw_tasks.postures import POSTURES, posture
-from jaw_tasks.tasks import PAPER_BITE_FORCE_N, make_task
-from jaw_tasks.trajectories import PoseTrajectory, quintic
+from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.postures import POSTURES, posture
+from jaw_tasks.core.tasks import PAPER_BITE_FORCE_N, make_task
+from jaw_tasks.core.trajectories import PoseTrajectory, quintic
 
 
 def test_rest_is_the_zero_activation_equilibrium_and_matches_the_data():
@@ -66,13 +66,13 @@ def test_tasks_and_their_errors():
 
 
 def test_cli_task_names_are_the_registered_tasks():
-    from jaw_tasks.commands_run import TASK_NAMES
-    from jaw_tasks.tasks import TASKS
+    from jaw_tasks.app.commands_run import TASK_NAMES
+    from jaw_tasks.core.tasks import TASKS
     assert TASK_NAMES == tuple(sorted(TASKS))
 
 
 def test_cli_refuses_graph_options_without_ros(tmp_path, capsys):
-    from jaw_tasks.cli import main
+    from jaw_tasks.app.cli import main
     assert main(['run', 'rest_to_open', '--no-ros', '--realtime', '--out', str(tmp_path / 'o')]) == 2
     assert '--processes and --realtime need the ROS graph' in capsys.readouterr().err
     assert main(['run', 'rest_to_open', '--no-ros', '--h-s', '0.5', '--out', str(tmp_path / 'p')]) == 2
@@ -83,8 +83,8 @@ def test_cli_refuses_graph_options_without_ros(tmp_path, capsys):
 
 
 def test_time_series_csv_round_trip(tmp_path):
-    from jaw_tasks.experiment import run_task
-    from jaw_tasks.timeseries import TimeSeries
+    from jaw_tasks.core.loop import run_task
+    from jaw_tasks.core.timeseries import TimeSeries
     series = run_task(make_task('clench_ip', duration_s=0.02, force_ramp_s=0.01))
     path = series.to_csv(tmp_path / 'timeseries.csv')
     back = TimeSeries.from_csv(path, series.activation_names, series.line_names, series.constraint_names)

@@ -1,0 +1,280 @@
+"""Paper-style report of recorded runs: reads the bags and writes the Markdown, HTML and JSON files.
+
+:func:`write_report` reads bags (no ROS graph needed), rebuilds each run's time series
+(:func:`jaw_tasks.analysis.series.series_from_bag`), summarises it with
+:func:`jaw_tasks.core.summary.summarize` and writes into one folder:
+
+* ``report.md`` (figures as relative PNG links) and ``report.html`` (figures embedded as
+  base64 PNG), with tables that put the runs side by side, one column group per bag: per
+  muscle, activation (%) and force (N) at the start posture, the peak and the end posture; mean
+  absolute incisor position error per axis (mm); achieved bite force of the clenches (N); QP health;
+* per run, like the paper's Figures 3 and 4: ``<run>_incisor.png`` (target dashed, actual solid
+  position and velocity of the incisor point per axis) and ``<run>_muscles.png`` (activations and
+  forces of the muscles above 1 % activation at some time), and ``<run>_postures.png`` (start and
+  end postures, views like Figure 2);
+* once, ``paper_postures.png``: every posture of the paper;
+* ``summary.json``: the summaries as numbers.
+
+A bag that cannot be read (truncated, corrupt) is reported in the report and on stderr with a
+message naming the file; the other bags are still reported.
+
+Speed: the paper's postures (the slowest figure, ~1.6 s) can be drawn in a forked process while
+the bags are read (``fork=True``, what ``jaw-lab report`` does).
+
+The figures are drawn by :mod:`jaw_tasks.analysis.report_figures`, the tables built by
+:mod:`jaw_tasks.analysis.report_tables`; this module reads the bags and writes the files.
+"""
+from __future__ import annotations
+
+import base64
+import html
+import json
+import re
+import sys
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import nullcontext
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jaw_tasks.analysis.report_figures import (
+    FigureData,
+    plot_incisor,
+    plot_muscles,
+    plot_paper_postures,
+    plot_start_end_postures,
+)
+from jaw_tasks.analysis.report_tables import (
+    Table,
+    bite_table,
+    error_table,
+    muscle_tables,
+    qp_table,
+)
+from jaw_tasks.analysis.series import series_from_bag
+from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.summary import summarize
+from jaw_tasks.core.tasks import BITE_CONSTRAINT
+from jaw_tasks.core.timeseries import TimeSeries
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """One bag's part of the report."""
+
+    label: str
+    bag: Path
+    series: TimeSeries
+    hold_from_s: float | None
+    summary: dict[str, Any]
+    figures: tuple[FigureData, ...]
+
+
+@dataclass(frozen=True)
+class ReportResult:
+    """What :func:`write_report` wrote.
+
+    Attributes
+    ----------
+    markdown, html, summary_json : Path
+        The report files.
+    runs : tuple of RunReport
+        The bags that could be read, in the order given.
+    errors : dict of Path to str
+        The bags that could not be read and why (the message names the file).
+    figures : tuple of FigureData
+        Every figure, the paper postures last.
+    """
+
+    markdown: Path
+    html: Path
+    summary_json: Path
+    runs: tuple[RunReport, ...]
+    errors: dict[Path, str]
+    figures: tuple[FigureData, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True if every bag was read."""
+        return not self.errors
+
+
+# --------------------------------------------------------------------------- data
+
+
+def hold_from_s(series: TimeSeries, bite_constraint: str = BITE_CONSTRAINT) -> float | None:
+    """Start of the hold phase of a clench, s: the first step after the force target is reached.
+
+    Returns a time half a step before that step's start, so ``t_s >= hold_from_s`` selects it
+    robustly; None if the run has no bite-force target.
+    """
+    if bite_constraint not in series.constraint_names:
+        return None
+    target = series['target_force_N'][:, series.constraint_names.index(bite_constraint)]
+    if not target.any():
+        return None
+    reached = int(np.argmax(target >= target[-1] * (1 - 1e-9)))
+    t = series['t_s']
+    return float(t[reached] + 0.5 * (t[1] - t[0]))
+
+
+# --------------------------------------------------------------------------- report
+
+
+def bag_labels(bags: Sequence[Path]) -> list[str]:
+    """Unique, file-name-safe labels: the bag's name, prefixed by its folder's where names repeat.
+
+    ``out/clench_ip/bag`` and ``out/rest_to_open/bag`` (how ``jaw-lab run`` names them) become
+    ``clench_ip_bag`` and ``rest_to_open_bag``.
+    """
+    names = [(bag.stem if bag.suffix == '.mcap' else bag.name) or 'bag' for bag in bags]
+    labels: list[str] = []
+    for bag, name in zip(bags, names):
+        if names.count(name) > 1:
+            name = f'{bag.resolve().parent.name}_{name}'
+        base = re.sub(r'[^A-Za-z0-9_.-]+', '_', name)
+        label, k = base, 2
+        while label in labels:
+            label, k = f'{base}_{k}', k + 1
+        labels.append(label)
+    return labels
+
+
+def report_run(bag: Path, label: str, out_dir: Path) -> RunReport:
+    """Read one bag, summarise it and draw its figures.
+
+    Raises
+    ------
+    TaskError
+        The bag cannot be read or does not hold a run (BagError names the file).
+    """
+    series = series_from_bag(bag)
+    hold = hold_from_s(series)
+    figures = (plot_incisor(series, out_dir / f'{label}_incisor.png', label),
+               plot_muscles(series, out_dir / f'{label}_muscles.png', label),
+               plot_start_end_postures(series, out_dir / f'{label}_postures.png'))
+    return RunReport(label, bag, series, hold, summarize(series, hold_from_s=hold), figures)
+
+
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] | None = None,
+                 tables: Sequence[Table] = (), warn: Callable[[str], None] = _stderr,
+                 fork: bool = False) -> ReportResult:
+    """Write the report of ``bags`` into ``out_dir`` (created if needed); see the module docstring.
+
+    Parameters
+    ----------
+    bags : sequence of Path
+        Bag folders or ``.mcap`` files; one column group each, in this order.
+    out_dir : Path
+        Output folder; files of an earlier report there are overwritten.
+    labels : sequence of str, optional
+        Column-group and figure names, one per bag, unique and file-name-safe (default:
+        :func:`bag_labels`).
+    tables : sequence of Table
+        More tables, put after the standard ones (e.g. the capacity search of the experiments).
+    warn : callable
+        Receives one line per bag that cannot be read (default: print to stderr).
+    fork : bool
+        Draw the paper's postures (the slowest figure) in a forked process while the bags are
+        read. Forking is safe only in a process that has not started DDS (``jaw-lab report``).
+
+    Raises
+    ------
+    TaskError
+        ``labels`` do not match ``bags`` or are not unique, file-name-safe names.
+    """
+    out_dir = Path(out_dir)
+    bags = [Path(b) for b in bags]
+    labels = bag_labels(bags) if labels is None else list(labels)
+    if len(labels) != len(bags) or len(set(labels)) != len(labels) or any(
+            not re.fullmatch(r'[A-Za-z0-9_.-]+', label) for label in labels):
+        raise TaskError(f'report: labels {labels} must be unique file-name-safe names, one per bag')
+    out_dir.mkdir(parents=True, exist_ok=True)
+    runs: list[RunReport] = []
+    errors: dict[Path, str] = {}
+    with ProcessPoolExecutor(1, mp_context=get_context('fork')) if fork else nullcontext() as pool:
+        paper_png = out_dir / 'paper_postures.png'
+        pending = pool.submit(plot_paper_postures, paper_png) if pool is not None else None
+        for bag, label in zip(bags, labels):
+            try:
+                runs.append(report_run(bag, label, out_dir))
+            except TaskError as err:
+                errors[bag] = str(err)
+                warn(f'error: {err}')
+        paper = pending.result() if pending is not None else plot_paper_postures(paper_png)
+    standard = [t for t in (*muscle_tables(runs), error_table(runs), bite_table(runs), qp_table(runs))
+                if t is not None] if runs else []
+    tables = standard + list(tables)
+    markdown = out_dir / 'report.md'
+    markdown.write_text(_markdown(runs, errors, tables, paper), encoding='utf-8')
+    page = out_dir / 'report.html'
+    page.write_text(_html(runs, errors, tables, paper), encoding='utf-8')
+    summary_json = out_dir / 'summary.json'
+    summary_json.write_text(json.dumps({r.label: {'bag': str(r.bag), 'hold_from_s': r.hold_from_s, **r.summary}
+                                        for r in runs}, indent=1), encoding='utf-8')
+    figures = tuple(f for r in runs for f in r.figures) + (paper,)
+    return ReportResult(markdown, page, summary_json, tuple(runs), errors, figures)
+
+
+_TITLE = 'Jaw tracking experiments'
+_FIGURE_CAPTIONS = ('incisor point: target (dashed) and actual (solid) position and velocity per axis',
+                    'activations and forces of the muscles above 1 % activation',
+                    'start and end postures (+: incisor, red circle: incisor at IP, grid 10 mm)')
+_PAPER_CAPTION = 'The paper\'s postures (Figures 2 and 5); + incisor, red circle incisor at IP, grid 10 mm'
+
+
+def _intro(runs: Sequence[RunReport], errors: dict[Path, str]) -> list[tuple[str, str]]:
+    """(label, text) lines describing the runs and the unreadable bags."""
+    lines = [(r.label, f'{r.bag} — {r.summary["n_steps"]} steps, {r.summary["duration_s"]:.3f} s') for r in runs]
+    return lines + [(str(bag), f'ERROR: {message}') for bag, message in errors.items()]
+
+
+def _markdown(runs: Sequence[RunReport], errors: dict[Path, str], tables: list[Table], paper: FigureData) -> str:
+    parts = [f'# {_TITLE}', '']
+    parts += [f'- **{label}**: {text}' for label, text in _intro(runs, errors)]
+    if errors:
+        parts += ['', '## Errors', ''] + [f'- `{bag}`: {message}' for bag, message in errors.items()]
+    parts += ['', '## Tables', ''] + [t.markdown() for t in tables]
+    parts += ['## Figures', '']
+    for run in runs:
+        parts += [f'### {run.label}', '']
+        parts += [f'![{run.label}: {c}]({f.path.name})\n' for f, c in zip(run.figures, _FIGURE_CAPTIONS)]
+    parts += ['### Paper postures', '', f'![{_PAPER_CAPTION}]({paper.path.name})', '']
+    return '\n'.join(parts)
+
+
+def _img(figure: FigureData, caption: str) -> str:
+    data = base64.b64encode(figure.path.read_bytes()).decode('ascii')
+    return (f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}">'
+            f'<figcaption>{html.escape(caption)}</figcaption></figure>')
+
+
+_CSS = ('body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin:1em 0}'
+        'th,td{border:1px solid #bbb;padding:2px 6px;text-align:right}thead th{background:#eee;text-align:center}'
+        'tbody th{text-align:left}.error{color:#b00}img{max-width:100%}')
+
+
+def _html(runs: Sequence[RunReport], errors: dict[Path, str], tables: list[Table], paper: FigureData) -> str:
+    e = html.escape
+    parts = [f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{_TITLE}</title>'
+             f'<style>{_CSS}</style></head><body><h1>{_TITLE}</h1><ul>']
+    parts += [f'<li><b>{e(label)}</b>: {e(text)}</li>' for label, text in _intro(runs, errors)]
+    parts.append('</ul>')
+    if errors:
+        parts.append('<h2>Errors</h2><ul>' + ''.join(
+            f'<li class="error"><code>{e(str(bag))}</code>: {e(message)}</li>' for bag, message in errors.items())
+            + '</ul>')
+    parts += ['<h2>Tables</h2>'] + [t.html() for t in tables] + ['<h2>Figures</h2>']
+    for run in runs:
+        parts.append(f'<h3>{e(run.label)}</h3>')
+        parts += [_img(f, f'{run.label}: {c}') for f, c in zip(run.figures, _FIGURE_CAPTIONS)]
+    parts += ['<h3>Paper postures</h3>', _img(paper, _PAPER_CAPTION), '</body></html>']
+    return '\n'.join(parts)

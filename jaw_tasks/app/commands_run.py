@@ -1,0 +1,129 @@
+"""``jaw-lab run TASK``: one task, through the ROS graph (default) or the library (``--no-ros``).
+
+Writes into the output folder: ``timeseries.csv`` (one row per step, SI units), ``summary.json``
+(the paper-style numbers, the configuration used) and, through ROS, the MCAP bag; prints the
+paper-style summary table.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from jaw_inverse.errors import InverseError
+from jaw_sim.config import dataclass_from_mapping, load_yaml
+from jaw_sim.errors import JawSimError
+from jaw_tasks.core.errors import TaskError
+
+#: Task names (``jaw_tasks.core.tasks.TASKS``), listed here so that ``jaw-lab --help`` stays fast.
+TASK_NAMES = ('clench_dev10', 'clench_dev15', 'clench_ip', 'open_to_close', 'rest_to_open')
+
+
+def add_run(sub: argparse._SubParsersAction) -> None:
+    """Register ``run``."""
+    p = sub.add_parser('run', help='run one task and print its paper-style summary',
+                       description=__doc__.splitlines()[0])
+    p.add_argument('task', choices=TASK_NAMES, help='task to run')
+    p.add_argument('--out', type=Path, help='output folder (default: out/<task>-<UTC date-time>); must not '
+                   'exist or be empty')
+    p.add_argument('--config', type=Path, help='YAML run configuration (keys: h_s, model, controller, '
+                   'controller_model; see config/run.yaml)')
+    p.add_argument('--h-s', type=float, help='time step, s (overrides the configuration)')
+    p.add_argument('--bite-force-N', type=float, help='bite-force target of a clench, N')
+    p.add_argument('--duration-s', type=float, help='movement duration, s')
+    p.add_argument('--no-ros', action='store_true', help='run the library loop without ROS')
+    p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
+    p.add_argument('--realtime', action='store_true', help='simulate on the wall clock instead of lock-step '
+                   '(late activations hold the previous ones and are counted)')
+    p.add_argument('--no-pin-cpus', action='store_true', help='with --processes: leave the CPU placement of the '
+                   'node processes and their threads to the scheduler (default: simulator and controller share '
+                   'one CPU, their DDS threads SCHED_BATCH)')
+    p.add_argument('--clock-period-steps', type=int, metavar='N',
+                   help='lock-step: publish /clock every N steps (1: every step; default '
+                   'jaw_tasks.ros.graph.CLOCK_PERIOD_STEPS, see README "Timing")')
+    p.set_defaults(func=run_command)
+
+
+def load_run_config(path: Path | None, h_s: float | None = None) -> Any:
+    """The run configuration (``RunConfig``) from a YAML file or the defaults, ``h_s`` overridden if given."""
+    from jaw_tasks.core.loop import RunConfig
+
+    mapping: dict[str, Any] = load_yaml(path) if path else {}
+    if h_s is not None:
+        mapping['h_s'] = h_s
+    return dataclass_from_mapping(RunConfig, mapping, str(path) if path else 'run')
+
+
+def default_out_dir(name: str) -> Path:
+    """``out/<name>-<UTC date-time>``: a fresh folder for each run, so re-running never collides."""
+    return Path('out') / f'{name}-{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}'
+
+
+def prepare_out_dir(out: Path) -> Path:
+    """Create ``out``; refuse a non-empty existing folder (nothing is overwritten)."""
+    if out.exists() and any(out.iterdir()):
+        raise TaskError(f'{out}: output folder exists and is not empty; choose another --out')
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Execute ``jaw-lab run``; returns the exit code (0 ok, 1 a run failed, 2 bad input)."""
+    from jaw_tasks.core.loop import run_task
+    from jaw_tasks.core.summary import format_summary, summarize
+    from jaw_tasks.core.tasks import make_task
+
+    try:
+        config = load_run_config(args.config, args.h_s)
+        options = {k: v for k, v in (('bite_force_N', args.bite_force_N), ('duration_s', args.duration_s))
+                   if v is not None}
+        task = make_task(args.task, config.model, **options)
+        if args.clock_period_steps is not None and args.clock_period_steps < 1:
+            raise TaskError(f'--clock-period-steps: {args.clock_period_steps} is not a whole number >= 1')
+        out = prepare_out_dir(args.out or default_out_dir(args.task))
+    except (JawSimError, InverseError, TaskError) as err:
+        print(f'jaw-lab run: {err}', file=sys.stderr)
+        return 2
+    started = time.perf_counter()
+    try:
+        if args.no_ros:
+            if args.processes or args.realtime:
+                print('jaw-lab run: --processes and --realtime need the ROS graph (drop --no-ros)', file=sys.stderr)
+                return 2
+            series = run_task(task, config)
+            bag = None
+        else:
+            from jaw_tasks.ros.graph import (
+                CLOCK_PERIOD_STEPS,
+                LOOKAHEAD_STEPS,
+                run_graph,
+            )
+            period = args.clock_period_steps or CLOCK_PERIOD_STEPS
+            graph = run_graph(args.task, config, out, processes=args.processes, realtime=args.realtime,
+                              task_options=options, clock_period_steps=period,
+                              lookahead_steps=max(LOOKAHEAD_STEPS, period), pin_cpus=not args.no_pin_cpus)
+            if graph.exit_status != 0 or graph.series is None:
+                print(f'jaw-lab run: {task.name}: the graph failed (exit {graph.exit_status}): '
+                      f'{"; ".join(graph.errors) or "incomplete run"}; bag kept at {graph.bag_path}', file=sys.stderr)
+                return 1
+            series, bag = graph.series, graph.bag_path
+            if graph.late_steps:
+                print(f'jaw-lab run: warning: real time: {graph.late_steps} of {graph.steps} steps had no fresh '
+                      f'activations and held the previous ones (the graph is slower than 1/h_s; see README '
+                      f'"Speed"; try a larger --h-s)', file=sys.stderr)
+    except (JawSimError, InverseError, TaskError) as err:
+        print(f'jaw-lab run: {task.name} failed: {err}', file=sys.stderr)
+        return 1
+    wall = time.perf_counter() - started
+    summary = summarize(series, hold_from_s=task.force_ramp_s if task.is_clench else None)
+    series.to_csv(out / 'timeseries.csv')
+    (out / 'summary.json').write_text(json.dumps(
+        {'task': task.name, 'summary': summary, 'wall_time_s': wall, 'config': asdict(config),
+         'bag': str(bag) if bag else None}, indent=2, default=str))
+    print(format_summary(summary, f'{task.name} ({series.n} steps, {wall:.2f} s wall)'))
+    print(f'wrote {out}/timeseries.csv, {out}/summary.json' + (f', bag {bag}' if bag else ''))
+    return 0

@@ -1,0 +1,152 @@
+"""The paper's set of experiments, end to end: ROS graph runs, bags, capacity search, one report.
+
+:func:`run_experiments` records, through the ROS graph (:func:`jaw_tasks.ros.graph.run_graph`), one bag
+per run into ``out_dir/<label>/bag``:
+
+1. the movements REST→OPEN and OPEN→CLOSE;
+2. for each clench posture (DEV15, DEV10, IP): the bite-force capacity found with the library
+   loop (:func:`jaw_tasks.core.capacity.find_capacity`), then a clench at the capacity and one at the
+   paper's target;
+
+and writes the combined report (:func:`jaw_tasks.analysis.report.write_report`) into ``out_dir/report``,
+with the capacity search as an extra table.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from jaw_tasks.analysis.report import ReportResult, write_report
+from jaw_tasks.analysis.report_tables import Table
+from jaw_tasks.core.capacity import Capacity, CapacityCriteria, find_capacity
+from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.loop import RunConfig
+from jaw_tasks.core.tasks import make_task
+
+MOVEMENTS = ('rest_to_open', 'open_to_close')
+CLENCHES = ('clench_dev15', 'clench_dev10', 'clench_ip')
+#: Wall-time limit of one graph run, s.
+GRAPH_TIMEOUT_S = 300.0
+
+
+@dataclass(frozen=True)
+class ExperimentsResult:
+    """What :func:`run_experiments` produced.
+
+    Attributes
+    ----------
+    report : ReportResult
+        The combined report (``report.html``, ``report.md``).
+    bags : dict of str to Path
+        Bag per run label.
+    capacities : tuple of Capacity
+        The capacity search of each clench posture.
+    failures : tuple of str
+        Runs that failed or did not finish (their bags, if any, are still reported).
+    """
+
+    report: ReportResult
+    bags: dict[str, Path]
+    capacities: tuple[Capacity, ...]
+    failures: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True if every run finished and every bag is in the report."""
+        return not self.failures and self.report.ok
+
+
+def capacity_table(capacities: Sequence[Capacity]) -> Table:
+    """The capacity searches: largest held and smallest failed target, paper target, trials."""
+    rows = []
+    for c in capacities:
+        paper_N = make_task(c.task_name).bite_force_N
+        rows.append((c.task_name, f'{c.capacity_N:.1f}', f'{c.limit_N:.1f}', f'{paper_N:.1f}', str(len(c.trials))))
+    columns = ('clench', 'held (N)', 'not held (N)', 'paper target (N)', 'trials')
+    return Table('Bite-force capacity (library search: force within 2 %, incisor within 0.5 mm, QP optimal)',
+                 (('capacity', len(columns) - 1),), columns, tuple(rows))
+
+
+def _default_progress(message: str) -> None:
+    print(message, flush=True)
+
+
+def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_progress, *,
+                    config: RunConfig | None = None, processes: bool = False,
+                    criteria: CapacityCriteria = CapacityCriteria()) -> ExperimentsResult:
+    """Run the paper's experiments through the ROS graph and write the combined report.
+
+    Parameters
+    ----------
+    out_dir : Path
+        Output folder; must not exist or be empty.
+    progress : callable
+        Receives one line per stage as it starts and ends (default: print).
+    config : RunConfig, optional
+        Step, models and controller settings (default: the paper's).
+    processes : bool
+        Run each graph with one process per node (as ``ros2 run``) instead of one process.
+    criteria : CapacityCriteria
+        When a clench counts as held in the capacity search.
+
+    Raises
+    ------
+    TaskError
+        ``out_dir`` exists and is not empty.
+    """
+    from jaw_tasks.ros.graph import run_graph  # noqa: PLC0415 - rclpy only when the graph runs
+
+    out_dir = Path(out_dir)
+    if out_dir.exists() and any(out_dir.iterdir()):
+        raise TaskError(f'{out_dir}: output folder exists and is not empty')
+    config = config or RunConfig()
+    n_stages = len(MOVEMENTS) + 3 * len(CLENCHES) + 1
+    stage = 0
+    started = time.perf_counter()
+
+    def announce(text: str) -> None:
+        nonlocal stage
+        stage += 1
+        progress(f'[{stage}/{n_stages} {time.perf_counter() - started:5.1f} s] {text}')
+
+    bags: dict[str, Path] = {}
+    failures: list[str] = []
+
+    def graph(label: str, task_name: str, options: dict[str, float]) -> None:
+        announce(f'{label}: ROS graph run')
+        try:
+            run = run_graph(task_name, config, out_dir / label, processes=processes, task_options=options,
+                            timeout_s=GRAPH_TIMEOUT_S)
+        except TaskError as err:
+            failures.append(f'{label}: {err}')
+            progress(f'    failed: {err}')
+            return
+        bags[label] = run.bag_path
+        if run.exit_status != 0:
+            failures.append(f'{label}: exit status {run.exit_status}: {"; ".join(run.errors)}')
+            progress(f'    failed: {"; ".join(run.errors)}')
+        else:
+            progress(f'    {run.steps} steps in {run.wall_time_s:.1f} s')
+
+    for name in MOVEMENTS:
+        graph(name, name, {})
+    capacities = []
+    for name in CLENCHES:
+        announce(f'{name}: capacity search (library loop)')
+        capacity = find_capacity(name, config, criteria, progress=lambda t: progress(
+            f'    {t.bite_force_N:7.1f} N: {"held" if t.held else "not held (" + t.reason + ")"}'))
+        capacities.append(capacity)
+        progress(f'    capacity {capacity.capacity_N:.1f} N ({len(capacity.trials)} trials)')
+        if capacity.capacity_N > 0:
+            graph(f'{name}_capacity', name, {'bite_force_N': capacity.capacity_N})
+        else:
+            announce(f'{name}: no force held, no capacity run')
+            failures.append(f'{name}: not even the smallest force was held')
+        graph(f'{name}_paper', name, {})
+    announce('report')
+    report = write_report(list(bags.values()), out_dir / 'report', labels=list(bags),
+                          tables=[capacity_table(capacities)])
+    progress(f'    {report.html} written; all done in {time.perf_counter() - started:.1f} s')
+    return ExperimentsResult(report, bags, tuple(capacities), tuple(failures))

@@ -1,0 +1,112 @@
+"""Running a task in the library: simulator (the patient) + tracking controller, step by step.
+
+:func:`run_task` is the reference loop; the ROS graph reproduces it message by message.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from jaw_inverse.controller import ControlResult, TrackingController
+from jaw_inverse.settings import ControllerConfig
+from jaw_inverse.targets import StepTarget
+from jaw_sim.config import check_range
+from jaw_sim.model import JawModel, ModelConfig, build_model
+from jaw_sim.simulator import Simulator, StepRecord
+from jaw_tasks.core.tasks import Task
+from jaw_tasks.core.timeseries import TimeSeries, TimeSeriesBuilder
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """How to run a task.
+
+    Parameters
+    ----------
+    h_s : float
+        Time step of simulation and control, s.
+    model : ModelConfig
+        The simulated patient.
+    controller : ControllerConfig
+        The tracking QP.
+    controller_model : ModelConfig, optional
+        The controller's own model (defaults to the patient's; differ for mismatch studies).
+    """
+
+    h_s: float = 1e-3
+    model: ModelConfig = field(default_factory=ModelConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    controller_model: ModelConfig | None = None
+
+    def __post_init__(self) -> None:
+        check_range('h_s', self.h_s, 0.0, 0.01, lo_open=True)
+
+
+class Run:
+    """A task set up for running: the patient simulator, the controller and the row builder."""
+
+    def __init__(self, task: Task, config: RunConfig) -> None:
+        self.task, self.config = task, config
+        self.model: JawModel = build_model(task.model_config(config.model))
+        controller_model = build_model(task.model_config(config.controller_model or config.model))
+        self.simulator = Simulator(self.model, config.h_s, task.start.state(self.model))
+        self.controller = TrackingController(controller_model, config.h_s, config.controller)
+        self.builder = TimeSeriesBuilder(self.model.activation_names, self.model.line_names,
+                                         self.model.constraint_names)
+        self._incisor_b = self.model.body_points_m[self.model.point_index('lower_incisor')]
+
+    def target(self) -> StepTarget:
+        """The task's target for the step from the simulator's current time."""
+        return self.task.target(self.simulator.state.t_s, self.config.h_s)
+
+    def record(self, record: StepRecord, control: ControlResult, target: StepTarget) -> None:
+        """Append the row of one step (state, target, activations, forces, QP diagnostics)."""
+        frame = target.frame
+        m = self.model
+        target_forces = np.array([target.constraint_forces_N.get(n, 0.0) for n in m.constraint_names])
+        self.builder.append(
+            t_s=record.t_s, R=record.R, p_m=record.p_m, twist=record.twist, incisor_m=record.incisor_m,
+            target_R=frame.R, target_p_m=frame.p_m, target_incisor_m=frame.R @ self._incisor_b + frame.p_m,
+            activation=record.activations, muscle_length_m=record.muscle_length_m,
+            muscle_tension_N=record.muscle_tension_N, muscle_active_N=record.muscle_active_N,
+            constraint_force_N=record.constraint_force_N, target_force_N=target_forces,
+            scar_force_N=record.scar_force_N, position_error_m=control.position_error_m,
+            orientation_error_rad=control.orientation_error_rad, qp_status=control.solution.status,
+            qp_iterations=control.solution.iterations, qp_solve_time_s=control.solution.solve_time_s,
+            compute_time_s=control.compute_time_s, held=float(control.held))
+
+    def step(self) -> tuple[StepRecord, ControlResult]:
+        """One controller step and one simulator step.
+
+        The controller sees the state as received from a pose message
+        (:meth:`jaw_sim.state.JawState.as_received`), exactly as in the ROS graph.
+        """
+        target = self.target()
+        control = self.controller.compute(self.simulator.state.as_received(self.model.com_body_m), target)
+        record = self.simulator.step(control.activations)
+        self.record(record, control, target)
+        return record, control
+
+
+def run_task(task: Task, config: RunConfig | None = None,
+             progress: Callable[[int, int], None] | None = None) -> TimeSeries:
+    """Run ``task`` to its end in the library (no ROS) and return its time series.
+
+    Parameters
+    ----------
+    task : Task
+        What to track.
+    config : RunConfig, optional
+        Step, models and controller settings.
+    progress : callable, optional
+        Called as ``progress(step, n_steps)`` after each step.
+    """
+    run = Run(task, config or RunConfig())
+    n = task.n_steps(run.config.h_s)
+    for i in range(n):
+        run.step()
+        if progress is not None:
+            progress(i + 1, n)
+    return run.builder.build()

@@ -1,0 +1,122 @@
+"""The paper's tasks: hinge movements between postures and unilateral clenches.
+
+Each task is a start posture, a 6-DOF target trajectory and, for clenches, a bite-force target
+on the right-molar bite plane (ramped in with the quintic profile, then held). Tasks are built
+by registered factories (:data:`TASKS`), so adding one is a few lines.
+"""
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from jaw_inverse.targets import StepTarget
+from jaw_sim.config import check_range
+from jaw_sim.model import ModelConfig
+from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.postures import Posture, posture
+from jaw_tasks.core.trajectories import PoseTrajectory, quintic
+
+#: Movement duration of the hinge tasks (paper: 0.5 s).
+MOVE_DURATION_S = 0.5
+#: Bite-force targets of the paper's clenches, N (data package, ``inverse_solver_paper``).
+PAPER_BITE_FORCE_N = {'DEV15': 124.0, 'DEV10': 111.0, 'IP': 25.0}
+BITE_CONSTRAINT = 'RBITE'
+#: Largest bite-force target a task accepts, N.
+MAX_BITE_FORCE_N = 1000.0
+
+
+@dataclass(frozen=True)
+class Task:
+    """A movement or clench to track.
+
+    Parameters
+    ----------
+    name : str
+        Task name, e.g. ``'rest_to_open'`` or ``'clench_dev15'``.
+    start : Posture
+        Initial posture (at rest).
+    trajectory : PoseTrajectory
+        6-DOF target of the jaw frame.
+    duration_s : float
+        Length of the run, s.
+    bite_force_N : float
+        Target bite force on ``RBITE``, N (0: no bite plane, no force target).
+    force_ramp_s : float
+        Time over which the force target rises (quintic) to ``bite_force_N``, s.
+    """
+
+    name: str
+    start: Posture
+    trajectory: PoseTrajectory
+    duration_s: float
+    bite_force_N: float = 0.0
+    force_ramp_s: float = 0.2
+
+    @property
+    def is_clench(self) -> bool:
+        """True if the task has a bite-force target."""
+        return self.bite_force_N > 0
+
+    def model_config(self, base: ModelConfig) -> ModelConfig:
+        """``base`` with the bite plane added when the task clenches."""
+        return dataclasses.replace(base, bite_planes=(BITE_CONSTRAINT,) if self.is_clench else ())
+
+    def n_steps(self, h_s: float) -> int:
+        """Number of steps of the run at step ``h_s``."""
+        return int(round(self.duration_s / h_s))
+
+    def bite_target_N(self, t_s: float) -> float:
+        """Bite-force target at ``t_s``, N."""
+        ramp = quintic(t_s / self.force_ramp_s) if self.force_ramp_s > 0 else 1.0
+        return self.bite_force_N * ramp
+
+    def target(self, t_s: float, h_s: float) -> StepTarget:
+        """Controller target for the step ``[t_s, t_s + h_s]``."""
+        forces = {BITE_CONSTRAINT: self.bite_target_N(t_s + h_s)} if self.is_clench else {}
+        return StepTarget(frame=self.trajectory.frame_target(t_s, h_s), constraint_forces_N=forces)
+
+
+def movement(name: str, start: str, end: str, model_config: ModelConfig, duration_s: float = MOVE_DURATION_S) -> Task:
+    """A quintic 6-DOF movement from posture ``start`` to ``end``."""
+    a, b = posture(start, model_config), posture(end, model_config)
+    return Task(name, a, PoseTrajectory(a, b, check_range('duration_s', duration_s, 0.0, lo_open=True)),
+                duration_s)
+
+
+def clench(at: str, model_config: ModelConfig, bite_force_N: float | None = None, duration_s: float = 0.5,
+           force_ramp_s: float = 0.2) -> Task:
+    """Hold posture ``at`` while producing ``bite_force_N`` (default: the paper's target)."""
+    held = posture(at, model_config)
+    force = PAPER_BITE_FORCE_N.get(at, 50.0) if bite_force_N is None else bite_force_N
+    check_range('bite_force_N', force, 0.0, MAX_BITE_FORCE_N, lo_open=True)
+    check_range('force_ramp_s', force_ramp_s, 0.0, duration_s)
+    return Task(f'clench_{at.lower()}', held, PoseTrajectory(held, held, duration_s), duration_s, force, force_ramp_s)
+
+
+TaskFactory = Callable[..., Task]
+
+TASKS: dict[str, TaskFactory] = {
+    'rest_to_open': lambda model_config, **kw: movement('rest_to_open', 'REST', 'OPEN', model_config, **kw),
+    'open_to_close': lambda model_config, **kw: movement('open_to_close', 'OPEN', 'CLOSE', model_config, **kw),
+    'clench_dev15': lambda model_config, **kw: clench('DEV15', model_config, **kw),
+    'clench_dev10': lambda model_config, **kw: clench('DEV10', model_config, **kw),
+    'clench_ip': lambda model_config, **kw: clench('IP', model_config, **kw),
+}
+"""Every task by name; each factory takes the model configuration and keyword options."""
+
+
+def make_task(name: str, model_config: ModelConfig | None = None, **options: float) -> Task:
+    """Build task ``name`` for ``model_config`` (hemi default) with options such as ``bite_force_N``.
+
+    Raises
+    ------
+    TaskError
+        Unknown task name or option (the message lists the known ones).
+    """
+    if name not in TASKS:
+        raise TaskError(f'task: unknown {name!r}; known tasks are {sorted(TASKS)}')
+    try:
+        return TASKS[name](model_config or ModelConfig(), **options)
+    except TypeError as err:
+        raise TaskError(f'task {name!r}: bad option ({err})') from None

@@ -1,0 +1,377 @@
+"""Run a task through the ROS 2 graph (simulator, inverse_controller, task_streamer, recorder).
+
+:func:`run_graph` starts the four nodes with the parameters that reproduce
+:func:`jaw_tasks.core.loop.run_task` for the same task and :class:`RunConfig`: in one process
+(default; one ``EventsExecutor``, see :mod:`jaw_tasks.ros.env`) or as four processes started the way
+``ros2 run`` starts them (``python -m <module> --ros-args --params-file <out>/graph_params.yaml``). It
+waits for the end of the task, shuts every node down cleanly (also on SIGINT/SIGTERM), and rebuilds
+the run's :class:`~jaw_tasks.core.timeseries.TimeSeries` from the bag
+(:func:`jaw_tasks.analysis.series.series_from_bag`). In
+lock-step the series equals the library's to round-off (tests: 1e-9).
+
+Process mode shutdown order: the simulator and the streamer exit by themselves at the end of the
+task after their subscribers acknowledged every message; then the controller, then the recorder
+(which drains its queues and closes the bag) get SIGINT.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from jaw_sim.model import build_model
+from jaw_tasks.analysis.series import series_from_bag
+from jaw_tasks.bag.reader import BagContents, read_bag
+from jaw_tasks.core.errors import BagError, GraphError, TaskError
+from jaw_tasks.core.loop import RunConfig
+from jaw_tasks.core.tasks import Task, make_task
+from jaw_tasks.core.timeseries import TimeSeries
+from jaw_tasks.ros.env import (
+    StopSignal,
+    apply_loopback_defaults,
+    make_executor,
+    spin_until,
+)
+from jaw_tasks.ros.parameters import parameter_overrides
+from jaw_tasks.ros.placement import CRITICAL_PAIR, batch_dds_threads, cpu_plan
+from jaw_tasks.wire import messages as m
+from jaw_tasks.wire.diagnostics import diagnostics_from_cdr
+
+#: Node name -> module whose ``main()`` runs it (``ros2 run jaw_lab <name>`` runs the same).
+NODE_MODULES = {'recorder': 'jaw_tasks.ros.nodes.recorder', 'inverse_controller': 'jaw_tasks.ros.nodes.controller',
+                'task_streamer': 'jaw_tasks.ros.nodes.streamer', 'simulator': 'jaw_tasks.ros.nodes.simulator'}
+#: Exit status of a run stopped by SIGINT/SIGTERM.
+EXIT_INTERRUPTED = 130
+#: Lock-step defaults: ``/clock`` every 10 steps; the streamer 20 steps ahead of it (see run_graph).
+CLOCK_PERIOD_STEPS = 10
+LOOKAHEAD_STEPS = 20
+#: One process: wall time (s) the streamer may take, after the simulator's last step, to publish its
+#: last targets (real time: paced on the wall clock, it can lag a step or two; process mode waits
+#: for it to exit as well).
+STREAMER_GRACE_S = 2.0
+
+
+@dataclass(frozen=True)
+class GraphRun:
+    """Outcome of :func:`run_graph`.
+
+    Attributes
+    ----------
+    bag_path : Path
+        The bag folder (``metadata.yaml`` + ``<name>_0.mcap``).
+    series : TimeSeries or None
+        The run rebuilt from the bag (None if the bag holds no complete step).
+    published : dict
+        Messages per topic that the nodes say they published (their ``published`` counters; in
+        process mode from their exit reports, ``report_file``).
+    recorded : dict
+        Messages per topic in the bag.
+    steps : int
+        Simulator steps recorded (rows of ``series``).
+    exit_status : int
+        0 complete, 1 a node failed (``errors``), 130 interrupted.
+    errors : tuple of str
+        What failed, per node.
+    wall_time_s : float
+        Wall time of the run, s.
+    late_steps : int
+        Real time: steps the simulator took without fresh activations (it held the previous
+        ones), from its last ``/jaw/simulator/diagnostics``; 0 in lock-step.
+    stepping_time_s : float
+        Wall time from the simulator's first step to its last, s (its last diagnostics; 0 if
+        none): ``(steps - 1) / stepping_time_s`` is the graph's step rate without start-up.
+    """
+
+    bag_path: Path
+    series: TimeSeries | None
+    published: dict[str, int]
+    recorded: dict[str, int]
+    steps: int
+    exit_status: int
+    errors: tuple[str, ...]
+    wall_time_s: float
+    late_steps: int = 0
+    stepping_time_s: float = 0.0
+
+
+def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path: Path, *, realtime: bool = False,
+                     task_options: Mapping[str, float] | None = None, marker_rate_hz: float = 30.0,
+                     activation_timeout_s: float = 10.0, lookahead_steps: int = LOOKAHEAD_STEPS,
+                     clock_period_steps: int = CLOCK_PERIOD_STEPS) -> dict[str, dict[str, Any]]:
+    """Parameters of each node that reproduce ``run_task(task, run_config)`` (see :func:`run_graph`).
+
+    Raises
+    ------
+    TaskError
+        In lock-step, if ``lookahead_steps`` is below ``clock_period_steps`` (the graph would wait
+        for targets that only the next clock tick releases), or either is below 1.
+    """
+    if clock_period_steps < 1 or lookahead_steps < 1:
+        raise TaskError(f'clock_period_steps ({clock_period_steps}) and lookahead_steps ({lookahead_steps}) '
+                        'must be at least 1')
+    if realtime:
+        lookahead_steps = 1  # the controller tracks the latest target, one step ahead (paced on the wall clock)
+    elif lookahead_steps < clock_period_steps:
+        raise TaskError(f'lookahead_steps ({lookahead_steps}) must be at least clock_period_steps '
+                        f'({clock_period_steps}) in lock-step: the streamer releases targets on clock ticks')
+    common = {'use_sim_time': True, 'h_s': run_config.h_s}
+    lock = {'lock_step': not realtime}
+    patient = task.model_config(run_config.model)
+    own = task.model_config(run_config.controller_model or run_config.model)
+    return {
+        'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), **lock},
+        'inverse_controller': {**common, **lock, **parameter_overrides('model', own),
+                               **parameter_overrides('controller', run_config.controller)},
+        # the streamer's readers: the controller, the recorder and, drawing the target triad, the simulator
+        'task_streamer': {**common, 'task': task_name, 'lookahead_steps': int(lookahead_steps),
+                          'min_subscribers': 3 if marker_rate_hz > 0 else 2,
+                          'pace': 'wall' if realtime else 'clock',
+                          **parameter_overrides('model', run_config.model),
+                          **{f'task_options.{k}': float(v) for k, v in (task_options or {}).items()}},
+        'simulator': {**common, **lock, **parameter_overrides('model', patient), 'initial_posture': task.start.name,
+                      'duration_s': float(task.duration_s), 'min_subscribers': 2, 'marker_rate_hz': float(marker_rate_hz),
+                      'clock_period_s': clock_period_steps * run_config.h_s,
+                      'activation_timeout_s': float(activation_timeout_s)},
+    }
+
+
+def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes: bool = False,
+              realtime: bool = False, task_options: dict[str, float] | None = None,
+              marker_rate_hz: float = 30.0, activation_timeout_s: float = 10.0,
+              lookahead_steps: int = LOOKAHEAD_STEPS, clock_period_steps: int = CLOCK_PERIOD_STEPS,
+              pin_cpus: bool = True, timeout_s: float | None = None) -> GraphRun:
+    """Run task ``task_name`` through the graph, record ``out_dir/bag``, and return the outcome.
+
+    Parameters
+    ----------
+    task_name : str
+        A task of :data:`jaw_tasks.core.tasks.TASKS`.
+    run_config : RunConfig
+        Step, patient and controller models, controller settings.
+    out_dir : Path
+        Folder for the bag (``out_dir/bag``, must not exist) and ``graph_params.yaml``.
+    processes : bool
+        One process per node (as ``ros2 run``) instead of one process.
+    realtime : bool
+        Simulator on the wall clock; the controller tracks the latest target.
+    task_options : dict, optional
+        Task options (``duration_s``, ``bite_force_N``, ``force_ramp_s``).
+    marker_rate_hz : float
+        ``/jaw/markers`` rate in sim time (0: off).
+    activation_timeout_s : float
+        Lock-step: wall time the simulator waits for an answer before failing, s.
+    lookahead_steps : int
+        Lock-step: the streamer publishes the targets this many steps ahead of the clock (1: exactly
+        one step ahead, on the critical path; the default takes it off). At least
+        ``clock_period_steps``. Real time: always 1 (the controller tracks the latest target).
+    clock_period_steps : int
+        ``/clock`` every this many steps (1: every step). Every node receives each tick (its
+        sim-time clock), so fewer ticks save work; the stamps of the data topics, not ``/clock``,
+        drive the lock-step. In real time the streamer paces itself on the wall clock
+        (``pace: wall``) and uses the ticks only to keep its sim time in step.
+    pin_cpus : bool
+        Process mode: pin the simulator and the controller to one CPU and the other nodes to the
+        remaining CPUs (:func:`jaw_tasks.ros.placement.cpu_plan`), and give the pair's DDS threads
+        ``SCHED_BATCH`` (:func:`jaw_tasks.ros.placement.batch_dds_threads`). On 2 cores, 4 alternating
+        pairs measured 796-857 steps/s pinned against 682-985 left to the scheduler (medians 820 and 745; ``bench/bench_graph.py``);
+        the batch DDS threads gave 860 against 753 steps/s (4 pairs).
+    timeout_s : float, optional
+        Wall-time limit of the whole run, s (default: none).
+
+    Raises
+    ------
+    TaskError
+        Unknown task or option. ``GraphError`` if a process cannot be started.
+    """
+    task = make_task(task_name, run_config.model, **(task_options or {}))
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    bag_path = out_dir / 'bag'
+    params = graph_parameters(task_name, task, run_config, bag_path, realtime=realtime, task_options=task_options,
+                              marker_rate_hz=marker_rate_hz, activation_timeout_s=activation_timeout_s,
+                              lookahead_steps=lookahead_steps, clock_period_steps=clock_period_steps)
+    params_file = out_dir / 'graph_params.yaml'
+    params_file.write_text(yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}, sort_keys=False))
+    start = time.monotonic()
+    if processes:
+        published, errors, interrupted = _run_processes(params, params_file, timeout_s, pin_cpus)
+    else:
+        published, errors, interrupted = _run_in_process(params, params_file, timeout_s)
+    contents = read_bag(bag_path, allow_truncated=True)
+    model = build_model(task.model_config(run_config.model))
+    try:
+        series = series_from_bag(contents, model, run_config.h_s, complete_steps_only=True)
+    except BagError as err:  # no complete step: the run failed before its first answer
+        errors.append(str(err))
+        series = None
+    status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
+    return GraphRun(bag_path, series, published, {t.name: contents.message_count(t.name) for t in contents.topics},
+                    series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start,
+                    *_simulator_report(contents))
+
+
+def _simulator_report(contents: BagContents) -> tuple[int, float]:
+    """Late steps and stepping wall time (s) in the simulator's last diagnostics message (0, 0.0 if none)."""
+    records = contents.records.get(m.SIM_DIAGNOSTICS, ())
+    if not records:
+        return 0, 0.0
+    values = diagnostics_from_cdr(records[-1].data).values
+    return int(values.get('late_steps', 0)), float(values.get('stepping_wall_time_s', 0.0))
+
+
+def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,
+                    timeout_s: float | None) -> tuple[dict[str, int], list[str], bool]:
+    apply_loopback_defaults()
+    import rclpy  # noqa: PLC0415 - after the environment is set
+    from rclpy.context import Context  # noqa: PLC0415
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    from jaw_tasks.ros.nodes.controller import InverseControllerNode  # noqa: PLC0415
+    from jaw_tasks.ros.nodes.recorder import RecorderNode  # noqa: PLC0415
+    from jaw_tasks.ros.nodes.simulator import SimulatorNode  # noqa: PLC0415
+    from jaw_tasks.ros.nodes.streamer import TaskStreamerNode  # noqa: PLC0415
+
+    classes = {'recorder': RecorderNode, 'inverse_controller': InverseControllerNode,
+               'task_streamer': TaskStreamerNode, 'simulator': SimulatorNode}
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    nodes: dict[str, Any] = {}
+    try:
+        with StopSignal() if threading.current_thread() is threading.main_thread() else _NoSignal() as stop:
+            executor = make_executor(context=context)
+            for name, cls in classes.items():
+                overrides = [Parameter(k, value=v) for k, v in params[name].items()]
+                nodes[name] = cls(context=context, parameter_overrides=overrides)
+                executor.add_node(nodes[name])
+            sim = nodes['simulator']
+
+            def failed() -> bool:
+                return any(n.error for n in nodes.values())
+            spin_until(executor, lambda: sim.done or failed(), stop, timeout_s)
+            if sim.done and not failed():  # real time: the wall-paced streamer may be a step behind
+                spin_until(executor, lambda: nodes['task_streamer'].done or failed(), stop, STREAMER_GRACE_S)
+            interrupted = stop.requested
+            for name in ('simulator', 'task_streamer', 'inverse_controller'):
+                executor.remove_node(nodes[name])  # nothing new is published while the recorder drains
+                nodes[name].finish()
+            nodes['recorder'].finish()
+            published: dict[str, int] = {}
+            for node in nodes.values():
+                for topic, count in getattr(node, 'published', {}).items():
+                    published[topic] = published.get(topic, 0) + count
+            errors = [f'{n}: {node.error}' for n, node in nodes.items() if node.error]
+            if not sim.done and not interrupted and not errors:
+                errors.append(f'simulator: timeout after {timeout_s} s at step {sim.steps}')
+            for node in nodes.values():
+                node.destroy_node()
+            executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
+    return published, errors, interrupted
+
+
+class _NoSignal:
+    """Stand-in for :class:`StopSignal` off the main thread (signals cannot be handled there)."""
+
+    requested = False
+
+    def __enter__(self) -> _NoSignal:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+def node_environment() -> dict[str, str]:
+    """Environment of a node process: this one, loopback-only DDS, and this checkout importable."""
+    env = dict(os.environ)
+    apply_loopback_defaults(env)
+    root = str(Path(__file__).resolve().parents[2])
+    env['PYTHONPATH'] = os.pathsep.join([root, *filter(None, [env.get('PYTHONPATH')])])
+    return env
+
+
+def node_command(name: str, params_file: Path, report_file: Path) -> list[str]:
+    """Command line of node ``name``, as ``ros2 run jaw_lab <name> --ros-args ...`` would run it.
+
+    ``-P``: the modules come from this checkout (:func:`node_environment`), never from the working
+    directory, which may hold another one.
+    """
+    return [sys.executable, '-P', '-m', NODE_MODULES[name], '--ros-args', '--params-file', str(params_file),
+            '-p', f'report_file:={report_file}']
+
+
+def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout_s: float | None,
+                   pin_cpus: bool = True) -> tuple[dict[str, int], list[str], bool]:
+    env = node_environment()
+    reports = {name: params_file.parent / f'{name}.report.yaml' for name in NODE_MODULES}
+    for path in reports.values():
+        path.unlink(missing_ok=True)
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+    errors: list[str] = []
+    interrupted = False
+    plan = cpu_plan(NODE_MODULES)
+    try:
+        with StopSignal() as stop:
+            for name in NODE_MODULES:
+                try:
+                    procs[name] = subprocess.Popen(node_command(name, params_file, reports[name]), env=env,
+                                                   stderr=subprocess.PIPE)
+                    if pin_cpus:
+                        os.sched_setaffinity(procs[name].pid, plan[name])  # DDS threads, created later, inherit it
+                except OSError as err:
+                    raise GraphError(f'{name}: cannot start {NODE_MODULES[name]}: {err}') from err
+            deadline = None if timeout_s is None else time.monotonic() + timeout_s
+            ending = ('simulator', 'task_streamer')
+            batched: set[int] = set()
+            while not stop.requested and any(procs[n].poll() is None for n in ending):
+                if pin_cpus:  # DDS creates its threads as the nodes start: look again each round
+                    for name in CRITICAL_PAIR:
+                        batched |= batch_dds_threads(procs[name].pid, batched)
+                if any(p.poll() not in (None, 0) for p in procs.values()):
+                    break
+                if deadline is not None and time.monotonic() > deadline:
+                    errors.append(f'graph: timeout after {timeout_s} s')
+                    break
+                time.sleep(0.05)
+            interrupted = stop.requested
+            for name in ('simulator', 'task_streamer', 'inverse_controller', 'recorder'):
+                _stop_process(procs[name])
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    published: dict[str, int] = {}
+    for name, proc in procs.items():
+        stderr = proc.stderr.read().decode(errors='replace') if proc.stderr else ''
+        report = yaml.safe_load(reports[name].read_text()) if reports[name].exists() else None
+        if report is None:
+            errors.append(f'{name}: exited with status {proc.returncode} without a report: {stderr.strip()[-2000:]}')
+            continue
+        if report['error'] or proc.returncode != 0:
+            errors.append(f'{name}: {report["error"] or f"exit status {proc.returncode}"}')
+        for topic, count in report['published'].items():
+            published[topic] = published.get(topic, 0) + count
+    return published, errors, interrupted
+
+
+def _stop_process(proc: subprocess.Popen[bytes], timeout_s: float = 20.0) -> None:
+    """SIGINT a running node process and wait for it (SIGKILL after ``timeout_s``)."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
