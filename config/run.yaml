@@ -1,5 +1,5 @@
 # jaw-lab run configuration (library and graph): the defaults, spelled out.
-# Units: SI (s, m, N); CSA in mm^2 only inside the paper preset (see README "Controller").
+# Units: SI (s, m, N); CSA in mm^2 only inside the paper preset (see docs/controller.md).
 h_s: 0.001                      # time step, s, (0, 0.01]
 model:                          # the simulated patient
   variant: hemi                 # hemi | intact

@@ -44,7 +44,7 @@ def add_run(sub: argparse._SubParsersAction) -> None:
                    'one CPU, their DDS threads SCHED_BATCH)')
     p.add_argument('--clock-period-steps', type=int, metavar='N',
                    help='lock-step: publish /clock every N steps (1: every step; default '
-                   'jaw_tasks.ros.graph.CLOCK_PERIOD_STEPS, see README "Timing")')
+                   'jaw_tasks.ros.graph.CLOCK_PERIOD_STEPS, see docs/graph.md "Timing")')
     p.set_defaults(func=run_command)
 
 
@@ -113,8 +113,8 @@ def run_command(args: argparse.Namespace) -> int:
             series, bag = graph.series, graph.bag_path
             if graph.late_steps:
                 print(f'jaw-lab run: warning: real time: {graph.late_steps} of {graph.steps} steps had no fresh '
-                      f'activations and held the previous ones (the graph is slower than 1/h_s; see README '
-                      f'"Speed"; try a larger --h-s)', file=sys.stderr)
+                      f'activations and held the previous ones (the graph is slower than 1/h_s; see docs/graph.md '
+                      f'"Real time"; try a larger --h-s)', file=sys.stderr)
     except (JawSimError, InverseError, TaskError) as err:
         print(f'jaw-lab run: {task.name} failed: {err}', file=sys.stderr)
         return 1

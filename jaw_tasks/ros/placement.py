@@ -1,6 +1,6 @@
 """Where the node processes of ``jaw-lab run --processes`` run: CPUs, and the scheduling of DDS threads.
 
-Both are measured choices for the lock-step graph on this 2-core machine (README "Speed"): the
+Both are measured choices for the lock-step graph on this 2-core machine (docs/performance.md): the
 simulator and the controller take turns on the critical path, so they share one CPU, and their DDS
 threads must not preempt their Python threads.
 """

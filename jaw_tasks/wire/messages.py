@@ -2,7 +2,7 @@
 
 The diagnostics messages have their own module, :mod:`jaw_tasks.wire.diagnostics`.
 
-Frames and conventions (documented in the README topic table):
+Frames and conventions (documented in the topic table of docs/graph.md):
 
 * every message is in the frame ``skull`` (the model's world frame, metres);
 * ``/jaw/state`` (nav_msgs/Odometry, child frame ``jaw``): ``pose`` is the body-frame pose,
