@@ -27,11 +27,11 @@ os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'SHM')  # no DDS is started;
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from rclpy.serialization import serialize_message  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
 
-from jaw_tasks.bag.reader import read_bag  # noqa: E402
-from jaw_tasks.bag.writer import BagWriter  # noqa: E402
+from jaw_tasks.bag.reader import read_bag
+from jaw_tasks.bag.writer import BagWriter
 
 MUSCLES = 24
 PERIOD_NS = 1_000_000  # one message per ms of log time, as a 1 kHz simulation
@@ -79,7 +79,7 @@ def run(name: str, folder: Path, datas: list[bytes], msgs: list[Any],
     read_s = time.perf_counter() - start
     assert bag.message_count() == count
 
-    from mcap.reader import make_reader  # noqa: PLC0415
+    from mcap.reader import make_reader
 
     with (folder / 'bytes' / 'bytes_0.mcap').open('rb') as stream:
         summary = make_reader(stream).get_summary()

@@ -33,7 +33,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from jaw_tasks.ros.env import apply_loopback_defaults  # noqa: E402
+from jaw_tasks.ros.env import apply_loopback_defaults
 
 apply_loopback_defaults()
 
@@ -131,7 +131,8 @@ def message_costs() -> list[tuple[str, float]]:
         return msg
 
     rows = [('JointState (13 names): build rclpy object', per_call_us(rclpy_message)),
-            ('JointState (13 names): encode CDR (jaw_tasks.wire.cdr)', per_call_us(lambda: m.activations_cdr(names, a, 5))),
+            ('JointState (13 names): encode CDR (jaw_tasks.wire.cdr)',
+             per_call_us(lambda: m.activations_cdr(names, a, 5))),
             *marker_costs(per_call_us)]
     context = Context()
     rclpy.init(context=context)
@@ -156,7 +157,7 @@ def message_costs() -> list[tuple[str, float]]:
             publish_us, callback_us = [], []
             for _ in range(20):
                 got[0] = 0
-                publish_us.append(per_call_us(lambda: pub.publish(msg), 50))
+                publish_us.append(per_call_us(lambda: pub.publish(msg), 50))  # noqa: B023 - called in this iteration
                 start = time.perf_counter()
                 while got[0] < 50:
                     executor.spin_once(timeout_sec=0.1)

@@ -28,7 +28,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from jaw_tasks.ros.env import apply_loopback_defaults  # noqa: E402
+from jaw_tasks.ros.env import apply_loopback_defaults
 
 apply_loopback_defaults()
 

@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_qp import benchmark_solvers, print_table  # noqa: E402
+from bench_qp import benchmark_solvers, print_table
 
-from jaw_inverse.settings import ControllerConfig  # noqa: E402
-from jaw_tasks.core.loop import Run, RunConfig, run_task  # noqa: E402
-from jaw_tasks.core.tasks import make_task  # noqa: E402
+from jaw_inverse.settings import ControllerConfig
+from jaw_tasks.core.loop import Run, RunConfig, run_task
+from jaw_tasks.core.tasks import make_task
 
 
 def main() -> None:
@@ -37,7 +37,8 @@ def main() -> None:
         walls.append(time.perf_counter() - t0)
     steps_us = 1e6 * np.array(steps)
     print(f'{"controller (paper preset, daqp)":44}{"median":>10}{"p99":>10}')
-    print(f'{"controller step: linearise + QP (µs)":44}{np.median(steps_us):>10.1f}{np.percentile(steps_us, 99):>10.1f}')
+    label = 'controller step: linearise + QP (µs)'
+    print(f'{label:44}{np.median(steps_us):>10.1f}{np.percentile(steps_us, 99):>10.1f}')
     print(f'{"REST->OPEN, 500 steps, library loop (s)":44}{np.median(walls):>10.3f}{max(walls):>10.3f}')
     print()
     print('QP backends on the 500 recorded REST->OPEN problems (x vs scipy BVLS):')

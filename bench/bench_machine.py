@@ -21,7 +21,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_graph import library_steps_per_s  # noqa: E402
+from bench_graph import library_steps_per_s
 
 #: A busy loop that runs only when nothing else wants its CPU.
 SPINNER = 'import os\nos.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))\nwhile True:\n    pass\n'

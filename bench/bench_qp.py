@@ -15,8 +15,9 @@ import sys
 import time
 import timeit
 from collections import Counter
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 from scipy.linalg import solve_triangular
@@ -24,8 +25,8 @@ from scipy.optimize import lsq_linear
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from jaw_inverse.qp.problem import BoxQP, BoxQPSolver, Solution  # noqa: E402
-from jaw_inverse.qp.registry import SOLVERS, make_solver  # noqa: E402
+from jaw_inverse.qp.problem import BoxQP, BoxQPSolver, Solution
+from jaw_inverse.qp.registry import SOLVERS, make_solver
 
 _WARMUP = 200
 

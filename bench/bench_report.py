@@ -49,7 +49,8 @@ def _timed(args: list[str], repeats: int) -> list[float]:
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
-        done = subprocess.run([sys.executable, '-m', 'jaw_tasks.app.cli', *args], env=env, capture_output=True, text=True)
+        done = subprocess.run([sys.executable, '-m', 'jaw_tasks.app.cli', *args], env=env,
+                              capture_output=True, text=True)
         times.append(time.perf_counter() - start)
         if done.returncode != 0:
             sys.exit(f'jaw-lab {" ".join(args)} failed ({done.returncode}):\n{done.stdout}\n{done.stderr}')

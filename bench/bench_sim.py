@@ -54,7 +54,8 @@ def main() -> None:
     rows = [
         ('forces + Jacobians + constraint rows (kernel)', timed(lambda: prepare_step(*args))),
         ('evaluation incl. unpacking', timed(lambda: ev.evaluate(state, 1e-3))),
-        ('KKT solve, 14 right-hand sides (kernel)', timed(lambda: linear_response(e.M_hat, e.G, e.rhs_free, e.g, e.A, 1e-3, active))),
+        ('KKT solve, 14 right-hand sides (kernel)',
+         timed(lambda: linear_response(e.M_hat, e.G, e.rhs_free, e.g, e.A, 1e-3, active))),
         ('integration on SE(3) (kernel)', timed(lambda: integrate(state.R, state.com_m, state.twist, 1e-3))),
         ('Simulator.step', timed(step_only)),
         ('Simulator.step + linearize', timed(step_and_linearize)),

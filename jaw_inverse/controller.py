@@ -96,7 +96,8 @@ class TrackingController:
         self.lower, self.upper = np.zeros(n), np.ones(n)
         for name, (lo, hi) in config.bounds.items():
             if name not in model.activation_names:
-                raise ControllerConfigError(f'bounds: unknown muscle {name!r}; the model has {list(model.activation_names)}')
+                raise ControllerConfigError(
+                    f'bounds: unknown muscle {name!r}; the model has {list(model.activation_names)}')
             i = model.activation_names.index(name)
             self.lower[i], self.upper[i] = lo, hi
         inv_w = 1.0 / model.activation_csa_mm2 if config.l2_weights == 'inverse_csa' else np.ones(n)

@@ -33,7 +33,7 @@ class SettingError(InverseError, ValueError):
     """A solver setting is unknown or has an invalid value; the message lists the allowed names."""
 
 
-class SolverNotFound(InverseError, KeyError):
+class SolverNotFound(InverseError, KeyError):  # noqa: N818 - public name, kept
     """No solver of that name; the message lists the available names."""
 
     def __str__(self) -> str:

@@ -140,7 +140,8 @@ def check_target(target: StepTarget, constraint_names: Sequence[str], *, max_dis
                               f'intercuspal position; allowed at most {max_displacement_m * 1e3:.1f} mm (unreachable)')
     for name, force in target.constraint_forces_N.items():
         if name not in constraint_names:
-            raise TargetError(f'constraint_forces_N: unknown constraint {name!r}; the model has {list(constraint_names)}')
+            raise TargetError(
+                f'constraint_forces_N: unknown constraint {name!r}; the model has {list(constraint_names)}')
         if not math.isfinite(force) or abs(force) > max_force_N:
             raise TargetError(f'constraint_forces_N[{name}]: {force!r} N is out of range; '
                               f'allowed [-{max_force_N:g}, {max_force_N:g}] N')

@@ -96,7 +96,7 @@ def check_range(field: str, value: Any, lo: float | None = None, hi: float | Non
 def _coerce(field: str, value: Any, hint: Any) -> Any:
     origin = typing.get_origin(hint)
     args = typing.get_args(hint)
-    if dataclasses.is_dataclass(hint):
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         if not isinstance(value, Mapping):
             raise ConfigError(f'{field}: expected a mapping, got {value!r}')
         return dataclass_from_mapping(hint, value, field)

@@ -128,7 +128,8 @@ def evaluate_forces(R, com, v, w, points_b, lines, scars, body, line_out, scar_f
     xp, xv = work[6], work[7]
 
     for i in range(nl):
-        fmax, lopt, lmax, tendon, frac, damp = lines[i, 3], lines[i, 4], lines[i, 5], lines[i, 6], lines[i, 7], lines[i, 8]
+        fmax, lopt, lmax = lines[i, 3], lines[i, 4], lines[i, 5]
+        tendon, frac, damp = lines[i, 6], lines[i, 7], lines[i, 8]
         for j in range(3):
             e[j] = lines[i, j] - (com[j] + rho[i, j])
         li = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])

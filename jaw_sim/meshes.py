@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import importlib.resources
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 from typing import overload
 
@@ -368,7 +368,7 @@ def mesh_path(name: str) -> Path:
     return path
 
 
-@lru_cache(maxsize=None)
+@cache
 def load_model_mesh(name: str, max_triangles: int | None = None) -> TriangleMesh:
     """Load (and optionally decimate) a model mesh; results are cached and read-only.
 

@@ -168,7 +168,8 @@ class Simulator:
         a = np.asarray(activations, dtype=float)
         n = self.model.n_activations
         if a.shape != (n,):
-            raise SimulationError(f'activations: expected shape ({n},) for {list(self.model.activation_names)}, got {a.shape}')
+            raise SimulationError(
+                f'activations: expected shape ({n},) for {list(self.model.activation_names)}, got {a.shape}')
         if not all_within(np.ascontiguousarray(a), -ACTIVATION_TOLERANCE, 1.0 + ACTIVATION_TOLERANCE):  # NaN fails too
             i = int(np.argmin((a >= -ACTIVATION_TOLERANCE) & (a <= 1.0 + ACTIVATION_TOLERANCE)))
             raise SimulationError(f'activations[{self.model.activation_names[i]}] = {float(a[i])!r} is outside [0, 1]')

@@ -17,6 +17,6 @@ from pathlib import Path
 os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
 for _name in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
     os.environ.pop(_name, None)
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))  # noqa: S311 - not crypto
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))  # not crypto
 os.environ.setdefault('ROS_LOG_DIR', str(Path(tempfile.gettempdir()) / 'ros_log'))
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)

@@ -221,7 +221,7 @@ def test_anyreader_reads_counts_and_values(written: WrittenBag) -> None:
 def test_mcap_ros2_decodes_values(written: WrittenBag) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter('ignore', DeprecationWarning)
-        from mcap_ros2.reader import read_ros2_messages  # noqa: PLC0415 - warns on import
+        from mcap_ros2.reader import read_ros2_messages  # imported here: warns on import
 
         got: dict[str, list[Any]] = {}
         for item in read_ros2_messages(written.mcap_path, log_time_order=False):
@@ -528,7 +528,7 @@ def test_failure_cases(tmp_path: Path) -> None:
         writer.add_topic('/x', 'JointState')
     with pytest.raises(RecorderError, match='must be absolute'):
         writer.add_topic('clock2', 'rosgraph_msgs/msg/Clock')
-    with pytest.raises(RecorderError, match='QoS profiles .* YAML list'):
+    with pytest.raises(RecorderError, match=r'QoS profiles .* YAML list'):
         writer.add_topic('/clock2', 'rosgraph_msgs/msg/Clock', 'reliability: reliable')
     with pytest.raises(RecorderError, match='log_time_ns'):
         writer.write('/clock', data, -1)

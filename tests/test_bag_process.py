@@ -7,7 +7,7 @@ import subprocess
 import sys
 import textwrap
 import time
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -25,7 +25,7 @@ MS = 1_000_000
 TYPE = 'sensor_msgs/msg/JointState'
 
 
-@lru_cache(maxsize=None)
+@cache
 def joint_state(i: int) -> bytes:
     """A distinct small message per index (serialized once: rclpy leaves padding bytes uninitialised)."""
     return serialize_message(JointState(name=['a', 'b'], position=[float(i), -float(i)]))

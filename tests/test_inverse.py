@@ -1,7 +1,7 @@
 """The tracking controller and the paper's tasks: optimality, accuracy, clench, replay, regularisers."""
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -27,7 +27,7 @@ from jaw_tasks.core.postures import posture
 from jaw_tasks.core.tasks import make_task
 
 
-@lru_cache(maxsize=None)
+@cache
 def library_run(task_name: str, **controller: float) -> tuple:
     """Run a task once per configuration; returns (task, series, QPs of every 25th step, activations)."""
     task = make_task(task_name)
@@ -157,7 +157,8 @@ def test_bad_targets_are_refused_with_the_field_named():
         (ok._replace(p_m=np.array([np.nan, 0, 0])), r'frame.p_m: must be finite'),
         (ok._replace(omega_rad_s=np.array([0, np.inf, 0])), r'frame.omega_rad_s: must be finite'),
         (ok._replace(R=2 * np.eye(3)), r'frame.R: not a rotation matrix'),
-        (ok._replace(R=np.eye(3), p_m=np.array([0.0, 0.0, -0.08])), r'frame: target moves the incisor 80.0 mm .* at most 50.0 mm'),
+        (ok._replace(R=np.eye(3), p_m=np.array([0.0, 0.0, -0.08])),
+         r'frame: target moves the incisor 80.0 mm .* at most 50.0 mm'),
         (ok._replace(v_m_s=np.zeros(2)), r'frame.v_m_s: expected shape \(3,\)'),
     ]
     for frame, message in cases:

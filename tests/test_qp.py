@@ -1,5 +1,8 @@
-"""Tests of jaw_inverse.qp.problem and its solvers (qp_daqp, qp_osqp, solvers): hand-solved box QPs, ill-conditioned random QPs against BVLS,
-warm-started sequences, input validation and honest failure statuses."""
+"""Tests of jaw_inverse.qp.problem and its solvers (qp_daqp, qp_osqp, solvers).
+
+Hand-solved box QPs, ill-conditioned random QPs against BVLS, warm-started sequences, input validation
+and honest failure statuses.
+"""
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -221,11 +224,21 @@ def test_daqp_warm_start_saves_iterations() -> None:
 
 
 def test_osqp_warm_sequence_reports_statuses() -> None:
-    solutions = _run_sequence('osqp', _sequence(100), 'hot')
-    for solution in solutions:
-        assert solution.status in STATUSES
-        assert solution.found == (solution.status == 'optimal')
-        assert np.isfinite(solution.x).all()
+    problems = _sequence(100)
+    runs = {mode: _run_sequence('osqp', problems, mode) for mode in ('hot', 'cold')}
+    for mode, solutions in runs.items():
+        # Every step converges to osqp's tolerances on this sequence (measured: 100 of 100 'solved').
+        assert [s.extras['backend_status'] for s in solutions] == ['solved'] * len(problems), mode
+        assert all(s.status == 'optimal' and s.found for s in solutions), mode
+        # 'optimal' is osqp's criterion, not exactness: within 5e-3 of BVLS (measured 2e-4 cold,
+        # 5e-4 hot); bounds (primal residual) and complementarity hold to 1e-6.
+        for k in (0, 50, 99):
+            np.testing.assert_allclose(solutions[k].x, _bvls(problems[k]), rtol=0, atol=5e-3)
+        residuals = np.array([tuple(s.kkt_residuals(p)) for s, p in zip(solutions, problems)])
+        assert residuals[:, 0].max() < 1e-6 and residuals[:, 2].max() < 1e-6, residuals.max(axis=0)
+    # Starting from the previous step's (x, z) saves ADMM iterations (measured 181 vs 433 on average).
+    iterations = {mode: np.mean([s.iterations for s in runs[mode]]) for mode in runs}
+    assert iterations['hot'] < 0.7 * iterations['cold'], iterations
 
 
 # --- bad input -----------------------------------------------------------------------------
@@ -289,11 +302,33 @@ def test_tiny_asymmetry_is_accepted() -> None:
 
 @pytest.mark.parametrize('name', sorted(SOLVERS))
 def test_validation_can_be_switched_off(name: str) -> None:
-    problem = _good()
-    problem.P[0, 1] += 1e-3  # asymmetric: rejected when validating
-    with pytest.raises(ProblemError):
+    # Valid input: switching the checks off changes nothing, bit for bit.
+    for solved in SOLVED.values():
+        checked = make_solver(name, solved.problem.n).solve(solved.problem)
+        unchecked = make_solver(name, solved.problem.n, validate=False).solve(solved.problem)
+        assert checked.status == unchecked.status == 'optimal'
+        np.testing.assert_array_equal(unchecked.x, checked.x)
+        np.testing.assert_array_equal(unchecked.z, checked.z)
+    # Invalid input (an asymmetric P, interior optimum) reaches the backend as it is, and each
+    # backend reads it its own way: daqp minimises 1/2 x^T P x + q^T x (the symmetric part of P),
+    # osqp reads the upper triangle, osqp_refined refines osqp's iterate with the lower triangle's
+    # Newton step and lands on neither, still saying 'optimal'. Hence validation is on by default.
+    P = 2.0 * np.eye(5)
+    P[0, 1] += 0.5
+    problem = BoxQP(P, -np.arange(1.0, 6.0), np.full(5, -10.0), np.full(5, 10.0))
+    with pytest.raises(ProblemError, match=r'^P must be symmetric'):
         make_solver(name, 5).solve(problem)
-    assert make_solver(name, 5, validate=False).solve(problem).status in STATUSES
+    solution = make_solver(name, 5, validate=False).solve(problem)
+    assert solution.status == 'optimal' and solution.found
+    x_symmetric = np.linalg.solve((P + P.T) / 2, -problem.q)
+    x_upper = np.linalg.solve(np.triu(P) + np.triu(P, 1).T, -problem.q)
+    if name == 'daqp':
+        np.testing.assert_allclose(solution.x, x_symmetric, rtol=0, atol=1e-12)
+    elif name == 'osqp':
+        np.testing.assert_allclose(solution.x, x_upper, rtol=0, atol=1e-6)  # measured 7e-9
+    else:
+        assert solution.extras['refine_iterations'] == 1
+        assert min(np.abs(solution.x - x).max() for x in (x_symmetric, x_upper)) > 0.05  # measured 0.067
 
 
 @pytest.mark.parametrize('name', sorted(SOLVERS))

@@ -138,7 +138,8 @@ def test_streamer_on_the_critical_path_equals_library_loop(tmp_path: Path, perio
 
 
 def test_default_clock_ticks_every_ten_steps(one_process) -> None:
-    stamps = [msg.clock.sec * 10**9 + msg.clock.nanosec for msg in decode_topic(read_bag(one_process.bag_path), m.CLOCK)]
+    clocks = decode_topic(read_bag(one_process.bag_path), m.CLOCK)
+    stamps = [msg.clock.sec * 10**9 + msg.clock.nanosec for msg in clocks]
     assert stamps == [i * 10_000_000 for i in range(10)]
 
 
@@ -309,7 +310,7 @@ def _run_module(module: str, *args: str, timeout: float = 60) -> subprocess.Comp
 def test_invalid_parameter_refuses_start_up(module: str, param: str, value: str) -> None:
     result = _run_module(module, '-p', f'{param}:={value}')
     assert result.returncode == 2
-    assert param.split('.')[-1] in result.stderr and 'invalid parameter' in result.stderr
+    assert param.rsplit('.', maxsplit=1)[-1] in result.stderr and 'invalid parameter' in result.stderr
 
 
 def test_node_processes_import_this_checkout_not_the_working_directorys(tmp_path: Path) -> None:
@@ -577,7 +578,8 @@ def test_real_time_tracks_a_motion_capture_stream(tmp_path: Path) -> None:
         incisor_b = sim.model.body_points_m[sim.model.point_index('lower_incisor')]
         state = sim.simulator.state
         R_t, p_t = task.trajectory.pose_at(0.3)
-        error_m = np.linalg.norm(state.R @ incisor_b + state.body_origin_m(sim.model.com_body_m) - (R_t @ incisor_b + p_t))
+        incisor_m = state.R @ incisor_b + state.body_origin_m(sim.model.com_body_m)
+        error_m = np.linalg.norm(incisor_m - (R_t @ incisor_b + p_t))
         assert error_m < 2e-3  # tracks the stream (lag of a few samples)
         executor.shutdown()
     finally:
@@ -672,7 +674,8 @@ def test_cdr_bytes_are_those_rmw_fastrtps_publishes() -> None:
         executor = make_executor(context=context)
         executor.add_node(node)
         from rclpy.serialization import deserialize_message
-        for i, (cls, ours, obj) in enumerate([*_sample_messages(), (DiagnosticArray, diagnostics, None), markers]):
+        for i, (cls, ours, sample) in enumerate([*_sample_messages(), (DiagnosticArray, diagnostics, None), markers]):
+            obj = sample
             if obj is None:
                 obj = deserialize_message(ours, cls)
                 assert obj.status[0].level == bytes([diag.WARN]) and obj.status[0].values[1].value == 'y'

@@ -98,7 +98,7 @@ def test_max_force_is_40_N_per_cm2_of_csa():
     np.testing.assert_allclose(HEMI.muscle_law.max_force_N, 0.4 * csa, rtol=1e-3)
 
 
-def HEMI_MUSCLES():  # noqa: N802 - reads like a constant
+def HEMI_MUSCLES():  # reads like a constant
     from jaw_sim.model import model_data
     by_name = {m['name']: m for m in model_data()['muscles']}
     return [by_name[n] for n in HEMI.line_names]
@@ -117,7 +117,7 @@ def kicked_dev10(h_s: float = 1e-3) -> Simulator:
 def worst_violation(sim: Simulator, activation: float, duration_s: float) -> tuple[float, float]:
     worst, fastest = 0.0, 0.0
     a = np.full(sim.model.n_activations, activation)
-    for _ in range(int(round(duration_s / sim.h_s))):
+    for _ in range(round(duration_s / sim.h_s)):
         record = sim.step(a)
         worst = max(worst, np.abs(record.constraint_violation_m).max())
         fastest = max(fastest, np.linalg.norm(record.twist[3:]))
@@ -175,7 +175,7 @@ def test_first_order_convergence_in_h():
     def incisor_after(h: float, t_end: float = 0.2) -> np.ndarray:
         sim = Simulator(model, h)
         sim.reset(posture_state('OPEN', model))
-        for _ in range(int(round(t_end / h))):
+        for _ in range(round(t_end / h)):
             sim.step(a)
         return sim.state.point_m(model.body_points_m[0], model.com_body_m)
 
@@ -202,7 +202,8 @@ def test_torque_free_body_keeps_its_momentum():
     def momenta(state):
         inertia = state.R @ model.inertia_com_kg_m2 @ state.R.T
         ang = inertia @ state.omega_rad_s + model.mass_kg * np.cross(state.com_m, state.v_m_s)
-        kinetic = 0.5 * model.mass_kg * state.v_m_s @ state.v_m_s + 0.5 * state.omega_rad_s @ inertia @ state.omega_rad_s
+        w = state.omega_rad_s
+        kinetic = 0.5 * model.mass_kg * state.v_m_s @ state.v_m_s + 0.5 * w @ inertia @ w
         return model.mass_kg * state.v_m_s, ang, kinetic
 
     drifts = []
@@ -210,7 +211,7 @@ def test_torque_free_body_keeps_its_momentum():
         start = JawState(np.eye(3), model.com_body_m.copy(), np.array([0.01, -0.02, 0.03]), np.array([3.0, -5.0, 4.0]))
         sim = Simulator(model, h, start)
         p0, l0, e0 = momenta(start)
-        for _ in range(int(round(1.0 / h))):
+        for _ in range(round(1.0 / h)):
             sim.step(np.zeros(model.n_activations))
         p1, l1, e1 = momenta(sim.state)
         np.testing.assert_allclose(p1, p0, rtol=1e-14, atol=0)  # linear momentum: exact
@@ -276,7 +277,7 @@ def test_bad_configuration_is_refused_with_the_field_named(tmp_path):
         ModelConfig(bite_planes=('LBITE',))
     with pytest.raises(ConfigError, match=r'h_s: 0.5 is out of range; allowed \(0.0, 0.01\]'):
         Simulator(HEMI, h_s=0.5)
-    with pytest.raises(ConfigError, match=r"model.scarr: unknown key; allowed keys are \["):
+    with pytest.raises(ConfigError, match=r'model.scarr: unknown key; allowed keys are \['):
         dataclass_from_mapping(ModelConfig, {'scarr': 'none'}, 'model')
     with pytest.raises(ConfigError, match=r'model.muscle_damping_Ns_per_m: expected a number'):
         dataclass_from_mapping(ModelConfig, {'muscle_damping_Ns_per_m': 'lots'}, 'model')

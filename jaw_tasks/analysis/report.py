@@ -133,9 +133,8 @@ def bag_labels(bags: Sequence[Path]) -> list[str]:
     """
     names = [(bag.stem if bag.suffix == '.mcap' else bag.name) or 'bag' for bag in bags]
     labels: list[str] = []
-    for bag, name in zip(bags, names):
-        if names.count(name) > 1:
-            name = f'{bag.resolve().parent.name}_{name}'
+    for bag, stem in zip(bags, names):
+        name = f'{bag.resolve().parent.name}_{stem}' if names.count(stem) > 1 else stem
         base = re.sub(r'[^A-Za-z0-9_.-]+', '_', name)
         label, k = base, 2
         while label in labels:

@@ -101,9 +101,9 @@ def plot_muscles(series: TimeSeries, out_png: Path, title: str) -> FigureData:
     """Activations (%) and forces (N) of the muscles that matter, like Figs 3B/4B."""
     names = muscles_that_matter(series)
     index = [series.activation_names.index(n) for n in names]
-    data = {'t_s': series['t_s'], 'names': names,
-            'activation_pct': 100 * series['activation'][:, index],
-            'force_N': muscle_forces_N(series)[:, index]}
+    data: dict[str, Any] = {'t_s': series['t_s'], 'names': names,
+                            'activation_pct': 100 * series['activation'][:, index],
+                            'force_N': muscle_forces_N(series)[:, index]}
     fig, canvas, (ax_a, ax_f) = _figure(2)
     for j, name in enumerate(names):
         line, = ax_a.plot(data['t_s'], data['activation_pct'][:, j], lw=1.0, label=name)
@@ -137,7 +137,7 @@ def paper_postures() -> dict[str, tuple[Array, Array]]:
     REST comes from the data package rather than :func:`jaw_tasks.core.postures.rest_posture`, whose
     settling takes seconds; tests check that the two agree.
     """
-    poses = {name: tuple(posture(name)[1:]) for name in DATA_POSTURES}
+    poses = {p.name: (p.R, p.p_m) for p in map(posture, DATA_POSTURES)}
     rest = posture_data()['REST']
     solution = rest['rest_solutions'][rest['recommended']]
     return {'REST': (np.array(solution['R'], dtype=float), np.array(solution['p_m'], dtype=float)), **poses}

@@ -33,7 +33,8 @@ def report_command(args: argparse.Namespace) -> int:
     from jaw_tasks.analysis.report import write_report  # noqa: PLC0415 - matplotlib only when needed
 
     try:
-        result = write_report(args.bags, args.out or default_out_dir('report'), fork=True)  # this process has no DDS threads
+        # fork=True: this process has no DDS threads
+        result = write_report(args.bags, args.out or default_out_dir('report'), fork=True)
     except TaskError as err:
         print(f'error: {err}', file=sys.stderr)
         return 2

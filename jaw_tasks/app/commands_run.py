@@ -50,7 +50,7 @@ def add_run(sub: argparse._SubParsersAction) -> None:
 
 def load_run_config(path: Path | None, h_s: float | None = None) -> Any:
     """The run configuration (``RunConfig``) from a YAML file or the defaults, ``h_s`` overridden if given."""
-    from jaw_tasks.core.loop import RunConfig
+    from jaw_tasks.core.loop import RunConfig  # noqa: PLC0415 - loaded when run
 
     mapping: dict[str, Any] = load_yaml(path) if path else {}
     if h_s is not None:
@@ -73,9 +73,9 @@ def prepare_out_dir(out: Path) -> Path:
 
 def run_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab run``; returns the exit code (0 ok, 1 a run failed, 2 bad input)."""
-    from jaw_tasks.core.loop import run_task
-    from jaw_tasks.core.summary import format_summary, summarize
-    from jaw_tasks.core.tasks import make_task
+    from jaw_tasks.core.loop import run_task  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.core.summary import format_summary, summarize  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.core.tasks import make_task  # noqa: PLC0415 - loaded when run
 
     try:
         config = load_run_config(args.config, args.h_s)
@@ -97,7 +97,7 @@ def run_command(args: argparse.Namespace) -> int:
             series = run_task(task, config)
             bag = None
         else:
-            from jaw_tasks.ros.graph import (
+            from jaw_tasks.ros.graph import (  # noqa: PLC0415 - loaded when run
                 CLOCK_PERIOD_STEPS,
                 LOOKAHEAD_STEPS,
                 run_graph,

@@ -239,7 +239,7 @@ class BagWriter:
         publish_time_ns = log_time_ns if publish_time_ns is None else publish_time_ns
         count = self._counts[topic] + 1
         sequence = count % 2**32 if sequence is None else sequence
-        if not (type(log_time_ns) is int and type(publish_time_ns) is int and type(sequence) is int  # noqa: E721
+        if not (type(log_time_ns) is int and type(publish_time_ns) is int and type(sequence) is int
                 and 0 <= log_time_ns < 2**64 and 0 <= publish_time_ns < 2**64 and 0 <= sequence < 2**32):
             _refuse_times(topic, log_time_ns, publish_time_ns, sequence)
         writer.add_message(entry.channel_id, log_time_ns, bytes(data), publish_time_ns,
@@ -269,7 +269,7 @@ class BagWriter:
             If the writer is not open.
         """
         writer = self._require_open()
-        writer.flush()  # type: ignore[no-untyped-call]  # mcap is untyped here
+        writer.flush()
         if self._file is not None:
             if fsync:
                 os.fsync(self._file.fileno())
@@ -290,9 +290,9 @@ class BagWriter:
         self._state = 'closed'
         metadata = self._metadata()
         try:
-            writer.flush()  # type: ignore[no-untyped-call]
+            writer.flush()
             writer.add_metadata('rosbag2', {'serialized_metadata': _dump(metadata)})
-            writer.finish()  # type: ignore[no-untyped-call]
+            writer.finish()
         except (OSError, McapError) as err:
             msg = f'cannot finish bag {self.folder}: {err}'
             raise RecorderError(msg) from err

@@ -15,6 +15,7 @@ from jaw_inverse.targets import StepTarget
 from jaw_sim.config import check_range
 from jaw_sim.model import JawModel, ModelConfig, build_model
 from jaw_sim.simulator import Simulator, StepRecord
+from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.tasks import Task
 from jaw_tasks.core.timeseries import TimeSeries, TimeSeriesBuilder
 
@@ -64,6 +65,8 @@ class Run:
     def record(self, record: StepRecord, control: ControlResult, target: StepTarget) -> None:
         """Append the row of one step (state, target, activations, forces, QP diagnostics)."""
         frame = target.frame
+        if frame is None:
+            raise TaskError(f'{self.task.name}: the library loop records frame targets; this task gave none')
         m = self.model
         target_forces = np.array([target.constraint_forces_N.get(n, 0.0) for n in m.constraint_names])
         self.builder.append(

@@ -73,4 +73,5 @@ def rest_posture(model_config: ModelConfig, h_s: float = 1e-3, max_time_s: float
         if np.linalg.norm(sim.state.twist) < 1e-9:
             state = sim.state
             return Posture('REST', state.R.copy(), state.body_origin_m(model.com_body_m))
-    raise TaskError(f'REST: the model did not settle within {max_time_s} s (speed {np.linalg.norm(sim.state.twist):.3g})')
+    speed = np.linalg.norm(sim.state.twist)
+    raise TaskError(f'REST: the model did not settle within {max_time_s} s (speed {speed:.3g})')

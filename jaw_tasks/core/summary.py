@@ -24,7 +24,8 @@ def muscle_forces_N(series: TimeSeries) -> np.ndarray:
     return series['muscle_tension_N'] @ line_activation_map(series.line_names, series.activation_names)
 
 
-def summarize(series: TimeSeries, *, bite_constraint: str = 'RBITE', hold_from_s: float | None = None) -> dict[str, Any]:
+def summarize(series: TimeSeries, *, bite_constraint: str = 'RBITE',
+              hold_from_s: float | None = None) -> dict[str, Any]:
     """Summary of one run as plain data (JSON-ready; SI units except where the key says mm or %).
 
     Parameters

@@ -64,7 +64,7 @@ class Task:
 
     def n_steps(self, h_s: float) -> int:
         """Number of steps of the run at step ``h_s``."""
-        return int(round(self.duration_s / h_s))
+        return round(self.duration_s / h_s)
 
     def bite_target_N(self, t_s: float) -> float:
         """Bite-force target at ``t_s``, N."""

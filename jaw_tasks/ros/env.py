@@ -79,7 +79,7 @@ class StopSignal:
 
     def _handle(self, signum: int, frame: FrameType | None) -> None:
         self._count += 1
-        if self._count >= 3:  # noqa: PLR2004 - the third signal
+        if self._count >= 3:  # the third signal
             raise KeyboardInterrupt
         self.requested = True
 

@@ -138,7 +138,8 @@ def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path
                           **parameter_overrides('model', run_config.model),
                           **{f'task_options.{k}': float(v) for k, v in (task_options or {}).items()}},
         'simulator': {**common, **lock, **parameter_overrides('model', patient), 'initial_posture': task.start.name,
-                      'duration_s': float(task.duration_s), 'min_subscribers': 2, 'marker_rate_hz': float(marker_rate_hz),
+                      'duration_s': float(task.duration_s), 'min_subscribers': 2,
+                      'marker_rate_hz': float(marker_rate_hz),
                       'clock_period_s': clock_period_steps * run_config.h_s,
                       'activation_timeout_s': float(activation_timeout_s)},
     }
@@ -182,8 +183,8 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         Process mode: pin the simulator and the controller to one CPU and the other nodes to the
         remaining CPUs (:func:`jaw_tasks.ros.placement.cpu_plan`), and give the pair's DDS threads
         ``SCHED_BATCH`` (:func:`jaw_tasks.ros.placement.batch_dds_threads`). On 2 cores, 4 alternating
-        pairs measured 796-857 steps/s pinned against 682-985 left to the scheduler (medians 820 and 745; ``bench/bench_graph.py``);
-        the batch DDS threads gave 860 against 753 steps/s (4 pairs).
+        pairs measured 796-857 steps/s pinned against 682-985 left to the scheduler (medians 820 and 745;
+        ``bench/bench_graph.py``); the batch DDS threads gave 860 against 753 steps/s (4 pairs).
     timeout_s : float, optional
         Wall-time limit of the whole run, s (default: none).
 
@@ -323,14 +324,14 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
     plan = cpu_plan(NODE_MODULES)
     try:
         with StopSignal() as stop:
-            for name in NODE_MODULES:
+            for name, module in NODE_MODULES.items():
                 try:
                     procs[name] = subprocess.Popen(node_command(name, params_file, reports[name]), env=env,
                                                    stderr=subprocess.PIPE)
                     if pin_cpus:
                         os.sched_setaffinity(procs[name].pid, plan[name])  # DDS threads, created later, inherit it
                 except OSError as err:
-                    raise GraphError(f'{name}: cannot start {NODE_MODULES[name]}: {err}') from err
+                    raise GraphError(f'{name}: cannot start {module}: {err}') from err
             deadline = None if timeout_s is None else time.monotonic() + timeout_s
             ending = ('simulator', 'task_streamer')
             batched: set[int] = set()

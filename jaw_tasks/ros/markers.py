@@ -337,8 +337,11 @@ def _deleted(template: Marker, header: Header) -> Marker:
 
 def jaw_markers_cdr(builder: MarkerBuilder, model: JawModel, record: StepRecord, t_ns: int,
                     target_pose: tuple[Array, Array] | None) -> bytes:
-    """``/jaw/markers`` of one step: fragment at the jaw pose, muscles coloured by activation,
-    the target pose triad, and the bite-force arrow (``RBITE`` force, along the plane normal)."""
+    """``/jaw/markers`` of one step.
+
+    Fragment at the jaw pose, muscles coloured by activation, the target pose triad, and the
+    bite-force arrow (``RBITE`` force, along the plane normal).
+    """
     R, p = record.R, record.p_m
     ends = np.stack([model.line_jaw_point_m @ R.T + p, model.line_fixed_point_m], axis=1)
     bite: dict[str, Any] = {}
@@ -347,5 +350,6 @@ def jaw_markers_cdr(builder: MarkerBuilder, model: JawModel, record: StepRecord,
         plane = model.constraints[k]
         bite = {'bite_point_m': R @ model.body_points_m[plane.point_index] + p, 'bite_direction': plane.normals[0],
                 'bite_force_N': float(record.constraint_force_N[k])}
-    return builder.dynamic_markers_cdr(Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000), R, p, ends, model.activation_map @ record.activations,
+    stamp = Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+    return builder.dynamic_markers_cdr(stamp, R, p, ends, model.activation_map @ record.activations,
                                        target_pose=target_pose, **bite)

@@ -22,7 +22,7 @@ def message_class(type_name: str) -> type[Any]:
         If the name is malformed or the message module cannot be imported.
     """
     parts = type_name.split('/')
-    if len(parts) != 3 or parts[1] != 'msg':  # noqa: PLR2004 - pkg/msg/Type
+    if len(parts) != 3 or parts[1] != 'msg':  # pkg/msg/Type
         msg = f'message type {type_name!r} is not of the form pkg/msg/Type'
         raise BagError(msg)
     try:

@@ -71,7 +71,7 @@ def qos_from_recorded(profiles_yaml: str) -> Any:
         The text is not a YAML list of QoS mappings.
     """
     from rclpy.duration import Duration  # noqa: PLC0415 - rclpy after the DDS environment is set
-    from rclpy.qos import (
+    from rclpy.qos import (  # noqa: PLC0415 - rclpy after the DDS environment is set
         DurabilityPolicy,
         HistoryPolicy,
         LivelinessPolicy,

@@ -59,7 +59,8 @@ class InverseControllerNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('inverse_controller', **kwargs)
         d = self.declare_parameter
-        self.h_s = d('h_s', 1e-3, descriptor('time step of the simulation it drives, s', float_range=(1e-6, 0.01))).value
+        h_s = descriptor('time step of the simulation it drives, s', float_range=(1e-6, 0.01))
+        self.h_s = d('h_s', 1e-3, h_s).value
         self.lock_step = d('lock_step', True, descriptor('wait for complete targets (true) or track the latest')).value
         self.model = build_model(declare_config(self, 'model', ModelConfig))
         config = declare_config(self, 'controller', ControllerConfig, read_only=False)

@@ -183,7 +183,7 @@ class SimulatorNode(Node):
             self._fail(str(err))
             return
         current = t_ns == m.to_ns(self.simulator.state.t_s)
-        if self.lock_step and not current or self.done:
+        if (self.lock_step and not current) or self.done:
             return
         self._activations, self._fresh = a, current
         if not self.lock_step and self._start_wall is None and current:
