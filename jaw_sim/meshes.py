@@ -1,4 +1,11 @@
-"""Triangle meshes of the jaw model: OBJ loading, vertex-clustering decimation, rigid transforms.
+"""Triangle meshes of the jaw model: loading, decimation and rigid transforms, on trimesh.
+
+trimesh reads the OBJ files and computes volumes; decimation is trimesh's quadric decimation
+(``fast-simplification``, deterministic: the same budget always gives the same mesh). trimesh's
+OBJ reader is lenient: it reads ``f 0 1 2`` (an invalid 0 index) as the degenerate triangle
+``[0, 0, 1]``, 2-coordinate vertices as 2-D points and ``f 1 2`` as no face (measured,
+trimesh 5.2.0), so :func:`load_obj` checks what it returns and rejects such files with an
+error naming the file (not the line: the library does not report one).
 
 The OBJ files in ``jaw_sim/data/meshes`` are in millimetres in the world frame at the
 intercuspal position (IP); :func:`load_obj` converts them to metres, the unit used everywhere
@@ -8,12 +15,14 @@ loaded vertices are also the body coordinates of the fragment.
 from __future__ import annotations
 
 import importlib.resources
+import warnings
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from typing import overload
 
 import numpy as np
+import trimesh
 from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
@@ -21,7 +30,7 @@ IndexArray = NDArray[np.int64]
 
 MM_TO_M = 1e-3
 MESH_DIR_IN_PACKAGE = ('data', 'meshes')
-_BISECTION_STEPS = 12
+_BUDGET_PASSES = 8
 
 
 @dataclass(frozen=True)
@@ -70,15 +79,13 @@ class TriangleMesh:
         return self.vertices_m[self.triangles]
 
 
-# --------------------------------------------------------------------------- OBJ parsing
+# --------------------------------------------------------------------------- loading
 
 def load_obj(path: str | Path) -> TriangleMesh:
-    """Load a Wavefront OBJ surface mesh given in millimetres.
+    """Load a Wavefront OBJ surface mesh given in millimetres (read by trimesh).
 
-    Only ``v`` and ``f`` records are used; ``vt``, ``vn``, ``g``, ``s``, ``o``, ``usemtl``,
-    comments and other records are ignored. Face vertices may be written ``v``, ``v/vt``,
-    ``v//vn`` or ``v/vt/vn``; negative indices count back from the last vertex defined before
-    the face. Polygons are fan-triangulated around their first vertex.
+    Only the vertices and faces are used; texture coordinates, normals, groups and materials
+    are ignored, polygons are triangulated, and vertex order is kept.
 
     Parameters
     ----------
@@ -93,125 +100,44 @@ def load_obj(path: str | Path) -> TriangleMesh:
     Raises
     ------
     ValueError
-        If a ``v`` or ``f`` record is malformed or an index is out of range; the message names
-        the file and the 1-based line number.
+        If the file cannot be parsed, has no faces, non-finite or non-3-D vertices, or a
+        triangle that repeats a vertex (what trimesh makes of an invalid index); the message
+        names the file.
     """
     path = Path(path)
-    raw = path.read_bytes()
     try:
-        text = raw.decode('utf-8')
-    except UnicodeDecodeError as err:
-        raise _obj_error(path, raw[:err.start].count(b'\n') + 1, 'not UTF-8 text') from None
-    records = _scan_records(path, text)
-    vertices_mm = _parse_vertices(path, records)
-    triangles = _parse_faces(path, records, len(vertices_mm))
-    if len(triangles) == 0:
-        raise _obj_error(path, max(records.n_lines, 1), 'file contains no faces')
+        with warnings.catch_warnings():
+            # trimesh 5.2.0 takes a NaN median over the missing texture indices of ``v//vn`` faces
+            # (maxilla, cranium_t); the vertices and faces are still read exactly.
+            warnings.filterwarnings('ignore', 'All-NaN slice encountered', RuntimeWarning)
+            warnings.filterwarnings('ignore', 'invalid value encountered in cast', RuntimeWarning)
+            mesh = trimesh.load_mesh(path, file_type='obj', process=False, maintain_order=True,
+                                     skip_materials=True)
+    except (ValueError, IndexError, TypeError, UnicodeDecodeError) as err:
+        raise ValueError(f'{path}: not a readable OBJ mesh ({type(err).__name__}: {err})') from err
+    vertices_mm = np.asarray(getattr(mesh, 'vertices', np.empty((0, 3))), dtype=np.float64)
+    triangles = np.asarray(getattr(mesh, 'faces', np.empty((0, 3))), dtype=np.int64)
+    if vertices_mm.ndim != 2 or vertices_mm.shape[1] != 3 or not np.isfinite(vertices_mm).all():
+        raise ValueError(f'{path}: vertices must be finite x y z triples (mm), got shape {vertices_mm.shape}')
+    if triangles.size == 0:
+        raise ValueError(f'{path}: file contains no faces')
+    a, b, c = triangles.reshape(-1, 3).T
+    repeated = np.flatnonzero((a == b) | (b == c) | (c == a))
+    if repeated.size:
+        raise ValueError(f'{path}: face {repeated[0] + 1} repeats a vertex (an index out of range in the file?)')
     return TriangleMesh(vertices_mm * MM_TO_M, triangles)
 
 
-@dataclass
-class _ObjRecords:
-    """Raw tokens of the ``v`` and ``f`` records of one OBJ file, with their line numbers."""
-
-    vertex_tokens: list[str]
-    vertex_lines: list[int]
-    face_tokens: list[str]
-    face_sizes: list[int]
-    face_lines: list[int]
-    face_vertices_before: list[int]
-    n_lines: int
-
-
-def _obj_error(path: Path, line: int, message: str) -> ValueError:
-    """Return the ValueError for a malformed OBJ file at a 1-based line."""
-    return ValueError(f'{path}:{line}: malformed OBJ: {message}')
-
-
-def _scan_records(path: Path, text: str) -> _ObjRecords:
-    """Split the OBJ text into vertex and face tokens, checking the token counts per line."""
-    lines = text.splitlines()
-    rec = _ObjRecords([], [], [], [], [], [], len(lines))
-    vertex_tokens, vertex_lines = rec.vertex_tokens, rec.vertex_lines
-    face_tokens, face_sizes, face_lines = rec.face_tokens, rec.face_sizes, rec.face_lines
-    for lineno, line in enumerate(lines, start=1):
-        parts = line.split()
-        if not parts:
-            continue
-        key = parts[0]
-        if key == 'v':
-            if len(parts) not in (4, 5, 7):  # x y z, x y z w, x y z r g b
-                raise _obj_error(path, lineno, f'vertex needs 3 coordinates, got {line.strip()!r}')
-            vertex_tokens += parts[1:4]
-            vertex_lines.append(lineno)
-        elif key == 'f':
-            if len(parts) < 4:
-                raise _obj_error(path, lineno, f'face needs at least 3 vertices, got {line.strip()!r}')
-            del parts[0]
-            face_tokens += [p.partition('/')[0] for p in parts] if '/' in line else parts
-            face_sizes.append(len(parts))
-            face_lines.append(lineno)
-            rec.face_vertices_before.append(len(vertex_lines))
-    return rec
-
-
-def _parse_vertices(path: Path, rec: _ObjRecords) -> Array:
-    """Convert the vertex tokens to an (N, 3) array (file units), reporting the bad line."""
-    try:
-        values = np.array(rec.vertex_tokens, dtype=np.float64).reshape(-1, 3)
-    except ValueError:
-        bad = next(i for i, tok in enumerate(rec.vertex_tokens) if not _is_number(tok, float))
-        raise _obj_error(path, rec.vertex_lines[bad // 3],
-                         f'bad vertex coordinate {rec.vertex_tokens[bad]!r}') from None
-    finite = np.isfinite(values).all(axis=1)
-    if not finite.all():
-        raise _obj_error(path, rec.vertex_lines[int(np.argmin(finite))], 'non-finite vertex coordinate')
-    return values
-
-
-def _is_number(token: str, kind: type[int] | type[float]) -> bool:
-    """Return whether ``kind(token)`` succeeds."""
-    try:
-        kind(token)
-    except ValueError:
-        return False
-    return True
-
-
-def _parse_faces(path: Path, rec: _ObjRecords, n_vertices: int) -> IndexArray:
-    """Resolve the face index tokens to 0-based indices and fan-triangulate the polygons."""
-    sizes = np.array(rec.face_sizes, dtype=np.int64)
-    token_lines = np.repeat(np.array(rec.face_lines, dtype=np.int64), sizes)
-    try:
-        raw = np.array(rec.face_tokens, dtype=np.int64)
-    except ValueError:
-        bad = next(i for i, tok in enumerate(rec.face_tokens) if not _is_number(tok, int))
-        raise _obj_error(path, int(token_lines[bad]),
-                         f'bad face vertex index {rec.face_tokens[bad]!r}') from None
-    before = np.repeat(np.array(rec.face_vertices_before, dtype=np.int64), sizes)
-    index = np.where(raw > 0, raw - 1, before + raw)
-    bad = (raw == 0) | (index < 0) | (index >= n_vertices)
-    if bad.any():
-        first = int(np.argmax(bad))
-        raise _obj_error(path, int(token_lines[first]),
-                         f'face vertex index {int(raw[first])} out of range ({n_vertices} vertices)')
-    return _fan_triangulate(index, sizes)
-
-
-def _fan_triangulate(index: IndexArray, sizes: IndexArray) -> IndexArray:
-    """Fan-triangulate polygons stored back to back in ``index`` with ``sizes`` corners each."""
-    n_tri = sizes - 2
-    first = np.repeat(np.cumsum(sizes) - sizes, n_tri)
-    k = np.arange(n_tri.sum()) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri) + 1
-    return np.stack([index[first], index[first + k], index[first + k + 1]], axis=1)
+def _trimesh(mesh: TriangleMesh) -> trimesh.Trimesh:
+    """A writable copy as a trimesh object (no processing: vertex order and faces are kept)."""
+    return trimesh.Trimesh(mesh.vertices_m.copy(), mesh.triangles.copy(), process=False)
 
 
 # --------------------------------------------------------------------------- geometry
 
 def mesh_volume_m3(mesh: TriangleMesh) -> float:
-    """Enclosed volume (m³) by the divergence theorem; meaningful for closed, outward meshes."""
-    a, b, c = np.moveaxis(mesh.triangle_corners_m(), 1, 0)
-    return float(np.einsum('ij,ij->', a, np.cross(b, c)) / 6.0)
+    """Enclosed volume (m³) by the divergence theorem (trimesh); meaningful for closed, outward meshes."""
+    return float(_trimesh(mesh).volume)
 
 
 @overload
@@ -251,95 +177,44 @@ def transform(mesh_or_points: TriangleMesh | ArrayLike, R: ArrayLike, p: ArrayLi
 
 # --------------------------------------------------------------------------- decimation
 
-def decimate(mesh: TriangleMesh, cell_size_m: float) -> TriangleMesh:
-    """Simplify a mesh by vertex clustering on a cubic grid.
+def decimate_to(mesh: TriangleMesh, max_triangles: int) -> TriangleMesh:
+    """Simplify to at most ``max_triangles`` triangles by quadric edge collapse (trimesh).
 
-    The vertices in each grid cell (origin at the bounding-box minimum) are merged into their
-    mean; triangles that collapse (two corners in the same cell) and repeated triangles (same
-    vertices in the same cyclic order) are dropped, and unreferenced vertices removed. Every
-    vertex moves by less than one cell per axis, so the bounding box shrinks by less than
-    ``cell_size_m`` on each side.
+    trimesh's ``simplify_quadric_decimation`` (the ``fast-simplification`` library) collapses
+    the edges whose removal moves the surface least; the result is deterministic. One pass can
+    stop above the budget (its error threshold grows with a fixed iteration count: hyoid_t
+    stops at 1680 for 1500), so passes repeat on the result, at most ``_BUDGET_PASSES`` times.
+    A mesh that is already small enough is returned unchanged.
 
     Parameters
     ----------
     mesh : TriangleMesh
         The mesh to simplify.
-    cell_size_m : float
-        Edge length of the grid cells (m), > 0.
+    max_triangles : int
+        Triangle budget, >= 4.
+
+    Raises
+    ------
+    ValueError
+        If the budget is below 4 or cannot be reached (measured: hyoid_t stays near 590
+        triangles for a budget of 500; the project's budgets are 1000 to 3000).
 
     Returns
     -------
     TriangleMesh
-        The simplified mesh (may have no triangles if the cell is larger than the mesh).
+        The simplified mesh, with no unreferenced vertices.
     """
-    if not (np.isfinite(cell_size_m) and cell_size_m > 0):
-        raise ValueError(f'cell_size_m must be a positive finite length, got {cell_size_m}')
-    cluster, n_clusters = _cluster_vertices(mesh.vertices_m, cell_size_m)
-    centres = _cluster_means(mesh.vertices_m, cluster, n_clusters)
-    triangles = _unique_triangles(cluster[mesh.triangles])
-    return _compact(centres, triangles)
-
-
-def decimate_to(mesh: TriangleMesh, max_triangles: int) -> TriangleMesh:
-    """Decimate with the smallest grid cell (found by bisection) that gives ≤ ``max_triangles``.
-
-    The triangle count is not strictly monotonic in the cell size; the result is the finest
-    mesh found during the bisection with at most ``max_triangles`` triangles. A mesh that is
-    already small enough is returned unchanged.
-    """
-    if max_triangles < 1:
-        raise ValueError(f'max_triangles must be >= 1, got {max_triangles}')
+    if max_triangles < 4:
+        raise ValueError(f'max_triangles must be >= 4, got {max_triangles}')
     if mesh.n_triangles <= max_triangles:
         return mesh
-    lo_min, hi_max = mesh.bounds_m()
-    hi = float(np.max(hi_max - lo_min))
-    best = decimate(mesh, hi)
-    lo = hi * 1e-4
-    for _ in range(_BISECTION_STEPS):
-        mid = float(np.sqrt(lo * hi))
-        candidate = decimate(mesh, mid)
-        if candidate.n_triangles <= max_triangles:
-            hi, best = mid, candidate
-        else:
-            lo = mid
-    return best
-
-
-def _cluster_vertices(vertices_m: Array, cell_size_m: float) -> tuple[IndexArray, int]:
-    """Return the grid-cell cluster id of every vertex and the number of occupied cells."""
-    cells = np.floor((vertices_m - vertices_m.min(axis=0)) / cell_size_m).astype(np.int64)
-    dims = cells.max(axis=0) + 1
-    if np.prod(dims.astype(np.float64)) < 2.0**62:
-        _, cluster = np.unique(np.ravel_multi_index(cells.T, dims), return_inverse=True)
-    else:  # cells far smaller than the mesh: a flat cell key would overflow int64
-        _, cluster = np.unique(cells, axis=0, return_inverse=True)
-    cluster = cluster.reshape(-1)
-    return cluster, int(cluster.max()) + 1
-
-
-def _cluster_means(vertices_m: Array, cluster: IndexArray, n_clusters: int) -> Array:
-    """Return the mean position of the vertices of each cluster, shape (n_clusters, 3)."""
-    counts = np.bincount(cluster, minlength=n_clusters)
-    sums = np.stack([np.bincount(cluster, weights=vertices_m[:, k], minlength=n_clusters)
-                     for k in range(3)], axis=1)
-    return sums / counts[:, None]
-
-
-def _unique_triangles(triangles: IndexArray) -> IndexArray:
-    """Drop degenerate triangles and repeats (same cyclic order), keeping orientation."""
-    a, b, c = triangles.T
-    triangles = triangles[(a != b) & (b != c) & (c != a)]
-    shift = np.argmin(triangles, axis=1)
-    rows = np.arange(len(triangles))[:, None]
-    canonical = triangles[rows, (shift[:, None] + np.arange(3)) % 3]
-    _, keep = np.unique(canonical, axis=0, return_index=True)
-    return canonical[np.sort(keep)]
-
-
-def _compact(vertices_m: Array, triangles: IndexArray) -> TriangleMesh:
-    """Remove vertices no triangle references and renumber the triangles."""
-    used, inverse = np.unique(triangles, return_inverse=True)
-    return TriangleMesh(vertices_m[used], inverse.reshape(-1, 3))
+    small = _trimesh(mesh)
+    for _ in range(_BUDGET_PASSES):
+        small = small.simplify_quadric_decimation(face_count=max_triangles)
+        if len(small.faces) <= max_triangles:
+            small.remove_unreferenced_vertices()
+            return TriangleMesh(np.asarray(small.vertices), np.asarray(small.faces))
+    raise ValueError(f'decimate_to: could not reach {max_triangles} triangles (got {len(small.faces)})')
 
 
 # --------------------------------------------------------------------------- model meshes

@@ -11,7 +11,6 @@ from matplotlib.image import imread
 
 from jaw_sim.meshes import (
     TriangleMesh,
-    decimate,
     decimate_to,
     load_model_mesh,
     load_obj,
@@ -70,7 +69,14 @@ def test_obj_polygons_index_forms_and_negative_indices(tmp_path: Path) -> None:
     ]) + '\n')
     mesh = load_obj(path)
     np.testing.assert_allclose(mesh.vertices_m[1], [1.0, 0.0, 0.0])
-    np.testing.assert_array_equal(mesh.triangles, [[0, 1, 2], [0, 2, 3], [0, 1, 4], [0, 3, 4]])
+    np.testing.assert_allclose(mesh.vertices_m[4], [0.0, 0.0, 1.0])  # vertex order kept
+    # The quad becomes two triangles of the same orientation; each triangle up to a cyclic shift.
+    assert {_cyclic(t) for t in mesh.triangles} == {(0, 1, 2), (0, 2, 3), (0, 1, 4), (0, 3, 4)}
+
+
+def _cyclic(triangle: np.ndarray) -> tuple[int, ...]:
+    k = int(np.argmin(triangle))
+    return tuple(int(i) for i in np.roll(triangle, -k))
 
 
 @pytest.mark.parametrize(('text', 'line'), [
@@ -83,29 +89,47 @@ def test_obj_polygons_index_forms_and_negative_indices(tmp_path: Path) -> None:
     ('v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 x/2 3/3\n', 4),
     ('v 0 0 0\nv 1 0 0\nv 0 1 0\n', 3),
 ])
-def test_malformed_obj_names_file_and_line(tmp_path: Path, text: str, line: int) -> None:
+def test_malformed_obj_is_rejected_naming_the_file(tmp_path: Path, text: str, line: int) -> None:
+    """Each file is malformed at ``line``; trimesh reports no line, so the error names the file."""
     path = _write(tmp_path, text)
-    with pytest.raises(ValueError, match=re.escape(f'{path}:{line}:')):
+    with pytest.raises(ValueError, match=f'^{re.escape(str(path))}: '):
         load_obj(path)
 
 
-def test_decimate_keeps_bounds_and_volume(postcan: TriangleMesh) -> None:
-    cell_m = 2e-3
-    small = decimate(postcan, cell_m)
-    assert small.n_triangles < postcan.n_triangles / 3
+def test_decimate_keeps_shape_bounds_and_volume(postcan: TriangleMesh) -> None:
+    from scipy.spatial import cKDTree
+    small = decimate_to(postcan, 3000)
+    assert 2900 <= small.n_triangles <= 3000  # measured 3000 (of 29,700)
     a, b, c = small.triangles.T
     assert np.all((a != b) & (b != c) & (c != a))
-    assert len(np.unique(small.triangles, axis=0)) == small.n_triangles
+    assert np.unique(small.triangles).size == small.n_vertices  # no unreferenced vertex
     for got, ref in zip(small.bounds_m(), postcan.bounds_m()):
-        assert np.all(np.abs(got - ref) <= cell_m)
-    assert mesh_volume_m3(small) == pytest.approx(mesh_volume_m3(postcan), rel=0.03)
-
-
-def test_decimate_to_meets_budget_closely(postcan: TriangleMesh) -> None:
-    small = decimate_to(postcan, 3000)
-    assert 2500 <= small.n_triangles <= 3000
-    assert mesh_volume_m3(small) == pytest.approx(POSTCAN_VOLUME_M3, rel=0.05)
+        assert np.all(np.abs(got - ref) <= 0.5e-3)  # measured 0.16 mm
+    assert mesh_volume_m3(small) == pytest.approx(POSTCAN_VOLUME_M3, rel=0.01)  # measured 0.4 %
+    # Every kept vertex lies within 1.5 mm of an original vertex (measured 1.2 mm; original
+    # edges are 0.8 mm, median): the surface is not moved, only coarsened.
+    distance_m, _ = cKDTree(postcan.vertices_m).query(small.vertices_m)
+    assert distance_m.max() < 1.5e-3
+    again = decimate_to(postcan, 3000)
+    np.testing.assert_array_equal(again.vertices_m, small.vertices_m)  # deterministic
+    np.testing.assert_array_equal(again.triangles, small.triangles)
     assert decimate_to(small, 10_000) is small
+
+
+@pytest.mark.parametrize('name', ['maxilla', 'cranium_t', 'hyoid_t'])
+def test_skull_meshes_meet_every_marker_budget(name: str) -> None:
+    for budget in (1500, 2000, 3000):
+        mesh = load_model_mesh(name, budget)
+        full = load_model_mesh(name)
+        assert mesh.n_triangles <= budget
+        assert mesh.n_triangles >= min(0.95 * budget, full.n_triangles)
+
+
+def test_unreachable_budget_is_an_error() -> None:
+    with pytest.raises(ValueError, match='could not reach 500 triangles'):
+        decimate_to(load_model_mesh('hyoid_t'), 500)  # its quadric passes stall near 590
+    with pytest.raises(ValueError, match='max_triangles must be >= 4'):
+        decimate_to(load_model_mesh('hyoid_t'), 3)
 
 
 def test_transform_points_and_mesh(postcan: TriangleMesh) -> None:
@@ -281,3 +305,82 @@ def test_posture_figure_png(tmp_path: Path) -> None:
     assert size == (round(3 * PANEL_SIZE_IN[0] * DPI), round(expected_height))
     pixels = imread(path)
     assert pixels.shape[:2] == (size[1], size[0]) and pixels[..., :3].var() > 0
+
+
+def test_posture_figure_draws_marks_and_fragment_where_the_poses_put_them(tmp_path: Path) -> None:
+    """The '+' and the IP circle sit at the projected incisor, the fragment at its projected outline."""
+    from scipy.spatial import cKDTree
+
+    from jaw_tasks.analysis.posture_views import (
+        DPI,
+        FRAGMENT_MAX_TRIANGLES,
+        FRAGMENT_MESH_NAME,
+        VIEWS,
+        posture_figure,
+    )
+    ip = LOWER_INCISOR_M
+    postures = {'IP': (np.eye(3), np.zeros(3)),
+                'OPEN': (exp_so3(np.array([0.35, 0.0, 0.0])), np.array([0.0, -0.004, -0.006])),
+                'LEFT': (exp_so3(np.array([0.0, 0.05, -0.1])), np.array([0.004, 0.0, 0.0]))}
+    fig = posture_figure(postures, incisor_point_m=ip, incisor_at_ip_m=ip)
+    path = tmp_path / 'marks.png'
+    fig.savefig(path, dpi=DPI, format='png')  # draws: axes positions are final from here on
+    rgb = imread(path)[..., :3]
+    height = rgb.shape[0]
+    fragment = load_model_mesh(FRAGMENT_MESH_NAME, FRAGMENT_MAX_TRIANGLES)
+    u, v = (w.ravel() for w in np.meshgrid(np.linspace(0, 1, 9), np.linspace(0, 1, 9)))
+    u, v = u[u + v <= 1], v[u + v <= 1]
+    a, b, c = np.moveaxis(fragment.triangle_corners_m(), 1, 0)
+    samples = (a[:, None] + u[:, None] * (b - a)[:, None] + v[:, None] * (c - a)[:, None]).reshape(-1, 3)
+
+    def pixels(ax, points_m: np.ndarray, view) -> np.ndarray:
+        """PNG (row from the top, column) of points (N, 3) in m."""
+        xy = ax.transData.transform(1e3 * np.asarray(points_m).reshape(-1, 3)[:, list(view.axes)])
+        return np.rint(np.stack([height - xy[:, 1], xy[:, 0]], axis=1)).astype(int)
+
+    def pixel(ax, point_m: np.ndarray, view) -> tuple[int, int]:
+        (row, col), = pixels(ax, point_m, view)
+        return int(row), int(col)
+
+    axes = np.array(fig.axes).reshape(len(postures), len(VIEWS))
+    ip_circle_px = 6 / 2 * DPI / 72  # marker size 6 pt
+    for row, (name, (R, p)) in zip(axes, postures.items()):
+        incisor = R @ ip + p
+        for ax, view in zip(row, VIEWS):
+            r, c = pixel(ax, incisor, view)
+            assert rgb[r, c].max() < 0.3, (name, view.name, rgb[r, c])  # the black '+'
+            # The red IP circle: red pixels on a ring of the marker's radius around IP's pixel.
+            r0, c0 = pixel(ax, ip, view)
+            angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+            ring = [(round(r0 + ip_circle_px * np.sin(a)), round(c0 + ip_circle_px * np.cos(a))) for a in angles]
+            red = [rgb[i, j, 0] > 0.7 and rgb[i, j, 1] < 0.45 for i, j in ring]
+            assert sum(red) >= 12, (name, view.name)
+            # Fragment colour (brown: red above blue) reaches the projected outline of the placed mesh,
+            # to 3 px, and not beyond it; the black '+' (10 pt) and the red circle may cover the outline
+            # near them, so there the outline is allowed to recede to the vertices outside the marks.
+            px = pixels(ax, transform(fragment, R, p).vertices_m, view)
+            marks = [(r, c), (r0, c0)]
+            hidden = _near(px, marks)
+            panel = ax.get_window_extent()
+            top, left = int(height - panel.y1) + 2, int(panel.x0) + 2
+            crop = rgb[top:int(height - panel.y0) - 2, left:int(panel.x1) - 2]
+            brown = crop[..., 0] - crop[..., 2] > 0.08
+            seen = np.argwhere(brown) + (top, left)
+            seen = seen[~_near(seen, marks)]  # the marks' anti-aliased edges blend with the fragment
+            for k in (0, 1):  # rows, then columns
+                assert px[:, k].min() - 3 <= seen[:, k].min() <= px[~hidden, k].min() + 3, (name, view.name, k)
+                assert px[~hidden, k].max() - 3 <= seen[:, k].max() <= px[:, k].max() + 3, (name, view.name, k)
+            # Inside: the pixels of the mesh's own vertices are fragment-coloured (but for the grid
+            # lines, drawn over the meshes, and anti-aliased silhouette edges; measured >= 0.95).
+            visible = px[~hidden]
+            assert brown[visible[:, 0] - top, visible[:, 1] - left].mean() > 0.85, (name, view.name)
+            # Outside: no fragment colour further than 2 px from the projection of the mesh's surface
+            # (sampled at 45 points per triangle).
+            surface = pixels(ax, transform(samples, R, p), view)
+            distance_px, _ = cKDTree(surface).query(seen)
+            assert (distance_px > 2).mean() < 0.005, (name, view.name, (distance_px > 2).mean())
+
+
+def _near(pixels: np.ndarray, marks: list[tuple[int, int]], radius_px: float = 9.0) -> np.ndarray:
+    """Which pixels (row, column) lie within ``radius_px`` of a mark (the 10 pt '+' is 7 px across)."""
+    return np.any([np.hypot(*(pixels - mark).T) <= radius_px for mark in marks], axis=0)

@@ -91,14 +91,10 @@ def plot_posture_views(postures: Mapping[str, Pose], out_png: str | Path, *,
 
     Parameters
     ----------
-    postures : mapping of str to (R, p)
-        Posture name → jaw pose (``x_world = R x_body + p``, p in m); one row each, in order.
+    postures, incisor_point_m, incisor_at_ip_m
+        See :func:`posture_figure`.
     out_png : str or Path
         Output file (PNG).
-    incisor_point_m : array_like, shape (3,)
-        Lower mid-incisor point in body coordinates (m); marked ``+`` at each posture.
-    incisor_at_ip_m : array_like, shape (3,), optional
-        Lower mid-incisor point at IP in world coordinates (m); marked with a red circle.
 
     Returns
     -------
@@ -106,6 +102,30 @@ def plot_posture_views(postures: Mapping[str, Pose], out_png: str | Path, *,
         The written file.
     size_px : (int, int)
         Width and height of the image in pixels.
+    """
+    fig = posture_figure(postures, incisor_point_m=incisor_point_m, incisor_at_ip_m=incisor_at_ip_m)
+    out = Path(out_png)
+    fig.savefig(out, dpi=DPI, format='png')
+    return out, fig.canvas.get_width_height()
+
+
+def posture_figure(postures: Mapping[str, Pose], *, incisor_point_m: ArrayLike,
+                   incisor_at_ip_m: ArrayLike | None = None) -> Figure:
+    """The figure of :func:`plot_posture_views`: one row of three views per posture.
+
+    Parameters
+    ----------
+    postures : mapping of str to (R, p)
+        Posture name → jaw pose (``x_world = R x_body + p``, p in m); one row each, in order.
+    incisor_point_m : array_like, shape (3,)
+        Lower mid-incisor point in body coordinates (m); marked ``+`` at each posture.
+    incisor_at_ip_m : array_like, shape (3,), optional
+        Lower mid-incisor point at IP in world coordinates (m); marked with a red circle.
+
+    Returns
+    -------
+    Figure
+        An Agg-backed figure, ``DPI`` dots per inch; ``fig.axes`` row by row, three per posture.
     """
     if not postures:
         raise ValueError('postures must contain at least one (R, p) pose')
@@ -119,7 +139,7 @@ def plot_posture_views(postures: Mapping[str, Pose], out_png: str | Path, *,
 
     height_in = PANEL_SIZE_IN[1] * len(poses) + TOP_MARGIN_IN + BOTTOM_MARGIN_IN
     fig = Figure(figsize=(PANEL_SIZE_IN[0] * len(VIEWS), height_in), dpi=DPI)
-    canvas = FigureCanvasAgg(fig)
+    FigureCanvasAgg(fig)
     grid = fig.subplots(len(poses), len(VIEWS), squeeze=False, sharex='col')  # x labels: bottom row
     fig.subplots_adjust(left=0.07, right=0.98, bottom=BOTTOM_MARGIN_IN / height_in,
                         top=1 - TOP_MARGIN_IN / height_in, wspace=0.3, hspace=0.2)
@@ -134,9 +154,7 @@ def plot_posture_views(postures: Mapping[str, Pose], out_png: str | Path, *,
             _style_axes(ax, view, limits, f'{name}: {view.name}')
     for ax, view in zip(grid[-1], VIEWS):
         ax.set_xlabel(view.xlabel, fontsize=8)
-    out = Path(out_png)
-    fig.savefig(out, dpi=DPI, format='png')
-    return out, canvas.get_width_height()
+    return fig
 
 
 def _legend_text(with_ip: bool) -> str:
