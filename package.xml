@@ -18,11 +18,18 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
+  <!-- Python dependencies with a rosdep key (rosdep/python.yaml; "-pip" keys install from PyPI). -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-trimesh-pip</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- pip-only (no rosdep key; install with pip install -r requirements.txt):
+       pip-only: osqp daqp mcap zstandard fast-simplification ezc3d dask distributed pyarrow -->
 
   <test_depend>python3-pytest</test_depend>
 

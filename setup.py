@@ -5,6 +5,35 @@ from setuptools import find_packages, setup
 
 PACKAGE = 'jaw_lab'
 
+# Compatible ranges (the API the code uses); requirements.txt pins the tested versions, and
+# tests/test_packaging.py checks each pin lies in its range and each third-party import is declared.
+INSTALL_REQUIRES = [
+    'setuptools',
+    'numpy>=2.2,<3',
+    'scipy>=1.14,<2',
+    'osqp>=1.0,<2',  # the 1.x solver object (update_data_mat, warm_start)
+    'daqp>=0.11,<0.12',
+    'numba>=0.61,<1',
+    'PyYAML>=6,<7',
+    'matplotlib>=3.9,<4',
+    'mcap>=1.2,<2',
+    'zstandard>=0.22,<1',
+    'trimesh>=4.5,<6',
+    'fast-simplification>=0.1.9,<0.3',
+    'ezc3d>=1.5,<2',
+    'dask>=2024.8',
+    'distributed>=2024.8',
+    'pyarrow>=17,<27',
+    'pandas>=2.2,<4',
+    'tqdm>=4.66,<5',
+    'rosbags>=0.10,<0.12',
+]
+# ROS 2 Jazzy from PyPI wheels (a ROS install provides these instead; package.xml names them).
+EXTRAS_REQUIRE = {
+    'ros': ['ros-jazzy-rclpy>=7.1,<8', 'ros-jazzy-common-interfaces>=5.3,<6',
+            'ros-jazzy-rmw-fastrtps-cpp>=8.4,<9'],
+}
+
 setup(
     name=PACKAGE,
     version='0.1.0',
@@ -17,7 +46,9 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools'],
+    install_requires=INSTALL_REQUIRES,
+    extras_require=EXTRAS_REQUIRE,
+    python_requires='>=3.11',
     zip_safe=False,
     maintainer='jaw_lab developers',
     maintainer_email='jaw_lab@example.org',
