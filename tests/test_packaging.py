@@ -48,8 +48,8 @@ def _install_requires() -> dict[str, Requirement]:
 
 def _pins(path: Path) -> dict[str, str]:
     pins = {}
-    for line in path.read_text().splitlines():
-        line = line.split('#')[0].strip()
+    for text in path.read_text().splitlines():
+        line = text.split('#')[0].strip()
         if line and not line.startswith('-r'):
             name, version = line.split('==')
             pins[name.lower()] = version
@@ -92,7 +92,7 @@ def test_every_third_party_import_is_declared_in_setup_and_package_xml() -> None
     assert {'numpy', 'daqp', 'osqp', 'mcap', 'trimesh', 'rclpy'} <= set(imports)  # the scan sees imports
     declared = _install_requires()
     xml = (ROOT / 'package.xml').read_text()
-    exec_depends = {e.text for e in ElementTree.fromstring(xml).iter('exec_depend')}
+    exec_depends = {e.text for e in ElementTree.fromstring(xml).iter('exec_depend')}  # noqa: S314 - our file
     pip_only = set(re.search(r'pip-only: ([^\n]*?) -->', xml).group(1).split())  # type: ignore[union-attr]
     for module, files in sorted(imports.items()):
         if module in ROS_MODULES:
@@ -111,7 +111,7 @@ def test_every_third_party_import_is_declared_in_setup_and_package_xml() -> None
             assert ROSDEP.get(distribution) in exec_depends or distribution in pip_only
 
 
-_CHECK = r'''
+_CHECK = r"""
 import importlib, importlib.metadata as md, json, sys
 from pathlib import Path
 site = Path(sys.argv[1])
@@ -132,7 +132,7 @@ print(json.dumps({'dist': str(dist.locate_file('')), 'modules': modules, 'foreig
                   'postcan_vertices': mesh.n_vertices,
                   'data': sorted(str(f) for f in dist.files if 'data' in f.parts),
                   'share': sorted(str(p.relative_to(share)) for p in share.rglob('*') if p.is_file())}))
-'''
+"""
 
 
 @pytest.mark.slow
