@@ -5,7 +5,10 @@ objects: building, converting and serializing a ``sensor_msgs/JointState`` throu
 ~35 µs, taking and deserializing one ~35 µs; these take 3-6 µs. The bytes are exactly those
 rmw_fastrtps_cpp produces (tests compare them with what a raw subscription receives from an rclpy
 publisher, and read them back with rclpy, rosbags and mcap_ros2), so any ROS 2 subscriber can read
-them. Layout: a 4-byte encapsulation header ``00 01 00 00`` (CDR, little endian), then the fields in
+them. rosbags' serializer (``Typestore.serialize_cdr`` / ``deserialize_cdr``, which writes the same
+bytes) is slower: ``bench/bench_cdr.py`` measured ours 2.3-2.4x faster encoding and 1.5-6x faster
+decoding JointState (13 names) and PoseStamped, and rclpy 4-6x slower than ours in the same run.
+Layout: a 4-byte encapsulation header ``00 01 00 00`` (CDR, little endian), then the fields in
 order, each primitive aligned to its size relative to the end of the header; strings are a uint32
 length (including the NUL), the bytes and a NUL; sequences a uint32 count and the elements.
 """
