@@ -5,7 +5,10 @@ trimesh reads the OBJ files and computes volumes; decimation is trimesh's quadri
 OBJ reader is lenient: it reads ``f 0 1 2`` (an invalid 0 index) as the degenerate triangle
 ``[0, 0, 1]``, 2-coordinate vertices as 2-D points and ``f 1 2`` as no face (measured,
 trimesh 5.2.0), so :func:`load_obj` checks what it returns and rejects such files with an
-error naming the file (not the line: the library does not report one).
+error naming the file (not the line: the library does not report one). trimesh is imported on
+first use: its import takes 0.3-1.5 s (measured on this 2-core machine, quiet to loaded), which a
+process that never loads a mesh does not pay; loading postcan takes 0.45 s, as the hand-written
+parser did, and decimating it to 3000 triangles 0.2 s (vertex clustering took 0.44 s).
 
 The OBJ files in ``jaw_sim/data/meshes`` are in millimetres in the world frame at the
 intercuspal position (IP); :func:`load_obj` converts them to metres, the unit used everywhere
@@ -19,11 +22,13 @@ import warnings
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import overload
+from typing import TYPE_CHECKING, overload
 
 import numpy as np
-import trimesh
 from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    import trimesh
 
 Array = NDArray[np.float64]
 IndexArray = NDArray[np.int64]
@@ -104,6 +109,8 @@ def load_obj(path: str | Path) -> TriangleMesh:
         triangle that repeats a vertex (what trimesh makes of an invalid index); the message
         names the file.
     """
+    import trimesh  # noqa: PLC0415 - on first use, see the module docstring
+
     path = Path(path)
     try:
         with warnings.catch_warnings():
@@ -130,6 +137,8 @@ def load_obj(path: str | Path) -> TriangleMesh:
 
 def _trimesh(mesh: TriangleMesh) -> trimesh.Trimesh:
     """A writable copy as a trimesh object (no processing: vertex order and faces are kept)."""
+    import trimesh  # noqa: PLC0415 - on first use, see the module docstring
+
     return trimesh.Trimesh(mesh.vertices_m.copy(), mesh.triangles.copy(), process=False)
 
 
