@@ -36,6 +36,7 @@ IndexArray = NDArray[np.int64]
 MM_TO_M = 1e-3
 MESH_DIR_IN_PACKAGE = ('data', 'meshes')
 _BUDGET_PASSES = 8
+_AGGRESSIONS = (7, 10)  # fast-simplification's default, then its 'fast, lower quality' setting
 
 
 @dataclass(frozen=True)
@@ -192,7 +193,9 @@ def decimate_to(mesh: TriangleMesh, max_triangles: int) -> TriangleMesh:
     trimesh's ``simplify_quadric_decimation`` (the ``fast-simplification`` library) collapses
     the edges whose removal moves the surface least; the result is deterministic. One pass can
     stop above the budget (its error threshold grows with a fixed iteration count: hyoid_t
-    stops at 1680 for 1500), so passes repeat on the result, at most ``_BUDGET_PASSES`` times.
+    stops at 1680 for 1500), so passes repeat on the result, at most ``_BUDGET_PASSES`` times;
+    if passes stall above it, decimation starts again from ``mesh`` with aggression 10 instead of
+    7 (hyoid_t then reaches 300 triangles; with 7 it stalls at 592).
     A mesh that is already small enough is returned unchanged.
 
     Parameters
@@ -205,8 +208,8 @@ def decimate_to(mesh: TriangleMesh, max_triangles: int) -> TriangleMesh:
     Raises
     ------
     ValueError
-        If the budget is below 4 or cannot be reached (measured: hyoid_t stays near 590
-        triangles for a budget of 500; the project's budgets are 1000 to 3000).
+        If the budget is below 4 or cannot be reached (measured: for a budget of 100, maxilla
+        stops at 221 and cranium_t at 116; the project uses 300 to 3000).
 
     Returns
     -------
@@ -217,13 +220,20 @@ def decimate_to(mesh: TriangleMesh, max_triangles: int) -> TriangleMesh:
         raise ValueError(f'max_triangles must be >= 4, got {max_triangles}')
     if mesh.n_triangles <= max_triangles:
         return mesh
-    small = _trimesh(mesh)
-    for _ in range(_BUDGET_PASSES):
-        small = small.simplify_quadric_decimation(face_count=max_triangles)
-        if len(small.faces) <= max_triangles:
-            small.remove_unreferenced_vertices()
-            return TriangleMesh(np.asarray(small.vertices), np.asarray(small.faces))
-    raise ValueError(f'decimate_to: could not reach {max_triangles} triangles (got {len(small.faces)})')
+    full = small = _trimesh(mesh)
+    smallest = mesh.n_triangles
+    for aggression in _AGGRESSIONS:
+        for _ in range(_BUDGET_PASSES):
+            before = len(small.faces)
+            small = small.simplify_quadric_decimation(face_count=max_triangles, aggression=aggression)
+            if len(small.faces) <= max_triangles:
+                small.remove_unreferenced_vertices()
+                return TriangleMesh(np.asarray(small.vertices), np.asarray(small.faces))
+            smallest = min(smallest, len(small.faces))
+            if len(small.faces) == before:  # stalled: start again, accepting larger errors per collapse
+                break
+        small = full
+    raise ValueError(f'decimate_to: could not reach {max_triangles} triangles (smallest: {smallest})')
 
 
 # --------------------------------------------------------------------------- model meshes

@@ -126,8 +126,9 @@ def test_skull_meshes_meet_every_marker_budget(name: str) -> None:
 
 
 def test_unreachable_budget_is_an_error() -> None:
-    with pytest.raises(ValueError, match='could not reach 500 triangles'):
-        decimate_to(load_model_mesh('hyoid_t'), 500)  # its quadric passes stall near 590
+    assert load_model_mesh('hyoid_t', 300).n_triangles <= 300  # reached with the second aggression
+    with pytest.raises(ValueError, match=r'could not reach 100 triangles \(smallest: 116\)'):
+        decimate_to(load_model_mesh('cranium_t'), 100)
     with pytest.raises(ValueError, match='max_triangles must be >= 4'):
         decimate_to(load_model_mesh('hyoid_t'), 3)
 
