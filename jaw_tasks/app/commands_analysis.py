@@ -29,7 +29,11 @@ def add_report(sub: argparse._SubParsersAction) -> None:
 
 
 def report_command(args: argparse.Namespace) -> int:
-    """Execute ``jaw-lab report``."""
+    """Execute ``jaw-lab report`` (of a study folder: the study report)."""
+    from jaw_tasks.app.commands_study import is_study_dir, study_report_command  # noqa: PLC0415
+
+    if len(args.bags) == 1 and is_study_dir(args.bags[0]):
+        return study_report_command(argparse.Namespace(study_dir=args.bags[0]))
     from jaw_tasks.analysis.report import write_report  # noqa: PLC0415 - matplotlib only when needed
 
     try:

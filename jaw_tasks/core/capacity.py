@@ -26,7 +26,8 @@ from jaw_inverse.errors import InverseError
 from jaw_sim.errors import JawSimError
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import RunConfig, run_task
-from jaw_tasks.core.tasks import BITE_CONSTRAINT, MAX_BITE_FORCE_N, make_task
+from jaw_tasks.core.postures import Posture
+from jaw_tasks.core.tasks import BITE_CONSTRAINT, MAX_BITE_FORCE_N, Task, clench, make_task
 from jaw_tasks.core.timeseries import TimeSeries
 
 #: Smallest force the search tries, N.
@@ -102,11 +103,16 @@ def held_clench(series: TimeSeries, bite_force_N: float, hold_from_s: float,
     return True, ''
 
 
+def _clench_task(task_name: str, config: RunConfig, at: Posture | None, **options: float) -> Task:
+    return make_task(task_name, config.model, **options) if at is None else clench(at, config.model, **options)
+
+
 def try_clench(task_name: str, bite_force_N: float, config: RunConfig | None = None,
-               criteria: CapacityCriteria = CapacityCriteria()) -> Trial:
-    """Run clench ``task_name`` at ``bite_force_N`` in the library and judge it (:func:`held_clench`)."""
+               criteria: CapacityCriteria = CapacityCriteria(), *, at: Posture | None = None) -> Trial:
+    """Run clench ``task_name`` (or a clench at posture ``at``) at ``bite_force_N`` in the library and judge it
+    (:func:`held_clench`)."""
     config = config or RunConfig()
-    task = make_task(task_name, config.model, bite_force_N=bite_force_N)
+    task = _clench_task(task_name, config, at, bite_force_N=bite_force_N)
     try:
         series = run_task(task, config)
     except (JawSimError, InverseError) as err:
@@ -117,7 +123,7 @@ def try_clench(task_name: str, bite_force_N: float, config: RunConfig | None = N
 
 def find_capacity(task_name: str, config: RunConfig | None = None,
                   criteria: CapacityCriteria = CapacityCriteria(),
-                  progress: Callable[[Trial], None] | None = None) -> Capacity:
+                  progress: Callable[[Trial], None] | None = None, *, at: Posture | None = None) -> Capacity:
     """Largest bite force clench ``task_name`` holds, to ``criteria.resolution_N``.
 
     Parameters
@@ -130,6 +136,9 @@ def find_capacity(task_name: str, config: RunConfig | None = None,
         When a clench counts as held, and the resolution of the search.
     progress : callable, optional
         Called with each :class:`Trial` as it finishes.
+    at : Posture, optional
+        Clench at this posture instead of the task's (e.g. a bite-force map's grid posture); the
+        search starts from ``task_name``'s default force.
 
     Raises
     ------
@@ -138,12 +147,14 @@ def find_capacity(task_name: str, config: RunConfig | None = None,
     """
     config = config or RunConfig()
     start = make_task(task_name, config.model)
+    if at is not None:
+        start = _clench_task(task_name, config, at, bite_force_N=start.bite_force_N) if start.is_clench else start
     if not start.is_clench:
         raise TaskError(f'capacity: {task_name!r} is not a clench')
     trials: list[Trial] = []
 
     def attempt(force_N: float) -> bool:
-        trial = try_clench(task_name, force_N, config, criteria)
+        trial = try_clench(task_name, force_N, config, criteria, at=at)
         trials.append(trial)
         if progress is not None:
             progress(trial)

@@ -84,14 +84,15 @@ def movement(name: str, start: str, end: str, model_config: ModelConfig, duratio
                 duration_s)
 
 
-def clench(at: str, model_config: ModelConfig, bite_force_N: float | None = None, duration_s: float = 0.5,
+def clench(at: str | Posture, model_config: ModelConfig, bite_force_N: float | None = None, duration_s: float = 0.5,
            force_ramp_s: float = 0.2) -> Task:
-    """Hold posture ``at`` while producing ``bite_force_N`` (default: the paper's target)."""
-    held = posture(at, model_config)
-    force = PAPER_BITE_FORCE_N.get(at, 50.0) if bite_force_N is None else bite_force_N
+    """Hold posture ``at`` (a name, or any posture) while producing ``bite_force_N`` (default: the paper's target)."""
+    held = at if isinstance(at, Posture) else posture(at, model_config)
+    force = PAPER_BITE_FORCE_N.get(held.name, 50.0) if bite_force_N is None else bite_force_N
     check_range('bite_force_N', force, 0.0, MAX_BITE_FORCE_N, lo_open=True)
     check_range('force_ramp_s', force_ramp_s, 0.0, duration_s)
-    return Task(f'clench_{at.lower()}', held, PoseTrajectory(held, held, duration_s), duration_s, force, force_ramp_s)
+    return Task(f'clench_{held.name.lower()}', held, PoseTrajectory(held, held, duration_s), duration_s, force,
+                force_ramp_s)
 
 
 TaskFactory = Callable[..., Task]

@@ -1,0 +1,83 @@
+"""``jaw-lab study SPEC.yaml`` (run a virtual-patient study on Dask) and ``jaw-lab study-report DIR``.
+
+The heavy modules (dask, pyarrow, matplotlib) are imported when a command runs.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from jaw_sim.errors import ConfigError
+from jaw_tasks.app.commands_run import default_out_dir
+from jaw_tasks.core.errors import TaskError
+
+
+def add_study(sub: argparse._SubParsersAction) -> None:
+    """Register ``study``."""
+    p = sub.add_parser('study', help='run a study file (cohort x tasks x controllers) on Dask into one Parquet table',
+                       description='Expand a study file into runs and run those not yet in --out on a Dask cluster '
+                       '(default: local worker processes on 127.0.0.1). Rerun the same command to resume. '
+                       'Exit 1 if a run failed (its error is in the table), 2 if the file is invalid.')
+    p.add_argument('spec', type=Path, help='study file (YAML; see docs/studies.md)')
+    p.add_argument('--out', type=Path, help='study folder (default: out/study-<name>); an existing one is resumed')
+    p.add_argument('--scheduler', metavar='ADDRESS', help='existing Dask scheduler, e.g. tcp://127.0.0.1:8786')
+    p.add_argument('--workers', type=int, metavar='N', help='worker processes of the local cluster (default: CPUs)')
+    p.add_argument('--no-report', action='store_true', help='do not write the study report at the end')
+    p.add_argument('--quiet', action='store_true', help='no progress bar')
+    p.set_defaults(func=study_command)
+
+
+def study_command(args: argparse.Namespace) -> int:
+    """Execute ``jaw-lab study``."""
+    from jaw_tasks.study.runner import run_study  # noqa: PLC0415 - dask only when needed
+    from jaw_tasks.study.spec import load_study  # noqa: PLC0415
+
+    if args.workers is not None and args.workers < 1:
+        print(f'error: --workers: {args.workers} is out of range; allowed >= 1', file=sys.stderr)
+        return 2
+    try:
+        study = load_study(args.spec)
+    except ConfigError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    out = args.out or default_out_dir(f'study-{study.name}')
+    try:
+        result = run_study(study, out, scheduler=args.scheduler, workers=args.workers, source=args.spec,
+                           show_progress=not args.quiet)
+    except TaskError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    print(f'{study.name}: {result.n_runs} runs ({result.n_skipped} already done, {result.n_ok} ok, '
+          f'{result.n_failed} failed now) in {result.wall_time_s:.1f} s; table {result.table}')
+    if not args.no_report:
+        from jaw_tasks.study.report import write_study_report  # noqa: PLC0415 - matplotlib only when needed
+
+        print(f'report: {write_study_report(out)}')
+    return 1 if result.n_failed else 0
+
+
+def add_study_report(sub: argparse._SubParsersAction) -> None:
+    """Register ``study-report``."""
+    p = sub.add_parser('study-report', help='figures and tables of a study folder (heat maps, tornado charts)',
+                       description='Write report.md (and PNG figures) of a study folder: a bite-force map as heat '
+                       'maps with IP, DEV10 and DEV15 marked; a sensitivity study as tornado charts and a ranking.')
+    p.add_argument('study_dir', type=Path, help='folder written by jaw-lab study')
+    p.set_defaults(func=study_report_command)
+
+
+def study_report_command(args: argparse.Namespace) -> int:
+    """Execute ``jaw-lab study-report`` (also ``jaw-lab report`` of a study folder)."""
+    from jaw_tasks.study.report import write_study_report  # noqa: PLC0415 - matplotlib only when needed
+
+    try:
+        print(f'report: {write_study_report(args.study_dir)}')
+    except (TaskError, ConfigError) as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    return 0
+
+
+def is_study_dir(path: Path) -> bool:
+    """Whether ``path`` is a folder written by ``jaw-lab study``."""
+    return path.is_dir() and (path / 'results.parquet').exists() and (path / 'study.yaml').exists()
