@@ -217,3 +217,42 @@ def test_existing_dask_cluster_gives_the_same_table(local_table, tmp_path):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+# --------------------------------------------------------------------------- bite-force maps
+
+def test_grid_postures_keep_the_condyle_on_its_joint_and_pass_through_dev10_dev15():
+    from jaw_sim.evaluation import Evaluator
+    from jaw_sim.model import ModelConfig, build_model
+    from jaw_tasks.core.postures import posture
+    from jaw_tasks.study.postures import bolus_offset_m, grid_posture
+
+    for name, deviation in (('DEV10', 10.0), ('DEV15', 15.0), ('IP', 0.0)):
+        grid, data = grid_posture(0.0, deviation), posture(name)
+        assert np.allclose(grid.R, data.R, atol=1e-12, rtol=0) and np.allclose(grid.p_m, data.p_m, atol=1e-12, rtol=0)
+    for opening, deviation in ((0.0, 5.0), (8.0, 0.0), (12.0, -6.0), (20.0, 15.0)):
+        pose = grid_posture(opening, deviation)
+        model = build_model(ModelConfig(bite_planes=('RBITE',), bite_plane_offset_m=bolus_offset_m(opening, deviation)))
+        ev = Evaluator(model).evaluate(pose.state(model), 1e-3)
+        assert np.abs(ev.violation_m).max() < 1e-12, (opening, deviation)  # TMJ, posterior wall, bite plane (bolus)
+        incisor = model.body_points_m[model.point_index('lower_incisor')]
+        moved_m = np.linalg.norm(pose.point_m(incisor) - incisor)
+        assert moved_m >= 1e-3 * max(opening, abs(deviation)) - 1e-12
+        assert np.sign(pose.point_m(incisor)[0] - incisor[0]) == np.sign(deviation)  # + = to the left
+
+
+def test_bite_force_map_equals_find_capacity_at_the_same_postures(tmp_path):
+    from jaw_tasks.core.capacity import find_capacity
+    from jaw_tasks.study.postures import grid_posture
+
+    spec = {'study': 'map', 'kind': 'bite_force_map', 'patients': [{'name': 'paper'}],
+            'grid': {'opening_mm': [0.0, 6.0], 'deviation_mm': {'values': [15.0]}}, 'save_series': False}
+    study = expand_study(spec)
+    assert len(study.runs) == 2 and study.runs[1].run_config().model.bite_plane_offset_m > 1e-3
+    table = _table(run_study(study, tmp_path, workers=2, show_progress=False).table.parent)
+    assert (table['status'] == 'ok').all()
+    for run in study.runs:
+        direct = find_capacity('clench_ip', run.run_config(), at=grid_posture(**run.task.posture))
+        row = table[table['hash'] == run.hash].iloc[0]
+        assert row['capacity_N'] == direct.capacity_N and row['capacity_limit_N'] == direct.limit_N
+        assert 50.0 < direct.capacity_N < direct.limit_N <= direct.capacity_N + 1.0  # a real limit, to 1 N
