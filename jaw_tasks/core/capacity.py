@@ -9,9 +9,15 @@ A clench at target ``F`` is *held* (:func:`held_clench`) if, in the library loop
   throughout, and
 * every QP solve is optimal (none failed or held).
 
-:func:`find_capacity` assumes that a posture which holds ``F`` also holds any smaller force, brackets
-the capacity by doubling or halving from the task's default (the paper's) target, then bisects
-the bracket.
+:func:`find_capacity` assumes that a posture which holds ``F`` also holds any smaller force. It starts
+at the task's default (the paper's) target, brackets the capacity (up: times
+:data:`BRACKET_UP_FACTOR`; down: halving), then narrows the bracket to ``resolution_N``. A trial that
+fails because the muscles cannot produce the force stops at the first hold step (the end of the
+ramp) with the force ``A`` they did produce; the capacity is then close to ``A / (1 - tolerance)``
+(the largest target that ``A`` is within tolerance of), so the next trial goes just below that
+estimate and the one after just above what held: about 4 trials instead of 9-13 of a bisection, to
+the same resolution (bench/bench_study.py measures both). Without an estimate (a failure of
+another kind) the bracket is bisected.
 """
 from __future__ import annotations
 
@@ -25,13 +31,17 @@ import numpy as np
 from jaw_inverse.errors import InverseError
 from jaw_sim.errors import JawSimError
 from jaw_tasks.core.errors import TaskError
-from jaw_tasks.core.loop import RunConfig, run_task
+from jaw_tasks.core.loop import Run, RunConfig
 from jaw_tasks.core.postures import Posture
 from jaw_tasks.core.tasks import BITE_CONSTRAINT, MAX_BITE_FORCE_N, Task, clench, make_task
 from jaw_tasks.core.timeseries import TimeSeries
 
 #: Smallest force the search tries, N.
 MIN_FORCE_N = 1.0
+#: Bracketing up multiplies the held force by this: x4 reaches above every capacity of the paper's postures
+#: from their targets in one or two trials, and stays below the forces (~600 N at DEV15) where the incisor,
+#: not the force, breaks first during the ramp (a failure that gives no estimate).
+BRACKET_UP_FACTOR = 4.0
 
 
 @dataclass(frozen=True)
@@ -54,11 +64,16 @@ class CapacityCriteria:
 
 
 class Trial(NamedTuple):
-    """One clench of the search: its target, whether it was held, and why not."""
+    """One clench of the search: its target, whether it was held, and why not.
+
+    ``achieved_N`` is the bite force produced at the step where a trial broke the force criterion
+    in the hold (NaN otherwise).
+    """
 
     bite_force_N: float
     held: bool
     reason: str
+    achieved_N: float = math.nan
 
 
 class Capacity(NamedTuple):
@@ -109,16 +124,41 @@ def _clench_task(task_name: str, config: RunConfig, at: Posture | None, **option
 
 def try_clench(task_name: str, bite_force_N: float, config: RunConfig | None = None,
                criteria: CapacityCriteria = CapacityCriteria(), *, at: Posture | None = None) -> Trial:
-    """Run clench ``task_name`` (or a clench at posture ``at``) at ``bite_force_N`` in the library and judge it
-    (:func:`held_clench`)."""
+    """Run clench ``task_name`` (or a clench at posture ``at``) at ``bite_force_N`` in the library and judge it.
+
+    The run stops at the first step that breaks a criterion of :func:`held_clench` (force off in the
+    hold, incisor too far, a non-optimal or held QP step): the verdict is the same as judging the whole
+    run, at a fraction of its cost for the trials that fail (half of a search's). Only the reason may
+    name a different criterion than :func:`held_clench` would when several are broken.
+    """
     config = config or RunConfig()
     task = _clench_task(task_name, config, at, bite_force_N=bite_force_N)
     try:
-        series = run_task(task, config)
+        return _run_until_broken(task, config, criteria)
     except (JawSimError, InverseError) as err:
         return Trial(bite_force_N, False, f'run failed: {err}')
-    held, reason = held_clench(series, bite_force_N, task.force_ramp_s - 0.5 * config.h_s, criteria)
-    return Trial(bite_force_N, held, reason)
+
+
+def _run_until_broken(task: Task, config: RunConfig, criteria: CapacityCriteria) -> Trial:
+    """Step ``task`` and judge every step as :func:`held_clench` judges the rows; stop at the first failure."""
+    run = Run(task, config)
+    k = run.model.constraint_names.index(BITE_CONSTRAINT)
+    incisor_b = run.model.body_points_m[run.model.point_index('lower_incisor')]
+    hold_from_s = task.force_ramp_s - 0.5 * config.h_s
+    for _ in range(task.n_steps(config.h_s)):
+        frame = run.target().frame  # the target the step uses (a function of the simulator's time)
+        record, control = run.step()
+        if record.t_s >= hold_from_s:
+            force_error = abs(float(record.constraint_force_N[k]) - task.bite_force_N) / task.bite_force_N
+            if force_error > criteria.force_tolerance:
+                return Trial(task.bite_force_N, False, f'bite force off by {100 * force_error:.1f} % in the hold '
+                             f'(at {record.t_s:.3f} s)', float(record.constraint_force_N[k]))
+        incisor_error = float(np.linalg.norm(record.incisor_m - (frame.R @ incisor_b + frame.p_m)))
+        if incisor_error > criteria.max_incisor_error_m:
+            return Trial(task.bite_force_N, False, f'incisor error {1e3 * incisor_error:.2f} mm (at {record.t_s:.3f} s)')
+        if control.solution.status != 'optimal' or control.held:
+            return Trial(task.bite_force_N, False, f'non-optimal or held QP step at {record.t_s:.3f} s')
+    return Trial(task.bite_force_N, True, '')
 
 
 def find_capacity(task_name: str, config: RunConfig | None = None,
@@ -153,29 +193,45 @@ def find_capacity(task_name: str, config: RunConfig | None = None,
         raise TaskError(f'capacity: {task_name!r} is not a clench')
     trials: list[Trial] = []
 
-    def attempt(force_N: float) -> bool:
-        trial = try_clench(task_name, force_N, config, criteria, at=at)
+    def attempt(force_N: float) -> Trial:
+        trial = (try_clench(task_name, force_N, config, criteria) if at is None
+                 else try_clench(task_name, force_N, config, criteria, at=at))
         trials.append(trial)
         if progress is not None:
             progress(trial)
-        return trial.held
+        return trial
 
+    resolution = criteria.resolution_N
     lo, hi, force = 0.0, math.inf, start.bite_force_N  # the task's default: the paper's target
-    while lo == 0.0 or hi == math.inf:  # bracket by doubling up or halving down
-        if attempt(force):
+    estimate = math.nan
+    while True:
+        trial = attempt(force)
+        if trial.held:
             lo = force
-            if force >= MAX_BITE_FORCE_N:
-                break
-            force = min(2 * force, MAX_BITE_FORCE_N)
+            if force > estimate:  # the estimate was low: bisect from here on
+                estimate = math.nan
         else:
             hi = force
-            if force <= MIN_FORCE_N:
-                break
-            force = max(force / 2, MIN_FORCE_N)
-    while lo > 0.0 and hi < math.inf and hi - lo > criteria.resolution_N:
-        middle = 0.5 * (lo + hi)
-        if attempt(middle):
-            lo = middle
-        else:
-            hi = middle
+            # the force the muscles produced when it fell short: capacity ~ produced / (1 - tolerance)
+            produced = trial.achieved_N
+            estimate = produced / (1.0 - criteria.force_tolerance) if 0.0 < produced < force else math.nan
+        if (trial.held and force >= MAX_BITE_FORCE_N) or (not trial.held and force <= MIN_FORCE_N):
+            break
+        if lo > 0.0 and hi < math.inf and hi - lo <= resolution:
+            break
+        force = _next_force(lo, hi, estimate, trial.held, resolution)
+    return Capacity(task_name, lo, hi, tuple(trials))
+
+
+def _next_force(lo: float, hi: float, estimate: float, last_held: bool, resolution: float) -> float:
+    """The next trial force of :func:`find_capacity` given the bracket ``[lo, hi]`` and the estimate."""
+    if hi == math.inf:
+        return min(BRACKET_UP_FACTOR * lo, MAX_BITE_FORCE_N)
+    if lo == 0.0 and not math.isfinite(estimate):
+        return max(hi / 2, MIN_FORCE_N)
+    if math.isfinite(estimate):
+        guess = lo + resolution if last_held else estimate - 0.5 * resolution  # just above what held / below the estimate
+        if lo < guess < hi:
+            return guess
+    return 0.5 * (lo + hi)
     return Capacity(task_name, lo, hi, tuple(trials))
