@@ -19,6 +19,7 @@ from jaw_tasks.core.loop import RunConfig, run_task
 from jaw_tasks.core.summary import AXES, summarize
 from jaw_tasks.core.tasks import Task, clench, make_task
 from jaw_tasks.core.timeseries import TimeSeries
+from jaw_tasks.study.noise import with_target_noise
 from jaw_tasks.study.spec import RunSpec
 
 #: An activation at or above this counts as saturated.
@@ -98,7 +99,7 @@ def execute_run(run: RunSpec, out_dir: str, save_series: bool = True) -> dict[st
                        capacity_trials=float(len(capacity.trials)), capacity_limit_reason=limit[0] if limit else '')
             task = _task(run, config, bite_force_N=capacity.capacity_N) if capacity.capacity_N > 0 else None
         else:
-            task = _task(run, config)
+            task = with_target_noise(_task(run, config), run.target_noise_m, run.noise_seed)
         if task is not None:
             series = run_task(task, config)
             row.update(metric_columns(series, task.force_ramp_s - 0.5 * config.h_s if task.is_clench else None))

@@ -17,6 +17,7 @@ import numpy as np
 
 from jaw_sim.config import check_choice, check_range
 from jaw_sim.errors import ConfigError
+from jaw_tasks.study.noise import MAX_TARGET_NOISE_M
 from jaw_tasks.study.spec import (
     KINDS,
     MAX_RUNS,
@@ -59,6 +60,8 @@ def _patients(where: str, entries: Any, rng: np.random.Generator) -> list[tuple[
         if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
             raise ConfigError(f'{at}.samples: expected an integer >= 0, got {samples!r}')
         flat: dict[str, Any] = {}
+        if 'target_noise_m' in entry:
+            flat['target_noise_m'] = entry['target_noise_m']
         for section in PATIENT_SECTIONS:
             node = entry.get(section)
             if node is not None and not isinstance(node, Mapping):
@@ -175,10 +178,16 @@ def expand_study(spec: Mapping[str, Any], where: str = 'study') -> Study:
         raise ConfigError(f'{where}: expands to {n} runs, more than {MAX_RUNS}; check the grids')
     runs = []
     for patient, overrides in patients:
+        noise = check_range(f'{where}: patient {patient!r}.target_noise_m', overrides.get('target_noise_m', 0.0), 0.0,
+                            MAX_TARGET_NOISE_M)
         for ctrl, ctrl_overrides in controllers:
             base = _configs(f'{where}: patient {patient!r}, controller {ctrl!r}', h_s,
-                            {k: v for k, v in overrides.items() if not k.startswith('sensitivity.')}, ctrl_overrides)
+                            {k: v for k, v in overrides.items() if not k.startswith('sensitivity.')
+                             and k != 'target_noise_m'}, ctrl_overrides)
             for task in tasks:
+                if noise and task.capacity:
+                    raise ConfigError(f'{where}: patient {patient!r}.target_noise_m: a capacity search runs without '
+                                      f'target noise; give the noisy patient plain tasks')
                 config = base
                 if task.posture:
                     from jaw_tasks.study.postures import bolus_offset_m  # noqa: PLC0415
@@ -191,7 +200,7 @@ def expand_study(spec: Mapping[str, Any], where: str = 'study') -> Study:
                            **{f'grid.{k}': v for k, v in task.posture.items()}}
                 labels = (patient, ctrl, task.label)
                 runs.append(RunSpec(len(runs), name, patient, ctrl, task, columns, config,
-                                    run_hash(config, task, labels)))
+                                    run_hash(config, task, labels, (noise, seed)), noise, seed))
     settings = {'h_s': h_s, 'save_series': save_series}
     if kind == 'bite_force_map':
         settings['grid'] = spec['grid']

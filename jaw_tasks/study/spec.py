@@ -38,7 +38,7 @@ KINDS = ('runs', 'bite_force_map', 'sensitivity')
 DISTRIBUTIONS = {'uniform': ('low', 'high'), 'normal': ('mean', 'sd'), 'lognormal': ('mean', 'sigma')}
 #: Options a task entry may set, by task family.
 TASK_OPTIONS = {'movement': ('duration_s',), 'clench': ('bite_force_N', 'duration_s', 'force_ramp_s')}
-PATIENT_KEYS = ('name', 'model', 'controller_model', 'bounds', 'samples')
+PATIENT_KEYS = ('name', 'model', 'controller_model', 'bounds', 'samples', 'target_noise_m')
 #: Largest number of runs a study may expand to (a typo in a range should not launch a million runs).
 MAX_RUNS = 100_000
 
@@ -78,6 +78,8 @@ class RunSpec:
     overrides: dict[str, Any]
     config: dict[str, Any]
     hash: str
+    target_noise_m: float = 0.0
+    noise_seed: int = 0
 
     def run_config(self) -> RunConfig:
         """The validated :class:`RunConfig` of the run."""
@@ -206,9 +208,12 @@ def parse_task(where: str, entry: Any) -> list[TaskSpec]:
     return [TaskSpec(name, combo, capacity) for combo in combos]
 
 
-def run_hash(config: Mapping[str, Any], task: TaskSpec, labels: tuple[str, ...]) -> str:
-    """Content hash (SHA-256, 16 hex digits) of a run's full configuration, task and labels."""
-    payload = json.dumps({'config': config, 'task': asdict(task), 'labels': labels}, sort_keys=True, default=list)
+def run_hash(config: Mapping[str, Any], task: TaskSpec, labels: tuple[str, ...], noise: tuple[float, int] = (0.0, 0)) -> str:
+    """Content hash (SHA-256, 16 hex digits) of a run's full configuration, task, labels and target noise."""
+    content = {'config': config, 'task': asdict(task), 'labels': labels}
+    if noise[0]:
+        content['target_noise'] = list(noise)
+    payload = json.dumps(content, sort_keys=True, default=list)
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
