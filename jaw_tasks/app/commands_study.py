@@ -23,6 +23,8 @@ def add_study(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--out', type=Path, help='study folder (default: out/study-<name>); an existing one is resumed')
     p.add_argument('--scheduler', metavar='ADDRESS', help='existing Dask scheduler, e.g. tcp://127.0.0.1:8786')
     p.add_argument('--workers', type=int, metavar='N', help='worker processes of the local cluster (default: CPUs)')
+    p.add_argument('--record', action='store_true', help='also record every run through the ROS graph into '
+                   'bags/<hash>/bag (one ROS domain per worker)')
     p.add_argument('--no-report', action='store_true', help='do not write the study report at the end')
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     p.set_defaults(func=study_command)
@@ -44,7 +46,7 @@ def study_command(args: argparse.Namespace) -> int:
     out = args.out or default_out_dir(f'study-{study.name}')
     try:
         result = run_study(study, out, scheduler=args.scheduler, workers=args.workers, source=args.spec,
-                           show_progress=not args.quiet)
+                           show_progress=not args.quiet, record=args.record)
     except TaskError as err:
         print(f'error: {err}', file=sys.stderr)
         return 2

@@ -6,6 +6,7 @@ row's ``error`` with ``status = 'failed'`` and every metric NaN, so the study go
 from __future__ import annotations
 
 import json
+import shutil
 import math
 import time
 import traceback
@@ -15,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from jaw_tasks.core.capacity import find_capacity
+from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import RunConfig, run_task
 from jaw_tasks.core.summary import AXES, summarize
 from jaw_tasks.core.tasks import Task, clench, make_task
@@ -34,6 +36,22 @@ def _task(run: RunSpec, config: RunConfig, **options: float) -> Task:
 
         return clench(grid_posture(**spec.posture), config.model, **{**spec.options, **options})
     return make_task(spec.task, config.model, **{**spec.options, **options})
+
+
+def _record(run: RunSpec, config: RunConfig, task: Task, series: TimeSeries, out_dir: Path) -> dict[str, Any]:
+    from jaw_tasks.study.record import record_run  # noqa: PLC0415 - rclpy only with --record
+
+    if run.task.posture or run.target_noise_m:
+        raise TaskError('--record: a run at a grid posture or with target noise has no ROS graph counterpart '
+                        '(the graph runs the built-in tasks)')
+    bag_dir = out_dir / 'bags' / run.hash
+    if bag_dir.exists():  # left by an interrupted attempt
+        shutil.rmtree(bag_dir)
+    options = {**run.task.options, 'bite_force_N': task.bite_force_N} if task.is_clench else dict(run.task.options)
+    row = record_run(run.task.task, options, config, bag_dir, series)
+    if row['graph_status'] != 0:
+        raise TaskError(f'--record: the ROS graph failed: {row["graph_errors"]}')
+    return row
 
 
 def label_columns(run: RunSpec) -> dict[str, Any]:
@@ -69,7 +87,7 @@ def metric_columns(series: TimeSeries, hold_from_s: float | None) -> dict[str, f
     return row
 
 
-def execute_run(run: RunSpec, out_dir: str, save_series: bool = True) -> dict[str, Any]:
+def execute_run(run: RunSpec, out_dir: str, save_series: bool = True, record: bool = False) -> dict[str, Any]:
     """Run one study run and return its row (see :mod:`jaw_tasks.study.table` for the columns).
 
     Parameters
@@ -80,6 +98,9 @@ def execute_run(run: RunSpec, out_dir: str, save_series: bool = True) -> dict[st
         The study folder; the run's time series goes to ``series/<hash>.csv`` in it.
     save_series : bool
         Whether to write the time series (a capacity search writes the run at its capacity).
+    record : bool
+        Also run it through the ROS graph into ``bags/<hash>/bag`` (:mod:`jaw_tasks.study.record`);
+        a run at a grid posture or with target noise has no graph counterpart and is refused.
     """
     start = time.perf_counter()
     row = label_columns(run)
@@ -108,6 +129,8 @@ def execute_run(run: RunSpec, out_dir: str, save_series: bool = True) -> dict[st
                 path.parent.mkdir(parents=True, exist_ok=True)
                 series.to_csv(path)
                 row['timeseries_path'] = str(path.relative_to(out_dir))
+            if record:
+                row.update(_record(run, config, task, series, Path(out_dir)))
     except Exception as err:  # noqa: BLE001 - any failure of a run is recorded, the study goes on
         row.update(status='failed', error=f'{type(err).__name__}: {err}',
                    traceback=''.join(traceback.format_exception(err))[-2000:])

@@ -101,7 +101,7 @@ def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
 
 
 def run_study(study: Study, out_dir: Path, *, scheduler: str | None = None, workers: int | None = None,
-              source: Path | None = None, show_progress: bool = True,
+              source: Path | None = None, show_progress: bool = True, record: bool = False,
               on_row: Callable[[dict[str, Any]], None] | None = None) -> StudyResult:
     """Run every run of ``study`` not yet in ``out_dir`` on Dask and write the table.
 
@@ -119,6 +119,8 @@ def run_study(study: Study, out_dir: Path, *, scheduler: str | None = None, work
         The study file, copied to ``out_dir/study.yaml`` the first time.
     show_progress : bool
         Show a progress bar (done, failed, ETA) on stderr.
+    record : bool
+        Also record every run through the ROS graph (:mod:`jaw_tasks.study.record`).
     on_row : callable, optional
         Called with every row as it is written.
 
@@ -149,7 +151,8 @@ def run_study(study: Study, out_dir: Path, *, scheduler: str | None = None, work
         try:
             by_key, futures = {}, []
             for run in todo:
-                future = client.submit(execute_run, run, str(out_dir.resolve()), save, key=f'run-{run.hash}', pure=False)
+                future = client.submit(execute_run, run, str(out_dir.resolve()), save, record, key=f'run-{run.hash}',
+                                       pure=False)
                 by_key[future.key] = run
                 futures.append(future)
             last = time.monotonic()
