@@ -54,7 +54,7 @@ class ControllerConfig:
     chase_time_s : float
         Time constant ``T`` of the position correction ``v* = v_t + (x_t - x) / T``, s;
         0 means one step (the paper's finite-difference scheme).
-    solver : {'daqp', 'osqp', 'osqp_refined'}
+    solver : {'daqp', 'osqp', 'osqp_refined', 'active_set'}
         QP backend (``jaw_inverse.qp.registry``).
     failure_policy : {'raise', 'hold_previous'}
         On a failed QP solve: raise :class:`~jaw_inverse.errors.SolverError`, or apply the
@@ -76,7 +76,7 @@ class ControllerConfig:
     w_l1: float = 0.0
     w_damping: float = 0.0
     chase_time_s: float = 0.0
-    solver: Literal['daqp', 'osqp', 'osqp_refined'] = 'daqp'
+    solver: Literal['daqp', 'osqp', 'osqp_refined', 'active_set'] = 'daqp'
     failure_policy: Literal['raise', 'hold_previous'] = 'raise'
     bounds: dict[str, tuple[float, ...]] = field(default_factory=dict)
     max_target_displacement_m: float = 0.05
@@ -86,7 +86,7 @@ class ControllerConfig:
         try:
             check_choice('preset', self.preset, tuple(PRESET_SCALES))
             check_choice('l2_weights', self.l2_weights, ('inverse_csa', 'uniform'))
-            check_choice('solver', self.solver, ('daqp', 'osqp', 'osqp_refined'))
+            check_choice('solver', self.solver, ('daqp', 'osqp', 'osqp_refined', 'active_set'))
             check_choice('failure_policy', self.failure_policy, ('raise', 'hold_previous'))
             for name in ('w_motion', 'w_force', 'w_l1', 'w_damping', 'chase_time_s'):
                 check_range(name, getattr(self, name), 0.0)

@@ -4,6 +4,7 @@ from __future__ import annotations
 from typing import Any
 
 from jaw_inverse.errors import SolverNotFound
+from jaw_inverse.qp.active_set import ActiveSetSolver
 from jaw_inverse.qp.daqp_backend import DaqpSolver
 from jaw_inverse.qp.osqp_backend import OsqpSolver, RefinedOsqpSolver
 from jaw_inverse.qp.problem import BoxQPSolver
@@ -12,6 +13,7 @@ SOLVERS: dict[str, type[BoxQPSolver]] = {
     DaqpSolver.name: DaqpSolver,
     OsqpSolver.name: OsqpSolver,
     RefinedOsqpSolver.name: RefinedOsqpSolver,
+    ActiveSetSolver.name: ActiveSetSolver,
 }
 """Every solver, by name."""
 
@@ -22,7 +24,7 @@ def make_solver(name: str, n: int, **settings: Any) -> BoxQPSolver:
     Parameters
     ----------
     name : str
-        A key of :data:`SOLVERS`: ``'daqp'``, ``'osqp'`` or ``'osqp_refined'``.
+        A key of :data:`SOLVERS`: ``'daqp'``, ``'osqp'``, ``'osqp_refined'`` or ``'active_set'``.
     n : int
         Number of variables.
     **settings

@@ -1,0 +1,167 @@
+"""The controller's step as one compiled kernel: evaluation, KKT factorisation and back-solves, P and q.
+
+:class:`FusedController` is a :class:`~jaw_inverse.controller.TrackingController` whose
+:meth:`~FusedController.compute` builds the step's QP in one call into :func:`problem_kernel`
+(:func:`~jaw_sim.kernels.prepare_step`, :func:`~jaw_sim.kernels.linear_response` for the free term
+and the 13 activations, :func:`~jaw_inverse.kernels.frame_rows` and
+:func:`~jaw_inverse.kernels.add_least_squares` for P and q) instead of a chain of Python calls with
+an :class:`~jaw_sim.evaluation.Evaluation` and a :class:`~jaw_sim.simulator.Linearization` in
+between. The QP is then solved by the configured backend exactly as the reference does
+(``solver='active_set'``, :mod:`jaw_inverse.qp.active_set`, is the compiled one), and the
+predicted twist and forces come from the same kernel call's second half (:func:`response_kernel`).
+Same pieces, same order: the problems and activations agree with the reference to rounding
+(``tests/test_fused.py``).
+
+Point targets take the reference path (:meth:`TrackingController.compute`); frame and
+constraint-force targets (every task of :mod:`jaw_tasks.core.tasks`) take the fused one.
+
+Measured (``bench/bench_step.py``, shared machine): ``compute`` ~100 -> ~25 µs with daqp's call
+replaced by ``active_set``.
+"""
+from __future__ import annotations
+
+import time
+
+import numba
+import numpy as np
+
+from jaw_inverse.controller import ControlResult, TrackingController
+from jaw_inverse.errors import SolverError
+from jaw_inverse.kernels import add_least_squares, frame_rows
+from jaw_inverse.qp.problem import BoxQP
+from jaw_inverse.targets import StepTarget, check_target
+from jaw_sim.kernels import linear_response, prepare_step
+from jaw_sim.state import JawState
+
+_jit = numba.njit(cache=True, nogil=True, error_model='numpy')
+
+
+@_jit
+def problem_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,
+                   activation_map, offsets, active, com_body, R_t, p_t, v_t, omega_t, chase_time, frame_scale,
+                   has_frame, force_rows, xi, impulse_scale, w_motion, w_force, normalize, l2, l1, w_damping,
+                   previous):
+    """The QP of one control step and the linear response it was built from, packed in one array.
+
+    Layout (n activations, nc constraints): P (n x n), q (n), u0 (6), Hu (6 x n), lam0 (nc),
+    Hlam (nc x n), |position error| (m), |orientation error| (rad). ``force_rows`` are the
+    constraints with force targets ``xi`` (N); ``has_frame`` says whether ``R_t, p_t, v_t, omega_t``
+    are a frame target.
+    """
+    n, nc = l1.shape[0], cons_b.shape[0]
+    out = np.empty(n * n + n + 6 + 6 * n + nc + nc * n + 2)
+    ev = prepare_step(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset,
+                      landmarks_b, activation_map, offsets)
+    u, lam = linear_response(ev[offsets[6]:offsets[7]].reshape(6, 6), ev[offsets[8]:offsets[9]].reshape(nc, 6),
+                             ev[offsets[7]:offsets[8]], ev[offsets[9]:offsets[10]],
+                             ev[offsets[13]:offsets[14]].reshape(6, n), h, active)
+    P = out[:n * n].reshape(n, n)
+    q = out[n * n:n * n + n]
+    P[:, :] = l2
+    for i in range(n):
+        q[i] = l1[i] - w_damping * previous[i]
+    Hu = np.ascontiguousarray(u[:, 1:])
+    position_error = orientation_error = 0.0
+    if has_frame:
+        J = np.empty((6, 6))
+        v_star = np.empty(6)
+        position_error, orientation_error = frame_rows(R, com, com_body, R_t, p_t, v_t, omega_t, chase_time,
+                                                       frame_scale, J, v_star)
+        add_least_squares(P, q, J @ Hu, v_star - J @ np.ascontiguousarray(u[:, 0]), w_motion, normalize)
+    k = force_rows.shape[0]
+    if k > 0:
+        H = np.empty((k, n))
+        b = np.empty(k)
+        for r in range(k):
+            c = force_rows[r]
+            for j in range(n):
+                H[r, j] = impulse_scale * lam[c, j + 1]
+            b[r] = impulse_scale * (h * xi[r] - lam[c, 0])
+        add_least_squares(P, q, H, b, w_force, normalize)
+    o = n * n + n
+    out[o:o + 6] = u[:, 0]
+    o += 6
+    out[o:o + 6 * n] = Hu.ravel()
+    o += 6 * n
+    out[o:o + nc] = lam[:, 0]
+    o += nc
+    for c in range(nc):
+        for j in range(n):
+            out[o + c * n + j] = lam[c, j + 1]
+    o += nc * n
+    out[o], out[o + 1] = position_error, orientation_error
+    return out
+
+
+@_jit
+def response_kernel(u0, Hu, lam0, Hlam, a, h):
+    """Predicted twist ``u0 + Hu a`` (6) and constraint forces ``(lam0 + Hlam a) / h`` (nc, N), packed."""
+    nc = lam0.shape[0]
+    out = np.empty(6 + nc)
+    out[:6] = u0 + Hu @ a
+    out[6:] = (lam0 + Hlam @ a) / h
+    return out
+
+
+class FusedController(TrackingController):
+    """A :class:`~jaw_inverse.controller.TrackingController` whose QP is built in one compiled call.
+
+    Parameters are those of :class:`~jaw_inverse.controller.TrackingController`; results agree
+    with it to rounding (``tests/test_fused.py``).
+    """
+
+    def __init__(self, *args, **kwargs) -> None:  # type: ignore[no-untyped-def]
+        super().__init__(*args, **kwargs)
+        n, nc = self.model.n_activations, len(self.model.constraint_names)
+        self._active = ~self._predictor.unilateral
+        self._no_frame = np.zeros(3), np.eye(3)
+        o = n * n + n
+        self._layout = (n, nc, n * n, o, o + 6, o + 6 + 6 * n, o + 6 + 6 * n + nc)
+        self._chase_s = self.config.chase_time_s or self.h_s
+        self._no_rows = np.zeros(0, dtype=np.intp)
+
+    def compute(self, state: JawState, target: StepTarget) -> ControlResult:
+        """Activations for the step from ``state`` towards ``target``; see :meth:`TrackingController.compute`."""
+        if target.points:
+            return super().compute(state, target)
+        start = time.perf_counter()
+        cfg = self.config
+        check_target(target, self.model.constraint_names, max_displacement_m=cfg.max_target_displacement_m,
+                     max_force_N=cfg.max_target_force_N, reference_point_m=self._incisor_b)
+        frame = target.frame
+        zero, eye = self._no_frame
+        R_t, p_t, v_t, w_t = (eye, zero, zero, zero) if frame is None else frame
+        forces_N = target.constraint_forces_N
+        if forces_N:
+            rows = self._rows_of(tuple(forces_N), self.model.constraint_names)
+            xi = np.array(list(forces_N.values()), dtype=float)
+        else:
+            rows, xi = self._no_rows, zero[:0]
+        out = problem_kernel(state.R, state.com_m, state.v_m_s, state.omega_rad_s, self.h_s, self.model.mass_kg,
+                             *self._predictor.evaluator._static, self._active, self.model.com_body_m,
+                             np.asarray(R_t, dtype=float), np.asarray(p_t, dtype=float), np.asarray(v_t, dtype=float),
+                             np.asarray(w_t, dtype=float), self._chase_s, self._frame_scale, frame is not None,
+                             rows, xi, self._impulse_scale, cfg.w_motion, cfg.w_force, self._normalize, self._l2,
+                             self._l1, cfg.w_damping, self._previous)
+        n, nc, o_q, o_u, o_hu, o_lam, o_hlam = self._layout  # where q, u0, Hu, lam0, Hlam start
+        problem = BoxQP(out[:o_q].reshape(n, n), out[o_q:o_u], self.lower, self.upper)
+        solution = self._solver.solve(problem, warm_start=self._last_x)
+        held = not solution.found
+        if held:
+            if cfg.failure_policy == 'raise':
+                raise SolverError(f't = {state.t_s:.6f} s: QP solve failed with status {solution.status!r} '
+                                  f'({solution.solver}, {solution.iterations} iterations)', solution)
+            activations = self._previous.copy()
+        else:
+            activations = solution.x.clip(self.lower, self.upper)
+            self._last_x = solution.x
+        self._previous = activations
+        response = response_kernel(out[o_u:o_hu], out[o_hu:o_lam].reshape(6, n), out[o_lam:o_hlam],
+                                   out[o_hlam:o_hlam + nc * n].reshape(nc, n), activations, self.h_s)
+        forces = response[6:]
+        force_error = np.zeros(nc)
+        for name, target_N in forces_N.items():
+            i = self.model.constraint_names.index(name)
+            force_error[i] = forces[i] - target_N
+        return ControlResult(activations, solution, problem, held, float(out[-2]), float(out[-1]),
+                             response[:6], forces, force_error, time.perf_counter() - start)
