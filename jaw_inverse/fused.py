@@ -27,8 +27,9 @@ import numpy as np
 
 from jaw_inverse.controller import ControlResult, TrackingController
 from jaw_inverse.errors import SolverError
-from jaw_inverse.kernels import add_least_squares, frame_rows
-from jaw_inverse.qp.problem import BoxQP
+from jaw_inverse.kernels import add_least_squares, box_qp_valid, frame_rows
+from jaw_inverse.qp.active_set import OPTIMAL, STATUS_NAMES, ActiveSetSolver, monotonic_s, solve_from
+from jaw_inverse.qp.problem import SYMMETRY_RTOL, BoxQP, Solution
 from jaw_inverse.targets import StepTarget, check_target
 from jaw_sim.kernels import linear_response, prepare_step
 from jaw_sim.state import JawState
@@ -103,11 +104,57 @@ def response_kernel(u0, Hu, lam0, Hlam, a, h):
     return out
 
 
-class FusedController(TrackingController):
-    """A :class:`~jaw_inverse.controller.TrackingController` whose QP is built in one compiled call.
+@_jit
+def control_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,
+                   activation_map, offsets, active, com_body, R_t, p_t, v_t, omega_t, chase_time, frame_scale,
+                   has_frame, force_rows, xi, impulse_scale, w_motion, w_force, normalize, l2, l1, w_damping,
+                   previous, lb, ub, x, side, hot, active_tol, max_iter, dual_tol, work, clock):
+    """:func:`problem_kernel`, then the QP by :func:`~jaw_inverse.qp.active_set.solve_from`, then the response.
 
-    Parameters are those of :class:`~jaw_inverse.controller.TrackingController`; results agree
-    with it to rounding (``tests/test_fused.py``).
+    Appended to :func:`problem_kernel`'s layout: x (n), z (n), activations (n; ``previous`` if the
+    solve failed), predicted twist (6), forces (nc, N), then status code (0: P or q not valid,
+    see :meth:`BoxQP.check`), iterations, QP solve time (s). ``x`` and ``side`` are the start
+    and are updated in place.
+    """
+    n, nc = l1.shape[0], cons_b.shape[0]
+    problem = problem_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset,
+                             landmarks_b, activation_map, offsets, active, com_body, R_t, p_t, v_t, omega_t,
+                             chase_time, frame_scale, has_frame, force_rows, xi, impulse_scale, w_motion, w_force,
+                             normalize, l2, l1, w_damping, previous)
+    m = problem.shape[0]
+    out = np.zeros(m + 3 * n + 6 + nc + 3)
+    out[:m] = problem
+    P, q = out[:n * n].reshape(n, n), out[n * n:n * n + n]
+    if not box_qp_valid(P, q, lb, ub, SYMMETRY_RTOL):
+        return out
+    start = monotonic_s(clock)
+    z = out[m + n:m + 2 * n]
+    code, iterations = solve_from(P, q, lb, ub, x, side, z, hot, active_tol, max_iter, dual_tol, work)
+    out[-1] = monotonic_s(clock) - start
+    out[-3], out[-2] = code, iterations
+    out[m:m + n] = x
+    a = out[m + 2 * n:m + 3 * n]
+    if code == OPTIMAL:
+        for i in range(n):
+            a[i] = min(max(x[i], lb[i]), ub[i])
+    else:
+        a[:] = previous
+    o = n * n + n
+    response = response_kernel(out[o:o + 6], out[o + 6:o + 6 + 6 * n].reshape(6, n),
+                               out[o + 6 + 6 * n:o + 6 + 6 * n + nc],
+                               out[o + 6 + 6 * n + nc:o + 6 + 6 * n + nc + nc * n].reshape(nc, n), a, h)
+    out[m + 3 * n:m + 3 * n + 6 + nc] = response
+    return out
+
+
+class FusedController(TrackingController):
+    """A :class:`~jaw_inverse.controller.TrackingController` whose step is one compiled call.
+
+    With ``solver='active_set'`` the QP is solved in the same call (:func:`control_kernel`);
+    with another backend the QP is built in one call (:func:`problem_kernel`) and solved by that
+    backend as the reference does. Parameters are those of
+    :class:`~jaw_inverse.controller.TrackingController`; the results are the reference's bit for bit
+    (``tests/test_fused.py``).
     """
 
     def __init__(self, *args, **kwargs) -> None:  # type: ignore[no-untyped-def]
@@ -116,18 +163,15 @@ class FusedController(TrackingController):
         self._active = ~self._predictor.unilateral
         self._no_frame = np.zeros(3), np.eye(3)
         o = n * n + n
-        self._layout = (n, nc, n * n, o, o + 6, o + 6 + 6 * n, o + 6 + 6 * n + nc)
+        self._layout = (n, nc, n * n, o, o + 6, o + 6 + 6 * n, o + 6 + 6 * n + nc, o + 6 + 6 * n + nc + nc * n + 2)
         self._chase_s = self.config.chase_time_s or self.h_s
         self._no_rows = np.zeros(0, dtype=np.intp)
+        self._clock = np.zeros(2, dtype=np.int64)
+        self._in_kernel = isinstance(self._solver, ActiveSetSolver)
 
-    def compute(self, state: JawState, target: StepTarget) -> ControlResult:
-        """Activations for the step from ``state`` towards ``target``; see :meth:`TrackingController.compute`."""
-        if target.points:
-            return super().compute(state, target)
-        start = time.perf_counter()
+    def _kernel_args(self, state: JawState, target: StepTarget) -> tuple:  # type: ignore[type-arg]
+        """Arguments of :func:`problem_kernel` for one step."""
         cfg = self.config
-        check_target(target, self.model.constraint_names, max_displacement_m=cfg.max_target_displacement_m,
-                     max_force_N=cfg.max_target_force_N, reference_point_m=self._incisor_b)
         frame = target.frame
         zero, eye = self._no_frame
         R_t, p_t, v_t, w_t = (eye, zero, zero, zero) if frame is None else frame
@@ -137,31 +181,72 @@ class FusedController(TrackingController):
             xi = np.array(list(forces_N.values()), dtype=float)
         else:
             rows, xi = self._no_rows, zero[:0]
-        out = problem_kernel(state.R, state.com_m, state.v_m_s, state.omega_rad_s, self.h_s, self.model.mass_kg,
-                             *self._predictor.evaluator._static, self._active, self.model.com_body_m,
-                             np.asarray(R_t, dtype=float), np.asarray(p_t, dtype=float), np.asarray(v_t, dtype=float),
-                             np.asarray(w_t, dtype=float), self._chase_s, self._frame_scale, frame is not None,
-                             rows, xi, self._impulse_scale, cfg.w_motion, cfg.w_force, self._normalize, self._l2,
-                             self._l1, cfg.w_damping, self._previous)
-        n, nc, o_q, o_u, o_hu, o_lam, o_hlam = self._layout  # where q, u0, Hu, lam0, Hlam start
+        return (state.R, state.com_m, state.v_m_s, state.omega_rad_s, self.h_s, self.model.mass_kg,
+                *self._predictor.evaluator._static, self._active, self.model.com_body_m,
+                np.asarray(R_t, dtype=float), np.asarray(p_t, dtype=float), np.asarray(v_t, dtype=float),
+                np.asarray(w_t, dtype=float), self._chase_s, self._frame_scale, frame is not None,
+                rows, xi, self._impulse_scale, cfg.w_motion, cfg.w_force, self._normalize, self._l2,
+                self._l1, cfg.w_damping, self._previous)
+
+    def _solve_in_kernel(self, args: tuple) -> tuple:  # type: ignore[type-arg]
+        """Problem, solution, activations, twist and forces from :func:`control_kernel`.
+
+        Starts as :meth:`ActiveSetSolver.solve` would with ``warm_start = self._last_x``: hot
+        (keep the working set) if that is the solver's last solution, else warm from it, or cold.
+        """
+        solver = self._solver
+        n, nc, o_q, o_u = self._layout[:4]
+        m = self._layout[-1]
+        hot = solver._last is not None and self._last_x is solver._last.x
+        if self._last_x is None:
+            x, active_tol = self.lower.copy(), -1.0
+            solver._side[:] = 0
+        else:
+            x, active_tol = np.array(self._last_x, dtype=np.float64), solver.active_tol
+        out = control_kernel(*args, self.lower, self.upper, x, solver._side, hot, active_tol, solver.max_iter,
+                             solver.dual_tol, solver._work, self._clock)
+        problem = BoxQP(out[:o_q].reshape(n, n), out[o_q:o_u], self.lower, self.upper)
+        code = int(out[-3])
+        if code == 0:
+            problem.check()  # raises ProblemError naming the defect
+        solution = solver._finish(Solution(x, STATUS_NAMES[code], code == OPTIMAL, int(out[-2]), float(out[-1]),
+                                           out[m + n:m + 2 * n], solver.name, {'backend_status': code}))
+        return problem, solution, out[m + 2 * n:m + 3 * n], out[m + 3 * n:m + 3 * n + 6], out[m + 3 * n + 6:-3], out
+
+    def _solve_by_backend(self, args: tuple) -> tuple:  # type: ignore[type-arg]
+        """:func:`problem_kernel`, the backend's solve, then :func:`response_kernel`."""
+        n, nc, o_q, o_u, o_hu, o_lam, o_hlam, _ = self._layout
+        out = problem_kernel(*args)
         problem = BoxQP(out[:o_q].reshape(n, n), out[o_q:o_u], self.lower, self.upper)
         solution = self._solver.solve(problem, warm_start=self._last_x)
+        activations = solution.x.clip(self.lower, self.upper) if solution.found else self._previous.copy()
+        response = response_kernel(out[o_u:o_hu], out[o_hu:o_lam].reshape(6, n), out[o_lam:o_hlam],
+                                   out[o_hlam:o_hlam + nc * n].reshape(nc, n), activations, self.h_s)
+        return problem, solution, activations, response[:6], response[6:], out
+
+    def compute(self, state: JawState, target: StepTarget) -> ControlResult:
+        """Activations for the step from ``state`` towards ``target``; see :meth:`TrackingController.compute`."""
+        if target.points:
+            return super().compute(state, target)
+        start = time.perf_counter()
+        cfg = self.config
+        check_target(target, self.model.constraint_names, max_displacement_m=cfg.max_target_displacement_m,
+                     max_force_N=cfg.max_target_force_N, reference_point_m=self._incisor_b)
+        args = self._kernel_args(state, target)
+        problem, solution, activations, twist, forces, out = (
+            self._solve_in_kernel(args) if self._in_kernel else self._solve_by_backend(args))
         held = not solution.found
         if held:
             if cfg.failure_policy == 'raise':
                 raise SolverError(f't = {state.t_s:.6f} s: QP solve failed with status {solution.status!r} '
                                   f'({solution.solver}, {solution.iterations} iterations)', solution)
-            activations = self._previous.copy()
         else:
-            activations = solution.x.clip(self.lower, self.upper)
             self._last_x = solution.x
         self._previous = activations
-        response = response_kernel(out[o_u:o_hu], out[o_hu:o_lam].reshape(6, n), out[o_lam:o_hlam],
-                                   out[o_hlam:o_hlam + nc * n].reshape(nc, n), activations, self.h_s)
-        forces = response[6:]
-        force_error = np.zeros(nc)
-        for name, target_N in forces_N.items():
+        force_error = np.zeros(forces.shape[0])
+        for name, target_N in target.constraint_forces_N.items():
             i = self.model.constraint_names.index(name)
             force_error[i] = forces[i] - target_N
-        return ControlResult(activations, solution, problem, held, float(out[-2]), float(out[-1]),
-                             response[:6], forces, force_error, time.perf_counter() - start)
+        o = self._layout[-1]
+        return ControlResult(activations, solution, problem, held, float(out[o - 2]), float(out[o - 1]),
+                             twist, forces, force_error, time.perf_counter() - start)

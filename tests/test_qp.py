@@ -16,12 +16,13 @@ from jaw_inverse.errors import (
     SolverError,
     SolverNotFound,
 )
+from jaw_inverse.qp.active_set import ActiveSetSolver
 from jaw_inverse.qp.daqp_backend import DaqpSolver
 from jaw_inverse.qp.osqp_backend import OsqpSolver, RefinedOsqpSolver
 from jaw_inverse.qp.problem import STATUSES, BoxQP, KKTResiduals, Solution
 from jaw_inverse.qp.registry import SOLVERS, make_solver
 
-EXACT = ('daqp', 'osqp_refined')
+EXACT = ('daqp', 'osqp_refined', 'active_set')
 N = 13
 
 
@@ -313,12 +314,13 @@ def test_size_and_warm_start_are_checked(name: str) -> None:
 # --- solver registry and settings ----------------------------------------------------------
 
 def test_registry() -> None:
-    assert set(SOLVERS) == {'daqp', 'osqp', 'osqp_refined'}
+    assert set(SOLVERS) == {'daqp', 'osqp', 'osqp_refined', 'active_set'}
     assert isinstance(make_solver('daqp', 3), DaqpSolver)
     assert isinstance(make_solver('osqp', 3), OsqpSolver)
     assert isinstance(make_solver('osqp_refined', 3), RefinedOsqpSolver)
+    assert isinstance(make_solver('active_set', 3), ActiveSetSolver)
     with pytest.raises(SolverNotFound, match=r"^no QP solver named 'qpoases'; available: "
-                                             r"daqp, osqp, osqp_refined$"):
+                                             r"daqp, osqp, osqp_refined, active_set$"):
         make_solver('qpoases', 3)
     with pytest.raises(KeyError):
         make_solver('qpoases', 3)
@@ -357,6 +359,23 @@ def test_daqp_iteration_limit_is_reported() -> None:
         np.random.default_rng(0), 7))
     assert not solution.found and solution.status == 'max_iter'
     assert solution.extras['backend_status'] == -4
+
+
+def test_active_set_iteration_limit_is_reported() -> None:
+    problem = _random_problem(np.random.default_rng(0), 7)
+    solution = make_solver('active_set', N, max_iter=1).solve(problem)
+    assert not solution.found and solution.status == 'max_iter' and solution.iterations == 1
+    assert solution.extras['backend_status'] == -4
+    assert np.all(solution.x >= problem.lb) and np.all(solution.x <= problem.ub)  # its feasible iterate
+    assert not solution.is_optimal(problem)
+    assert make_solver('active_set', N).solve(problem).is_optimal(problem)
+
+
+def test_active_set_hot_start_saves_iterations() -> None:
+    problems = _sequence(200)
+    hot = _run_sequence('active_set', problems, 'hot')
+    cold = _run_sequence('active_set', problems, 'cold')
+    assert np.median([s.iterations for s in hot]) < np.median([s.iterations for s in cold])
 
 
 def test_refinement_repairs_an_unconverged_osqp() -> None:

@@ -18,19 +18,39 @@ from __future__ import annotations
 
 import math
 import time
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from jaw_inverse.errors import SettingError
-from jaw_inverse.qp.problem import Array, BoxQP, BoxQPSolver, Solution
+from jaw_inverse.qp.problem import Array, BoxQP, BoxQPSolver, Solution, check_settings
 
 _jit = numba.njit(cache=True, nogil=True, error_model='numpy')
 
 #: Kernel status codes and their :data:`~jaw_inverse.qp.problem.STATUSES` names.
 OPTIMAL, MAX_ITER, NON_CONVEX = 1, -4, -5
 STATUS_NAMES = {OPTIMAL: 'optimal', MAX_ITER: 'max_iter', NON_CONVEX: 'non_convex'}
+
+
+@intrinsic
+def _clock_gettime(typingctx, clock_id, buffer):  # type: ignore[no-untyped-def]
+    """libc's ``clock_gettime(clock_id, buffer)`` called from compiled code (by name, so the kernel caches)."""
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(32), ir.IntType(8).as_pointer()])
+        return builder.call(cgutils.get_or_insert_function(builder.module, fnty, 'clock_gettime'), args)
+    return types.int32(types.int32, types.voidptr), codegen
+
+
+@_jit
+def monotonic_s(buffer):
+    """``time.monotonic()`` inside a kernel (CLOCK_MONOTONIC, s); ``buffer``: int64 scratch of length 2."""
+    _clock_gettime(np.int32(1), buffer.ctypes.data)
+    return buffer[0] + 1e-9 * buffer[1]
 
 
 @_jit
@@ -62,7 +82,7 @@ def solve_box_qp(P, q, lb, ub, x, side, z, max_iter, dual_tol, work):
     -------
     (status, iterations)
         ``OPTIMAL``, ``MAX_ITER`` or ``NON_CONVEX`` (a reduced matrix is not positive definite),
-        and the number of reduced solves plus releases.
+        and the number of reduced solves plus releases (``x`` and ``z`` are NaN when ``NON_CONVEX``).
     """
     n = q.shape[0]
     L = work[:n]
@@ -95,8 +115,9 @@ def solve_box_qp(P, q, lb, ub, x, side, z, max_iter, dual_tol, work):
                     for k in range(b):
                         s -= L[a, k] * L[b, k]
                     if a == b:
-                        if not s > 0.0:
-                            _multipliers(P, q, x, side, z)
+                        if not s > 0.0:  # no iterate exists: NaN, as the other backends
+                            x[:] = np.nan
+                            z[:] = np.nan
                             return NON_CONVEX, iteration
                         L[a, a] = math.sqrt(s)
                     else:
@@ -180,27 +201,33 @@ class ActiveSetSolver(BoxQPSolver):
         Problem size.
     validate : bool
         See :class:`BoxQPSolver`.
-    active_tol : float
-        A warm start's bound counts as active within ``active_tol * (ub - lb)``; a cold start
-        begins at ``lb`` with every variable free.
-    max_iter : int
-        Iterations (reduced solves plus releases) before ``'max_iter'``.
-    dual_tol : float
-        Relative tolerance of a wrongly signed multiplier (see :func:`solve_box_qp`); the
-        default is ``osqp_refined``'s, measured there to agree with BVLS to 4e-9.
+    **settings
+        ============== ======== ======================================================
+        name           default  meaning
+        ============== ======== ======================================================
+        active_tol     1e-9     a warm start's bound counts as active within
+                                ``active_tol * (ub - lb)``; a cold start begins at
+                                ``lb`` with every variable free
+        max_iter       100      iterations (reduced solves plus releases) before
+                                ``'max_iter'``
+        dual_tol       1e-17    relative tolerance of a wrongly signed multiplier (see
+                                :func:`solve_box_qp`; ``osqp_refined``'s default)
+        ============== ======== ======================================================
     """
 
     name = 'active_set'
-    DEFAULTS: ClassVar[dict[str, float]] = {'active_tol': 1e-9, 'max_iter': 100, 'dual_tol': 1e-17}
+    DEFAULTS: ClassVar[dict[str, Any]] = {'active_tol': 1e-9, 'max_iter': 100, 'dual_tol': 1e-17}
 
-    def __init__(self, n: int, validate: bool = True, active_tol: float = 1e-9, max_iter: int = 100,
-                 dual_tol: float = 1e-17) -> None:
+    def __init__(self, n: int, validate: bool = True, **settings: Any) -> None:
         super().__init__(n, validate)
+        check_settings(self.name, settings, set(self.DEFAULTS))
+        given = {**self.DEFAULTS, **settings}
+        max_iter, dual_tol = given['max_iter'], given['dual_tol']
         if not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
             raise SettingError(f'max_iter must be an int >= 1; got {max_iter!r}')
         if not 0.0 <= dual_tol < 1.0:
             raise SettingError(f'dual_tol must be in [0, 1); got {dual_tol!r}')
-        self.active_tol, self.max_iter, self.dual_tol = float(active_tol), int(max_iter), float(dual_tol)
+        self.active_tol, self.max_iter, self.dual_tol = float(given['active_tol']), int(max_iter), float(dual_tol)
         self._side = np.zeros(self.n, dtype=np.int64)
         self._work = np.empty((self.n + 3, self.n))
 

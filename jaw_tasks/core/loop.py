@@ -6,13 +6,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
 from jaw_inverse.controller import ControlResult, TrackingController
+from jaw_inverse.fused import FusedController
 from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import StepTarget
-from jaw_sim.config import check_range
+from jaw_sim.config import check_choice, check_range
+from jaw_sim.fused import FusedSimulator
 from jaw_sim.model import JawModel, ModelConfig, build_model
 from jaw_sim.simulator import Simulator, StepRecord
 from jaw_tasks.core.tasks import Task
@@ -33,15 +36,21 @@ class RunConfig:
         The tracking QP.
     controller_model : ModelConfig, optional
         The controller's own model (defaults to the patient's; differ for mismatch studies).
+    kernel : {'reference', 'fused'}
+        'fused': the simulator step and the controller's QP build are one compiled call each
+        (:mod:`jaw_sim.fused`, :mod:`jaw_inverse.fused`; same results bit for bit, ~3x faster);
+        'reference': the step-by-step implementation they are tested against.
     """
 
     h_s: float = 1e-3
     model: ModelConfig = field(default_factory=ModelConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     controller_model: ModelConfig | None = None
+    kernel: Literal['reference', 'fused'] = 'reference'
 
     def __post_init__(self) -> None:
         check_range('h_s', self.h_s, 0.0, 0.01, lo_open=True)
+        check_choice('kernel', self.kernel, ('reference', 'fused'))
 
 
 class Run:
@@ -51,8 +60,10 @@ class Run:
         self.task, self.config = task, config
         self.model: JawModel = build_model(task.model_config(config.model))
         controller_model = build_model(task.model_config(config.controller_model or config.model))
-        self.simulator = Simulator(self.model, config.h_s, task.start.state(self.model))
-        self.controller = TrackingController(controller_model, config.h_s, config.controller)
+        fused = config.kernel == 'fused'
+        self.simulator = (FusedSimulator if fused else Simulator)(self.model, config.h_s, task.start.state(self.model))
+        self.controller = (FusedController if fused else TrackingController)(controller_model, config.h_s,
+                                                                             config.controller)
         self.builder = TimeSeriesBuilder(self.model.activation_names, self.model.line_names,
                                          self.model.constraint_names)
         self._incisor_b = self.model.body_points_m[self.model.point_index('lower_incisor')]

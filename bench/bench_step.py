@@ -1,0 +1,155 @@
+"""Benchmark of the library closed-loop step against MuJoCo (issue 14, target 1: <= 5x).
+
+Run: ``./run.sh bench`` or ``python bench/bench_step.py`` (~40 s). In one run, interleaved in
+rounds so that the machine's speed changes hit every row alike:
+
+* the yardstick: ``mujoco.mj_step`` of an in-memory MJCF of the same size (1 free body, 14
+  spatial tendons from skull sites to jaw sites, 14 muscle actuators, gravity, h = 1 ms);
+* the closed-loop step (controller ``compute`` + simulator ``step``, the state and target made
+  before the clock starts) over REST->OPEN and a clench at DEV15 (500 + 500 steps), median per
+  round, for the reference path with daqp, the fused path with daqp and the fused path with the
+  compiled active-set QP (``active_set``);
+* the ratio of each to the yardstick, median over rounds.
+
+Then the QP agreement on the 1,000 recorded problems (the fused run's): max |x - x_BVLS| of
+daqp and active_set and max |x_daqp - x_active_set|, with iterations and failures.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_qp import reference_solution  # noqa: E402
+
+from jaw_inverse.qp.registry import make_solver  # noqa: E402
+from jaw_inverse.settings import ControllerConfig  # noqa: E402
+from jaw_tasks.core.loop import Run, RunConfig  # noqa: E402
+from jaw_tasks.core.tasks import make_task  # noqa: E402
+
+TASKS = ('rest_to_open', 'clench_dev15')
+ROUNDS = 5
+MUJOCO_STEPS = 3000
+PATHS = {  # label: (kernel, solver)
+    'reference (daqp)': ('reference', 'daqp'),
+    'fused (daqp)': ('fused', 'daqp'),
+    'fused (active_set)': ('fused', 'active_set'),
+}
+
+
+def mujoco_model() -> mujoco.MjModel:
+    """1 free body and 14 muscle actuators on spatial tendons, built in memory."""
+    rng = np.random.default_rng(0)
+    skull = rng.uniform(-0.05, 0.05, (14, 3)) + [0.0, 0.0, 0.06]
+    jaw = rng.uniform(-0.03, 0.03, (14, 3))
+    sites_world = ''.join(f'<site name="s{i}" pos="{p[0]} {p[1]} {p[2]}"/>' for i, p in enumerate(skull))
+    sites_jaw = ''.join(f'<site name="j{i}" pos="{p[0]} {p[1]} {p[2]}"/>' for i, p in enumerate(jaw))
+    tendons = ''.join(f'<spatial name="t{i}"><site site="s{i}"/><site site="j{i}"/></spatial>' for i in range(14))
+    rest = np.linalg.norm(skull - jaw, axis=1)
+    muscles = ''.join(f'<muscle name="m{i}" tendon="t{i}" force="100" lengthrange="{0.5 * r} {1.5 * r}"/>'
+                      for i, r in enumerate(rest))
+    xml = f"""<mujoco><option timestep="0.001" gravity="0 0 -9.81"/>
+      <worldbody>{sites_world}
+        <body name="jaw"><freejoint/><geom type="box" size="0.04 0.04 0.02" mass="0.2"/>{sites_jaw}</body>
+      </worldbody><tendon>{tendons}</tendon><actuator>{muscles}</actuator></mujoco>"""
+    return mujoco.MjModel.from_xml_string(xml)
+
+
+def time_mujoco(model: mujoco.MjModel, data: mujoco.MjData) -> float:
+    """Median µs of one ``mj_step`` (activations 0.2, state reset every 100 steps)."""
+    data.ctrl[:] = 0.2
+    samples = np.empty(MUJOCO_STEPS)
+    for i in range(MUJOCO_STEPS):
+        if i % 100 == 0:
+            mujoco.mj_resetData(model, data)
+            data.ctrl[:] = 0.2
+        t0 = time.perf_counter()
+        mujoco.mj_step(model, data)
+        samples[i] = time.perf_counter() - t0
+    return 1e6 * float(np.median(samples))
+
+
+def time_closed_loop(kernel: str, solver: str, problems: list | None = None) -> tuple[float, float, float]:
+    """Median µs of compute + step, of compute alone and of the QP solve, over both tasks."""
+    loop, compute, qp = [], [], []
+    for name in TASKS:
+        task = make_task(name)
+        run = Run(task, RunConfig(kernel=kernel, controller=ControllerConfig(solver=solver)))
+        controller, simulator, com_b = run.controller, run.simulator, run.model.com_body_m
+        for _ in range(task.n_steps(run.config.h_s)):
+            target = run.target()
+            state = simulator.state.as_received(com_b)
+            t0 = time.perf_counter()
+            control = controller.compute(state, target)
+            t1 = time.perf_counter()
+            simulator.step(control.activations)
+            t2 = time.perf_counter()
+            loop.append(t2 - t0)
+            compute.append(t1 - t0)
+            qp.append(control.solution.solve_time_s)
+            if problems is not None:
+                problems.append((name, control.problem))
+    return tuple(1e6 * float(np.median(x)) for x in (loop, compute, qp))  # type: ignore[return-value]
+
+
+def qp_agreement(problems: list) -> None:
+    """Print the agreement of daqp, active_set and BVLS on the recorded problems, per task."""
+    print(f'{"QP agreement on the recorded problems":40}{"|daqp-BVLS|":>13}{"|as-BVLS|":>11}{"|daqp-as|":>11}'
+          f'{"iter med/max":>14}{"!found":>8}')
+    for name in TASKS:
+        mine = [p for task, p in problems if task == name]
+        daqp, active = make_solver('daqp', 13), make_solver('active_set', 13)
+        x_d = x_a = None
+        err_d = err_a = err_da = 0.0
+        iterations, failures = [], 0
+        for problem in mine:
+            ref = reference_solution(problem)
+            sd = daqp.solve(problem, warm_start=x_d)
+            sa = active.solve(problem, warm_start=x_a)
+            x_d, x_a = sd.x, sa.x
+            failures += (not sd.found) + (not sa.found)
+            iterations.append(sa.iterations)
+            err_d = max(err_d, float(np.abs(sd.x - ref).max()))
+            err_a = max(err_a, float(np.abs(sa.x - ref).max()))
+            err_da = max(err_da, float(np.abs(sd.x - sa.x).max()))
+        label = f'{name} ({len(mine)} problems)'
+        print(f'{label:40}{err_d:>13.1e}{err_a:>11.1e}{err_da:>11.1e}'
+              f'{f"{np.median(iterations):.0f}/{max(iterations)}":>14}{failures:>8}')
+
+
+def main() -> None:
+    """Print the tables."""
+    model = mujoco_model()
+    data = mujoco.MjData(model)
+    for kernel, solver in PATHS.values():  # compile and warm
+        time_closed_loop(kernel, solver)
+    yard, rows = [], {label: [] for label in PATHS}
+    problems: list = []
+    for r in range(ROUNDS):
+        yard.append(time_mujoco(model, data))
+        for label, (kernel, solver) in PATHS.items():
+            rows[label].append(time_closed_loop(kernel, solver, problems if r == 0 and kernel == 'fused'
+                                                and solver == 'daqp' else None))
+    ys = float(np.median(yard))
+    print(f'MuJoCo yardstick: mj_step, 1 free body + 14 muscles (nu={model.nu}, ntendon={model.ntendon}): '
+          f'{ys:.1f} µs median over {ROUNDS} rounds ({min(yard):.1f}..{max(yard):.1f})')
+    print(f'{"closed-loop step (compute + step), µs":40}{"step":>8}{"compute":>9}{"QP":>7}{"x MuJoCo":>10}'
+          f'{"target":>8}')
+    for label, samples in rows.items():
+        loop, compute, qp = (float(np.median([s[i] for s in samples])) for i in range(3))
+        ratio = float(np.median([s[0] / y for s, y in zip(samples, yard)]))
+        print(f'{label:40}{loop:>8.1f}{compute:>9.1f}{qp:>7.1f}{ratio:>10.1f}{"<= 5":>8}')
+    ref = float(np.median([s[0] for s in rows['reference (daqp)']]))
+    new = float(np.median([s[0] for s in rows['fused (active_set)']]))
+    print(f'{"=> speed-up fused (active_set) / reference":40}{ref / new:>8.2f}')
+    print()
+    qp_agreement(problems)
+
+
+if __name__ == '__main__':
+    main()
