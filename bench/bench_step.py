@@ -25,12 +25,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_qp import reference_solution  # noqa: E402
+from bench_qp import reference_solution
 
-from jaw_inverse.qp.registry import make_solver  # noqa: E402
-from jaw_inverse.settings import ControllerConfig  # noqa: E402
-from jaw_tasks.core.loop import Run, RunConfig  # noqa: E402
-from jaw_tasks.core.tasks import make_task  # noqa: E402
+from jaw_inverse.qp.registry import make_solver
+from jaw_inverse.settings import ControllerConfig
+from jaw_tasks.core.loop import Run, RunConfig
+from jaw_tasks.core.tasks import make_task
 
 TASKS = ('rest_to_open', 'clench_dev15')
 ROUNDS = 5

@@ -28,7 +28,13 @@ import numpy as np
 from jaw_inverse.controller import ControlResult, TrackingController
 from jaw_inverse.errors import SolverError
 from jaw_inverse.kernels import add_least_squares, box_qp_valid, frame_rows
-from jaw_inverse.qp.active_set import OPTIMAL, STATUS_NAMES, ActiveSetSolver, monotonic_s, solve_from
+from jaw_inverse.qp.active_set import (
+    OPTIMAL,
+    STATUS_NAMES,
+    ActiveSetSolver,
+    monotonic_s,
+    solve_from,
+)
 from jaw_inverse.qp.problem import SYMMETRY_RTOL, BoxQP, Solution
 from jaw_inverse.targets import StepTarget, check_target
 from jaw_sim.kernels import linear_response, prepare_step
@@ -195,7 +201,7 @@ class FusedController(TrackingController):
         (keep the working set) if that is the solver's last solution, else warm from it, or cold.
         """
         solver = self._solver
-        n, nc, o_q, o_u = self._layout[:4]
+        n, _, o_q, o_u = self._layout[:4]
         m = self._layout[-1]
         hot = solver._last is not None and self._last_x is solver._last.x
         if self._last_x is None:

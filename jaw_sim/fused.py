@@ -126,6 +126,11 @@ class FusedSimulator(Simulator):
         self._tension = slice(base + 6 + 2 * nc, base + 6 + 2 * nc + nl)
         self._pose = base + 6 + 2 * nc + nl
 
+    def warm_up(self) -> None:
+        """Compile the step kernels now, the fused one included (a throwaway copy steps; this one is unchanged)."""
+        super().warm_up()
+        FusedSimulator(self.model, self.h_s, self._state).step(np.zeros(self.model.n_activations))
+
     def step(self, activations):  # type: ignore[no-untyped-def]
         """Advance one step; see :meth:`jaw_sim.simulator.Simulator.step` (same record, same errors)."""
         a = np.asarray(activations, dtype=float)

@@ -6,7 +6,7 @@ active-set QP must agree with daqp and BVLS on the recorded controller problems.
 """
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -29,7 +29,7 @@ WALL_CLOCK = ('qp_solve_time_s', 'compute_time_s')
 TASKS = ('rest_to_open', 'clench_dev15')
 
 
-@lru_cache(maxsize=None)
+@cache
 def series(task_name: str, kernel: str, solver: str):  # type: ignore[no-untyped-def]
     return run_task(make_task(task_name), RunConfig(kernel=kernel, controller=ControllerConfig(solver=solver)))
 

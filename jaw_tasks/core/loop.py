@@ -46,7 +46,7 @@ class RunConfig:
     model: ModelConfig = field(default_factory=ModelConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     controller_model: ModelConfig | None = None
-    kernel: Literal['reference', 'fused'] = 'reference'
+    kernel: Literal['reference', 'fused'] = 'fused'
 
     def __post_init__(self) -> None:
         check_range('h_s', self.h_s, 0.0, 0.01, lo_open=True)

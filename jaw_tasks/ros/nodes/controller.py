@@ -34,8 +34,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from jaw_inverse.controller import TrackingController
 from jaw_inverse.errors import InverseError
+from jaw_inverse.fused import FusedController
 from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import StepTarget, frame_target_between
 from jaw_sim.errors import ConfigError
@@ -63,7 +63,7 @@ class InverseControllerNode(Node):
         self.lock_step = d('lock_step', True, descriptor('wait for complete targets (true) or track the latest')).value
         self.model = build_model(declare_config(self, 'model', ModelConfig))
         config = declare_config(self, 'controller', ControllerConfig, read_only=False)
-        self.controller = TrackingController(self.model, self.h_s, config)
+        self.controller = FusedController(self.model, self.h_s, config)
         self.controller.warm_up()  # compile before the graph starts: the first answer is then on time
         #: Lock-step: wait for a force target each step (the model has a bite plane to apply it to).
         self.awaits_force_targets = any(name in BITE_PLANES for name in self.model.constraint_names)
@@ -97,7 +97,7 @@ class InverseControllerNode(Node):
             return SetParametersResult(successful=True)
         try:
             config = config_from_parameters(self, 'controller', ControllerConfig, changed)
-            controller = TrackingController(self.model, self.h_s, config)
+            controller = FusedController(self.model, self.h_s, config)
         except (ConfigError, InverseError) as err:
             return SetParametersResult(successful=False, reason=str(err))
         controller.reset(self.controller.previous_activations)

@@ -27,9 +27,9 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from jaw_sim.errors import SimulationError
+from jaw_sim.fused import FusedSimulator
 from jaw_sim.meshes import load_model_mesh
 from jaw_sim.model import ModelConfig, build_model
-from jaw_sim.simulator import Simulator
 from jaw_tasks.core.postures import POSTURES, posture
 from jaw_tasks.ros.env import run_node, wait_for_acks
 from jaw_tasks.ros.markers import FRAGMENT_MESH_NAME, MarkerBuilder, jaw_markers_cdr
@@ -45,7 +45,7 @@ REALTIME_TICKS_PER_STEP = 4
 
 
 class SimulatorNode(Node):
-    """The patient: a :class:`jaw_sim.simulator.Simulator` behind ROS topics (see the module doc)."""
+    """The patient: a :class:`jaw_sim.fused.FusedSimulator` behind ROS topics (see the module doc)."""
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__('simulator', **kwargs)  # type: ignore[arg-type]
@@ -77,7 +77,7 @@ class SimulatorNode(Node):
         triangles = d('marker_fragment_triangles', 1500, descriptor('triangles of the fragment marker mesh',
                                                                     int_range=(4, 100000))).value
         self.model = build_model(declare_config(self, 'model', ModelConfig))
-        self.simulator = Simulator(self.model, self.h_s, posture(start, self.model.config).state(self.model))
+        self.simulator = FusedSimulator(self.model, self.h_s, posture(start, self.model.config).state(self.model))
         self.simulator.warm_up()  # compile before the graph starts (real time: no late first steps)
         self.n_steps = round(self.duration_s / self.h_s) if self.duration_s > 0 else None
         self.steps = self.late_steps = 0
