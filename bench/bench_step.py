@@ -11,7 +11,9 @@ rounds so that the machine's speed changes hit every row alike:
   compiled active-set QP (``active_set``);
 * the ratio of each to the yardstick, median over rounds.
 
-Then the QP agreement on the 1,000 recorded problems (the fused run's): max |x - x_BVLS| of
+Then where the time of the fused step goes: each piece called alone, warm, on a REST->OPEN
+state (its caches hot, unlike in the loop), as a multiple of the yardstick. Then the QP agreement
+on the 1,000 recorded problems (the fused run's): max |x - x_BVLS| of
 daqp and active_set and max |x_daqp - x_active_set|, with iterations and failures.
 """
 from __future__ import annotations
@@ -27,13 +29,18 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_qp import reference_solution
 
+from jaw_inverse.fused import control_kernel
+from jaw_inverse.qp.problem import BoxQP
 from jaw_inverse.qp.registry import make_solver
 from jaw_inverse.settings import ControllerConfig
+from jaw_inverse.targets import check_target
+from jaw_sim.fused import step_kernel
+from jaw_sim.kernels import integrate, linear_response, prepare_step, solve_kkt_split
 from jaw_tasks.core.loop import Run, RunConfig
 from jaw_tasks.core.tasks import make_task
 
 TASKS = ('rest_to_open', 'clench_dev15')
-ROUNDS = 5
+ROUNDS = 3
 MUJOCO_STEPS = 3000
 PATHS = {  # label: (kernel, solver)
     'reference (daqp)': ('reference', 'daqp'),
@@ -97,6 +104,59 @@ def time_closed_loop(kernel: str, solver: str, problems: list | None = None) -> 
     return tuple(1e6 * float(np.median(x)) for x in (loop, compute, qp))  # type: ignore[return-value]
 
 
+def timed_us(fun, n: int = 2000) -> float:
+    """Median µs of ``fun()`` called ``n`` times in a row (after 100 untimed calls)."""
+    for _ in range(100):
+        fun()
+    samples = np.empty(n)
+    for i in range(n):
+        t0 = time.perf_counter()
+        fun()
+        samples[i] = time.perf_counter() - t0
+    return 1e6 * float(np.median(samples))
+
+
+def pieces() -> list[tuple[str, float]]:
+    """µs of each piece of the fused closed-loop step (active_set), alone, at step 250 of REST->OPEN."""
+    task = make_task('rest_to_open')
+    run = Run(task, RunConfig(controller=ControllerConfig(solver='active_set')))
+    for _ in range(250):
+        run.step()
+    ctl, sim = run.controller, run.simulator
+    state, target = sim.state.as_received(run.model.com_body_m), run.target()
+    a, h, cfg = ctl.previous_activations, run.config.h_s, ctl.config
+    static = sim.evaluator._static
+    ev = sim.evaluate()
+    active = ~sim.unilateral
+    impulse, free = (h * (ev.A @ a))[:, None], np.ones(1)
+    args = ctl._kernel_args(state, target)
+    solver = ctl._solver
+    qp_args = (ctl.lower, ctl.upper, a.copy(), solver._side.copy(), True, solver.active_tol, solver.max_iter,
+               solver.dual_tol, solver._work, np.zeros(2, dtype=np.int64))
+    out = control_kernel(*args, *qp_args)
+    s = sim.state
+    step_args = (s.R, s.com_m, s.v_m_s, s.omega_rad_s, h, sim.model.mass_kg, *static, a, sim._active, sim.unilateral,
+                 -1e-9, 1 + 1e-9)
+    return [
+        ('controller.compute (whole)', timed_us(lambda: ctl.compute(state, target))),
+        ('  check_target (Python + kernel)', timed_us(lambda: check_target(
+            target, ctl.model.constraint_names, max_displacement_m=cfg.max_target_displacement_m,
+            max_force_N=cfg.max_target_force_N, reference_point_m=ctl._incisor_b))),
+        ('  kernel arguments (Python)', timed_us(lambda: ctl._kernel_args(state, target))),
+        ('  control_kernel (one call)', timed_us(lambda: control_kernel(*args, *qp_args))),
+        ('    prepare_step (evaluation)', timed_us(lambda: prepare_step(*args[:16]))),
+        ('    linear_response (KKT, 14 rhs, LAPACK)', timed_us(lambda: linear_response(
+            ev.M_hat, ev.G, ev.rhs_free, ev.g, ev.A, h, active))),
+        ('  BoxQP of the result (Python)', timed_us(lambda: BoxQP(out[:169].reshape(13, 13), out[169:182],
+                                                                   ctl.lower, ctl.upper))),
+        ('simulator.step (whole)', timed_us(lambda: (sim.reset(s), sim.step(a)))),
+        ('  step_kernel (one call)', timed_us(lambda: step_kernel(*step_args))),
+        ('    KKT solve, 1 rhs (LAPACK)', timed_us(lambda: solve_kkt_split(
+            ev.M_hat, ev.G, ev.rhs_free, ev.g, impulse, free, active))),
+        ('    integrate (SE(3))', timed_us(lambda: integrate(s.R, s.com_m, s.twist, h))),
+    ]
+
+
 def qp_agreement(problems: list) -> None:
     """Print the agreement of daqp, active_set and BVLS on the recorded problems, per task."""
     print(f'{"QP agreement on the recorded problems":40}{"|daqp-BVLS|":>13}{"|as-BVLS|":>11}{"|daqp-as|":>11}'
@@ -147,6 +207,10 @@ def main() -> None:
     ref = float(np.median([s[0] for s in rows['reference (daqp)']]))
     new = float(np.median([s[0] for s in rows['fused (active_set)']]))
     print(f'{"=> speed-up fused (active_set) / reference":40}{ref / new:>8.2f}')
+    print()
+    print(f'{"where the fused step goes (alone, warm)":44}{"µs":>8}{"x MuJoCo":>10}')
+    for label, us in pieces():
+        print(f'{label:44}{us:>8.1f}{us / ys:>10.1f}')
     print()
     qp_agreement(problems)
 

@@ -15,8 +15,8 @@ Same pieces, same order: the problems and activations agree with the reference t
 Point targets take the reference path (:meth:`TrackingController.compute`); frame and
 constraint-force targets (every task of :mod:`jaw_tasks.core.tasks`) take the fused one.
 
-Measured (``bench/bench_step.py``, shared machine): ``compute`` ~100 -> ~25 µs with daqp's call
-replaced by ``active_set``.
+Measured (``bench/bench_step.py``, medians in the closed loop, shared and loaded machine, one run):
+``compute`` 136 µs (reference, daqp) -> 96 µs (fused, daqp) -> 72 µs (fused, active_set).
 """
 from __future__ import annotations
 

@@ -8,7 +8,8 @@ same compiled pieces (:func:`~jaw_sim.kernels.prepare_step`, :func:`~jaw_sim.ker
 :func:`~jaw_sim.kernels.integrate`), so its records agree with the reference to rounding (tests:
 ``tests/test_fused.py``). Everything else (``linearize``, ``evaluate``, ``reset``) is the reference.
 
-Measured (``bench/bench_step.py``, shared machine): ``step`` ~45 -> ~15 µs.
+Measured (``bench/bench_step.py``, medians in the closed loop, shared and loaded machine): ``step``
+68 -> 43 µs (the reference against this class, same run); the kernel alone 11 µs.
 """
 from __future__ import annotations
 

@@ -7,9 +7,11 @@ written out in the kernel (n = 13: no LAPACK call, no allocation), then either s
 bound in the way, or releases the bound whose multiplier has the wrong sign, until the KKT
 conditions hold to rounding.
 
-Measured (``bench/bench_step.py``, REST->OPEN problems, hot start): ~1-2 µs per solve against
-daqp's ~11 µs per call (daqp's Python wrapper and its workspace update are most of that); both
-agree with scipy's BVLS as closely as each other (the bench prints the three differences).
+Measured (``bench/bench_step.py``, REST->OPEN and clench, hot start, median): 2.0 µs per solve inside
+the fused controller's kernel against 21.6 µs per daqp ``solve`` call (its Python wrapper, validation
+and workspace update included); 1 iteration (median). Both agree with scipy's BVLS as closely as each
+other (the bench prints the three differences: ~1e-8 on REST->OPEN, ~2e-7 on the clench, the
+conditioning floor of these problems, cond(P) ~ 1e10).
 
 :func:`solve_box_qp` is the kernel; :mod:`jaw_inverse.fused` calls it inside the compiled
 controller step, and :class:`ActiveSetSolver` wraps it in the :class:`BoxQPSolver` interface.
