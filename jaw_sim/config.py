@@ -7,7 +7,9 @@ the same way everywhere: the message names the dotted field and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
+import re
 import types
 import typing
 from collections.abc import Mapping, Sequence
@@ -56,6 +58,59 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f'{path}: top level must be a mapping, got {type(data).__name__}')
     return data
+
+
+#: A numpydoc entry line: ``name[, name ...] : type`` (the names are what the dataclass fields are called).
+_ENTRY = re.compile(r'^(?P<names>[A-Za-z_]\w*(?:\s*,\s*[A-Za-z_]\w*)*)\s*:')
+
+
+def field_descriptions(cls: type) -> dict[str, str]:
+    """The description of every field of the dataclass ``cls``, from its numpydoc ``Parameters`` section.
+
+    The one source of a configuration field's documentation: ROS parameter descriptions
+    (:mod:`jaw_tasks.ros.parameters`) are these texts. An entry may name several fields
+    (``w_motion, w_force : float``); its text is the indented lines under it, joined by spaces.
+
+    Parameters
+    ----------
+    cls : type
+        A dataclass whose docstring has a numpydoc ``Parameters`` section.
+
+    Returns
+    -------
+    dict
+        Field name -> description, in field order.
+
+    Raises
+    ------
+    ConfigError
+        A field has no entry, or an entry no text.
+    """
+    lines = inspect.cleandoc(cls.__doc__ or '').splitlines()
+    entries: dict[str, list[str]] = {}
+    current: list[str] = []
+    section = ''
+    for i, line in enumerate(lines):
+        if i + 1 < len(lines) and lines[i + 1].strip() and set(lines[i + 1].strip()) == {'-'}:
+            section = line.strip()
+            current = []
+            continue
+        if section != 'Parameters' or set(line.strip()) == {'-'}:
+            continue
+        entry = _ENTRY.match(line)
+        if entry and not line.startswith(' '):
+            current = []
+            for name in re.split(r'\s*,\s*', entry['names']):
+                entries[name] = current
+        elif line.strip():
+            current.append(line.strip())
+    out = {}
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        text = ' '.join(entries.get(f.name, ()))
+        if not text:
+            raise ConfigError(f'{cls.__name__}.{f.name}: no description in the Parameters section of its docstring')
+        out[f.name] = text
+    return out
 
 
 def check_choice(field: str, value: Any, allowed: Sequence[Any]) -> Any:

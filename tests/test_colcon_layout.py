@@ -19,6 +19,9 @@ import pytest
 
 from jaw_tasks.ros.graph import node_environment
 
+#: Builds a colcon workspace and starts nodes with ros2 run.
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 ROOT = Path(__file__).resolve().parent.parent
 COLCON = Path(sys.prefix) / 'bin' / 'colcon'
 EXECUTABLES = ('simulator', 'inverse_controller', 'task_streamer', 'recorder')

@@ -151,6 +151,7 @@ def _padded(data: bytes) -> bytes:
     return data + bytes(-len(data) % 4)
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('rate', [1.0, 2.0])
 def test_replay_payloads_are_byte_identical_and_paced(movement: LibraryRun, rate: float) -> None:
     recorder, out = _replayed(movement.bag, rate)
@@ -170,6 +171,7 @@ def graph_movement(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
     return run
 
 
+@pytest.mark.ros
 def test_replay_of_a_graph_bag_is_byte_identical(graph_movement: GraphRun) -> None:
     # Recorded in one process, the payloads are unpadded; across processes DDS pads them to 4 bytes.
     # Without markers: a skull message over the 512 kB shared-memory segment (717 kB before the
@@ -180,6 +182,7 @@ def test_replay_of_a_graph_bag_is_byte_identical(graph_movement: GraphRun) -> No
         assert recorder.received[topic] == [_padded(r.data) for r in records], topic
 
 
+@pytest.mark.ros
 def test_replay_refuses_bad_requests(movement: LibraryRun) -> None:
     with pytest.raises(TaskError, match='rate must be positive'):
         replay(movement.bag, rate=0.0)
@@ -198,10 +201,12 @@ def test_open_loop_reproduces_a_movement(movement: LibraryRun) -> None:
     assert result.max_deviation_m < OPEN_LOOP_BOUND_M
 
 
+@pytest.mark.ros
 def test_open_loop_reproduces_a_graph_movement(graph_movement: GraphRun) -> None:
     assert open_loop(graph_movement.bag_path).max_deviation_m < OPEN_LOOP_BOUND_M
 
 
+@pytest.mark.ros
 def test_open_loop_reproduces_a_graph_clench(tmp_path: Path) -> None:
     run = run_graph('clench_dev15', RunConfig(), tmp_path, task_options={'duration_s': 0.5}, marker_rate_hz=0.0,
                     timeout_s=120)

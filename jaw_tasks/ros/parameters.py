@@ -6,7 +6,12 @@ library has one, ``read_only`` where it cannot change live). Values are validate
 own :func:`jaw_sim.config.dataclass_from_mapping`, so a node refuses the same values with the same
 message (naming ``<prefix>.<field>``) as the library would.
 
-Two fields are strings on the ROS side because ROS parameter files cannot hold empty lists:
+The description of every parameter is the numpydoc ``Parameters`` entry of its dataclass field
+(:func:`jaw_sim.config.field_descriptions`): one source, no copy here. The nodes' own parameters
+are dataclasses too (:mod:`jaw_tasks.ros.node_settings`, fields made by :func:`setting`).
+
+Two fields are strings on the ROS side because ROS parameter files cannot hold empty lists (the
+descriptor's ``additional_constraints`` says how they are written, :data:`ROS_ENCODINGS`):
 
 * ``model.bite_planes``: comma-separated plane names, e.g. ``'RBITE'`` ('' = none);
 * ``controller.bounds``: comma-separated ``NAME:LOWER:UPPER`` items, e.g. ``'RSM:0:0.3,LSM:0:0'``.
@@ -24,52 +29,51 @@ from rclpy.node import Node
 
 from jaw_inverse.errors import ControllerConfigError
 from jaw_inverse.settings import ControllerConfig
-from jaw_sim.config import dataclass_from_mapping
+from jaw_sim.config import dataclass_from_mapping, field_descriptions
 from jaw_sim.errors import ConfigError
-from jaw_sim.model import FRAGMENT_MASS_VARIANTS, SCAR_VARIANTS, ModelConfig
+from jaw_sim.model import ModelConfig
 
 T = TypeVar('T')
 
-#: Per field: (description, (lower, upper) range or None). Ranges mirror the dataclasses' checks.
-FIELD_DOCS: dict[type, dict[str, tuple[str, tuple[float, float] | None]]] = {
-    ModelConfig: {
-        'variant': ("'hemi' (resected fragment, paper) or 'intact'", None),
-        'fragment_mass': (f'fragment mass variant, one of {list(FRAGMENT_MASS_VARIANTS)}', None),
-        'scar': (f'scar model, one of {list(SCAR_VARIANTS)}', None),
-        'joint': ("TMJ constraints 'bilateral' (paper) or 'unilateral'", None),
-        'bite_planes': ("comma-separated bite planes, e.g. 'RBITE' ('' = none)", None),
-        'rmy': ("RMY drives 'both_parts' or 'anterior_only' of the mylohyoid", None),
-        'gravity': ('gravity (0, 0, -9.8) m/s^2 on', None),
-        'muscle_damping_Ns_per_m': ('linear damping of every muscle line, N s/m', (0.0, math.inf)),
-    },
-    ControllerConfig: {
-        'preset': ("units of the QP terms: 'paper' or 'normalized'", None),
-        'w_motion': ('weight of the movement term (paper w_m)', (0.0, math.inf)),
-        'w_force': ('weight of the constraint-force term (paper w_c)', (0.0, math.inf)),
-        'w_l2': ('weight of the L2 regulariser (paper w_a), > 0', (0.0, math.inf)),
-        'l2_weights': ("'inverse_csa' (paper) or 'uniform'", None),
-        'w_l1': ('weight of the L1 term sum(a)', (0.0, math.inf)),
-        'w_damping': ('weight of 1/2 ||a - a_prev||^2', (0.0, math.inf)),
-        'chase_time_s': ('position-correction time constant, s (0 = one step)', (0.0, math.inf)),
-        'solver': ("QP backend: 'daqp', 'osqp' or 'osqp_refined'", None),
-        'failure_policy': ("on a failed solve: 'raise' (error) or 'hold_previous' (WARN, counted)", None),
-        'bounds': ("per-muscle activation bounds 'NAME:LOWER:UPPER,...' within [0, 1] ('' = all [0, 1])", None),
-        'max_target_displacement_m': ('targets moving the incisor further from IP are refused, m', (0.0, math.inf)),
-        'max_target_force_N': ('largest constraint-force target magnitude, N', (0.0, math.inf)),
-    },
+#: Ranges of the library dataclasses' numeric fields, as their ``__post_init__`` checks them
+#: (``tests/test_parameters.py`` checks that the library refuses just outside and accepts the bounds).
+LIBRARY_RANGES: dict[type, dict[str, tuple[float, float]]] = {
+    ModelConfig: {'muscle_damping_Ns_per_m': (0.0, math.inf)},
+    ControllerConfig: {name: (0.0, math.inf) for name in (
+        'w_motion', 'w_force', 'w_l2', 'w_l1', 'w_damping', 'chase_time_s', 'max_target_displacement_m',
+        'max_target_force_N')},
+}
+#: How the two fields that are strings on the ROS side are written (the descriptor's ``additional_constraints``).
+ROS_ENCODINGS = {
+    'bite_planes': "comma-separated plane names, e.g. 'RBITE' ('' = none)",
+    'bounds': "comma-separated NAME:LOWER:UPPER items within [0, 1], e.g. 'RSM:0:0.3,LSM:0:0' ('' = all [0, 1])",
 }
 
 
+def setting(default: Any, *, float_range: tuple[float, float] | None = None,
+            int_range: tuple[int, int] | None = None, choices: typing.Sequence[str] = (), live: bool = False) -> Any:
+    """A field of a node's settings dataclass: default, range or choices, and whether it may change live.
+
+    Its description is the dataclass docstring's (:func:`jaw_sim.config.field_descriptions`).
+    """
+    return dataclasses.field(default=default, metadata={
+        'float_range': float_range, 'int_range': int_range, 'choices': tuple(choices), 'live': live})
+
+
 def descriptor(description: str, *, read_only: bool = True, float_range: tuple[float, float] | None = None,
-               int_range: tuple[int, int] | None = None, choices: typing.Sequence[str] = ()) -> ParameterDescriptor:
-    """Return a ParameterDescriptor with a description, an optional range and the read-only flag."""
+               int_range: tuple[int, int] | None = None, choices: typing.Sequence[str] = (),
+               encoding: str = '') -> ParameterDescriptor:
+    """Return a ParameterDescriptor with a description, an optional range and the read-only flag.
+
+    ``choices`` and ``encoding`` (how a string parameter is written) go to ``additional_constraints``.
+    """
     d = ParameterDescriptor(description=description, read_only=read_only)
     if float_range is not None:
         d.floating_point_range = [FloatingPointRange(from_value=float(float_range[0]), to_value=float(float_range[1]))]
     if int_range is not None:
         d.integer_range = [IntegerRange(from_value=int(int_range[0]), to_value=int(int_range[1]), step=1)]
-    if choices:
-        d.additional_constraints = f'one of {list(choices)}'
+    constraints = [f'one of {list(choices)}'] if choices else []
+    d.additional_constraints = '; '.join([*constraints, encoding] if encoding else constraints)
     return d
 
 
@@ -103,16 +107,21 @@ def _from_ros(prefix: str, name: str, value: Any) -> Any:
 def declare_config(node: Node, prefix: str, cls: type[T], *, read_only: bool = True) -> T:
     """Declare ``<prefix>.<field>`` for every field of ``cls`` and build the validated config.
 
+    Descriptions are the docstring's (:func:`jaw_sim.config.field_descriptions`); ranges, choices
+    and whether a field may change live come from the field's :func:`setting` metadata, the
+    ``Literal`` choices of its type hint, or :data:`LIBRARY_RANGES`.
+
     Parameters
     ----------
     node : Node
         The node declaring the parameters.
     prefix : str
-        Parameter prefix, e.g. ``'model'`` or ``'controller'``.
+        Parameter prefix, e.g. ``'model'`` or ``'controller'``; ``''`` for a node's own settings.
     cls : type
-        ``ModelConfig`` or ``ControllerConfig``; defaults are its defaults.
+        A configuration dataclass (``ModelConfig``, ``ControllerConfig``, a node's settings); defaults
+        are its defaults.
     read_only : bool
-        Whether the parameters may change while the node runs.
+        Whether the parameters may not change while the node runs (a ``setting(live=True)`` may).
 
     Raises
     ------
@@ -120,14 +129,23 @@ def declare_config(node: Node, prefix: str, cls: type[T], *, read_only: bool = T
         A value is refused; the message names ``<prefix>.<field>``.
     """
     default = cls()
-    docs = FIELD_DOCS[cls]
+    texts = field_descriptions(cls)
+    hints = typing.get_type_hints(cls)
+    ranges = LIBRARY_RANGES.get(cls, {})
     for f in dataclasses.fields(cls):  # type: ignore[arg-type]
-        text, rng = docs[f.name]
-        hint = typing.get_type_hints(cls)[f.name]
-        choices = typing.get_args(hint) if typing.get_origin(hint) is typing.Literal else ()
-        node.declare_parameter(f'{prefix}.{f.name}', _to_ros(f.name, getattr(default, f.name)),
-                               descriptor(text, read_only=read_only, float_range=rng, choices=choices))
+        meta = f.metadata
+        hint = hints[f.name]
+        choices = meta.get('choices') or (typing.get_args(hint) if typing.get_origin(hint) is typing.Literal else ())
+        node.declare_parameter(_name(prefix, f.name), _to_ros(f.name, getattr(default, f.name)), descriptor(
+            texts[f.name], read_only=read_only and not meta.get('live', False),
+            float_range=meta.get('float_range') or ranges.get(f.name), int_range=meta.get('int_range'),
+            choices=choices, encoding=ROS_ENCODINGS.get(f.name, '') if prefix else ''))
     return config_from_parameters(node, prefix, cls)
+
+
+def _name(prefix: str, field: str) -> str:
+    """The parameter name of ``field`` under ``prefix`` (none for a node's own settings)."""
+    return f'{prefix}.{field}' if prefix else field
 
 
 def config_from_parameters(node: Node, prefix: str, cls: type[T],
@@ -136,9 +154,9 @@ def config_from_parameters(node: Node, prefix: str, cls: type[T],
     changed = changed or {}
     mapping = {}
     for f in dataclasses.fields(cls):  # type: ignore[arg-type]
-        name = f'{prefix}.{f.name}'
+        name = _name(prefix, f.name)
         value = changed[name] if name in changed else node.get_parameter(name).value
-        mapping[f.name] = _from_ros(prefix, f.name, value)
+        mapping[f.name] = _from_ros(prefix, f.name, value) if prefix else value
     try:
         return dataclass_from_mapping(cls, mapping, prefix)
     except ControllerConfigError as err:

@@ -33,15 +33,14 @@ from typing import Any
 
 import yaml
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from jaw_tasks.bag.writer_process import BagWriterProcess
 from jaw_tasks.core.errors import RecorderError
 from jaw_tasks.ros.env import run_node
 from jaw_tasks.ros.message_types import message_class
-from jaw_tasks.ros.parameters import descriptor
-from jaw_tasks.ros.polled import PolledReaders
+from jaw_tasks.ros.node_settings import RecorderSettings
+from jaw_tasks.ros.nodes.base import GraphNodeBase
 from jaw_tasks.ros.qos import PUBLISHER_QOS, qos_profile_dict, subscriber_qos
 from jaw_tasks.wire import messages as m
 
@@ -49,56 +48,34 @@ from jaw_tasks.wire import messages as m
 RECORDER_DEPTH = 1000
 
 
-class RecorderNode(Node):
+class RecorderNode(GraphNodeBase):
     """Writes every received message to one bag (see the module doc)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('recorder', **kwargs)
-        d = self.declare_parameter
-        path = d('bag_path', '', descriptor('bag folder to create (must not exist)')).value
-        self.lock_step = d('lock_step', True, descriptor('transient-local readers (lock-step graph)')).value
-        self.discovery_period_s = d('discovery_period_s', 1.0, descriptor(
-            'wall-clock period of the search for new topics, s (0: graph topics only)', float_range=(0.0, 60.0))).value
-        compression = d('compression', 'zstd', descriptor('chunk compression', choices=('zstd', 'lz4', 'none'))).value
-        flush_messages = d('flush_every_messages', 1000, descriptor(
-            'close a chunk after this many messages', int_range=(1, 1_000_000))).value
-        flush_s = d('flush_interval_s', 0.5, descriptor('close a chunk after this much receive time, s',
-                                                        float_range=(0.001, 60.0))).value
-        batch_messages = d('batch_messages', 64, descriptor(
-            'send the queued messages to the writer process when this many are queued', int_range=(1, 10_000))).value
-        batch_s = d('batch_interval_s', 0.02, descriptor(
-            '... or when the oldest was queued this long ago (wall clock), s', float_range=(0.001, 10.0))).value
-        poll_s = d('poll_period_s', 0.005, descriptor(
-            'take the received messages every ... s of wall time', float_range=(0.0001, 0.1))).value
-        if not path:
+        s = self.declare_settings(RecorderSettings)
+        self.lock_step, self.discovery_period_s = s.lock_step, s.discovery_period_s
+        if not s.bag_path:
             raise RecorderError('bag_path: required (a bag folder that does not exist yet)')
-        self.writer = BagWriterProcess(path, batch_messages=batch_messages, batch_interval_s=batch_s,
-                                       compression=compression, flush_every_messages=flush_messages,
-                                       flush_interval_ns=round(flush_s * 1e9))
+        self.writer = BagWriterProcess(s.bag_path, batch_messages=s.batch_messages, batch_interval_s=s.batch_interval_s,
+                                       compression=s.compression, flush_every_messages=s.flush_every_messages,
+                                       flush_interval_ns=round(s.flush_interval_s * 1e9))
         self.writer.open()
-        self.error: str | None = None
         self.received: dict[str, int] = {}
-        self.published: dict[str, int] = {}
         self._types: dict[str, str] = {}
         self._channels: set[str] = set()
         self._clock = self.get_clock()
-        self._readers = PolledReaders(self)
         for topic, type_name in m.GRAPH_TOPICS.items():
             self._subscribe(topic, type_name, subscriber_qos(self.lock_step, RECORDER_DEPTH))
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(poll_s, self.on_poll, clock=steady)
+        self.create_timer(s.poll_period_s, self.on_poll, clock=steady)
         if self.discovery_period_s > 0:
             self.create_timer(self.discovery_period_s, self.on_discovery, clock=steady)
-
-    @property
-    def done(self) -> bool:
-        """The recorder runs until stopped (or a write fails)."""
-        return self.error is not None
 
     def _subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
         self._types[topic] = type_name
         self.received[topic] = 0
-        self._readers.subscribe(topic, message_class(type_name), qos)
+        self.readers.subscribe(topic, message_class(type_name), qos)
 
     def on_poll(self) -> None:
         """Write what the subscriptions hold; send the writer's batch if it is due."""
@@ -107,14 +84,14 @@ class RecorderNode(Node):
             try:
                 self.writer.send_if_due()
             except RecorderError as err:
-                self._fail(f'writing the bag: {err}')
+                self.fail(f'writing the bag: {err}')
 
     def _poll(self) -> int:
         """Take every message the subscriptions hold and write them in order of arrival; return how many.
 
         Publish time: the header stamp, or for types without one the sim time of this poll.
         """
-        taken = self._readers.take_all()
+        taken = self.readers.take_all()
         if not taken or self.error is not None:
             return len(taken)
         now_ns: int | None = None  # sim time of the poll, read only for a message without a stamp
@@ -130,7 +107,7 @@ class RecorderNode(Node):
                 received[topic] += 1
             self.writer.write_many(messages)
         except RecorderError as err:
-            self._fail(f'recording: {err}')
+            self.fail(f'recording: {err}')
         return len(taken)
 
     def on_discovery(self) -> None:
@@ -158,10 +135,6 @@ class RecorderNode(Node):
         self.writer.add_topic(topic, self._types[topic], yaml.safe_dump(profiles, sort_keys=False))
         self._channels.add(topic)
 
-    def _fail(self, error: str) -> None:
-        self.error = error
-        self.get_logger().error(error)
-
     def drain(self, quiet_s: float = 0.2, timeout_s: float = 10.0) -> None:
         """Take messages until none has arrived for ``quiet_s`` (wall clock), at most ``timeout_s``."""
         end = time.monotonic() + timeout_s
@@ -173,18 +146,13 @@ class RecorderNode(Node):
                 return
             time.sleep(0.01)
 
-    def destroy_node(self) -> None:
-        """Destroy the readers' node too."""
-        self._readers.destroy()
-        super().destroy_node()
-
     def finish(self) -> None:
         """Drain the queues, then close the bag (summary, metadata record, metadata.yaml); failures set ``error``."""
         self.drain()
         try:
             self.writer.close()
         except RecorderError as err:
-            self._fail(f'closing the bag: {err}')
+            self.fail(f'closing the bag: {err}')
 
 
 def main(args: list[str] | None = None) -> int:

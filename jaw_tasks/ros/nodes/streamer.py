@@ -30,61 +30,39 @@ from typing import Any
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from jaw_sim.model import ModelConfig
-from jaw_tasks.core.tasks import BITE_CONSTRAINT, TASKS, make_task
-from jaw_tasks.ros.env import run_node, wait_for_acks
-from jaw_tasks.ros.parameters import declare_config, descriptor
+from jaw_tasks.core.tasks import BITE_CONSTRAINT, make_task
+from jaw_tasks.ros.env import run_node
+from jaw_tasks.ros.node_settings import StreamerSettings, TaskOptions
+from jaw_tasks.ros.nodes.base import GraphNodeBase
 from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
 from jaw_tasks.wire import messages as m
 
 #: Wall-clock period (s) of the check for subscribers before the first target goes out.
 MATCH_PERIOD_S = 0.005
-#: How the streamer paces its targets (parameter ``pace``).
-PACES = ('clock', 'wall')
-#: ``task_options.*`` parameters: name -> (description, value meaning "the task's default").
-TASK_OPTIONS = {
-    'duration_s': ('length of the run, s (0: the task default)', 0.0),
-    'bite_force_N': ('clench: target bite force, N (0: the paper value)', 0.0),
-    'force_ramp_s': ('clench: force ramp time, s (-1: the task default)', -1.0),
-}
 
 
-class TaskStreamerNode(Node):
+class TaskStreamerNode(GraphNodeBase):
     """Publishes a task's targets one step ahead of the simulator's clock (see the module doc)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('task_streamer', **kwargs)
-        d = self.declare_parameter
-        name = d('task', 'rest_to_open', descriptor('task to stream', choices=sorted(TASKS))).value
-        self.h_s = d('h_s', 1e-3, descriptor('time step of the simulation, s', float_range=(1e-6, 0.01))).value
-        options = {key: d(f'task_options.{key}', default, descriptor(text, float_range=(default, 1e6))).value
-                   for key, (text, default) in TASK_OPTIONS.items()}
-        self.lookahead = d('lookahead_steps', 1, descriptor(
-            'at tick t_i publish the targets up to t_(i+L); L > 1 takes the streamer off the lock-step critical '
-            'path; L must be at least the clock period in steps', int_range=(1, 1000))).value
-        self.pace = d('pace', 'clock', descriptor(
-            "'clock': release targets on /clock ticks (lock-step); 'wall': every h_s of wall time, like a "
-            'motion-capture stream, at the sim time extrapolated from the latest tick (real time)',
-            choices=PACES)).value
-        self.min_subscribers = d('min_subscribers', 1, descriptor(
-            f'matched {m.TARGET_POSE} subscribers before the first target goes out', int_range=(0, 100))).value
-        model_config = declare_config(self, 'model', ModelConfig)
-        self.task = make_task(name, model_config, **{k: v for k, v in options.items() if v != TASK_OPTIONS[k][1]})
+        s = self.declare_settings(StreamerSettings)
+        self.h_s, self.lookahead, self.pace, self.min_subscribers = s.h_s, s.lookahead_steps, s.pace, s.min_subscribers
+        options = self.declare_settings(TaskOptions, 'task_options')
+        self.task = make_task(s.task, self.declare_settings(ModelConfig, 'model'), **options.given())
         self.n_steps = self.task.n_steps(self.h_s)
-        self.error: str | None = None
-        self.published: dict[str, int] = {m.TARGET_POSE: 0, m.TARGET_FORCES: 0}
         #: Clenches stream force targets (their model has the bite plane; the controller waits for them).
         self.streams_forces = self.task.is_clench
         self._sample_s = 0.0  # the last published sample
         self._samples = 0  # samples published after t_0
         self._released = self.lookahead - 1  # samples after t_0 that may go out (the ticks raise it)
         self._matched = False  # min_subscribers reached once: the stream runs from then on
-        self._pose_pub = self.create_publisher(PoseStamped, m.TARGET_POSE, PUBLISHER_QOS)
-        self._forces_pub = self.create_publisher(JointState, m.TARGET_FORCES, PUBLISHER_QOS)
+        self._pose_pub = self.add_publisher(m.TARGET_POSE, PoseStamped, PUBLISHER_QOS)
+        self.add_publisher(m.TARGET_FORCES, JointState, PUBLISHER_QOS)
         self.create_subscription(Clock, m.CLOCK, self.on_clock, subscriber_qos(True), raw=True)
         self._anchor: tuple[int, float] | None = None  # pace 'wall': latest tick (sim ns, monotonic s)
         steady = RosClock(clock_type=ClockType.STEADY_TIME)
@@ -101,8 +79,7 @@ class TaskStreamerNode(Node):
 
     def _publish_pose(self, t_s: float) -> None:
         R, p = self.task.trajectory.pose_at(t_s)
-        self._pose_pub.publish(m.pose_cdr(R, p, m.to_ns(t_s)))
-        self.published[m.TARGET_POSE] += 1
+        self.publish(m.TARGET_POSE, m.pose_cdr(R, p, m.to_ns(t_s)))
 
     def _publish_next(self) -> None:
         """Publish the pose and force targets one step after the last sample."""
@@ -112,8 +89,7 @@ class TaskStreamerNode(Node):
         self._publish_pose(t_s)
         if self.streams_forces:
             forces = {BITE_CONSTRAINT: self.task.bite_target_N(t_s)}
-            self._forces_pub.publish(m.forces_cdr(forces, m.to_ns(t_s)))
-            self.published[m.TARGET_FORCES] += 1
+            self.publish(m.TARGET_FORCES, m.forces_cdr(forces, m.to_ns(t_s)))
         self._sample_s = t_s
         self._samples += 1
 
@@ -148,10 +124,6 @@ class TaskStreamerNode(Node):
             self._publish_pose(0.0)
         while not self.done and self._samples < self._released:
             self._publish_next()
-
-    def finish(self) -> None:
-        """Wait until subscribers have acknowledged every published target."""
-        wait_for_acks((self._pose_pub, self._forces_pub))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,0 +1,171 @@
+"""The nodes' own parameters, as dataclasses: the docstrings are the parameter descriptions.
+
+Each node declares its settings with :func:`jaw_tasks.ros.parameters.declare_config` (prefix
+``''``), as it declares ``model.*`` and ``controller.*`` from :class:`~jaw_sim.model.ModelConfig` and
+:class:`~jaw_inverse.settings.ControllerConfig`: one source for a parameter's default, range and
+description (the numpydoc ``Parameters`` entry, :func:`jaw_sim.config.field_descriptions`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from jaw_tasks.core.postures import POSTURES
+from jaw_tasks.core.tasks import TASKS
+from jaw_tasks.ros.parameters import setting
+
+__all__ = ['PACES', 'ControllerSettings', 'RecorderSettings', 'SimulatorSettings', 'StreamerSettings',
+           'TaskOptions']
+
+#: How the streamer paces its targets (parameter ``pace``).
+PACES = ('clock', 'wall')
+#: Range of the time step, s.
+H_RANGE_S = (1e-6, 0.01)
+
+
+@dataclass(frozen=True)
+class SimulatorSettings:
+    """Parameters of the ``simulator`` node.
+
+    Parameters
+    ----------
+    h_s : float
+        Time step, s.
+    initial_posture : str
+        Start posture (at rest).
+    duration_s : float
+        Sim time to run, s (0: until stopped).
+    lock_step : bool
+        Step on activations (true) or on the wall clock.
+    activation_timeout_s : float
+        Lock-step: wall time to wait for the activations of a step; real time: for the first answer, s.
+    realtime_wait_s : float
+        Real time: how long a due step waits for the answer to its state (from the due time, or from
+        when the state went out if later), s; then it holds the previous activations (a late step).
+    start_timeout_s : float
+        Wall time to wait for the controller and subscribers before the first step, s.
+    min_subscribers : int
+        Matched /jaw/state subscribers required before the first step.
+    clock_period_s : float
+        Sim time between /clock messages, s (0: every step); a lock-step task streamer must look at
+        least this far ahead.
+    marker_rate_hz : float
+        /jaw/markers rate in sim time, Hz (0: off).
+    marker_fragment_triangles : int
+        Triangles of the fragment marker mesh.
+    """
+
+    h_s: float = setting(1e-3, float_range=H_RANGE_S)
+    initial_posture: str = setting('REST', choices=POSTURES)
+    duration_s: float = setting(0.0, float_range=(0.0, 1e6))
+    lock_step: bool = setting(True)
+    activation_timeout_s: float = setting(10.0, float_range=(1e-3, 3600.0), live=True)
+    realtime_wait_s: float = setting(1e-3, float_range=(0.0, 1.0))
+    start_timeout_s: float = setting(60.0, float_range=(0.0, 3600.0))
+    min_subscribers: int = setting(1, int_range=(0, 100))
+    clock_period_s: float = setting(0.0, float_range=(0.0, 1.0))
+    marker_rate_hz: float = setting(30.0, float_range=(0.0, 1000.0))
+    marker_fragment_triangles: int = setting(1500, int_range=(4, 100000))
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Parameters of the ``inverse_controller`` node (besides ``model.*`` and ``controller.*``).
+
+    Parameters
+    ----------
+    h_s : float
+        Time step of the simulation it drives, s.
+    lock_step : bool
+        Wait for complete targets (true) or track the latest.
+    """
+
+    h_s: float = setting(1e-3, float_range=H_RANGE_S)
+    lock_step: bool = setting(True)
+
+
+@dataclass(frozen=True)
+class StreamerSettings:
+    """Parameters of the ``task_streamer`` node (besides ``model.*`` and ``task_options.*``).
+
+    Parameters
+    ----------
+    task : str
+        Task to stream.
+    h_s : float
+        Time step of the simulation, s.
+    lookahead_steps : int
+        At tick t_i publish the targets up to t_(i+L); L > 1 takes the streamer off the lock-step
+        critical path; L must be at least the clock period in steps.
+    pace : str
+        'clock': release targets on /clock ticks (lock-step); 'wall': every h_s of wall time, like a
+        motion-capture stream, at the sim time extrapolated from the latest tick (real time).
+    min_subscribers : int
+        Matched /jaw/target_pose subscribers before the first target goes out.
+    """
+
+    task: str = setting('rest_to_open', choices=sorted(TASKS))
+    h_s: float = setting(1e-3, float_range=H_RANGE_S)
+    lookahead_steps: int = setting(1, int_range=(1, 1000))
+    pace: str = setting('clock', choices=PACES)
+    min_subscribers: int = setting(1, int_range=(0, 100))
+
+
+@dataclass(frozen=True)
+class TaskOptions:
+    """``task_options.*`` of the ``task_streamer``: each at its default means "the task's default".
+
+    Parameters
+    ----------
+    duration_s : float
+        Length of the run, s (0: the task default).
+    bite_force_N : float
+        Clench: target bite force, N (0: the paper value).
+    force_ramp_s : float
+        Clench: force ramp time, s (-1: the task default).
+    """
+
+    duration_s: float = setting(0.0, float_range=(0.0, 1e6))
+    bite_force_N: float = setting(0.0, float_range=(0.0, 1e6))
+    force_ramp_s: float = setting(-1.0, float_range=(-1.0, 1e6))
+
+    def given(self) -> dict[str, float]:
+        """The options that differ from their defaults (the others take the task's default)."""
+        default = TaskOptions()
+        return {k: v for k, v in vars(self).items() if v != getattr(default, k)}
+
+
+@dataclass(frozen=True)
+class RecorderSettings:
+    """Parameters of the ``recorder`` node.
+
+    Parameters
+    ----------
+    bag_path : str
+        Bag folder to create (must not exist).
+    lock_step : bool
+        Transient-local readers (lock-step graph).
+    discovery_period_s : float
+        Wall-clock period of the search for new topics, s (0: graph topics only).
+    compression : str
+        Chunk compression.
+    flush_every_messages : int
+        Close a chunk after this many messages.
+    flush_interval_s : float
+        Close a chunk after this much receive time, s.
+    batch_messages : int
+        Send the queued messages to the writer process when this many are queued.
+    batch_interval_s : float
+        ... or when the oldest was queued this long ago (wall clock), s.
+    poll_period_s : float
+        Take the received messages every ... s of wall time.
+    """
+
+    bag_path: str = setting('')
+    lock_step: bool = setting(True)
+    discovery_period_s: float = setting(1.0, float_range=(0.0, 60.0))
+    compression: str = setting('zstd', choices=('zstd', 'lz4', 'none'))
+    flush_every_messages: int = setting(1000, int_range=(1, 1_000_000))
+    flush_interval_s: float = setting(0.5, float_range=(0.001, 60.0))
+    batch_messages: int = setting(64, int_range=(1, 10_000))
+    batch_interval_s: float = setting(0.02, float_range=(0.001, 10.0))
+    poll_period_s: float = setting(0.005, float_range=(0.0001, 0.1))
