@@ -16,25 +16,21 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from visualization_msgs.msg import MarkerArray
 
 from jaw_sim.errors import SimulationError
-from jaw_sim.meshes import load_model_mesh
 from jaw_sim.model import ModelConfig, build_model
 from jaw_sim.simulator import Simulator
 from jaw_tasks.core.pacing import Answer, StepPacer
 from jaw_tasks.core.postures import posture
 from jaw_tasks.ros.env import run_node
-from jaw_tasks.ros.markers import FRAGMENT_MESH_NAME, MarkerBuilder, jaw_markers_cdr
 from jaw_tasks.ros.node_settings import SimulatorSettings
 from jaw_tasks.ros.nodes.base import GraphNodeBase
-from jaw_tasks.ros.qos import MARKER_QOS, PUBLISHER_QOS, subscriber_qos, time_msg
+from jaw_tasks.ros.nodes.simulator_markers import SimulatorMarkers
+from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.cdr import CdrError
 from jaw_tasks.wire.diagnostics import ERROR, OK, diagnostics_cdr
@@ -66,20 +62,8 @@ class SimulatorNode(GraphNodeBase):
         self._sub = self.create_subscription(JointState, m.ACTIVATIONS, self.on_activations,
                                              subscriber_qos(s.lock_step), raw=True)
         self._activations = np.zeros(self.model.n_activations)
-        self._marker_period_ns = round(1e9 / s.marker_rate_hz) if s.marker_rate_hz > 0 else 0
-        self._next_marker_ns = 0
-        if self._marker_period_ns:
-            incisor = self.model.body_points_m[self.model.point_index('lower_incisor')]
-            self._markers = MarkerBuilder(self.model.line_names, target_axes_origin_m=incisor, fragment_mesh=(
-                load_model_mesh(FRAGMENT_MESH_NAME, s.marker_fragment_triangles)))
-            self.add_publisher(m.MARKERS, MarkerArray, MARKER_QOS)
-            self._static_pub = self.create_publisher(MarkerArray, m.MARKERS, QoSProfile(
-                depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-            self._target_pose: tuple[np.ndarray, np.ndarray] | None = None
-            # the latest target, taken when a frame is drawn (polled: the stream costs nothing between
-            # frames); transient local in lock-step, where the start waits for one (_ready), so the
-            # first frame has a target too
-            self.readers.subscribe(m.TARGET_POSE, PoseStamped, subscriber_qos(s.lock_step, depth=1))
+        self.markers = (SimulatorMarkers(self, self.model, s.marker_rate_hz, s.marker_fragment_triangles, s.lock_step)
+                        if s.marker_rate_hz > 0 else None)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
         self._watchdog = self.create_timer(WATCHDOG_PERIOD_S, self.on_watchdog, clock=self._wall)
@@ -140,10 +124,8 @@ class SimulatorNode(GraphNodeBase):
         t_ns = m.to_ns(record.t_s)
         self.publish(m.MUSCLES, m.muscles_cdr(record, self.model.line_names, t_ns))
         self.publish(m.CONSTRAINT_FORCES, m.constraints_cdr(record, self.model.constraint_names, t_ns))
-        if self._marker_period_ns and t_ns >= self._next_marker_ns:
-            self._next_marker_ns += self._marker_period_ns
-            self.publish(m.MARKERS, jaw_markers_cdr(self._markers, self.model, record, t_ns,
-                                                      self._latest_target_pose()))
+        if self.markers:
+            self.markers.on_step(record, t_ns)
         if self.done:
             self.publish(m.SIM_DIAGNOSTICS, self._diagnostics(OK, 'finished'))
 
@@ -162,24 +144,16 @@ class SimulatorNode(GraphNodeBase):
         if answer is Answer.STEP:
             self._step()
 
-    def _latest_target_pose(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """The latest target pose for the marker triad (None before the first)."""
-        taken = self.readers.take(m.TARGET_POSE)
-        if taken:
-            _, R, p = m.pose_from_cdr(taken[-1][1])
-            self._target_pose = R, p
-        return self._target_pose
-
     def _ready(self) -> bool:
         """Controller and state subscribers matched (lock-step with markers: a target pose received)."""
         return (self._sub.get_publisher_count() > 0
                 and self._pubs[m.STATE].get_subscription_count() >= self.min_subscribers
-                and (not self.lock_step or not self._marker_period_ns or self._latest_target_pose() is not None))
+                and (not self.lock_step or self.markers is None or self.markers.has_target()))
 
     def _start(self) -> None:
         self._started = True
-        if self._marker_period_ns:
-            self.publish(m.MARKERS, self._markers.static_markers(time_msg(0)), self._static_pub)
+        if self.markers:
+            self.markers.publish_static()
         self._publish_state()
         if not self.lock_step:
             self._watchdog.cancel()
