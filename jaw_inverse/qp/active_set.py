@@ -41,7 +41,7 @@ STATUS_NAMES = {OPTIMAL: 'optimal', MAX_ITER: 'max_iter', NON_CONVEX: 'non_conve
 
 @intrinsic
 def _clock_gettime(typingctx, clock_id, buffer):  # type: ignore[no-untyped-def]
-    """libc's ``clock_gettime(clock_id, buffer)`` called from compiled code (by name, so the kernel caches)."""
+    """Libc's ``clock_gettime(clock_id, buffer)`` called from compiled code (by name, so the kernel caches)."""
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
         fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(32), ir.IntType(8).as_pointer()])
         return builder.call(cgutils.get_or_insert_function(builder.module, fnty, 'clock_gettime'), args)

@@ -52,7 +52,7 @@ class StampedTargets:
     def add_pose(self, t_ns: int, R: NDArray[np.float64], p_m: NDArray[np.float64]) -> None:
         """Keep the pose sample stamped ``t_ns`` (real time: only the two latest are kept)."""
         self._poses[t_ns] = R, p_m
-        if not self.lock_step and len(self._poses) > 2:  # noqa: PLR2004 - the two latest samples
+        if not self.lock_step and len(self._poses) > 2:
             del self._poses[min(self._poses)]
 
     def add_forces(self, t_ns: int, forces_N: Mapping[str, float]) -> None:
