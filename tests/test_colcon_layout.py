@@ -75,7 +75,9 @@ def test_ros2_run_simulator_starts_and_stops_on_sigint(workspace: Path) -> None:
                             cwd=workspace, env=_environment(workspace), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         seen = b''
-        deadline = time.monotonic() + 120  # a fresh install compiles the numba kernels (~25 s) once
+        # A fresh install compiles the numba kernels once (reference and fused: ~60 s on a quiet machine);
+        # the deadline allows a machine several times slower.
+        deadline = time.monotonic() + 400
         while b'waiting for a controller' not in seen and time.monotonic() < deadline:
             ready, _, _ = select.select([proc.stderr], [], [], 1.0)
             if ready:
