@@ -26,6 +26,7 @@ Array = NDArray[np.float64]
 FRAGMENT_MASS_VARIANTS = ('paper_126g', 'repo_as_coded_200g', 'intact_density_119g')
 SCAR_VARIANTS = ('recommended', 'repository', 'none')
 BITE_PLANES = ('RBITE', 'LBITE')
+LATERAL_WALLS = ('RLTRL', 'LLTRL')
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,27 @@ class ModelConfig:
         Gravity (0, 0, -9.8) m/s^2 on.
     muscle_damping_Ns_per_m : float
         Linear damping of every muscle line, N s/m (data: 1).
+    tmj_surface : {'curvilinear', 'planar'}
+        Articular surface of each TMJ: the repository's curvilinear eminence (JawLarynxDemo, the
+        paper) or the 40 deg plane of the intact JawDemo.
+    posterior_wall : {'as_joint', 'unilateral'}
+        The posterior walls follow ``joint``, or are one-sided whatever ``joint`` is (JawDemo).
+    bite_planes_unilateral : bool
+        Bite planes one-sided (teeth may part; ArtiSynth) instead of bilateral (the paper's clench).
+    lateral_walls : tuple of str
+        One-sided lateral walls on the condyles: ``'RLTRL'``, ``'LLTRL'`` (intact model only).
+    lateral_wall_clearance_m : float
+        How far, m, each condyle may move laterally before its wall (``JawModel.java``: 1e-4;
+        ``JawDemo``: 0).
+    frame_damping_Ns_per_m, frame_damping_Nms_per_rad : float, optional
+        Jaw frame damping at the body-frame origin; ``None``: the data's 20 N s/m and 2e-4
+        N m s/rad (JawLarynxDemo). JawDemo uses 10 and 1e-4.
+    contact_compliance_per_kg : float
+        0 (default): the exact active-set contact solve, which needs linearly independent
+        active constraints. > 0: every active constraint row gets this compliance, 1/kg
+        (``G u = g - c lam``), and the one-sided set is found by Murty's least-index pivoting,
+        which copes with redundant contacts (e.g. both TMJs, bite planes and posterior walls
+        active at IP). 1e-6 changes an active contact velocity by ~1e-8 m/s.
     """
 
     variant: Literal['hemi', 'intact'] = 'hemi'
@@ -63,6 +85,14 @@ class ModelConfig:
     rmy: Literal['both_parts', 'anterior_only'] = 'both_parts'
     gravity: bool = True
     muscle_damping_Ns_per_m: float = 1.0
+    tmj_surface: Literal['curvilinear', 'planar'] = 'curvilinear'
+    posterior_wall: Literal['as_joint', 'unilateral'] = 'as_joint'
+    bite_planes_unilateral: bool = False
+    lateral_walls: tuple[str, ...] = ()
+    lateral_wall_clearance_m: float = 0.0
+    frame_damping_Ns_per_m: float | None = None
+    frame_damping_Nms_per_rad: float | None = None
+    contact_compliance_per_kg: float = 0.0
 
     def __post_init__(self) -> None:
         check_choice('variant', self.variant, ('hemi', 'intact'))
@@ -74,6 +104,16 @@ class ModelConfig:
         for i, name in enumerate(self.bite_planes):
             check_choice(f'bite_planes[{i}]', name, allowed)
         check_range('muscle_damping_Ns_per_m', self.muscle_damping_Ns_per_m, 0.0)
+        check_choice('tmj_surface', self.tmj_surface, ('curvilinear', 'planar'))
+        check_choice('posterior_wall', self.posterior_wall, ('as_joint', 'unilateral'))
+        walls = LATERAL_WALLS if self.variant == 'intact' else ('RLTRL',)
+        for i, name in enumerate(self.lateral_walls):
+            check_choice(f'lateral_walls[{i}]', name, walls)
+        check_range('lateral_wall_clearance_m', self.lateral_wall_clearance_m, 0.0, 0.005)
+        for name in ('frame_damping_Ns_per_m', 'frame_damping_Nms_per_rad'):
+            if getattr(self, name) is not None:
+                check_range(name, getattr(self, name), 0.0)
+        check_range('contact_compliance_per_kg', self.contact_compliance_per_kg, 0.0, 1e-2)
 
 
 @dataclass(frozen=True)
@@ -213,6 +253,16 @@ def _plane(data: dict[str, Any], path: str) -> tuple[Array, Array]:
     return np.stack([point, point + 1e-2 * tangent / np.linalg.norm(tangent)]), normal[None, :]
 
 
+def _tmj(data: dict[str, Any], config: ModelConfig, path: str, landmark: str) -> tuple[Array, Array]:
+    """Segments of a TMJ surface: the curvilinear eminence or the intact JawDemo's 40 deg plane."""
+    if config.tmj_surface == 'curvilinear':
+        return _segments(data, f'constraints.{path}')
+    normal = _vec(data, 'constraints.planar_TMJ_intact_JawDemo.normal')
+    point = _vec(data, f'landmarks.{landmark}.pos_m')
+    tangent = np.cross([1.0, 0.0, 0.0], normal)
+    return np.stack([point, point + 1e-2 * tangent / np.linalg.norm(tangent)]), (normal / np.linalg.norm(normal))[None]
+
+
 def build_model(config: ModelConfig | None = None) -> JawModel:
     """Build the arrays of the jaw model described by ``config``.
 
@@ -264,14 +314,20 @@ def build_model(config: ModelConfig | None = None) -> JawModel:
               _vec(data, 'landmarks.right_first_molar_rbite.pos_m'), _vec(data, 'landmarks.left_condyle_ltmj.pos_m'),
               _vec(data, 'landmarks.left_first_molar_lbite.pos_m'), np.zeros(3)]
     unilateral = config.joint == 'unilateral'
-    constraints = [PlaneConstraint('RTMJ', 1, *_segments(data, 'constraints.RTMJ'), unilateral),
-                   PlaneConstraint('RPOST', 1, *_plane(data, 'constraints.RPOST'), unilateral)]
+    post_unilateral = unilateral or config.posterior_wall == 'unilateral'
+    constraints = [PlaneConstraint('RTMJ', 1, *_tmj(data, config, 'RTMJ', 'right_condyle_rtmj'), unilateral),
+                   PlaneConstraint('RPOST', 1, *_plane(data, 'constraints.RPOST'), post_unilateral)]
     if not hemi:
-        constraints += [PlaneConstraint('LTMJ', 3, *_segments(data, 'constraints.intact_only_LTMJ'), unilateral),
-                        PlaneConstraint('LPOST', 3, *_plane(data, 'constraints.intact_only_LPOST'), unilateral)]
+        constraints += [
+            PlaneConstraint('LTMJ', 3, *_tmj(data, config, 'intact_only_LTMJ', 'left_condyle_ltmj'), unilateral),
+            PlaneConstraint('LPOST', 3, *_plane(data, 'constraints.intact_only_LPOST'), post_unilateral)]
     for name in config.bite_planes:
         constraints.append(PlaneConstraint(name, 2 if name == 'RBITE' else 4,
-                                           *_plane(data, f'constraints.{name}'), False))
+                                           *_plane(data, f'constraints.{name}'), config.bite_planes_unilateral))
+    for name in config.lateral_walls:
+        wall_points, normal = _plane(data, f'constraints.{name}')
+        constraints.append(PlaneConstraint(name, 1 if name == 'RLTRL' else 3,
+                                           wall_points - config.lateral_wall_clearance_m * normal, normal, True))
 
     scar_points, scar_anchors, scar_k, scar_d = [], [], [], []
     scar = config.scar if hemi else 'none'
@@ -313,8 +369,11 @@ def build_model(config: ModelConfig | None = None) -> JawModel:
         scar_anchor_m=np.asarray(scar_anchors, dtype=float).reshape(-1, 3),
         scar_stiffness_N_per_m=np.asarray(scar_k, dtype=float),
         scar_damping_Ns_per_m=np.asarray(scar_d, dtype=float),
-        frame_damping_Ns_per_m=float(_get(data, 'damping.jaw_translational_Ns_per_m')),
-        frame_damping_Nms_per_rad=float(_get(data, 'damping.jaw_rotational_Nms_per_rad')),
+        frame_damping_Ns_per_m=float(_get(data, 'damping.jaw_translational_Ns_per_m')
+                                     if config.frame_damping_Ns_per_m is None else config.frame_damping_Ns_per_m),
+        frame_damping_Nms_per_rad=float(_get(data, 'damping.jaw_rotational_Nms_per_rad')
+                                        if config.frame_damping_Nms_per_rad is None
+                                        else config.frame_damping_Nms_per_rad),
         body_points_m=np.asarray(points),
         point_names=tuple(point_names),
         landmarks_m={'upper_incisor': _vec(data, 'landmarks.upper_incisor.pos_m')},

@@ -14,16 +14,18 @@ activation, the paper's section 2.1).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from jaw_sim.config import check_range
+from jaw_sim.contact import solve_compliant, solve_contact
 from jaw_sim.errors import SimulationError
 from jaw_sim.evaluation import Evaluation, Evaluator
 from jaw_sim.kernels import all_within, integrate, linear_response, solve_kkt_split
+from jaw_sim.loads import PointLoad, load_wrench
 from jaw_sim.model import JawModel
 from jaw_sim.state import JawState
 
@@ -112,6 +114,7 @@ class Simulator:
         self._origin = model.point_index('body_origin')
         self._all_free = np.ones(1)
         self._active = ~self.unilateral
+        self._compliance = model.config.contact_compliance_per_kg
         self._evaluation: Evaluation | None = None
         self._state = state or JawState.from_pose(np.eye(3), np.zeros(3), model.com_body_m)
 
@@ -141,14 +144,15 @@ class Simulator:
             self._evaluation = self.evaluator.evaluate(self._state, self.h_s)
         return self._evaluation
 
-    def _solve(self, ev: Evaluation, kernel: Callable[..., tuple[Array, Array]], *args: Any) -> tuple[Array, Array]:
+    def _solve(self, ev: Evaluation, kernel: Callable[..., tuple[Array, Array]], *args: Any,
+               M_hat: Array | None = None) -> tuple[Array, Array]:
         """Velocities (6, k) and impulses (nc, k) of the KKT system: ``kernel(M^, G, rhs_free, g, *args)``.
 
         ``kernel`` is :func:`~jaw_sim.kernels.solve_kkt_split` or
-        :func:`~jaw_sim.kernels.linear_response`.
+        :func:`~jaw_sim.kernels.linear_response`; ``M_hat`` replaces ``ev.M_hat`` (external loads).
         """
         try:
-            return kernel(ev.M_hat, ev.G, ev.rhs_free, ev.g, *args)
+            return kernel(ev.M_hat if M_hat is None else M_hat, ev.G, ev.rhs_free, ev.g, *args)
         except np.linalg.LinAlgError as err:
             raise SimulationError(f't = {ev.state.t_s:.6f} s: KKT system is singular ({err})') from err
 
@@ -160,7 +164,13 @@ class Simulator:
         response is affine only while that set holds.
         """
         ev = self.evaluate()
-        u, lam = self._solve(ev, linear_response, ev.A, self.h_s, self._active)
+        if self._compliance > 0.0:
+            k = ev.A.shape[1]
+            rhs = np.column_stack([ev.rhs_free, self.h_s * ev.A])
+            g = np.column_stack([ev.g, np.zeros((len(ev.g), k))])
+            u, lam = solve_compliant(ev.M_hat, ev.G, rhs, g, self._active, self._compliance)
+        else:
+            u, lam = self._solve(ev, linear_response, ev.A, self.h_s, self._active)
         return Linearization(u[:, 0], u[:, 1:], lam[:, 0], lam[:, 1:], self.h_s,
                              self.constraint_names, self._active.copy())
 
@@ -174,13 +184,17 @@ class Simulator:
             raise SimulationError(f'activations[{self.model.activation_names[i]}] = {float(a[i])!r} is outside [0, 1]')
         return a
 
-    def _solve_step(self, ev: Evaluation, active_wrench: Array) -> tuple[Array, Array, NDArray[np.bool_]]:
+    def _solve_step(self, ev: Evaluation, active_wrench: Array,
+                    M_hat: Array | None = None) -> tuple[Array, Array, NDArray[np.bool_]]:
         """Velocity and impulses of the step; resolves the unilateral active set when needed."""
         active = self._active.copy()
         h = self.h_s
+        if self._compliance > 0.0:
+            return solve_contact(ev.M_hat if M_hat is None else M_hat, ev.G, ev.rhs_free + h * active_wrench, ev.g,
+                                 self.unilateral, active, self._compliance, ev.state.t_s)
         impulse = (h * active_wrench)[:, None]
         for _ in range(2 * len(active) + 1):
-            u, lam = self._solve(ev, solve_kkt_split, impulse, self._all_free, active)
+            u, lam = self._solve(ev, solve_kkt_split, impulse, self._all_free, active, M_hat=M_hat)
             u, lam = u[:, 0], lam[:, 0]
             if not self._any_unilateral:
                 return u, lam, active
@@ -195,8 +209,11 @@ class Simulator:
                 active[int(np.argmin(np.where(penetrating, predicted, np.inf)))] = True
         raise SimulationError(f't = {ev.state.t_s:.6f} s: unilateral constraint set did not settle')
 
-    def step(self, activations: Array) -> StepRecord:
+    def step(self, activations: Array, loads: Sequence[PointLoad] = ()) -> StepRecord:
         """Advance one step with the given activations (one per ``model.activation_names``, in [0, 1]).
+
+        ``loads`` are external point forces (world frame, N) held over the step
+        (:mod:`jaw_sim.loads`); they are not part of :meth:`linearize`.
 
         Returns
         -------
@@ -212,7 +229,11 @@ class Simulator:
         a = self._check_activations(activations)
         ev = self.evaluate()
         state, h = ev.state, self.h_s
-        u, lam, active = self._solve_step(ev, ev.A @ a)
+        if loads:
+            load, K_load = load_wrench(state, self.model.com_body_m, loads)
+            u, lam, active = self._solve_step(ev, ev.A @ a + load, ev.M_hat - (h * h) * K_load)
+        else:
+            u, lam, active = self._solve_step(ev, ev.A @ a)
         if not (math.isfinite(np.dot(u, u)) or np.isfinite(u).all()):  # the dot is the cheap test
             raise SimulationError(f't = {state.t_s:.6f} s: non-finite velocity after the step')
         self._active = active

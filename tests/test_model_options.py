@@ -1,0 +1,125 @@
+"""Model options for the ArtiSynth set-ups: point loads, constraint sets, frame damping, compliant contact."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from jaw_sim.errors import ConfigError, SimulationError
+from jaw_sim.kernels import exp_so3
+from jaw_sim.loads import PointLoad, load_wrench
+from jaw_sim.model import ModelConfig, build_model
+from jaw_sim.simulator import Simulator
+from jaw_sim.state import JawState
+
+#: JawDemo (artisynth_models dynjaw): planar 40 deg bilateral TMJs, one-sided posterior walls,
+#: bite planes and lateral walls (no clearance), jaw damping 10 N s/m and 1e-4 N m s/rad.
+JAW_DEMO = ModelConfig(variant='intact', tmj_surface='planar', posterior_wall='unilateral',
+                       bite_planes=('RBITE', 'LBITE'), bite_planes_unilateral=True, lateral_walls=('RLTRL', 'LLTRL'),
+                       frame_damping_Ns_per_m=10.0, frame_damping_Nms_per_rad=1e-4, muscle_damping_Ns_per_m=0.0,
+                       contact_compliance_per_kg=1e-6)
+
+
+def test_defaults_build_the_paper_model_unchanged():
+    model = build_model(ModelConfig())
+    assert model.constraint_names == ('RTMJ', 'RPOST')
+    assert not any(c.unilateral for c in model.constraints) and len(model.constraints[0].normals) == 20
+    assert (model.frame_damping_Ns_per_m, model.frame_damping_Nms_per_rad) == (20.0, 2e-4)
+
+
+def test_jaw_demo_constraint_set():
+    model = build_model(JAW_DEMO)
+    assert model.constraint_names == ('RTMJ', 'RPOST', 'LTMJ', 'LPOST', 'RBITE', 'LBITE', 'RLTRL', 'LLTRL')
+    assert [c.unilateral for c in model.constraints] == [False, True, False, True, True, True, True, True]
+    tmj = model.constraints[0]
+    np.testing.assert_allclose(tmj.normals[0], [0.0, np.sin(np.radians(40)), -np.cos(np.radians(40))], atol=1e-9)
+    assert (model.frame_damping_Ns_per_m, model.frame_damping_Nms_per_rad) == (10.0, 1e-4)
+
+
+def test_lateral_wall_clearance_moves_the_wall_outward():
+    sim = Simulator(build_model(ModelConfig(variant='intact', lateral_walls=('RLTRL', 'LLTRL'),
+                                            lateral_wall_clearance_m=1e-4)))
+    ev = sim.evaluate()
+    np.testing.assert_allclose(ev.violation_m[-2:], [1e-4, 1e-4], rtol=1e-9)  # allowed side, 0.1 mm away
+
+
+@pytest.mark.parametrize('field, value, message', [
+    ('tmj_surface', 'flat', 'tmj_surface'),
+    ('posterior_wall', 'none', 'posterior_wall'),
+    ('lateral_walls', ('LLTRL',), r'lateral_walls\[0\]'),
+    ('lateral_wall_clearance_m', -1e-3, 'lateral_wall_clearance_m'),
+    ('frame_damping_Ns_per_m', -1.0, 'frame_damping_Ns_per_m'),
+    ('contact_compliance_per_kg', 1.0, 'contact_compliance_per_kg'),
+])
+def test_bad_options_name_the_field(field, value, message):
+    with pytest.raises(ConfigError, match=message):
+        ModelConfig(**{field: value})  # hemi: the left wall is on the resected condyle
+
+
+def test_point_load_jacobian_matches_finite_differences():
+    model = build_model(ModelConfig(variant='intact'))
+    R = exp_so3(np.array([0.2, -0.1, 0.05]))
+    state = JawState(R, np.array([0.001, 0.01, 0.03]), np.zeros(3), np.zeros(3))
+    loads = [PointLoad(np.array([0.0, -0.048, 0.042]), np.array([0.3, -1.0, 4.0])),
+             PointLoad(np.array([-0.05, 0.03, 0.08]), np.array([-2.0, 0.5, 0.0]))]
+    _, K = load_wrench(state, model.com_body_m, loads)
+    eps = 1e-6
+    numeric = np.zeros((6, 6))
+    for j in range(6):
+        d = np.zeros(6)
+        d[j] = eps
+        plus = state._replace(com_m=state.com_m + d[:3], R=exp_so3(d[3:]) @ state.R)
+        minus = state._replace(com_m=state.com_m - d[:3], R=exp_so3(-d[3:]) @ state.R)
+        numeric[:, j] = (load_wrench(plus, model.com_body_m, loads)[0]
+                         - load_wrench(minus, model.com_body_m, loads)[0]) / (2 * eps)
+    np.testing.assert_allclose(K, numeric, atol=1e-8)
+    assert np.abs(K[3:, 3:]).max() > 0.1  # not trivially zero
+
+
+def test_load_at_the_com_cancelling_gravity_equals_no_gravity():
+    with_gravity = build_model(ModelConfig(variant='intact'))
+    without = build_model(ModelConfig(variant='intact', gravity=False))
+    a = np.zeros(with_gravity.n_activations)
+    a[with_gravity.activation_names.index('RDI')] = 0.3
+    lift = PointLoad(with_gravity.com_body_m, -with_gravity.mass_kg * with_gravity.gravity_m_s2)
+    s1, s2 = Simulator(with_gravity), Simulator(without)
+    for _ in range(200):
+        r1, r2 = s1.step(a, [lift]), s2.step(a)
+    np.testing.assert_allclose(r1.incisor_m, r2.incisor_m, atol=1e-12)
+    assert np.linalg.norm(r2.incisor_m - without.body_points_m[0]) > 1e-3  # it did move
+
+
+def test_bad_load_is_refused():
+    sim = Simulator(build_model(ModelConfig(variant='intact')))
+    with pytest.raises(SimulationError, match=r'loads\[0\]'):
+        sim.step(np.zeros(sim.model.n_activations), [PointLoad(np.zeros(3), np.array([np.nan, 0.0, 0.0]))])
+
+
+def test_compliant_contact_matches_the_exact_solve_when_not_redundant():
+    exact = ModelConfig(variant='intact', joint='unilateral')
+    soft = ModelConfig(variant='intact', joint='unilateral', contact_compliance_per_kg=1e-6)
+    a = np.zeros(build_model(exact).n_activations)
+    s1, s2 = Simulator(build_model(exact)), Simulator(build_model(soft))
+    for _ in range(300):
+        r1, r2 = s1.step(a), s2.step(a)
+    assert np.linalg.norm(r1.incisor_m - build_model(exact).body_points_m[0]) > 1e-3  # it fell open
+    np.testing.assert_allclose(r2.incisor_m, r1.incisor_m, atol=1e-8)
+    np.testing.assert_allclose(r2.constraint_force_N, r1.constraint_force_N, atol=1e-4)
+
+
+def test_redundant_contacts_settle_in_static_equilibrium():
+    """Jaw pressed up into both bite planes at IP: 8 contact rows, redundant; forces balance the load."""
+    model = build_model(JAW_DEMO)
+    up = PointLoad(model.body_points_m[model.point_index('lower_incisor')], np.array([0.0, 0.0, 4.0]))
+    a = np.zeros(model.n_activations)
+    sim = Simulator(model)
+    for _ in range(300):
+        rec = sim.step(a, [up])
+    ev = sim.evaluate()
+    one_sided = sim.unilateral
+    assert np.all(rec.constraint_force_N[one_sided] >= -1e-9) and np.all(ev.violation_m[one_sided] > -1e-8)
+    pressed = one_sided & (rec.constraint_force_N > 1e-6)
+    assert pressed.sum() >= 2 and np.abs(ev.violation_m[pressed | ~one_sided]).max() < 1e-8  # on their planes
+    normals = ev.G[:, :3]
+    total = normals.T @ rec.constraint_force_N + up.force_N + ev.passive_wrench[:3]  # weight, passive muscles
+    np.testing.assert_allclose(total, 0.0, atol=1e-4)  # nearly at rest: contact + load + passive = 0 (4 N load)
+    assert np.linalg.norm(rec.twist[:3]) < 1e-6
