@@ -48,8 +48,11 @@ class ModelConfig:
         Treatment of the TMJ surface and posterior wall (paper: bilateral).
     bite_planes : tuple of str
         Bite planes present (``'RBITE'``; ``'LBITE'`` only on the intact model). Bilateral.
-    rmy : {'both_parts', 'anterior_only'}
-        Whether activation RMY drives both mylohyoid parts (recommended) or only the anterior.
+    rmy : {'both_parts', 'anterior_only', 'separate_parts'}
+        Whether activation RMY drives both mylohyoid parts (recommended) or only the anterior
+        (hemi: the posterior line removed); ``separate_parts`` keeps both lines and gives the
+        posterior parts their own activations ``RMYP``/``LMYP`` (ArtiSynth's ``my`` exciters
+        drive the anterior part only).
     gravity : bool
         Gravity (0, 0, -9.8) m/s^2 on.
     muscle_damping_Ns_per_m : float
@@ -82,7 +85,7 @@ class ModelConfig:
     scar: str = 'recommended'
     joint: Literal['bilateral', 'unilateral'] = 'bilateral'
     bite_planes: tuple[str, ...] = ()
-    rmy: Literal['both_parts', 'anterior_only'] = 'both_parts'
+    rmy: Literal['both_parts', 'anterior_only', 'separate_parts'] = 'both_parts'
     gravity: bool = True
     muscle_damping_Ns_per_m: float = 1.0
     tmj_surface: Literal['curvilinear', 'planar'] = 'curvilinear'
@@ -99,7 +102,7 @@ class ModelConfig:
         check_choice('fragment_mass', self.fragment_mass, FRAGMENT_MASS_VARIANTS)
         check_choice('scar', self.scar, SCAR_VARIANTS)
         check_choice('joint', self.joint, ('bilateral', 'unilateral'))
-        check_choice('rmy', self.rmy, ('both_parts', 'anterior_only'))
+        check_choice('rmy', self.rmy, ('both_parts', 'anterior_only', 'separate_parts'))
         allowed = BITE_PLANES if self.variant == 'intact' else ('RBITE',)
         for i, name in enumerate(self.bite_planes):
             check_choice(f'bite_planes[{i}]', name, allowed)
@@ -293,6 +296,8 @@ def build_model(config: ModelConfig | None = None) -> JawModel:
         muscles = [m for m in muscles if m['name'] != 'rpm']
     by_name = {m['name']: m for m in _get(data, 'muscles')}
     codes = [_activation_code(m, by_name) for m in muscles]
+    if config.rmy == 'separate_parts':
+        codes = [c + 'P' if m['name'][1:] == 'pm' else c for c, m in zip(codes, muscles)]
     activation_names = tuple(dict.fromkeys(codes))
     activation_map = np.zeros((len(muscles), len(activation_names)))
     for i, code in enumerate(codes):

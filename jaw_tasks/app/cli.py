@@ -10,9 +10,11 @@ from collections.abc import Callable, Sequence
 
 from jaw_tasks.app.commands_analysis import add_experiments, add_replay, add_report
 from jaw_tasks.app.commands_run import add_run
+from jaw_tasks.app.commands_validate import add_validate
 
 #: Functions that add one subcommand each to the ``jaw-lab`` parser.
-COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_experiments, add_run, add_report, add_replay]
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_experiments, add_run, add_report, add_replay,
+                                                                 add_validate]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -89,8 +90,14 @@ class ProbeData:
         elif self.interpolation == 'Step':
             out = vk[np.clip(np.searchsorted(tk, tc, side='right') - 1, 0, len(tk) - 1)]
         else:
-            out = CubicHermiteSpline(tk, vk, _catmull_rom_slopes(tk, vk), axis=0, extrapolate=False)(tc)
+            out = self._spline(tc)
         return out[0] if np.ndim(times_s) == 0 else out
+
+    @cached_property
+    def _spline(self) -> CubicHermiteSpline:
+        """The cubic through the knots (built once: ~100 µs)."""
+        return CubicHermiteSpline(self.times_s, self.values, _catmull_rom_slopes(self.times_s, self.values), axis=0,
+                                  extrapolate=False)
 
     def in_window(self, t0_s: float, t1_s: float) -> ProbeData:
         """The knots with ``t0_s <= t <= t1_s`` (for comparisons over a time window)."""

@@ -1,0 +1,44 @@
+"""``jaw-lab validate``: reproduce ArtiSynth's recorded runs of the intact jaw and report the agreement.
+
+The heavy modules (matplotlib, the runs) are imported when the command runs.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from jaw_tasks.app.commands_run import default_out_dir
+
+
+def add_validate(sub: argparse._SubParsersAction) -> None:
+    """Register ``validate``."""
+    p = sub.add_parser('validate', help="compare jaw_lab with ArtiSynth's recorded runs of the intact jaw",
+                       description="Reproduce the reference runs shipped in jaw_sim/data/reference (incisorForce, "
+                       'stiffness, stability, inverse, hingeopenchew, leftchew; rightchew has no outputs) with '
+                       'the intact model set up as each ArtiSynth demo was, and write report.md, report.html and '
+                       'agreement.json: overlays per axis, RMS and maximum differences, correlation, best lag, '
+                       'and the measurements that explain the gaps. Takes a few minutes.')
+    p.add_argument('--out', type=Path, help='output folder, new or empty (default: out/validate-<UTC date-time>)')
+    p.add_argument('--no-explain', action='store_true', help='skip the explanation experiments (faster)')
+    p.set_defaults(func=validate_command)
+
+
+def validate_command(args: argparse.Namespace) -> int:
+    """Execute ``jaw-lab validate``."""
+    out = args.out or default_out_dir('validate')
+    if out.exists() and any(out.iterdir()):  # before the heavy imports (write_validation_report checks again)
+        print(f'error: {out}: output folder is not empty; choose a new or empty one', file=sys.stderr)
+        return 2
+    from jaw_tasks.validation.report import (
+        write_validation_report,  # matplotlib and the runs: only when run
+    )
+
+    try:
+        result = write_validation_report(out, progress=lambda line: print(line, flush=True),
+                                         explain=not args.no_explain)
+    except FileExistsError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    print(f'wrote {result.html} and {result.markdown} in {result.seconds:.0f} s')
+    return 0

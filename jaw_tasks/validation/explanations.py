@@ -1,0 +1,136 @@
+"""Measurements that explain the gaps between our runs and ArtiSynth's (issue 15, step 5).
+
+Each :class:`Explanation` names a run, a change of set-up or of the comparison, and a metric;
+:func:`measure` returns the metric of the run as set up (A) and with the change (B). Nothing here
+tunes the model to the data: the changes test hypotheses about the cause of a gap.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from jaw_tasks.io.artisynth_probes import ProbeData, read_probe_data
+from jaw_tasks.validation import runs_forward
+from jaw_tasks.validation.compare import (
+    Trace,
+    agreement,
+    distance_rms,
+    mean_correlation,
+)
+from jaw_tasks.validation.runs_passive import RunResult, incisor_force, stiffness
+from jaw_tasks.validation.setups import (
+    JAW_DEMO,
+    JAW_LARYNX_DEMO,
+    reference_dir,
+    with_changes,
+)
+
+
+@dataclass(frozen=True)
+class Explanation:
+    """A hypothesis test on ``run``: ``metric`` in case A (``a``) and in case B (``b``).
+
+    ``a`` and ``b`` receive the run as set up; by default A is its incisor RMS difference.
+    """
+
+    run: str
+    metric: str
+    b_label: str
+    b: Callable[[RunResult], float]
+    a_label: str = 'as set up'
+    a: Callable[[RunResult], float] = lambda run: distance_rms(run.traces[0])
+    summary: str = ''
+
+
+def measure(item: Explanation, run: RunResult) -> tuple[float, float]:
+    """(A, B) of an explanation, given the run as set up."""
+    return item.a(run), item.b(run)
+
+
+def _window_rms(run: RunResult, t1_s: float) -> float:
+    trace = run.traces[0]
+    keep = trace.t_s <= t1_s
+    return float(np.sqrt(np.mean(np.sum((trace.ours[keep] - trace.theirs[keep]) ** 2, axis=1))))
+
+
+def _y_range_ratio(run: RunResult) -> float:
+    trace = run.traces[0]
+    return float(np.ptp(trace.ours[:, 1]) / np.ptp(trace.theirs[:, 1]))
+
+
+def _displacement_at(probe: ProbeData, t_s: float, origin: np.ndarray | None = None) -> float:
+    value = probe.at(t_s)
+    return float(np.linalg.norm(value - (probe.values[0] if origin is None else origin)))
+
+
+def _leftchew_mirrored(metric: Callable[[RunResult], float]) -> Callable[[RunResult], float]:
+    def run(_: RunResult) -> float:
+        return metric(runs_forward.forward_run('leftchew', 'leftchew.art', JAW_LARYNX_DEMO, swap_sides=True))
+    return run
+
+
+def _forces_r(run: RunResult) -> float:
+    return mean_correlation(run.traces[-1], runs_forward.FORCE_RANGE_N)
+
+
+def _lateral_rms(run: RunResult) -> float:
+    return agreement(run.traces[0])[0].rms
+
+
+def _excitation_r(run: RunResult, merge_lateral_pterygoid: bool = False) -> float:
+    trace = run.traces[2]
+    ours, theirs, columns = trace.ours, trace.theirs, list(trace.columns)
+    if merge_lateral_pterygoid:
+        i, s = columns.index('rip'), columns.index('rsp')
+        keep = [j for j in range(len(columns)) if j != s]
+        ours, theirs = ours.copy(), theirs.copy()
+        ours[:, i] += ours[:, s]
+        theirs[:, i] += theirs[:, s]
+        ours, theirs, columns = ours[:, keep], theirs[:, keep], [columns[j] for j in keep]
+    return mean_correlation(Trace(trace.name, trace.unit, trace.t_s, ours, theirs, tuple(columns)), 0.01)
+
+
+EXPLANATIONS: tuple[Explanation, ...] = (
+    Explanation('inverse', 'mean excitation correlation', 'lateral pterygoid parts summed (rip + rsp)',
+                lambda run: _excitation_r(run, True), a=_excitation_r,
+                summary="tracking agrees to 0.03 mm; ArtiSynth's lp exciter drives both lateral pterygoid parts, "
+                        'our per-muscle QP uses the inferior part alone: summed, the patterns agree'),
+    Explanation('incisorForce', 'incisor RMS mm', 'first 0.1 s only (load < 0.12 N, gravity release)',
+                lambda run: _window_rms(run, 0.1),
+                summary='release under gravity agrees to 0.15 mm; the gap grows with the load: our incisor '
+                        'moves 1.24x as far back (y) under the same load; damping does not explain it'),
+    Explanation('incisorForce', 'y range, ours / ArtiSynth', 'ours', _y_range_ratio, 'ArtiSynth', lambda run: 1.0),
+    Explanation('incisorForce', 'incisor RMS mm', 'muscle and frame damping as JawLarynxDemo (1; 20, 2e-4)',
+                lambda run: distance_rms(incisor_force(with_changes(
+                    JAW_DEMO, muscle_damping_Ns_per_m=1.0, frame_damping_Ns_per_m=20.0,
+                    frame_damping_Nms_per_rad=2e-4)).traces[0])),
+    Explanation('stiffness', 'incisor RMS mm', 'without the one-sided bite planes',
+                lambda run: distance_rms(stiffness(with_changes(JAW_DEMO, bite_planes=())).traces[0]),
+                summary='the same load-dependent backward slide as incisorForce (y); the one-sided bite '
+                        'planes are needed'),
+    Explanation('stability', 'incisor drop in the first 10 ms, mm', 'ArtiSynth stability run',
+                lambda run: _displacement_at(read_probe_data(reference_dir() / 'stability/pos.txt'), 0.01),
+                "ArtiSynth JawDemo incisorForce run",
+                lambda run: _displacement_at(read_probe_data(reference_dir() / 'incisorForce/incDisp.raw'), 0.01,
+                                             np.zeros(3)),
+                summary="an older model: released at IP its incisor moves 2.37 mm in 10 ms (JawDemo's 0.58 mm, "
+                        'ours 0.58) and rests 8 mm further forward; its parameters are not in the repository'),
+    Explanation('hingeopenchew', 'incisor RMS mm', 'my exciter drives the anterior mylohyoid only',
+                lambda run: distance_rms(runs_forward.forward_run(
+                    'hingeopenchew', '1hingeopenchew.art', JAW_LARYNX_DEMO, rmy_parts='anterior').traces[0]),
+                summary="ArtiSynth's dynamic hyoid moves up to 8 mm (ours fixed); driving the anterior "
+                        'mylohyoid only fits better (1.5 mm); the lateral walls are needed'),
+    Explanation('hingeopenchew', 'incisor RMS mm', 'without the lateral walls',
+                lambda run: distance_rms(runs_forward.hingeopenchew(
+                    with_changes(JAW_LARYNX_DEMO, lateral_walls=())).traces[0])),
+    Explanation('leftchew', 'incisor RMS mm', 'left and right excitations swapped',
+                _leftchew_mirrored(lambda run: distance_rms(run.traces[0])),
+                summary='our lateral excursion has the opposite sign (x correlation -0.99); swapping left and '
+                        'right inputs fixes x but breaks the force-by-name match: cause not found'),
+    Explanation('leftchew', 'lateral (x) RMS mm', 'left and right excitations swapped',
+                _leftchew_mirrored(_lateral_rms), a=_lateral_rms),
+    Explanation('leftchew', 'muscle force correlation', 'left and right excitations swapped',
+                _leftchew_mirrored(_forces_r), a=_forces_r),
+)

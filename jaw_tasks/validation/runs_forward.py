@@ -1,0 +1,170 @@
+"""Forward reference runs of the intact JawLarynxDemo driven by recorded excitations: ``hingeopenchew``, ``leftchew``.
+
+Set-up: each active input probe of the run's ``.art`` file drives what its ``props`` name:
+``axialSprings/<muscle>:excitation`` that muscle line, ``exciters/rmy`` / ``lmy`` both mylohyoid
+parts (``muscleGroupsInfo.txt``: group ``my`` = am + pm; the recorded ``musclesExcitation.raw``
+lists ``ram``/``lam`` only because its probe does not record ``rpm``/``lpm``). ``rmy_parts=
+'anterior'`` drives the anterior parts alone (the alternative reading, measured in the report). Probes of muscles that do not reach
+the jaw (posterior digastric, stylo-, sterno-, thyro-, omohyoid) move only the hyoid, which is
+fixed in our model, and are listed as not represented. An input is 0 before its start time and
+holds its value after its stop time. The recorded bolus resistances (``rightBolusForce.raw``,
+``leftBolusForce.raw``, N) act at the molar bite points along the bite-plane normal (opening).
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from jaw_sim.loads import PointLoad
+from jaw_sim.model import JawModel, ModelConfig, build_model, model_data
+from jaw_tasks.io.artisynth_probes import (
+    ProbeData,
+    read_probe_data,
+    read_probe_definitions,
+)
+from jaw_tasks.validation.compare import Trace
+from jaw_tasks.validation.runs_passive import RunResult
+from jaw_tasks.validation.setups import (
+    JAW_LARYNX_DEMO,
+    MM,
+    on_times,
+    reference_dir,
+    run_forward,
+)
+
+#: Our time step for the forward runs, s (JawLarynxDemo: symplectic Euler at 0.1 ms).
+H_S = 5e-4
+#: ArtiSynth's mylohyoid exciters: our activation (both parts) and the anterior line.
+MYLOHYOID_EXCITERS = {'rmy': ('RMY', 'ram'), 'lmy': ('LMY', 'lam')}
+#: Muscle forces below this reference range (N) are left out of the mean correlation.
+FORCE_RANGE_N = 1.0
+
+
+def excitation_inputs(folder: str, art: str, model: JawModel) -> tuple[dict[str, ProbeData], list[str]]:
+    """Active excitation probes of a run by the muscle line they drive (``RMY``/``LMY``: both mylohyoid
+    parts when the model drives them together), and the active probes not represented."""
+    inputs, ignored = {}, []
+    for probe in read_probe_definitions(reference_dir() / folder / art):
+        if not (probe.kind == 'NumericInputProbe' and probe.active and probe.props):
+            continue
+        (prop,) = probe.props
+        if not prop.endswith(':excitation'):
+            ignored.append(f'{probe.attached_file} ({prop})')
+            continue
+        target = prop.split(':')[0].rsplit('/', 1)[-1]
+        line = target
+        if target in MYLOHYOID_EXCITERS:
+            activation, anterior = MYLOHYOID_EXCITERS[target]
+            line = anterior if model.config.rmy == 'separate_parts' else activation
+        if line not in model.line_names and line not in model.activation_names:
+            ignored.append(f'{probe.attached_file} ({target}: not attached to the jaw)')
+            continue
+        inputs[line] = read_probe_data(reference_dir() / folder / probe.attached_file)
+    return inputs, ignored
+
+
+def probe_values(probe: ProbeData, times_s: np.ndarray) -> np.ndarray:
+    """First column of an input probe at ``times_s``: 0 before its start, held after its stop."""
+    values = probe.at(np.minimum(times_s, probe.stop_s))[:, 0]
+    return np.where(times_s < probe.start_s, 0.0, values)
+
+
+def activation_function(model: JawModel, inputs: dict[str, ProbeData], duration_s: float,
+                        h_s: float) -> Callable[[float], np.ndarray]:
+    """``a(t)`` at the step end times ``k h`` over ``model.activation_names`` from excitation probes."""
+    columns = {}
+    for line, probe in inputs.items():
+        if line in model.activation_names and line not in model.line_names:
+            columns[model.activation_names.index(line)] = probe
+            continue
+        row = model.activation_map[model.line_names.index(line)]
+        j = int(np.argmax(row))
+        if np.count_nonzero(model.activation_map[:, j]) != 1:
+            raise ValueError(f'activation {model.activation_names[j]} drives several lines; cannot drive {line} alone')
+        columns[j] = probe
+
+    steps = np.arange(1, round(duration_s / h_s) + 1) * h_s
+    table = np.zeros((len(steps), model.n_activations))
+    for j, probe in columns.items():
+        table[:, j] = np.clip(probe_values(probe, steps), 0.0, 1.0)
+
+    def activations(t_s: float) -> np.ndarray:
+        return table[min(round(t_s / h_s), len(steps)) - 1]
+    return activations
+
+
+def bolus_loads(folder: str, model: JawModel, duration_s: float, h_s: float) -> Callable[[float], list[PointLoad]]:
+    """Recorded bolus resistances as point loads at the molars along the bite-plane normal (N)."""
+    data = model_data()
+    loads = []
+    for side, point in (('right', 'right_molar'), ('left', 'left_molar')):
+        probe = read_probe_data(reference_dir() / folder / f'{side}BolusForce.raw')
+        normal = np.asarray(data['constraints']['RBITE' if side == 'right' else 'LBITE']['normal'], dtype=float)
+        loads.append((model.body_points_m[model.point_index(point)], normal, probe))
+    steps = np.arange(1, round(duration_s / h_s) + 1) * h_s
+    tables = [probe.at(steps)[:, 0] for _, _, probe in loads]
+
+    def at(t_s: float) -> list[PointLoad]:
+        k = min(round(t_s / h_s) - 1, len(steps) - 1)
+        return [PointLoad(p, n * table[k]) for (p, n, _), table in zip(loads, tables) if table[k] != 0.0]
+    return at
+
+
+def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | None = None,
+                h_s: float = H_S, progress: Callable[[float], None] | None = None,
+                rmy_parts: str = 'both', swap_sides: bool = False) -> RunResult:
+    """Reproduce a recorded-excitation run: incisor, both TMJ points and the muscle forces.
+
+    ``rmy_parts``: ``'both'`` (ArtiSynth's ``my`` group) or ``'anterior'`` (anterior parts only).
+    ``swap_sides`` drives each left muscle with the right one's input and vice versa (a hypothesis
+    test for the sign of the lateral excursion).
+    """
+    if rmy_parts not in ('both', 'anterior'):
+        raise ValueError(f"rmy_parts: {rmy_parts!r} is not allowed; choose 'both' or 'anterior'")
+    config = replace(config, rmy='both_parts' if rmy_parts == 'both' else 'separate_parts')
+    model = build_model(config)
+    inputs, ignored = excitation_inputs(folder, art, model)
+    if swap_sides:
+        inputs = {({'l': 'r', 'r': 'l', 'L': 'R', 'R': 'L'}[k[0]] + k[1:]): v for k, v in inputs.items()}
+    ref_dir = reference_dir() / folder
+    incisor_ref = read_probe_data(ref_dir / 'incisorDisp.raw')
+    duration = float(incisor_ref.times_s[-1]) if duration_s is None else duration_s
+    names = ('lower_incisor', 'right_condyle', 'left_condyle')
+    points = model.body_points_m[[model.point_index(n) for n in names]]
+    run = run_forward(model, duration, h_s, points, activations=activation_function(model, inputs, duration, h_s),
+                      loads=bolus_loads(folder, model, duration, h_s), progress=progress)
+    traces = []
+    for k, (label, file) in enumerate((('incisor', 'incisorDisp.raw'), ('right TMJ', 'rtmjDisp.raw'),
+                                       ('left TMJ', 'ltmjDisp.raw'))):
+        ref = read_probe_data(ref_dir / file)
+        keep = ref.times_s <= run.t_s[-1] + 1e-9
+        ours = on_times(run.t_s, (run.points_m[:, k] - points[k]) / MM, ref.times_s[keep])
+        traces.append(Trace(f'{folder}: {label} displacement', 'mm', ref.times_s[keep], ours, ref.values[keep],
+                            ('x', 'y', 'z'), vector=True))
+    forces = read_probe_data(ref_dir / 'musclesForceNorm.raw')
+    columns = next(p for p in read_probe_definitions(ref_dir / art)
+                   if p.attached_file == 'musclesForceNorm.raw').component_names
+    keep = forces.times_s <= run.t_s[-1] + 1e-9
+    lines = [model.line_names.index(c) for c in columns]
+    ours = on_times(run.t_s, run.tensions_N[:, lines], forces.times_s[keep])
+    traces.append(Trace(f'{folder}: muscle forces', 'N', forces.times_s[keep], ours, forces.values[keep],
+                        tuple(columns)))
+    hyoid = read_probe_data(ref_dir / 'hyoidDisp.raw').values
+    notes = (f'excitation inputs: {", ".join(sorted(inputs))}',
+             f'not represented (hyoid fixed here): {"; ".join(ignored) or "none"}',
+             f"ArtiSynth's hyoid moved up to {np.linalg.norm(hyoid, axis=1).max():.1f} mm (fixed in ours)")
+    return RunResult(folder, 'JawLarynxDemo (our hyoid fixed)', tuple(traces), notes)
+
+
+def hingeopenchew(config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | None = None,
+                  progress: Callable[[float], None] | None = None) -> RunResult:
+    """``hingeopenchew``: hinge opening and chewing closure of the intact jaw (right bolus)."""
+    return forward_run('hingeopenchew', '1hingeopenchew.art', config, duration_s, progress=progress)
+
+
+def leftchew(config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | None = None,
+             progress: Callable[[float], None] | None = None) -> RunResult:
+    """``leftchew``: the Hannam et al. (2008) chewing cycle (bolus forces recorded)."""
+    return forward_run('leftchew', 'leftchew.art', config, duration_s, progress=progress)
