@@ -123,3 +123,15 @@ def test_redundant_contacts_settle_in_static_equilibrium():
     total = normals.T @ rec.constraint_force_N + up.force_N + ev.passive_wrench[:3]  # weight, passive muscles
     np.testing.assert_allclose(total, 0.0, atol=1e-4)  # nearly at rest: contact + load + passive = 0 (4 N load)
     assert np.linalg.norm(rec.twist[:3]) < 1e-6
+
+
+def test_separate_mylohyoid_parts_keep_both_lines():
+    both = build_model(ModelConfig(variant='intact'))
+    separate = build_model(ModelConfig(variant='intact', rmy='separate_parts'))
+    assert separate.line_names == both.line_names  # no line removed (passive forces kept)
+    assert separate.n_activations == both.n_activations + 2
+    rpm = separate.line_names.index('rpm')
+    assert separate.activation_names[int(np.argmax(separate.activation_map[rpm]))] == 'RMYP'
+    ram = separate.line_names.index('ram')
+    assert separate.activation_names[int(np.argmax(separate.activation_map[ram]))] == 'RMY'
+    assert np.count_nonzero(separate.activation_map[:, separate.activation_names.index('RMY')]) == 1

@@ -12,7 +12,7 @@ import base64
 import html
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -136,24 +136,28 @@ def explanation_table(measured: tuple[tuple[Explanation, float, float], ...]) ->
     return _flat_table('Measured explanations of the gaps', ('run', 'metric', 'case A', 'A', 'case B', 'B'), rows)
 
 
-def run_all(progress: Callable[[str], None] = print, explain: bool = True) -> tuple[tuple[RunResult, ...],
-                                                                                    tuple[tuple[Explanation, float,
-                                                                                                float], ...]]:
-    """Reproduce every run (and, with ``explain``, the explanation experiments), reporting progress."""
+Measured = tuple[tuple[Explanation, float, float], ...]
+
+
+def run_all(progress: Callable[[str], None] = print, explain: bool = True,
+            runs_to_do: Mapping[str, Callable[[], RunResult]] | None = None) -> tuple[tuple[RunResult, ...], Measured]:
+    """Reproduce the runs (default :data:`RUNS`, full length) and, with ``explain``, the explanation experiments."""
+    todo = RUNS if runs_to_do is None else runs_to_do
     runs = []
-    for i, (name, fn) in enumerate(RUNS.items()):
+    for i, (name, fn) in enumerate(todo.items()):
         start = time.perf_counter()
         runs.append(fn())
-        progress(f'[{i + 1}/{len(RUNS)}] {name}: incisor RMS {summary_row(runs[-1])[0]:.2f} mm '
+        progress(f'[{i + 1}/{len(todo)}] {name}: incisor RMS {summary_row(runs[-1])[0]:.2f} mm '
                  f'({time.perf_counter() - start:.0f} s)')
     measured = []
     if explain:
         by_name = {r.name: r for r in runs}
-        for k, item in enumerate(EXPLANATIONS):
+        items = [e for e in EXPLANATIONS if e.run in by_name]
+        for k, item in enumerate(items):
             start = time.perf_counter()
             before, after = measure(item, by_name[item.run])
             measured.append((item, before, after))
-            progress(f'[explain {k + 1}/{len(EXPLANATIONS)}] {item.run}: {item.metric}: {item.a_label} {before:.2f}, '
+            progress(f'[explain {k + 1}/{len(items)}] {item.run}: {item.metric}: {item.a_label} {before:.2f}, '
                      f'{item.b_label} {after:.2f} ({time.perf_counter() - start:.0f} s)')
     return tuple(runs), tuple(measured)
 
@@ -170,9 +174,11 @@ _CSS = ('body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;m
 _TITLE = 'jaw_lab vs ArtiSynth: the intact jaw reference runs'
 
 
-def write_validation_report(out_dir: Path, progress: Callable[[str], None] = print,
-                            explain: bool = True) -> ValidationResult:
+def write_validation_report(out_dir: Path, progress: Callable[[str], None] = print, explain: bool = True,
+                            runs_to_do: Mapping[str, Callable[[], RunResult]] | None = None) -> ValidationResult:
     """Run everything and write ``report.md``, ``report.html`` and ``agreement.json`` into ``out_dir``.
+
+    ``runs_to_do`` replaces :data:`RUNS` (e.g. short windows); it must include ``inverse``.
 
     Raises
     ------
@@ -183,7 +189,7 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
     if out_dir.exists() and any(out_dir.iterdir()):
         raise FileExistsError(f'{out_dir}: output folder is not empty; choose a new or empty one')
     start = time.perf_counter()
-    runs, measured = run_all(progress, explain)
+    runs, measured = run_all(progress, explain, runs_to_do)
     out_dir.mkdir(parents=True, exist_ok=True)
     notes = {item.run: item.summary for item, _, _ in measured if item.summary}
     tables = [summary_table(runs, notes)] + ([explanation_table(measured)] if measured else []) \
