@@ -141,6 +141,18 @@ class Evaluator:
                         for i, shape in enumerate(self._shapes)]
         self._mass = model.mass_kg
 
+    def set_line_fixed_points(self, points_m: Array) -> None:
+        """Move the fixed (non-jaw) ends of the muscle lines to ``points_m`` (n_lines, 3), world m.
+
+        For a prescribed motion of the bodies the lines attach to (e.g. a recorded hyoid path);
+        the rest lengths are unchanged.
+        """
+        points = np.asarray(points_m, dtype=float)
+        lines = self._static[1]
+        if points.shape != (lines.shape[0], 3) or not np.isfinite(points).all():
+            raise ValueError(f'line fixed points: expected finite shape ({lines.shape[0]}, 3), got {points.shape}')
+        lines[:, :3] = points
+
     def evaluate(self, state: JawState, h_s: float) -> Evaluation:
         """Evaluate forces, Jacobians and constraint rows at ``state`` for a step of ``h_s`` s."""
         s = self._static

@@ -129,6 +129,15 @@ class Simulator:
         self._active = ~self.unilateral
         self._evaluation = None
 
+    def set_line_fixed_points(self, points_m: Array) -> None:
+        """Move the non-jaw ends of the muscle lines (n_lines, 3), world m, from the next evaluation on.
+
+        A prescribed motion of the body they attach to (e.g. a recorded hyoid path); see
+        :meth:`jaw_sim.evaluation.Evaluator.set_line_fixed_points`.
+        """
+        self.evaluator.set_line_fixed_points(points_m)
+        self._evaluation = None
+
     def warm_up(self) -> None:
         """Compile the step kernels now (a throwaway copy takes one step; this one is unchanged).
 

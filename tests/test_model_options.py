@@ -135,3 +135,24 @@ def test_separate_mylohyoid_parts_keep_both_lines():
     ram = separate.line_names.index('ram')
     assert separate.activation_names[int(np.argmax(separate.activation_map[ram]))] == 'RMY'
     assert np.count_nonzero(separate.activation_map[:, separate.activation_names.index('RMY')]) == 1
+
+
+def test_prescribed_line_ends_move_the_muscle_geometry():
+    model = build_model(ModelConfig(variant='intact'))
+    sim = Simulator(model)
+    ref = Simulator(model)
+    sim.set_line_fixed_points(model.line_fixed_point_m)  # unchanged ends: identical runs, bit for bit
+    a = np.zeros(model.n_activations)
+    for _ in range(50):
+        r1, r2 = sim.step(a), ref.step(a)
+    np.testing.assert_array_equal(r1.incisor_m, r2.incisor_m)
+    moved = model.line_fixed_point_m.copy()
+    gh = model.line_names.index('rgh')
+    moved[gh] += [0.0, -0.004, 0.006]  # hyoid end 4 mm forward, 6 mm up
+    sim.set_line_fixed_points(moved)
+    ev = sim.evaluate()
+    jaw_point = sim.state.point_m(model.line_jaw_point_m[gh], model.com_body_m)
+    assert ev.length_m[gh] == pytest.approx(np.linalg.norm(moved[gh] - jaw_point), rel=1e-12)
+    assert ev.length_m[gh] != pytest.approx(np.linalg.norm(model.line_fixed_point_m[gh] - jaw_point), rel=1e-6)
+    with pytest.raises(ValueError, match='line fixed points'):
+        sim.set_line_fixed_points(moved[:3])

@@ -120,15 +120,23 @@ EXPLANATIONS: tuple[Explanation, ...] = (
     Explanation('hingeopenchew', 'incisor RMS mm', 'my exciter drives the anterior mylohyoid only',
                 lambda run: distance_rms(runs_forward.forward_run(
                     'hingeopenchew', '1hingeopenchew.art', JAW_LARYNX_DEMO, rmy_parts='anterior').traces[0]),
-                summary="ArtiSynth's dynamic hyoid moves up to 8 mm (ours fixed); driving the anterior "
-                        'mylohyoid only fits better (1.5 mm); the lateral walls are needed'),
+                summary="ArtiSynth's dynamic hyoid moves up to 8 mm, ours is fixed: moving it along the recorded "
+                        'path gives 1.84 mm; driving the anterior mylohyoid only, 1.50 mm; lateral walls needed'),
+    Explanation('hingeopenchew', 'incisor RMS mm', "hyoid moved along ArtiSynth's recorded path (translation)",
+                lambda run: distance_rms(runs_forward.forward_run(
+                    'hingeopenchew', '1hingeopenchew.art', JAW_LARYNX_DEMO, hyoid='recorded').traces[0])),
     Explanation('hingeopenchew', 'incisor RMS mm', 'without the lateral walls',
                 lambda run: distance_rms(runs_forward.hingeopenchew(
                     with_changes(JAW_LARYNX_DEMO, lateral_walls=())).traces[0])),
     Explanation('leftchew', 'incisor RMS mm', 'left and right excitations swapped',
                 _leftchew_mirrored(lambda run: distance_rms(run.traces[0])),
-                summary='our lateral excursion has the opposite sign (x correlation -0.99); swapping left and '
-                        'right inputs fixes x but breaks the force-by-name match: cause not found'),
+                summary='our lateral excursion has the opposite sign (x correlation -0.99): swapping left and '
+                        'right inputs fixes x but breaks the force-by-name match, cause not found; the fixed '
+                        'hyoid costs 1 mm of the vertical error'),
+    Explanation('leftchew', 'vertical (z) RMS mm', "hyoid moved along ArtiSynth's recorded path (translation)",
+                lambda run: agreement(runs_forward.forward_run(
+                    'leftchew', 'leftchew.art', JAW_LARYNX_DEMO, hyoid='recorded').traces[0])[2].rms,
+                a=lambda run: agreement(run.traces[0])[2].rms),
     Explanation('leftchew', 'lateral (x) RMS mm', 'left and right excitations swapped',
                 _leftchew_mirrored(_lateral_rms), a=_lateral_rms),
     Explanation('leftchew', 'muscle force correlation', 'left and right excitations swapped',

@@ -112,15 +112,33 @@ def bolus_loads(folder: str, model: JawModel, duration_s: float, h_s: float) -> 
     return at
 
 
+def recorded_hyoid(folder: str, model: JawModel) -> Callable[[float], np.ndarray]:
+    """Far ends of the muscle lines with the hyoid-attached ones moved along ArtiSynth's hyoid displacement."""
+    by_name = {m['name']: m['insertion_body'] == 'hyoid' for m in model_data()['muscles']}
+    on_hyoid = np.array([by_name[name] for name in model.line_names])
+    displacement = read_probe_data(reference_dir() / folder / 'hyoidDisp.raw')
+    base = model.line_fixed_point_m.copy()
+
+    def at(t_s: float) -> np.ndarray:
+        points = base.copy()
+        points[on_hyoid] += displacement.at(t_s) * MM
+        return points
+    return at
+
+
 def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | None = None,
                 h_s: float = H_S, progress: Callable[[float], None] | None = None,
-                rmy_parts: str = 'both', swap_sides: bool = False) -> RunResult:
+                rmy_parts: str = 'both', swap_sides: bool = False, hyoid: str = 'fixed') -> RunResult:
     """Reproduce a recorded-excitation run: incisor, both TMJ points and the muscle forces.
 
     ``rmy_parts``: ``'both'`` (ArtiSynth's ``my`` group) or ``'anterior'`` (anterior parts only).
     ``swap_sides`` drives each left muscle with the right one's input and vice versa (a hypothesis
-    test for the sign of the lateral excursion).
+    test for the sign of the lateral excursion). ``hyoid='recorded'`` moves the hyoid ends of the
+    suprahyoid lines along ArtiSynth's recorded hyoid displacement (translation only: its rotation
+    was not recorded), which measures what our fixed hyoid costs.
     """
+    if hyoid not in ('fixed', 'recorded'):
+        raise ValueError(f"hyoid: {hyoid!r} is not allowed; choose 'fixed' or 'recorded'")
     if rmy_parts not in ('both', 'anterior'):
         raise ValueError(f"rmy_parts: {rmy_parts!r} is not allowed; choose 'both' or 'anterior'")
     config = replace(config, rmy='both_parts' if rmy_parts == 'both' else 'separate_parts')
@@ -134,7 +152,8 @@ def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, du
     names = ('lower_incisor', 'right_condyle', 'left_condyle')
     points = model.body_points_m[[model.point_index(n) for n in names]]
     run = run_forward(model, duration, h_s, points, activations=activation_function(model, inputs, duration, h_s),
-                      loads=bolus_loads(folder, model, duration, h_s), progress=progress)
+                      loads=bolus_loads(folder, model, duration, h_s), progress=progress,
+                      line_fixed_points=None if hyoid == 'fixed' else recorded_hyoid(folder, model))
     traces = []
     for k, (label, file) in enumerate((('incisor', 'incisorDisp.raw'), ('right TMJ', 'rtmjDisp.raw'),
                                        ('left TMJ', 'ltmjDisp.raw'))):

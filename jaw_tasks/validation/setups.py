@@ -72,10 +72,12 @@ class ForwardRun:
 def run_forward(model: JawModel, duration_s: float, h_s: float, body_points_m: Array,
                 activations: Callable[[float], Array] | None = None,
                 loads: Callable[[float], Sequence[PointLoad]] | None = None,
-                progress: Callable[[float], None] | None = None) -> ForwardRun:
+                progress: Callable[[float], None] | None = None,
+                line_fixed_points: Callable[[float], Array] | None = None) -> ForwardRun:
     """Simulate from rest at IP for ``duration_s`` and record ``body_points_m`` (body coordinates).
 
-    ``activations(t)`` and ``loads(t)`` are evaluated at each step's end time ``t + h`` (ArtiSynth
+    ``activations(t)``, ``loads(t)`` and ``line_fixed_points(t)`` (prescribed far ends of the muscle
+    lines, e.g. a recorded hyoid path) are evaluated at each step's end time ``t + h`` (ArtiSynth
     applies its input probes at the end time of the step they drive). ``progress(fraction)`` is
     called every 1000 steps.
     """
@@ -88,6 +90,8 @@ def run_forward(model: JawModel, duration_s: float, h_s: float, body_points_m: A
     forces = np.empty((n, len(model.constraints)))
     for k in range(n):
         t_end = (k + 1) * h_s
+        if line_fixed_points is not None:
+            sim.set_line_fixed_points(line_fixed_points(t_end))
         rec = sim.step(zero if activations is None else activations(t_end), () if loads is None else loads(t_end))
         t[k] = rec.t_s
         points[k] = rec.p_m + body_points_m @ rec.R.T
