@@ -45,7 +45,7 @@ def solve_compliant(M_hat: Array, G: Array, rhs: Array, g: Array, active: NDArra
     kkt[6:, 6:] = compliance_per_kg * np.eye(na)
     b = np.vstack([rhs, g[rows]])
     try:
-        x = np.linalg.solve(kkt, b)
+        x = np.asarray(np.linalg.solve(kkt, b), dtype=np.float64)
     except np.linalg.LinAlgError as err:
         raise SimulationError(f'compliant KKT system is singular ({err})') from err
     lam = np.zeros((len(active), b.shape[1]))

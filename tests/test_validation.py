@@ -139,7 +139,7 @@ def test_report_files_hold_the_measured_agreement(tmp_path):
     numbers = json.loads((tmp_path / 'v' / 'agreement.json').read_text())
     run = {r.name: r for r in result.runs}['incisorForce']
     d = numbers['incisorForce'][run.traces[0].name][-1]
-    assert d['column'] == '|d|' and d['rms'] == pytest.approx(distance_rms(run.traces[0]))
+    assert d['column'] == 'distance' and d['rms'] == pytest.approx(distance_rms(run.traces[0]))
     md = result.markdown.read_text()
     assert f'| incisorForce | {distance_rms(run.traces[0]):.2f} |' in md and '| rightchew |' in md
     assert '![incisorForce 0](incisorForce_0.png)' in md and (tmp_path / 'v' / 'incisorForce_0.png').stat().st_size

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicHermiteSpline
 
 Array = NDArray[np.float64]
@@ -73,7 +73,7 @@ class ProbeData:
         """Number of values per knot."""
         return int(self.values.shape[1])
 
-    def at(self, times_s: Array | float) -> Array:
+    def at(self, times_s: ArrayLike) -> Array:
         """Values at model times ``times_s`` (s), shape ``(len(times_s), k)`` (or ``(k,)`` for a scalar).
 
         End values are held outside the knots. Raises ProbeFormatError if there are no knots.
@@ -239,7 +239,8 @@ def _parse_value(tokens: list[str], i: int, where: str) -> tuple[Any, int]:
         raise ProbeFormatError(f'{where}: unexpected end of file')
     tok = tokens[i]
     if tok == '[':
-        items, i = [], i + 1
+        items: list[Any] = []
+        i += 1
         while i < len(tokens) and tokens[i] != ']':
             if not items and i + 1 < len(tokens) and tokens[i + 1] == '=':
                 return _parse_fields(tokens, i - 1, where)

@@ -12,9 +12,10 @@ import base64
 import html
 import json
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -91,8 +92,7 @@ def _fmt(x: float, digits: int = 2) -> str:
     return '–' if not np.isfinite(x) else f'{x:.{digits}f}'
 
 
-def _flat_table(title: str, columns: tuple[str, ...], rows: list[tuple[str, ...]] | tuple[tuple[str, ...], ...]
-                ) -> Table:
+def _flat_table(title: str, columns: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> Table:
     """A one-level :class:`Table` (each column its own group)."""
     return Table(title, tuple((c, 1) for c in columns[1:]), (columns[0],) + ('',) * (len(columns) - 1), tuple(rows))
 
@@ -126,7 +126,7 @@ def summary_table(runs: tuple[RunResult, ...], notes: dict[str, str]) -> Table:
                      notes.get(run.name, '')))
     rows.append(('rightchew', '–', '–', '–', '–', 'inputs only: its .raw outputs are empty (never recorded)'))
     return _flat_table('Agreement with ArtiSynth (intact jaw)',
-                       ('run', 'incisor RMS |d| mm', 'incisor correlation', 'force/excitation correlation',
+                       ('run', 'incisor RMS distance mm', 'incisor correlation', 'force/excitation correlation',
                         'within 1 mm / 0.9', 'explanation'), rows)
 
 
@@ -217,7 +217,7 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
     html_parts.append('</body></html>')
     (out_dir / 'report.md').write_text('\n'.join(md), encoding='utf-8')
     (out_dir / 'report.html').write_text('\n'.join(html_parts), encoding='utf-8')
-    numbers = {r.name: {t.name: [a.__dict__ for a in agreement(t)] for t in r.traces} for r in runs}
+    numbers: dict[str, Any] = {r.name: {t.name: [a.__dict__ for a in agreement(t)] for t in r.traces} for r in runs}
     numbers['explanations'] = [{'run': e.run, 'metric': e.metric, 'A': e.a_label, 'a': a, 'B': e.b_label, 'b': b}
                                for e, a, b in measured]
     (out_dir / 'agreement.json').write_text(json.dumps(numbers, indent=1, default=float), encoding='utf-8')

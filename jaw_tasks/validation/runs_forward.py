@@ -47,7 +47,7 @@ def excitation_inputs(folder: str, art: str, model: JawModel) -> tuple[dict[str,
     parts when the model drives them together), and the active probes not represented."""
     inputs, ignored = {}, []
     for probe in read_probe_definitions(reference_dir() / folder / art):
-        if not (probe.kind == 'NumericInputProbe' and probe.active and probe.props):
+        if not (probe.kind == 'NumericInputProbe' and probe.active and probe.props and probe.attached_file):
             continue
         (prop,) = probe.props
         if not prop.endswith(':excitation'):
@@ -170,10 +170,10 @@ def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, du
     ours = on_times(run.t_s, run.tensions_N[:, lines], forces.times_s[keep])
     traces.append(Trace(f'{folder}: muscle forces', 'N', forces.times_s[keep], ours, forces.values[keep],
                         tuple(columns)))
-    hyoid = read_probe_data(ref_dir / 'hyoidDisp.raw').values
+    hyoid_mm = read_probe_data(ref_dir / 'hyoidDisp.raw').values
     notes = (f'excitation inputs: {", ".join(sorted(inputs))}',
              f'not represented (hyoid fixed here): {"; ".join(ignored) or "none"}',
-             f"ArtiSynth's hyoid moved up to {np.linalg.norm(hyoid, axis=1).max():.1f} mm (fixed in ours)")
+             f"ArtiSynth's hyoid moved up to {np.linalg.norm(hyoid_mm, axis=1).max():.1f} mm (fixed in ours)")
     return RunResult(folder, 'JawLarynxDemo (our hyoid fixed)', tuple(traces), notes)
 
 
