@@ -10,7 +10,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import fsolve
 
+from jaw_sim.model import model_data
 from jaw_tasks.io.artisynth_probes import ProbeData, read_probe_data
 from jaw_tasks.validation import runs_forward
 from jaw_tasks.validation.compare import (
@@ -92,6 +94,33 @@ def _excitation_r(run: RunResult, merge_lateral_pterygoid: bool = False) -> floa
     return mean_correlation(Trace(trace.name, trace.unit, trace.t_s, ours, theirs, tuple(columns)), 0.01)
 
 
+def hinge_and_slide(displacement_mm: np.ndarray) -> tuple[float, float]:
+    """(rotation deg, slide mm) of a symmetric opening that moves the incisor by ``displacement_mm`` (y, z).
+
+    Rotation about the medio-lateral axis through the condyle points plus a slide of the condyles
+    along the 40 deg plane of JawDemo's TMJs (the only motions its constraints allow a symmetric
+    jaw), solved from the incisor displacement alone.
+    """
+    data = model_data()
+    r0 = 1e3 * (np.asarray(data['landmarks']['lower_incisor']['pos_m']) -
+                np.asarray(data['landmarks']['right_condyle_rtmj']['pos_m']))[1:]
+    normal = np.asarray(data['constraints']['planar_TMJ_intact_JawDemo']['normal'])[1:]
+    forward = np.array([normal[1], -normal[0]]) / np.linalg.norm(normal)  # along the plane, forward (-y) and down
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        c, s = np.cos(x[0]), np.sin(x[0])
+        return x[1] * forward + np.array([[c, -s], [s, c]]) @ r0 - r0 - displacement_mm
+
+    angle, slide = fsolve(residual, [0.1, 1.0], xtol=1e-12)
+    return float(np.degrees(angle)), float(slide)
+
+
+def _split_at(run: RunResult, t_s: float, which: str, index: int) -> float:
+    trace = run.traces[0]
+    i = int(np.argmin(np.abs(trace.t_s - t_s)))
+    return hinge_and_slide((trace.ours if which == 'ours' else trace.theirs)[i, 1:])[index]
+
+
 EXPLANATIONS: tuple[Explanation, ...] = (
     Explanation('inverse', 'mean excitation correlation', 'lateral pterygoid parts summed (rip + rsp)',
                 lambda run: _excitation_r(run, True), a=_excitation_r,
@@ -99,9 +128,14 @@ EXPLANATIONS: tuple[Explanation, ...] = (
                         'our per-muscle QP uses the inferior part alone: summed, the patterns agree'),
     Explanation('incisorForce', 'incisor RMS mm', 'first 0.1 s only (load < 0.12 N, gravity release)',
                 lambda run: _window_rms(run, 0.1),
-                summary='release under gravity agrees to 0.15 mm; the gap grows with the load: our incisor '
-                        'moves 1.24x as far back (y) under the same load; damping does not explain it'),
+                summary='release under gravity agrees to 0.15 mm; the gap grows with the load: at 5 s our jaw '
+                        'has rotated 3.1 deg more and its condyles slid 1.4 mm less along the 40 deg plane; '
+                        'damping does not explain it; cause not found'),
     Explanation('incisorForce', 'y range, ours / ArtiSynth', 'ours', _y_range_ratio, 'ArtiSynth', lambda run: 1.0),
+    Explanation('incisorForce', 'condylar slide along the 40 deg plane at 5 s, mm (from the incisor path)', 'ours',
+                lambda run: _split_at(run, 5.0, 'ours', 1), 'ArtiSynth', lambda run: _split_at(run, 5.0, 'theirs', 1)),
+    Explanation('incisorForce', 'jaw rotation at 5 s, deg (from the incisor path)', 'ours',
+                lambda run: _split_at(run, 5.0, 'ours', 0), 'ArtiSynth', lambda run: _split_at(run, 5.0, 'theirs', 0)),
     Explanation('incisorForce', 'incisor RMS mm', 'muscle and frame damping as JawLarynxDemo (1; 20, 2e-4)',
                 lambda run: distance_rms(incisor_force(with_changes(
                     JAW_DEMO, muscle_damping_Ns_per_m=1.0, frame_damping_Ns_per_m=20.0,
