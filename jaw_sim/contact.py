@@ -13,7 +13,9 @@ it is a P-matrix and the mixed LCP has exactly one solution even when active row
 dependent (both TMJs, both posterior walls and both bite planes touching at IP: 6+ rows on 6
 DOF). Murty's least-index principal pivoting finds it in finitely many steps from any starting
 set; warm-started from the last step's set it usually needs one solve. Exact solves are 7-14
-unknowns, done with numpy (~15 µs each here), so no compiled kernel is needed.
+unknowns, done with numpy (~15 µs each here), so no compiled kernel is needed. Hand-written
+because ``M^`` is not symmetric (geometric muscle stiffness), so the step is an LCP, not a QP
+that daqp/osqp could take, and none of the project's libraries solves a mixed LCP.
 """
 from __future__ import annotations
 
