@@ -42,6 +42,7 @@ SCAR_PRE_STRETCH_RANGE_M = (0.0, 0.03)
 SCAR_POINT_EXTENT_M = 0.1
 #: Largest bite-plane offset (bolus thickness), m.
 MAX_BITE_PLANE_OFFSET_M = 0.03
+LATERAL_WALLS = ('RLTRL', 'LLTRL')
 
 
 @dataclass(frozen=True)
@@ -63,8 +64,11 @@ class ModelConfig:
         Treatment of the TMJ surface and posterior wall (paper: bilateral).
     bite_planes : tuple of str
         Bite planes present (``'RBITE'``; ``'LBITE'`` only on the intact model). Bilateral.
-    rmy : {'both_parts', 'anterior_only'}
-        Whether activation RMY drives both mylohyoid parts (recommended) or only the anterior.
+    rmy : {'both_parts', 'anterior_only', 'separate_parts'}
+        Whether activation RMY drives both mylohyoid parts (recommended) or only the anterior
+        (hemi: the posterior line removed); ``separate_parts`` keeps both lines and gives the
+        posterior parts their own activations ``RMYP``/``LMYP`` (ArtiSynth's ``my`` exciters
+        drive the anterior part only).
     gravity : bool
         Gravity (0, 0, -9.8) m/s^2 on.
     muscle_damping_Ns_per_m : float
@@ -82,6 +86,27 @@ class ModelConfig:
     bite_plane_offset_m : float
         The bite plane moved along its normal (into the allowed side, i.e. down), m: a bolus of this
         thickness between the molars, for clenching at an opened posture (0: the data's plane).
+    tmj_surface : {'curvilinear', 'planar'}
+        Articular surface of each TMJ: the repository's curvilinear eminence (JawLarynxDemo, the
+        paper) or the 40 deg plane of the intact JawDemo.
+    posterior_wall : {'as_joint', 'unilateral'}
+        The posterior walls follow ``joint``, or are one-sided whatever ``joint`` is (JawDemo).
+    bite_planes_unilateral : bool
+        Bite planes one-sided (teeth may part; ArtiSynth) instead of bilateral (the paper's clench).
+    lateral_walls : tuple of str
+        One-sided lateral walls on the condyles: ``'RLTRL'``, ``'LLTRL'`` (intact model only).
+    lateral_wall_clearance_m : float
+        How far, m, each condyle may move laterally before its wall (``JawModel.java``: 1e-4;
+        ``JawDemo``: 0).
+    frame_damping_Ns_per_m, frame_damping_Nms_per_rad : float, optional
+        Jaw frame damping at the body-frame origin; ``None``: the data's 20 N s/m and 2e-4
+        N m s/rad (JawLarynxDemo). JawDemo uses 10 and 1e-4.
+    contact_compliance_per_kg : float
+        0 (default): the exact active-set contact solve, which needs linearly independent
+        active constraints. > 0: every active constraint row gets this compliance, 1/kg
+        (``G u = g - c lam``), and the one-sided set is found by Murty's least-index pivoting,
+        which copes with redundant contacts (e.g. both TMJs, bite planes and posterior walls
+        active at IP). 1e-6 changes an active contact velocity by ~1e-8 m/s.
     """
 
     variant: Literal['hemi', 'intact'] = 'hemi'
@@ -89,7 +114,7 @@ class ModelConfig:
     scar: str = 'recommended'
     joint: Literal['bilateral', 'unilateral'] = 'bilateral'
     bite_planes: tuple[str, ...] = ()
-    rmy: Literal['both_parts', 'anterior_only'] = 'both_parts'
+    rmy: Literal['both_parts', 'anterior_only', 'separate_parts'] = 'both_parts'
     gravity: bool = True
     muscle_damping_Ns_per_m: float = 1.0
     scar_stiffness_N_per_m: float | None = None
@@ -97,13 +122,21 @@ class ModelConfig:
     scar_pre_stretch_m: float | None = None
     scar_jaw_point_m: tuple[float, ...] = ()
     bite_plane_offset_m: float = 0.0
+    tmj_surface: Literal['curvilinear', 'planar'] = 'curvilinear'
+    posterior_wall: Literal['as_joint', 'unilateral'] = 'as_joint'
+    bite_planes_unilateral: bool = False
+    lateral_walls: tuple[str, ...] = ()
+    lateral_wall_clearance_m: float = 0.0
+    frame_damping_Ns_per_m: float | None = None
+    frame_damping_Nms_per_rad: float | None = None
+    contact_compliance_per_kg: float = 0.0
 
     def __post_init__(self) -> None:
         check_choice('variant', self.variant, ('hemi', 'intact'))
         check_choice('fragment_mass', self.fragment_mass, FRAGMENT_MASS_VARIANTS)
         check_choice('scar', self.scar, SCAR_VARIANTS)
         check_choice('joint', self.joint, ('bilateral', 'unilateral'))
-        check_choice('rmy', self.rmy, ('both_parts', 'anterior_only'))
+        check_choice('rmy', self.rmy, ('both_parts', 'anterior_only', 'separate_parts'))
         allowed = BITE_PLANES if self.variant == 'intact' else ('RBITE',)
         for i, name in enumerate(self.bite_planes):
             check_choice(f'bite_planes[{i}]', name, allowed)
@@ -131,6 +164,16 @@ class ModelConfig:
                 raise ConfigError(f'scar_jaw_point_m: expected 3 coordinates (m), got {list(self.scar_jaw_point_m)}')
             for i, x in enumerate(self.scar_jaw_point_m):
                 check_range(f'scar_jaw_point_m[{i}]', x, -SCAR_POINT_EXTENT_M, SCAR_POINT_EXTENT_M)
+        check_choice('tmj_surface', self.tmj_surface, ('curvilinear', 'planar'))
+        check_choice('posterior_wall', self.posterior_wall, ('as_joint', 'unilateral'))
+        walls = LATERAL_WALLS if self.variant == 'intact' else ('RLTRL',)
+        for i, name in enumerate(self.lateral_walls):
+            check_choice(f'lateral_walls[{i}]', name, walls)
+        check_range('lateral_wall_clearance_m', self.lateral_wall_clearance_m, 0.0, 0.005)
+        for name in ('frame_damping_Ns_per_m', 'frame_damping_Nms_per_rad'):
+            if getattr(self, name) is not None:
+                check_range(name, getattr(self, name), 0.0)
+        check_range('contact_compliance_per_kg', self.contact_compliance_per_kg, 0.0, 1e-2)
 
 
 @dataclass(frozen=True)
@@ -303,6 +346,14 @@ def _scar_springs(data: dict[str, Any],
     if config.scar_damping_Ns_per_m is not None:
         d = [config.scar_damping_Ns_per_m] * len(d)
     return points, anchors, k, d
+def _tmj(data: dict[str, Any], config: ModelConfig, path: str, landmark: str) -> tuple[Array, Array]:
+    """Segments of a TMJ surface: the curvilinear eminence or the intact JawDemo's 40 deg plane."""
+    if config.tmj_surface == 'curvilinear':
+        return _segments(data, f'constraints.{path}')
+    normal = _vec(data, 'constraints.planar_TMJ_intact_JawDemo.normal')
+    point = _vec(data, f'landmarks.{landmark}.pos_m')
+    tangent = np.cross([1.0, 0.0, 0.0], normal)
+    return np.stack([point, point + 1e-2 * tangent / np.linalg.norm(tangent)]), (normal / np.linalg.norm(normal))[None]
 
 
 def build_model(config: ModelConfig | None = None) -> JawModel:
@@ -335,6 +386,8 @@ def build_model(config: ModelConfig | None = None) -> JawModel:
         muscles = [m for m in muscles if m['name'] != 'rpm']
     by_name = {m['name']: m for m in _get(data, 'muscles')}
     codes = [_activation_code(m, by_name) for m in muscles]
+    if config.rmy == 'separate_parts':
+        codes = [c + 'P' if m['name'][1:] == 'pm' else c for c, m in zip(codes, muscles)]
     activation_names = tuple(dict.fromkeys(codes))
     activation_map = np.zeros((len(muscles), len(activation_names)))
     for i, code in enumerate(codes):
@@ -356,16 +409,23 @@ def build_model(config: ModelConfig | None = None) -> JawModel:
               _vec(data, 'landmarks.right_first_molar_rbite.pos_m'), _vec(data, 'landmarks.left_condyle_ltmj.pos_m'),
               _vec(data, 'landmarks.left_first_molar_lbite.pos_m'), np.zeros(3)]
     unilateral = config.joint == 'unilateral'
-    constraints = [PlaneConstraint('RTMJ', 1, *_segments(data, 'constraints.RTMJ'), unilateral),
-                   PlaneConstraint('RPOST', 1, *_plane(data, 'constraints.RPOST'), unilateral)]
+    post_unilateral = unilateral or config.posterior_wall == 'unilateral'
+    constraints = [PlaneConstraint('RTMJ', 1, *_tmj(data, config, 'RTMJ', 'right_condyle_rtmj'), unilateral),
+                   PlaneConstraint('RPOST', 1, *_plane(data, 'constraints.RPOST'), post_unilateral)]
     if not hemi:
-        constraints += [PlaneConstraint('LTMJ', 3, *_segments(data, 'constraints.intact_only_LTMJ'), unilateral),
-                        PlaneConstraint('LPOST', 3, *_plane(data, 'constraints.intact_only_LPOST'), unilateral)]
+        constraints += [
+            PlaneConstraint('LTMJ', 3, *_tmj(data, config, 'intact_only_LTMJ', 'left_condyle_ltmj'), unilateral),
+            PlaneConstraint('LPOST', 3, *_plane(data, 'constraints.intact_only_LPOST'), post_unilateral)]
     for name in config.bite_planes:
         plane_points, plane_normal = _plane(data, f'constraints.{name}')
         if config.bite_plane_offset_m:
             plane_points = plane_points + config.bite_plane_offset_m * plane_normal
-        constraints.append(PlaneConstraint(name, 2 if name == 'RBITE' else 4, plane_points, plane_normal, False))
+        constraints.append(PlaneConstraint(name, 2 if name == 'RBITE' else 4, plane_points, plane_normal,
+                                           config.bite_planes_unilateral))
+    for name in config.lateral_walls:
+        wall_points, normal = _plane(data, f'constraints.{name}')
+        constraints.append(PlaneConstraint(name, 1 if name == 'RLTRL' else 3,
+                                           wall_points - config.lateral_wall_clearance_m * normal, normal, True))
 
     scar_points, scar_anchors, scar_k, scar_d = _scar_springs(data, config) if hemi else ([], [], [], [])
 
@@ -394,8 +454,11 @@ def build_model(config: ModelConfig | None = None) -> JawModel:
         scar_anchor_m=np.asarray(scar_anchors, dtype=float).reshape(-1, 3),
         scar_stiffness_N_per_m=np.asarray(scar_k, dtype=float),
         scar_damping_Ns_per_m=np.asarray(scar_d, dtype=float),
-        frame_damping_Ns_per_m=float(_get(data, 'damping.jaw_translational_Ns_per_m')),
-        frame_damping_Nms_per_rad=float(_get(data, 'damping.jaw_rotational_Nms_per_rad')),
+        frame_damping_Ns_per_m=float(_get(data, 'damping.jaw_translational_Ns_per_m')
+                                     if config.frame_damping_Ns_per_m is None else config.frame_damping_Ns_per_m),
+        frame_damping_Nms_per_rad=float(_get(data, 'damping.jaw_rotational_Nms_per_rad')
+                                        if config.frame_damping_Nms_per_rad is None
+                                        else config.frame_damping_Nms_per_rad),
         body_points_m=np.asarray(points),
         point_names=tuple(point_names),
         landmarks_m={'upper_incisor': _vec(data, 'landmarks.upper_incisor.pos_m')},
