@@ -10,15 +10,15 @@ The description of every parameter is the numpydoc ``Parameters`` entry of its d
 (:func:`jaw_sim.config.field_descriptions`): one source, no copy here. The nodes' own parameters
 are dataclasses too (:mod:`jaw_tasks.ros.node_settings`, fields made by :func:`setting`).
 
-Two fields are strings on the ROS side because ROS parameter files cannot hold empty lists (the
-descriptor's ``additional_constraints`` says how they are written, :data:`ROS_ENCODINGS`):
+ROS parameters can hold neither empty lists nor ``None``, so fields of those types are strings on
+the ROS side, chosen by the field's type hint (:func:`_ros_form`; the descriptor's
+``additional_constraints`` says how they are written, :data:`ROS_ENCODINGS`):
 
-* ``model.bite_planes``: comma-separated plane names, e.g. ``'RBITE'`` ('' = none);
+* tuples of names (``model.bite_planes``, ``model.lateral_walls``): comma-separated, e.g. ``'RBITE'``;
+* tuples of numbers (``model.scar_jaw_point_m``): comma-separated, e.g. ``'0.015,-0.036,0.025'``;
 * ``controller.bounds``: comma-separated ``NAME:LOWER:UPPER`` items, e.g. ``'RSM:0:0.3,LSM:0:0'``;
-* ``model.scar_jaw_point_m``: ``'x,y,z'`` in m ('' = the scar set's point).
-
-ROS parameters cannot be unset either, so the optional scar numbers are strings too: ``''`` (``None`` in
-the library: the scar set's value) or the number, e.g. ``'400.0'``.
+* optional numbers (``model.scar_stiffness_N_per_m``, ``model.frame_damping_Ns_per_m``, ...): ``''``
+  for ``None`` (the default) or the number, e.g. ``'400.0'``.
 """
 from __future__ import annotations
 
@@ -35,28 +35,26 @@ from jaw_inverse.errors import ControllerConfigError
 from jaw_inverse.settings import ControllerConfig
 from jaw_sim.config import dataclass_from_mapping, field_descriptions
 from jaw_sim.errors import ConfigError
-from jaw_sim.model import MAX_BITE_PLANE_OFFSET_M, ModelConfig
+from jaw_sim.model import ModelConfig
 
 T = TypeVar('T')
 
 #: Ranges of the library dataclasses' numeric fields, as their ``__post_init__`` checks them
 #: (``tests/test_parameters.py`` checks that the library refuses just outside and accepts the bounds).
 LIBRARY_RANGES: dict[type, dict[str, tuple[float, float]]] = {
-    ModelConfig: {'muscle_damping_Ns_per_m': (0.0, math.inf), 'bite_plane_offset_m': (0.0, MAX_BITE_PLANE_OFFSET_M)},
+    ModelConfig: {'muscle_damping_Ns_per_m': (0.0, math.inf)},
     ControllerConfig: {name: (0.0, math.inf) for name in (
         'w_motion', 'w_force', 'w_l2', 'w_l1', 'w_damping', 'chase_time_s', 'max_target_displacement_m',
         'max_target_force_N')},
 }
-#: How the two fields that are strings on the ROS side are written (the descriptor's ``additional_constraints``).
+#: How the fields that ROS parameters cannot hold as they are (lists, dicts, ``None``) are written
+#: as strings (the descriptor's ``additional_constraints``), by form (:func:`_ros_form`).
 ROS_ENCODINGS = {
-    'bite_planes': "comma-separated plane names, e.g. 'RBITE' ('' = none)",
+    'names': "comma-separated names, e.g. 'RBITE' ('' = none)",
+    'numbers': "comma-separated numbers in the field's unit, e.g. '0.01,-0.03,0.02' ('' = the default)",
     'bounds': "comma-separated NAME:LOWER:UPPER items within [0, 1], e.g. 'RSM:0:0.3,LSM:0:0' ('' = all [0, 1])",
-    'scar_jaw_point_m': "'x,y,z' in m ('' = the scar set's point)",
-    **{name: "a number, or '' for the scar set's value" for name in ('scar_stiffness_N_per_m', 'scar_damping_Ns_per_m',
-                                                                       'scar_pre_stretch_m')},
+    'optional_number': "a number in the field's unit, or '' for the default",
 }
-#: Optional float fields: ``None`` (use the named set's value) is ``''`` on the ROS side.
-OPTIONAL_FLOATS = ('scar_stiffness_N_per_m', 'scar_damping_Ns_per_m', 'scar_pre_stretch_m')
 
 
 def setting(default: Any, *, float_range: tuple[float, float] | None = None,
@@ -86,45 +84,56 @@ def descriptor(description: str, *, read_only: bool = True, float_range: tuple[f
     return d
 
 
-def _to_ros(name: str, value: Any) -> Any:
-    """Library default -> parameter value (tuples and bounds become strings)."""
-    if name == 'bite_planes':
+def _ros_form(hint: Any) -> str:
+    """How a field of type ``hint`` is written as a ROS parameter.
+
+    ``''``: as it is; otherwise a key of :data:`ROS_ENCODINGS` (ROS parameters can hold neither
+    ``None`` nor an empty list).
+    """
+    args = typing.get_args(hint)
+    if typing.get_origin(hint) is tuple:
+        return 'names' if args and args[0] is str else 'numbers'
+    if typing.get_origin(hint) is dict:
+        return 'bounds'
+    if type(None) in args and float in args:
+        return 'optional_number'
+    return ''
+
+
+def _to_ros(form: str, value: Any) -> Any:
+    """Library value -> parameter value (see :func:`_ros_form`)."""
+    if form == 'names':
         return ','.join(value)
-    if name == 'bounds':
+    if form == 'numbers':
+        return ','.join(repr(float(x)) for x in value)
+    if form == 'bounds':
         return ','.join(f'{k}:{lo!r}:{hi!r}' for k, (lo, hi) in value.items())
-    if name in OPTIONAL_FLOATS:
-        return '' if value is None else repr(value)
-    if name == 'scar_jaw_point_m':
-        return ','.join(repr(x) for x in value)
+    if form == 'optional_number':
+        return '' if value is None else repr(float(value))
     return value
 
 
-def _from_ros(prefix: str, name: str, value: Any) -> Any:
+def _from_ros(prefix: str, name: str, form: str, value: Any) -> Any:
     """Parameter value -> mapping value for :func:`dataclass_from_mapping`."""
-    if name == 'bite_planes':
-        return tuple(p.strip() for p in value.split(',') if p.strip())
-    if name == 'bounds':
+    if not form:
+        return value
+    items = [i.strip() for i in str(value).split(',') if i.strip()]
+    try:
+        if form == 'names':
+            return tuple(items)
+        if form == 'numbers':
+            return tuple(float(x) for x in items)
+        if form == 'optional_number':
+            return float(value) if str(value).strip() else None
         bounds = {}
-        for item in (i.strip() for i in value.split(',') if i.strip()):
+        for item in items:
             parts = item.split(':')
-            try:
-                if len(parts) != 3:
-                    raise ValueError(item)
-                bounds[parts[0]] = (float(parts[1]), float(parts[2]))
-            except ValueError:
-                raise ConfigError(f'{prefix}.bounds: {item!r} is not NAME:LOWER:UPPER') from None
+            if len(parts) != 3:
+                raise ValueError(item)
+            bounds[parts[0]] = (float(parts[1]), float(parts[2]))
         return bounds
-    if name in OPTIONAL_FLOATS:
-        try:
-            return float(value) if value.strip() else None
-        except ValueError:
-            raise ConfigError(f'{prefix}.{name}: {value!r} is not a number') from None
-    if name == 'scar_jaw_point_m':
-        try:
-            return tuple(float(x) for x in value.split(',') if x.strip())
-        except ValueError:
-            raise ConfigError(f'{prefix}.scar_jaw_point_m: {value!r} is not x,y,z in m') from None
-    return value
+    except ValueError:
+        raise ConfigError(f'{_name(prefix, name)}: {value!r} is not {ROS_ENCODINGS[form]}') from None
 
 
 def declare_config(node: Node, prefix: str, cls: type[T], *, read_only: bool = True) -> T:
@@ -159,10 +168,11 @@ def declare_config(node: Node, prefix: str, cls: type[T], *, read_only: bool = T
         meta = f.metadata
         hint = hints[f.name]
         choices = meta.get('choices') or (typing.get_args(hint) if typing.get_origin(hint) is typing.Literal else ())
-        node.declare_parameter(_name(prefix, f.name), _to_ros(f.name, getattr(default, f.name)), descriptor(
+        form = _ros_form(hint) if prefix else ''
+        node.declare_parameter(_name(prefix, f.name), _to_ros(form, getattr(default, f.name)), descriptor(
             texts[f.name], read_only=read_only and not meta.get('live', False),
             float_range=meta.get('float_range') or ranges.get(f.name), int_range=meta.get('int_range'),
-            choices=choices, encoding=ROS_ENCODINGS.get(f.name, '') if prefix else ''))
+            choices=choices, encoding=ROS_ENCODINGS.get(form, '')))
     return config_from_parameters(node, prefix, cls)
 
 
@@ -176,10 +186,11 @@ def config_from_parameters(node: Node, prefix: str, cls: type[T],
     """Build ``cls`` from the node's ``<prefix>.*`` parameters, with ``changed`` values overriding."""
     changed = changed or {}
     mapping = {}
+    hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):  # type: ignore[arg-type]
         name = _name(prefix, f.name)
         value = changed[name] if name in changed else node.get_parameter(name).value
-        mapping[f.name] = _from_ros(prefix, f.name, value) if prefix else value
+        mapping[f.name] = _from_ros(prefix, f.name, _ros_form(hints[f.name]) if prefix else '', value)
     try:
         return dataclass_from_mapping(cls, mapping, prefix)
     except ControllerConfigError as err:
@@ -189,4 +200,6 @@ def config_from_parameters(node: Node, prefix: str, cls: type[T],
 
 def parameter_overrides(prefix: str, config: Any) -> dict[str, Any]:
     """The ``<prefix>.<field>`` parameter values of a configuration dataclass instance."""
-    return {f'{prefix}.{f.name}': _to_ros(f.name, getattr(config, f.name)) for f in dataclasses.fields(config)}
+    hints = typing.get_type_hints(type(config))
+    return {f'{prefix}.{f.name}': _to_ros(_ros_form(hints[f.name]), getattr(config, f.name))
+            for f in dataclasses.fields(config)}
