@@ -61,6 +61,16 @@ def assert_series_equal(graph: TimeSeries, library: TimeSeries, *, atol: float, 
     assert graph.qp_status == library.qp_status
 
 
+#: Columns the graph reproduces to the bit (sent as doubles; the pose goes through the body-origin
+#: conversion of the wire format, which rounds at 1e-16).
+BIT_IDENTICAL = ('activation', 'twist', 'muscle_tension_N', 'constraint_force_N', 'target_force_N')
+
+
+def assert_bit_identical(graph: TimeSeries, library: TimeSeries) -> None:
+    for column in BIT_IDENTICAL:
+        np.testing.assert_array_equal(graph[column], library[column], err_msg=column)
+
+
 def assert_moves_towards_the_target(incisor_m: np.ndarray, target_m: np.ndarray) -> None:
     """The last incisor position (rows: time) is nearer its target than the start is, by half at least.
 
@@ -93,6 +103,7 @@ def test_lock_step_graph_equals_library_loop(one_process) -> None:
     assert one_process.exit_status == 0, one_process.errors
     assert one_process.steps == 100
     assert_series_equal(one_process.series, library('rest_to_open', SHORT), atol=1e-9)
+    assert_bit_identical(one_process.series, library('rest_to_open', SHORT))
     # The stepping time (the simulator's monotonic clock, first step to last) is the span of the
     # recorder's receive times of the first and last /jaw/muscles (the system clock, another
     # process's view), up to their delivery latencies: start-up is excluded, the steps are not.
@@ -109,6 +120,7 @@ def test_lock_step_clench_equals_library_loop(tmp_path: Path) -> None:
     reference = library('clench_dev15', CLENCH)
     assert reference['target_force_N'].max() > 100.0
     assert_series_equal(run.series, reference, atol=1e-9)
+    assert_bit_identical(run.series, reference)
     assert run.published[m.TARGET_FORCES] == run.recorded[m.TARGET_FORCES] == 100  # t_1 .. t_100
 
 
