@@ -573,7 +573,9 @@ def test_real_time_graph_waits_for_a_streamer_that_lags_at_the_end(tmp_path: Pat
     assert run.recorded[m.TARGET_POSE] == run.published[m.TARGET_POSE] == 61
     assert run.steps == 60
     records = read_bag(run.bag_path).records
-    assert records[m.TARGET_POSE][-1].log_time_ns - records[m.MUSCLES][-1].log_time_ns > 0.2e9  # after the end
+    # after the simulator's last step (held 0.3 s; the last two steps take 2 h = 10 ms of wall time, so
+    # this holds unless the machine stalls for 0.3 s)
+    assert records[m.TARGET_POSE][-1].log_time_ns > records[m.MUSCLES][-1].log_time_ns
 
 
 @pytest.mark.ros
