@@ -34,8 +34,10 @@ DECODER = Path(__file__).resolve().parent / 'foxglove'
 CLENCH = {'duration_s': 0.1, 'force_ramp_s': 0.05}
 N_MUSCLE_LINES = 14
 
-pytestmark = pytest.mark.skipif(NPM is None, reason='npm is not installed: the Foxglove decoder check needs '
-                                                    'Node.js and npm (apt-get install nodejs npm)')
+#: The module fixture runs the ROS graph; the decoders need npm.
+pytestmark = [pytest.mark.ros, pytest.mark.skipif(
+    NPM is None, reason='npm is not installed: the Foxglove decoder check needs Node.js and npm '
+                        '(apt-get install nodejs npm)')]
 
 
 @pytest.fixture(scope='module')

@@ -262,6 +262,7 @@ def graph_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, GraphRun]:
             for name, options in GRAPH_TASKS.items()}
 
 
+@pytest.mark.ros
 def test_report_of_graph_bags_equals_their_runs(graph_runs: dict[str, GraphRun], tmp_path: Path) -> None:
     result = write_report([run.bag_path for run in graph_runs.values()], tmp_path / 'report', labels=list(graph_runs))
     assert result.ok and [r.label for r in result.runs] == list(graph_runs)
@@ -462,6 +463,8 @@ def test_held_clench_judges_force_error_and_qp(runs: dict[str, LibraryRun]) -> N
 # --------------------------------------------------------------------------- experiments
 
 
+@pytest.mark.slow
+@pytest.mark.ros
 def test_experiments_end_to_end(tmp_path: Path) -> None:
     lines: list[str] = []
     result = run_experiments(tmp_path / 'exp', progress=lines.append)
