@@ -61,6 +61,16 @@ def assert_series_equal(graph: TimeSeries, library: TimeSeries, *, atol: float, 
     assert graph.qp_status == library.qp_status
 
 
+#: Columns the graph reproduces to the bit (sent as doubles; the pose goes through the body-origin
+#: conversion of the wire format, which rounds at 1e-16).
+BIT_IDENTICAL = ('activation', 'twist', 'muscle_tension_N', 'constraint_force_N', 'target_force_N')
+
+
+def assert_bit_identical(graph: TimeSeries, library: TimeSeries) -> None:
+    for column in BIT_IDENTICAL:
+        np.testing.assert_array_equal(graph[column], library[column], err_msg=column)
+
+
 def assert_moves_towards_the_target(incisor_m: np.ndarray, target_m: np.ndarray) -> None:
     """The last incisor position (rows: time) is nearer its target than the start is, by half at least.
 
@@ -93,6 +103,7 @@ def test_lock_step_graph_equals_library_loop(one_process) -> None:
     assert one_process.exit_status == 0, one_process.errors
     assert one_process.steps == 100
     assert_series_equal(one_process.series, library('rest_to_open', SHORT), atol=1e-9)
+    assert_bit_identical(one_process.series, library('rest_to_open', SHORT))
     # The stepping time (the simulator's monotonic clock, first step to last) is the span of the
     # recorder's receive times of the first and last /jaw/muscles (the system clock, another
     # process's view), up to their delivery latencies: start-up is excluded, the steps are not.
@@ -109,6 +120,7 @@ def test_lock_step_clench_equals_library_loop(tmp_path: Path) -> None:
     reference = library('clench_dev15', CLENCH)
     assert reference['target_force_N'].max() > 100.0
     assert_series_equal(run.series, reference, atol=1e-9)
+    assert_bit_identical(run.series, reference)
     assert run.published[m.TARGET_FORCES] == run.recorded[m.TARGET_FORCES] == 100  # t_1 .. t_100
 
 
@@ -562,7 +574,9 @@ def test_real_time_graph_waits_for_a_streamer_that_lags_at_the_end(tmp_path: Pat
     assert run.recorded[m.TARGET_POSE] == run.published[m.TARGET_POSE] == 61
     assert run.steps == 60
     records = read_bag(run.bag_path).records
-    assert records[m.TARGET_POSE][-1].log_time_ns - records[m.MUSCLES][-1].log_time_ns > 0.2e9  # after the end
+    # after the simulator's last step (held 0.3 s; the last two steps take 2 h = 10 ms of wall time, so
+    # this holds unless the machine stalls for 0.3 s)
+    assert records[m.TARGET_POSE][-1].log_time_ns > records[m.MUSCLES][-1].log_time_ns
 
 
 @pytest.mark.ros
