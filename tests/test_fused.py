@@ -42,7 +42,9 @@ def test_fused_closed_loop_equals_the_reference_bit_for_bit(task_name: str, solv
     for name, column in reference.columns.items():
         if name not in WALL_CLOCK:
             assert np.array_equal(fused[name], column), name
-    assert fused['qp_solve_time_s'].min() > 0.0  # the QP's own time, measured inside the kernel for active_set
+    # The QP's own time (measured inside the kernel for active_set) is part of the step's.
+    assert fused['qp_solve_time_s'].min() > 0.0
+    assert (fused['qp_solve_time_s'] < fused['compute_time_s']).all()
 
 
 @pytest.mark.parametrize('task_name', TASKS)
