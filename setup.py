@@ -14,6 +14,7 @@ INSTALL_REQUIRES = [
     'osqp>=1.0,<2',  # the 1.x solver object (update_data_mat, warm_start)
     'daqp>=0.11,<0.12',
     'numba>=0.61,<1',
+    'llvmlite>=0.44,<1',  # numba's code generator; qp/active_set.py declares an intrinsic with it
     'PyYAML>=6,<7',
     'matplotlib>=3.9,<4',
     'mcap>=1.2,<2',

@@ -19,6 +19,14 @@ inverse_controller:
       scar_pre_stretch_m: ''           # m, scar: recommended only ('' = the set's 10 mm)
       scar_jaw_point_m: ''             # 'x,y,z' m, scar: recommended only ('' = the cut-face centroid)
       bite_plane_offset_m: 0.0         # bite plane moved down along its normal (bolus), m
+      tmj_surface: curvilinear         # curvilinear (paper) | planar (40 deg, intact JawDemo)
+      posterior_wall: as_joint         # as_joint | unilateral (JawDemo)
+      bite_planes_unilateral: false    # one-sided bite planes (ArtiSynth) instead of bilateral (paper)
+      lateral_walls: ''                # comma-separated, e.g. 'RLTRL,LLTRL' (intact model)
+      lateral_wall_clearance_m: 0.0    # m before a condyle meets its lateral wall
+      frame_damping_Ns_per_m: ''       # N s/m ('' = the data's 20)
+      frame_damping_Nms_per_rad: ''    # N m s/rad ('' = the data's 2e-4)
+      contact_compliance_per_kg: 0.0   # 1/kg; > 0: compliant contact solve for redundant contacts
     controller:                      # the tracking QP (jaw_inverse.settings.ControllerConfig); live
       preset: paper
       w_motion: 1.0

@@ -7,7 +7,7 @@ model:                          # the simulated patient
   scar: recommended             # recommended | repository | none
   joint: bilateral              # bilateral | unilateral
   bite_planes: []               # tasks add RBITE for clenching
-  rmy: both_parts               # both_parts | anterior_only
+  rmy: both_parts               # both_parts | anterior_only | separate_parts
   gravity: true
   muscle_damping_Ns_per_m: 1.0
   scar_stiffness_N_per_m: null  # per spring and axis, N/m, [0, 4000] (null: the scar set's)
@@ -15,6 +15,14 @@ model:                          # the simulated patient
   scar_pre_stretch_m: null      # m, [0, 0.03], scar: recommended only (null: the set's 0.01)
   scar_jaw_point_m: []          # [x, y, z] m, scar: recommended only ([]: the cut-face centroid)
   bite_plane_offset_m: 0.0      # bite plane moved down along its normal (a bolus), m, [0, 0.03]
+  tmj_surface: curvilinear      # curvilinear (paper) | planar (40 deg, intact JawDemo)
+  posterior_wall: as_joint      # as_joint | unilateral (JawDemo)
+  bite_planes_unilateral: false # one-sided bite planes (ArtiSynth) instead of bilateral (paper)
+  lateral_walls: []             # intact model: RLTRL, LLTRL
+  lateral_wall_clearance_m: 0.0 # m, [0, 0.005]
+  frame_damping_Ns_per_m: null  # N s/m (null: the data's 20)
+  frame_damping_Nms_per_rad: null  # N m s/rad (null: the data's 2e-4)
+  contact_compliance_per_kg: 0.0   # 1/kg, [0, 0.01]; > 0: compliant solve for redundant contacts
 controller:                     # the tracking QP (paper Eq. 11)
   preset: paper                 # paper | normalized
   w_motion: 1.0
@@ -24,9 +32,10 @@ controller:                     # the tracking QP (paper Eq. 11)
   w_l1: 0.0
   w_damping: 0.0
   chase_time_s: 0.0             # 0: one step (the paper's finite differences)
-  solver: daqp                  # daqp | osqp | osqp_refined
+  solver: daqp                  # daqp | osqp | osqp_refined | active_set
   failure_policy: raise         # raise | hold_previous
   bounds: {}                    # e.g. {RSP: [0.0, 0.0]} for a missing muscle
   max_target_displacement_m: 0.05
   max_target_force_N: 1000.0
 controller_model: null          # null: same as model; a model mapping for mismatch studies
+kernel: fused                   # fused (one compiled call per step) | reference (step by step; bit-identical)

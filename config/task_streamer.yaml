@@ -26,3 +26,11 @@ task_streamer:
       scar_pre_stretch_m: ''
       scar_jaw_point_m: ''
       bite_plane_offset_m: 0.0
+      tmj_surface: curvilinear         # curvilinear (paper) | planar (40 deg, intact JawDemo)
+      posterior_wall: as_joint         # as_joint | unilateral (JawDemo)
+      bite_planes_unilateral: false    # one-sided bite planes (ArtiSynth) instead of bilateral (paper)
+      lateral_walls: ''                # comma-separated, e.g. 'RLTRL,LLTRL' (intact model)
+      lateral_wall_clearance_m: 0.0    # m before a condyle meets its lateral wall
+      frame_damping_Ns_per_m: ''       # N s/m ('' = the data's 20)
+      frame_damping_Nms_per_rad: ''    # N m s/rad ('' = the data's 2e-4)
+      contact_compliance_per_kg: 0.0   # 1/kg; > 0: compliant contact solve for redundant contacts

@@ -327,6 +327,9 @@ def test_validation_can_be_switched_off(name: str) -> None:
         np.testing.assert_allclose(solution.x, x_symmetric, rtol=0, atol=1e-12)
     elif name == 'osqp':
         np.testing.assert_allclose(solution.x, x_upper, rtol=0, atol=1e-6)  # measured 7e-9
+    elif name == 'active_set':  # factorises its own reading of P: none of the three optima (measured 2.5 off)
+        x_lower = np.linalg.solve(np.tril(P) + np.tril(P, -1).T, -problem.q)
+        assert min(np.abs(solution.x - x).max() for x in (x_symmetric, x_upper, x_lower)) > 1.0
     else:
         assert solution.extras['refine_iterations'] == 1
         assert min(np.abs(solution.x - x).max() for x in (x_symmetric, x_upper)) > 0.05  # measured 0.067
