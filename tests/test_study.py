@@ -280,6 +280,7 @@ def test_target_noise_is_seeded_gaussian_and_part_of_the_run():
         expand_study(tiny_spec(patients=[{'name': 'n', 'target_noise_m': 0.1}]))
 
 
+@pytest.mark.slow  # a ROS graph run inside a Dask worker
 def test_record_gives_each_run_a_bag_equal_to_the_library_run(tmp_path):
     from jaw_tasks.bag.reader import read_bag
 
@@ -293,3 +294,47 @@ def test_record_gives_each_run_a_bag_equal_to_the_library_run(tmp_path):
     assert 1 <= row['ros_domain_id'] <= 232 and str(int(row['ros_domain_id'])) != os.environ.get('ROS_DOMAIN_ID')
     contents = read_bag(Path(row['bag_path']))
     assert contents.message_count('/jaw/activations') >= 60
+
+
+@pytest.mark.slow  # two worker restarts
+def test_a_run_whose_worker_keeps_dying_is_retried_then_recorded_as_failed(tmp_path):
+    import threading
+
+    import dask
+    from dask.distributed import Client, LocalCluster
+    from distributed.comm.core import CommClosedError
+
+    spec = tiny_spec(patients=[{'name': 'paper'}], save_series=False,
+                     tasks=[{'task': 'clench_ip', 'bite_force_N': 20.0, 'duration_s': 5.0, 'force_ramp_s': 0.1}])
+    study = expand_study(spec)
+    with dask.config.set({'distributed.scheduler.allowed-failures': 1}):
+        cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host='127.0.0.1',
+                               dashboard_address=None, silence_logs=50)
+    killed: list[int] = []
+    try:
+        with Client(cluster) as client:
+            result: dict = {}
+            thread = threading.Thread(target=lambda: result.update(
+                r=run_study(study, tmp_path, scheduler=cluster.scheduler_address, show_progress=False)))
+            thread.start()
+            deadline = time.monotonic() + 240
+            while thread.is_alive() and time.monotonic() < deadline:
+                busy = [w for w, keys in client.processing().items() if keys]
+                if busy:
+                    try:
+                        pid = client.run(os.getpid, workers=busy)[busy[0]]
+                    except (OSError, CommClosedError):  # the worker just died; its replacement comes
+                        continue
+                    if pid not in killed:
+                        time.sleep(0.5)  # let the run start
+                        os.kill(pid, signal.SIGKILL)  # the worker process of this test's own cluster
+                        killed.append(pid)
+                time.sleep(0.1)
+            thread.join(timeout=60)
+    finally:
+        cluster.close()
+    assert not thread.is_alive()
+    assert len(killed) == 2  # one retry (allowed-failures 1), then no more
+    row = _table(tmp_path).iloc[0]
+    assert row['status'] == 'failed' and 'KilledWorker' in row['error']
+    assert result['r'].n_failed == 1

@@ -67,8 +67,8 @@ def bite_force_map_figure(grids: dict[str, pd.DataFrame], path: Path) -> Path:
         for label, (o, d) in PAPER_POINTS.items():
             if np.isclose(opening, o).any() and np.isclose(dev, d).any():
                 ax.plot(d, o, marker='o', markersize=15, markerfacecolor='none', markeredgecolor='red', mew=2)
-                ax.annotate(label, (d, o), xytext=(4, 9), textcoords='offset points', color='red', fontsize=9,
-                            fontweight='bold')
+                ax.annotate(label, (d, o), xytext=(0, 11), textcoords='offset points', color='red', fontsize=9,
+                            fontweight='bold', ha='center', va='bottom')
         ax.set(title=name, xlabel='lateral deviation of the incisor (mm, + = left)', ylabel='incisor opening (mm)')
         fig.colorbar(image, ax=ax, label='bite-force capacity (N)')
     return _save(fig, path)
