@@ -88,7 +88,8 @@ def main() -> None:
     load0 = os.getloadavg()
     find_capacity('clench_ip')  # compile / warm
     y0 = yardstick_s()
-    print(f'load average (1, 5, 15 min) at start: {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} on {os.cpu_count()} CPUs')
+    print(f'load average (1, 5, 15 min) at start: {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} '
+          f'on {os.cpu_count()} CPUs')
     print(f'yardstick: one library clench run (500 steps) {y0:.3f} s')
     print()
     print(f'{"capacity search":14}{"plain N":>10}{"trials":>8}{"s":>8}{"new N":>10}{"trials":>8}{"s":>8}'

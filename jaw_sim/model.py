@@ -127,7 +127,7 @@ class ModelConfig:
         if self.scar_pre_stretch_m is not None:
             check_range('scar_pre_stretch_m', self.scar_pre_stretch_m, *SCAR_PRE_STRETCH_RANGE_M)
         if self.scar_jaw_point_m:
-            if len(self.scar_jaw_point_m) != 3:  # noqa: PLR2004 - a 3-vector
+            if len(self.scar_jaw_point_m) != 3:
                 raise ConfigError(f'scar_jaw_point_m: expected 3 coordinates (m), got {list(self.scar_jaw_point_m)}')
             for i, x in enumerate(self.scar_jaw_point_m):
                 check_range(f'scar_jaw_point_m[{i}]', x, -SCAR_POINT_EXTENT_M, SCAR_POINT_EXTENT_M)
@@ -270,7 +270,8 @@ def _plane(data: dict[str, Any], path: str) -> tuple[Array, Array]:
     return np.stack([point, point + 1e-2 * tangent / np.linalg.norm(tangent)]), normal[None, :]
 
 
-def _scar_springs(data: dict[str, Any], config: ModelConfig) -> tuple[list[Array], list[Array], list[float], list[float]]:
+def _scar_springs(data: dict[str, Any],
+                  config: ModelConfig) -> tuple[list[Array], list[Array], list[float], list[float]]:
     """Jaw points, anchors, stiffnesses and dampings of the scar springs: the named set, overridden.
 
     Every spring is a zero-rest-length spring ``f = K (anchor - point) - d v`` (README 3.5); the

@@ -60,9 +60,10 @@ def test_repository_set_takes_stiffness_and_damping_for_all_three_springs():
 
 
 @pytest.mark.parametrize('mapping, message', [
-    ({'scar': 'none', 'scar_stiffness_N_per_m': 100.0}, r"scar_stiffness_N_per_m: the model has no scar"),
+    ({'scar': 'none', 'scar_stiffness_N_per_m': 100.0}, r'scar_stiffness_N_per_m: the model has no scar'),
     ({'scar': 'repository', 'scar_pre_stretch_m': 0.01}, r'scar_pre_stretch_m: only the single spring'),
-    ({'scar_stiffness_N_per_m': 5000.0}, r'model.scar_stiffness_N_per_m: 5000.0 is out of range; allowed \[0.0, 4000.0\]'),
+    ({'scar_stiffness_N_per_m': 5000.0},
+     r'model.scar_stiffness_N_per_m: 5000.0 is out of range; allowed \[0.0, 4000.0\]'),
     ({'scar_damping_Ns_per_m': -1.0}, r'scar_damping_Ns_per_m: -1.0 is out of range'),
     ({'scar_pre_stretch_m': 0.05}, r'scar_pre_stretch_m: 0.05 is out of range; allowed \[0.0, 0.03\]'),
     ({'scar_jaw_point_m': [0.0, 0.1]}, r'scar_jaw_point_m: expected 3 coordinates'),

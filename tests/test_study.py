@@ -44,7 +44,8 @@ def test_expansion_crosses_grids_cohort_tasks_and_controllers():
                          {'name': 'r', 'samples': 4,
                           'model': {'scar_stiffness_N_per_m': {'distribution': 'uniform', 'low': 100.0, 'high': 300.0},
                                     'scar_damping_Ns_per_m': {'distribution': 'normal', 'mean': 2.0, 'sd': 0.5}}}],
-            'tasks': ['rest_to_open', {'task': 'clench_ip', 'bite_force_N': {'range': {'start': 10, 'stop': 30, 'num': 3}}},
+            'tasks': ['rest_to_open',
+                      {'task': 'clench_ip', 'bite_force_N': {'range': {'start': 10, 'stop': 30, 'num': 3}}},
                       {'task': 'clench_dev10', 'capacity': True}],
             'controllers': [{'name': 'paper'}, {'name': 'l2', 'settings': {'w_l2': {'values': [0.05, 0.2]}}}]}
     study = expand_study(spec)
@@ -62,11 +63,12 @@ def test_expansion_crosses_grids_cohort_tasks_and_controllers():
     rng = np.random.default_rng(11)
     k, d = rng.uniform(100.0, 300.0, 4), rng.normal(2.0, 0.5, 4)
     drawn = [(r.run_config().model.scar_stiffness_N_per_m, r.run_config().model.scar_damping_Ns_per_m)
-             for r in study.runs if r.patient.startswith('r[') and r.controller == 'paper' and r.task.task == 'rest_to_open']
+             for r in study.runs
+             if r.patient.startswith('r[') and r.controller == 'paper' and r.task.task == 'rest_to_open']
     assert drawn == list(zip(k.tolist(), d.tolist()))
     bites = sorted({r.task.options.get('bite_force_N') for r in study.runs if r.task.task == 'clench_ip'})
     assert bites == [10.0, 20.0, 30.0]
-    stiff = [r for r in study.runs if r.patient == 'b[0]'][0]
+    stiff = next(r for r in study.runs if r.patient == 'b[0]')
     assert stiff.overrides['model.scar_pre_stretch_m'] == 0.0
 
 
@@ -84,7 +86,8 @@ def test_hash_is_the_content():
     ({'patients': [{'name': 'p', 'model': {'fragment_mas': 'x'}}]}, r'model.fragment_mas: unknown key'),
     ({'patients': [{'name': 'p', 'samples': 2, 'model': {'scar_damping_Ns_per_m': {'distribution': 'beta'}}}]},
      r"scar_damping_Ns_per_m.distribution: 'beta' is not allowed"),
-    ({'patients': [{'name': 'p', 'model': {'scar_damping_Ns_per_m': {'distribution': 'uniform', 'low': 0, 'high': 1}}}]},
+    ({'patients': [{'name': 'p', 'model': {'scar_damping_Ns_per_m': {'distribution': 'uniform', 'low': 0,
+                                                                     'high': 1}}}]},
      r'patients\[0\] \(p\).samples: random fields'),
     ({'patients': [{'name': 'p', 'model': {'gravity': {'range': {'start': 0, 'stop': 1, 'num': 0}}}}]},
      r'model.gravity.range.num: expected an integer >= 1, got 0'),
@@ -92,7 +95,8 @@ def test_hash_is_the_content():
     ({'tasks': ['chew']}, r"tasks\[0\].task: 'chew' is not allowed"),
     ({'tasks': [{'task': 'clench_ip', 'bite_force_N': -3}]}, r'tasks\[0\].bite_force_N: -3.0 is out of range'),
     ({'seed': -1}, r'seed: expected an integer >= 0, got -1'),
-    ({'patients': [{'name': 'p', 'bounds': {'RDI': [0.0, 1.5]}}]}, r'controller.bounds\[RDI\]\[1\]: 1.5 is out of range'),
+    ({'patients': [{'name': 'p', 'bounds': {'RDI': [0.0, 1.5]}}]},
+     r'controller.bounds\[RDI\]\[1\]: 1.5 is out of range'),
 ])
 def test_bad_specs_name_the_field_and_value(change, message):
     with pytest.raises(ConfigError, match=message):

@@ -155,7 +155,8 @@ def _run_until_broken(task: Task, config: RunConfig, criteria: CapacityCriteria)
                              f'(at {record.t_s:.3f} s)', float(record.constraint_force_N[k]))
         incisor_error = float(np.linalg.norm(record.incisor_m - (frame.R @ incisor_b + frame.p_m)))
         if incisor_error > criteria.max_incisor_error_m:
-            return Trial(task.bite_force_N, False, f'incisor error {1e3 * incisor_error:.2f} mm (at {record.t_s:.3f} s)')
+            return Trial(task.bite_force_N, False,
+                         f'incisor error {1e3 * incisor_error:.2f} mm (at {record.t_s:.3f} s)')
         if control.solution.status != 'optimal' or control.held:
             return Trial(task.bite_force_N, False, f'non-optimal or held QP step at {record.t_s:.3f} s')
     return Trial(task.bite_force_N, True, '')
@@ -230,8 +231,8 @@ def _next_force(lo: float, hi: float, estimate: float, last_held: bool, resoluti
     if lo == 0.0 and not math.isfinite(estimate):
         return max(hi / 2, MIN_FORCE_N)
     if math.isfinite(estimate):
-        guess = lo + resolution if last_held else estimate - 0.5 * resolution  # just above what held / below the estimate
+        # just above what held, or just below the estimate
+        guess = lo + resolution if last_held else estimate - 0.5 * resolution
         if lo < guess < hi:
             return guess
     return 0.5 * (lo + hi)
-    return Capacity(task_name, lo, hi, tuple(trials))

@@ -107,7 +107,7 @@ def _from_ros(prefix: str, name: str, value: Any) -> Any:
         for item in (i.strip() for i in value.split(',') if i.strip()):
             parts = item.split(':')
             try:
-                if len(parts) != 3:  # noqa: PLR2004 - NAME:LOWER:UPPER
+                if len(parts) != 3:
                     raise ValueError(item)
                 bounds[parts[0]] = (float(parts[1]), float(parts[2]))
             except ValueError:

@@ -6,8 +6,8 @@ row's ``error`` with ``status = 'failed'`` and every metric NaN, so the study go
 from __future__ import annotations
 
 import json
-import shutil
 import math
+import shutil
 import time
 import traceback
 from pathlib import Path
@@ -131,7 +131,7 @@ def execute_run(run: RunSpec, out_dir: str, save_series: bool = True, record: bo
                 row['timeseries_path'] = str(path.relative_to(out_dir))
             if record:
                 row.update(_record(run, config, task, series, Path(out_dir)))
-    except Exception as err:  # noqa: BLE001 - any failure of a run is recorded, the study goes on
+    except Exception as err:
         row.update(status='failed', error=f'{type(err).__name__}: {err}',
                    traceback=''.join(traceback.format_exception(err))[-2000:])
     row['wall_time_s'] = time.perf_counter() - start

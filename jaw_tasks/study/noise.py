@@ -29,7 +29,7 @@ class NoisyTask(Task):
     def target(self, t_s: float, h_s: float) -> StepTarget:
         """The task's target for the step from ``t_s`` with this step's noise added to its position."""
         base = super().target(t_s, h_s)
-        step = int(round(t_s / h_s))
+        step = round(t_s / h_s)
         noise = np.random.default_rng([self.noise_seed, step]).normal(0.0, self.target_noise_m, 3)
         frame = base.frame._replace(p_m=base.frame.p_m + noise)
         return dataclasses.replace(base, frame=frame)

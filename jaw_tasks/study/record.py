@@ -27,7 +27,7 @@ _held: dict[str, Any] = {}
 
 
 def claim_domain() -> int:
-    """This process's own ``ROS_DOMAIN_ID`` (claimed once, then reused); sets it in ``os.environ``.
+    """Claim this process's own ``ROS_DOMAIN_ID`` (claimed once, then reused); sets it in ``os.environ``.
 
     Raises
     ------
@@ -41,7 +41,7 @@ def claim_domain() -> int:
     ids = list(DOMAIN_IDS)
     random.SystemRandom().shuffle(ids)
     for domain in ids:
-        handle: IO[str] = open(folder / f'{domain}.lock', 'a')  # noqa: SIM115 - held for the process's life
+        handle: IO[str] = open(folder / f'{domain}.lock', 'a')
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:

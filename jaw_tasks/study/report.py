@@ -115,9 +115,9 @@ def tornado_figure(effects: pd.DataFrame, path: Path) -> Path:
     panels = list(effects.groupby(['task', 'output'], sort=False))
     cols = 2
     fig = Figure(figsize=(12, 2.0 + 2.6 * ((len(panels) + 1) // cols)))
-    for i, ((task, output), group) in enumerate(panels):
+    for i, ((task, output), panel) in enumerate(panels):
         ax = fig.add_subplot((len(panels) + 1) // cols, cols, i + 1)
-        group = group.sort_values('range')
+        group = panel.sort_values('range')
         base = float(group['baseline'].iloc[0])
         y = np.arange(len(group))
         ax.barh(y, group['high'] - group['low'], left=group['low'], color='tab:blue', alpha=0.75)

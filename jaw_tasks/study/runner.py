@@ -160,7 +160,7 @@ def run_study(study: Study, out_dir: Path, *, scheduler: str | None = None, work
                 run = by_key[future.key]
                 try:
                     row = future.result()
-                except Exception as err:  # noqa: BLE001 - a worker death (KilledWorker) or a lost result
+                except Exception as err:
                     row = _failed_row(run, f'{type(err).__name__}: {err}')
                 write_part(out_dir, row)
                 counts['ok' if row['status'] == 'ok' else 'failed'] += 1

@@ -208,7 +208,8 @@ def parse_task(where: str, entry: Any) -> list[TaskSpec]:
     return [TaskSpec(name, combo, capacity) for combo in combos]
 
 
-def run_hash(config: Mapping[str, Any], task: TaskSpec, labels: tuple[str, ...], noise: tuple[float, int] = (0.0, 0)) -> str:
+def run_hash(config: Mapping[str, Any], task: TaskSpec, labels: tuple[str, ...],
+             noise: tuple[float, int] = (0.0, 0)) -> str:
     """Content hash (SHA-256, 16 hex digits) of a run's full configuration, task, labels and target noise."""
     content = {'config': config, 'task': asdict(task), 'labels': labels}
     if noise[0]:
