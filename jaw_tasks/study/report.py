@@ -104,14 +104,14 @@ def sensitivity_effects(table: pd.DataFrame) -> pd.DataFrame:
                 values = sweep[column].to_numpy(float)
                 lo_i, hi_i = int(np.argmin(values)), int(np.argmax(values))
                 rows.append({'task': task, 'output': label, 'parameter': parameter, 'baseline': b,
-                             'low': float(values[lo_i]), 'at': sweep['sensitivity.value'].iloc[lo_i],
-                             'high': float(values[hi_i]), 'at ': sweep['sensitivity.value'].iloc[hi_i],
+                             'low': float(values[lo_i]), 'low at': sweep['sensitivity.value'].iloc[lo_i],
+                             'high': float(values[hi_i]), 'high at': sweep['sensitivity.value'].iloc[hi_i],
                              'range': float(max(values.max(), b) - min(values.min(), b))})
     return pd.DataFrame(rows)
 
 
 def tornado_figure(effects: pd.DataFrame, path: Path) -> Path:
-    """One tornado chart per (task, output): bars from the lowest to the highest value, baseline line."""
+    """One tornado chart per (task, output): a bar per parameter over its values and the baseline, baseline line."""
     panels = list(effects.groupby(['task', 'output'], sort=False))
     cols = 2
     fig = Figure(figsize=(12, 2.0 + 2.6 * ((len(panels) + 1) // cols)))
@@ -120,7 +120,8 @@ def tornado_figure(effects: pd.DataFrame, path: Path) -> Path:
         group = panel.sort_values('range')
         base = float(group['baseline'].iloc[0])
         y = np.arange(len(group))
-        ax.barh(y, group['high'] - group['low'], left=group['low'], color='tab:blue', alpha=0.75)
+        left = np.minimum(group['low'], base)  # the bar spans the sweep and the baseline
+        ax.barh(y, np.maximum(group['high'], base) - left, left=left, color='tab:blue', alpha=0.75)
         ax.axvline(base, color='k', lw=1)
         ax.set_yticks(y, group['parameter'], fontsize=7)
         ax.set_title(f'{task}: {output}', fontsize=9)
