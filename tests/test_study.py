@@ -154,7 +154,7 @@ def _env() -> dict[str, str]:
 def test_killed_study_resumes_and_runs_every_run_once(tmp_path):
     spec = tiny_spec(patients=[{'name': 'p', 'model': {'scar_pre_stretch_m': {'range': {'start': 0.0, 'stop': 0.02,
                                                                                       'num': 6}}}}],
-                     tasks=[{'task': 'clench_ip', 'bite_force_N': 20.0, 'duration_s': 0.3, 'force_ramp_s': 0.1}])
+                     tasks=[{'task': 'clench_ip', 'bite_force_N': 20.0, 'duration_s': 1.0, 'force_ramp_s': 0.1}])
     path = tmp_path / 'kill.yaml'
     path.write_text(yaml.safe_dump(spec))
     out = tmp_path / 'out'
