@@ -342,3 +342,21 @@ def test_a_run_whose_worker_keeps_dying_is_retried_then_recorded_as_failed(tmp_p
     row = _table(tmp_path).iloc[0]
     assert row['status'] == 'failed' and 'KilledWorker' in row['error']
     assert result['r'].n_failed == 1
+
+
+def test_default_local_cluster_listens_on_loopback_only():
+    import psutil
+
+    from jaw_tasks.study.runner import _client
+
+    client, cluster = _client(None, 2)
+    try:
+        pids = {os.getpid(), *client.run(os.getpid).values()}
+        pids |= {c.pid for c in psutil.Process().children(recursive=True)}
+        listening = [c.laddr for pid in pids for c in psutil.Process(pid).net_connections(kind='inet')
+                     if c.status == psutil.CONN_LISTEN]
+    finally:
+        client.close()
+        cluster.close()
+    assert len(listening) >= 3  # scheduler, its HTTP server, the workers
+    assert {a.ip for a in listening} == {'127.0.0.1'}
