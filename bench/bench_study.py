@@ -9,7 +9,8 @@ Run: ``python bench/bench_study.py [--runs N]``. Prints
   replaced (whole runs judged by :func:`held_clench`, bracket by doubling, bisection to 1 N): trials,
   time, capacity difference;
 * a bite-force-map study of ``--runs`` capacity searches on a warm local cluster of 1 and of 2
-  worker processes: runs per minute, the speed-up, and the cost per run in yardsticks;
+  worker processes, alternated ``--pairs`` times: runs per minute, the speed-up per pair, and the
+  cost per run in yardsticks (worker-seconds per run / yardstick);
 * the load average before and after (the machine is shared).
 """
 from __future__ import annotations
@@ -71,7 +72,7 @@ def study_rate(n_runs: int, workers: int) -> tuple[float, float]:
             'grid': {'opening_mm': [0.0], 'deviation_mm': deviations}}
     study = expand_study(spec)
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host='127.0.0.1',
-                      dashboard_address=None, silence_logs=40) as cluster, Client(cluster) as client:
+                      dashboard_address='127.0.0.1:0', silence_logs=40) as cluster, Client(cluster) as client:
         client.run(lambda: find_capacity('clench_ip'))  # warm every worker: imports, numba caches
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
@@ -84,6 +85,7 @@ def main() -> None:
     """Print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--runs', type=int, default=16, help='capacity searches in the study (default 16)')
+    parser.add_argument('--pairs', type=int, default=2, help='1-worker / 2-worker measurements (default 2)')
     args = parser.parse_args()
     load0 = os.getloadavg()
     find_capacity('clench_ip')  # compile / warm
@@ -104,18 +106,22 @@ def main() -> None:
         print(f'{name:14}{plain_N:>10.2f}{plain_trials:>8}{t_plain:>8.2f}{new.capacity_N:>10.2f}{len(new.trials):>8}'
               f'{t_new:>8.2f}{abs(new.capacity_N - plain_N):>7.2f}{t_plain / t_new:>9.2f}x')
     print()
-    rates = {}
-    for workers in (1, 2):
-        wall, rate = study_rate(args.runs, workers)
-        rates[workers] = (wall, rate)
+    rows = []  # (workers, wall, rate, load) in the order 1, 2, 1, 2, ...: pairs measured back to back
+    for _ in range(args.pairs):
+        for workers in (1, 2):
+            wall, rate = study_rate(args.runs, workers)
+            rows.append((workers, wall, rate, os.getloadavg()[0]))
     y1 = yardstick_s()
     yard = 0.5 * (y0 + y1)
     print(f'{"study (" + str(args.runs) + " capacity searches)":36}{"wall s":>8}{"runs/min":>10}{"s/run":>8}'
-          f'{"yardsticks/run":>16}')
-    for workers, (wall, rate) in rates.items():
+          f'{"yardsticks/run":>16}{"load":>7}')
+    for workers, wall, rate, load in rows:
         per_run = wall / args.runs * workers  # worker-seconds per run
-        print(f'{f"{workers} worker(s)":36}{wall:>8.1f}{rate:>10.1f}{wall / args.runs:>8.2f}{per_run / yard:>16.1f}')
-    print(f'speed-up 2 workers / 1 worker: {rates[2][1] / rates[1][1]:.2f}x (target >= 1.7x on 2 free cores)')
+        print(f'{f"{workers} worker(s)":36}{wall:>8.1f}{rate:>10.1f}{wall / args.runs:>8.2f}{per_run / yard:>16.1f}'
+              f'{load:>7.1f}')
+    ratios = [rows[i + 1][2] / rows[i][2] for i in range(0, len(rows), 2)]
+    print(f'speed-up 2 workers / 1 worker per pair: {", ".join(f"{r:.2f}x" for r in ratios)}; median '
+          f'{float(np.median(ratios)):.2f}x (target >= 1.7x on 2 free cores)')
     load1 = os.getloadavg()
     print(f'yardstick at end {y1:.3f} s; load average at end: {load1[0]:.1f} {load1[1]:.1f} {load1[2]:.1f}')
 
