@@ -27,7 +27,7 @@ _held: dict[str, Any] = {}
 
 
 def claim_domain() -> int:
-    """Claim this process's own ``ROS_DOMAIN_ID`` (claimed once, then reused); sets it in ``os.environ``.
+    """The ``ROS_DOMAIN_ID`` of this process (claimed once, then reused); sets it in ``os.environ``.
 
     Raises
     ------

@@ -115,9 +115,9 @@ def tornado_figure(effects: pd.DataFrame, path: Path) -> Path:
     panels = list(effects.groupby(['task', 'output'], sort=False))
     cols = 2
     fig = Figure(figsize=(12, 2.0 + 2.6 * ((len(panels) + 1) // cols)))
-    for i, ((task, output), panel) in enumerate(panels):
+    for i, ((task, output), unsorted) in enumerate(panels):
         ax = fig.add_subplot((len(panels) + 1) // cols, cols, i + 1)
-        group = panel.sort_values('range')
+        group = unsorted.sort_values('range')
         base = float(group['baseline'].iloc[0])
         y = np.arange(len(group))
         left = np.minimum(group['low'], base)  # the bar spans the sweep and the baseline

@@ -10,7 +10,8 @@ Layout of a study folder::
 Resume: a run whose ``parts/<hash>.parquet`` exists is not run again, whatever its status; so an
 interrupted study (Ctrl-C, a killed process, a lost scheduler) continues with the same command.
 By default the runs go to a :class:`~dask.distributed.LocalCluster` of single-threaded worker
-processes on 127.0.0.1 (the scheduler's HTTP endpoint too, on a free loopback port); ``scheduler`` submits them to an existing cluster instead.
+processes on 127.0.0.1 (the scheduler's HTTP endpoint too, on a free loopback port); ``scheduler``
+submits them to an existing cluster instead.
 A worker that dies while running a run is replaced and the run retried; after
 ``allowed_failures`` deaths (Dask's ``distributed.scheduler.allowed-failures``, set for the local
 cluster, the scheduler's own setting otherwise) the run is recorded as failed.
