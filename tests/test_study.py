@@ -253,13 +253,21 @@ def test_bite_force_map_equals_find_capacity_at_the_same_postures(tmp_path):
             'grid': {'opening_mm': [0.0, 6.0], 'deviation_mm': {'values': [15.0]}}, 'save_series': False}
     study = expand_study(spec)
     assert len(study.runs) == 2 and study.runs[1].run_config().model.bite_plane_offset_m > 1e-3
-    table = _table(run_study(study, tmp_path, workers=2, show_progress=False).table.parent)
+    (tmp_path / 'map.yaml').write_text(yaml.safe_dump(spec))
+    out = tmp_path / 'out'
+    table = _table(run_study(study, out, workers=2, show_progress=False, source=tmp_path / 'map.yaml').table.parent)
     assert (table['status'] == 'ok').all()
     for run in study.runs:
         direct = find_capacity('clench_ip', run.run_config(), at=grid_posture(**run.task.posture))
         row = table[table['hash'] == run.hash].iloc[0]
         assert row['capacity_N'] == direct.capacity_N and row['capacity_limit_N'] == direct.limit_N
         assert 50.0 < direct.capacity_N < direct.limit_N <= direct.capacity_N + 1.0  # a real limit, to 1 N
+    from jaw_tasks.study.report import write_study_report
+
+    report = write_study_report(out).read_text()
+    assert (out / 'bite_force_map.png').stat().st_size > 10_000
+    for value in table['capacity_N']:
+        assert f'{value:.1f}' in report  # the heat map's table
 
 
 def test_target_noise_is_seeded_gaussian_and_part_of_the_run():
@@ -360,3 +368,29 @@ def test_default_local_cluster_listens_on_loopback_only():
         cluster.close()
     assert len(listening) >= 3  # scheduler, its HTTP server, the workers
     assert {a.ip for a in listening} == {'127.0.0.1'}
+
+
+def test_sensitivity_effects_are_the_outputs_range_over_each_sweep(tmp_path):
+    from jaw_tasks.study.report import sensitivity_effects, write_study_report
+
+    spec = {'study': 'sens', 'kind': 'sensitivity', 'baseline': {'model': {'scar_stiffness_N_per_m': 200.0}},
+            'parameters': {'model.scar_pre_stretch_m': {'values': [0.0, 0.02]},
+                           'bounds.RSM': {'values': [[0.0, 0.2]]}},
+            'tasks': [{'task': 'clench_ip', 'bite_force_N': 60.0, **SHORT}], 'save_series': False}
+    (tmp_path / 'sens.yaml').write_text(yaml.safe_dump(spec))
+    study = expand_study(spec)
+    assert [r.patient for r in study.runs] == ['baseline', 'model.scar_pre_stretch_m=0.0',
+                                              'model.scar_pre_stretch_m=0.02', 'bounds.RSM=[0.0, 0.2]']
+    out = tmp_path / 'out'
+    table = _table(run_study(study, out, workers=1, show_progress=False, source=tmp_path / 'sens.yaml').table.parent)
+    effects = sensitivity_effects(table)
+    rsm = effects[(effects['parameter'] == 'bounds.RSM') & (effects['output'] == 'RDI peak (%)')]
+    assert len(rsm) == 1
+    peaks = dict(zip(table['patient'], table['RDI_peak_pct']))
+    expected = abs(peaks['bounds.RSM=[0.0, 0.2]'] - peaks['baseline'])
+    assert rsm['range'].iloc[0] == pytest.approx(expected, abs=1e-12)
+    stretch = effects[(effects['parameter'] == 'model.scar_pre_stretch_m') & (effects['output'] == 'RSP peak (%)')]
+    values = [peaks_ for peaks_ in table[table['sensitivity.parameter'] != 'bounds.RSM']['RSP_peak_pct']]
+    assert stretch['range'].iloc[0] == pytest.approx(max(values) - min(values), abs=1e-12)
+    write_study_report(out)
+    assert (out / 'tornado.png').stat().st_size > 10_000
