@@ -1,6 +1,7 @@
 """The capacity search's early-stopping trials give the same verdict as judging the whole run."""
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from jaw_tasks.core.capacity import CapacityCriteria, held_clench, try_clench
@@ -15,9 +16,14 @@ def test_early_stopping_trial_has_the_verdict_of_the_whole_run(task_name, forces
     verdicts = []
     for force in forces_N:
         task = make_task(task_name, bite_force_N=force)
-        whole, _ = held_clench(run_task(task, config), force, task.force_ramp_s - 0.5 * config.h_s, criteria)
+        series = run_task(task, config)
+        whole, _ = held_clench(series, force, task.force_ramp_s - 0.5 * config.h_s, criteria)
         trial = try_clench(task_name, force, config, criteria)
         assert trial.held == whole, (task_name, force, trial.reason)
+        assert (trial.series is not None) == whole
+        if whole:  # a held trial carries its whole run, row for row the library run's
+            for name in ('activation', 'p_m', 'constraint_force_N', 'muscle_tension_N'):
+                assert np.array_equal(trial.series[name], series[name]), name
         verdicts.append(whole)
     assert verdicts[0] and not verdicts[-1]  # the forces straddle the capacity: both verdicts are exercised
 

@@ -262,6 +262,15 @@ def test_bite_force_map_equals_find_capacity_at_the_same_postures(tmp_path):
         row = table[table['hash'] == run.hash].iloc[0]
         assert row['capacity_N'] == direct.capacity_N and row['capacity_limit_N'] == direct.limit_N
         assert 50.0 < direct.capacity_N < direct.limit_N <= direct.capacity_N + 1.0  # a real limit, to 1 N
+    # the row's metrics are those of the library run at the capacity (taken from the held trial, no rerun)
+    from jaw_tasks.core.loop import run_task
+    from jaw_tasks.core.tasks import clench
+    from jaw_tasks.study.execute import metric_columns
+
+    config = run.run_config()
+    task = clench(grid_posture(**run.task.posture), config.model, bite_force_N=direct.capacity_N)
+    expected = metric_columns(run_task(task, config), task.force_ramp_s - 0.5 * config.h_s)
+    assert {k: row[k] for k in expected} == expected
     from jaw_tasks.study.report import write_study_report
 
     report = write_study_report(out).read_text()

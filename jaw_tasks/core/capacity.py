@@ -67,13 +67,15 @@ class Trial(NamedTuple):
     """One clench of the search: its target, whether it was held, and why not.
 
     ``achieved_N`` is the bite force produced at the step where a trial broke the force criterion
-    in the hold (NaN otherwise).
+    in the hold (NaN otherwise). ``series`` is the whole run of a held trial (None otherwise): the
+    same rows as :func:`~jaw_tasks.core.loop.run_task` of that clench, so a caller needs no rerun.
     """
 
     bite_force_N: float
     held: bool
     reason: str
     achieved_N: float = math.nan
+    series: TimeSeries | None = None
 
 
 class Capacity(NamedTuple):
@@ -159,7 +161,7 @@ def _run_until_broken(task: Task, config: RunConfig, criteria: CapacityCriteria)
                          f'incisor error {1e3 * incisor_error:.2f} mm (at {record.t_s:.3f} s)')
         if control.solution.status != 'optimal' or control.held:
             return Trial(task.bite_force_N, False, f'non-optimal or held QP step at {record.t_s:.3f} s')
-    return Trial(task.bite_force_N, True, '')
+    return Trial(task.bite_force_N, True, '', series=run.builder.build())
 
 
 def find_capacity(task_name: str, config: RunConfig | None = None,

@@ -119,10 +119,14 @@ def execute_run(run: RunSpec, out_dir: str, save_series: bool = True, record: bo
             row.update(capacity_N=capacity.capacity_N, capacity_limit_N=capacity.limit_N,
                        capacity_trials=float(len(capacity.trials)), capacity_limit_reason=limit[0] if limit else '')
             task = _task(run, config, bite_force_N=capacity.capacity_N) if capacity.capacity_N > 0 else None
+            # the held trial at the capacity is that run already (try_clench keeps a held trial's series)
+            held = [t.series for t in capacity.trials if t.held and t.bite_force_N == capacity.capacity_N]
+            series = held[0] if held else None
         else:
             task = with_target_noise(_task(run, config), run.target_noise_m, run.noise_seed)
+            series = None
         if task is not None:
-            series = run_task(task, config)
+            series = run_task(task, config) if series is None else series
             row.update(metric_columns(series, task.force_ramp_s - 0.5 * config.h_s if task.is_clench else None))
             if save_series:
                 path = Path(out_dir) / 'series' / f'{run.hash}.csv'
