@@ -154,7 +154,7 @@ def _env() -> dict[str, str]:
 def test_killed_study_resumes_and_runs_every_run_once(tmp_path):
     spec = tiny_spec(patients=[{'name': 'p', 'model': {'scar_pre_stretch_m': {'range': {'start': 0.0, 'stop': 0.02,
                                                                                       'num': 6}}}}],
-                     tasks=[{'task': 'clench_ip', 'bite_force_N': 20.0, 'duration_s': 0.3, 'force_ramp_s': 0.1}])
+                     tasks=[{'task': 'clench_ip', 'bite_force_N': 20.0, 'duration_s': 1.0, 'force_ramp_s': 0.1}])
     path = tmp_path / 'kill.yaml'
     path.write_text(yaml.safe_dump(spec))
     out = tmp_path / 'out'
@@ -253,13 +253,30 @@ def test_bite_force_map_equals_find_capacity_at_the_same_postures(tmp_path):
             'grid': {'opening_mm': [0.0, 6.0], 'deviation_mm': {'values': [15.0]}}, 'save_series': False}
     study = expand_study(spec)
     assert len(study.runs) == 2 and study.runs[1].run_config().model.bite_plane_offset_m > 1e-3
-    table = _table(run_study(study, tmp_path, workers=2, show_progress=False).table.parent)
+    (tmp_path / 'map.yaml').write_text(yaml.safe_dump(spec))
+    out = tmp_path / 'out'
+    table = _table(run_study(study, out, workers=2, show_progress=False, source=tmp_path / 'map.yaml').table.parent)
     assert (table['status'] == 'ok').all()
     for run in study.runs:
         direct = find_capacity('clench_ip', run.run_config(), at=grid_posture(**run.task.posture))
         row = table[table['hash'] == run.hash].iloc[0]
         assert row['capacity_N'] == direct.capacity_N and row['capacity_limit_N'] == direct.limit_N
         assert 50.0 < direct.capacity_N < direct.limit_N <= direct.capacity_N + 1.0  # a real limit, to 1 N
+    # the row's metrics are those of the library run at the capacity (taken from the held trial, no rerun)
+    from jaw_tasks.core.loop import run_task
+    from jaw_tasks.core.tasks import clench
+    from jaw_tasks.study.execute import metric_columns
+
+    config = run.run_config()
+    task = clench(grid_posture(**run.task.posture), config.model, bite_force_N=direct.capacity_N)
+    expected = metric_columns(run_task(task, config), task.force_ramp_s - 0.5 * config.h_s)
+    assert {k: row[k] for k in expected} == expected
+    from jaw_tasks.study.report import write_study_report
+
+    report = write_study_report(out).read_text()
+    assert (out / 'bite_force_map.png').stat().st_size > 10_000
+    for value in table['capacity_N']:
+        assert f'{value:.1f}' in report  # the heat map's table
 
 
 def test_target_noise_is_seeded_gaussian_and_part_of_the_run():
@@ -284,6 +301,7 @@ def test_target_noise_is_seeded_gaussian_and_part_of_the_run():
         expand_study(tiny_spec(patients=[{'name': 'n', 'target_noise_m': 0.1}]))
 
 
+@pytest.mark.slow  # a ROS graph run inside a Dask worker
 def test_record_gives_each_run_a_bag_equal_to_the_library_run(tmp_path):
     from jaw_tasks.bag.reader import read_bag
 
@@ -297,3 +315,91 @@ def test_record_gives_each_run_a_bag_equal_to_the_library_run(tmp_path):
     assert 1 <= row['ros_domain_id'] <= 232 and str(int(row['ros_domain_id'])) != os.environ.get('ROS_DOMAIN_ID')
     contents = read_bag(Path(row['bag_path']))
     assert contents.message_count('/jaw/activations') >= 60
+
+
+@pytest.mark.slow  # two worker restarts
+def test_a_run_whose_worker_keeps_dying_is_retried_then_recorded_as_failed(tmp_path):
+    import threading
+
+    import dask
+    from dask.distributed import Client, LocalCluster
+    from distributed.comm.core import CommClosedError
+
+    spec = tiny_spec(patients=[{'name': 'paper'}], save_series=False,
+                     tasks=[{'task': 'clench_ip', 'bite_force_N': 20.0, 'duration_s': 5.0, 'force_ramp_s': 0.1}])
+    study = expand_study(spec)
+    with dask.config.set({'distributed.scheduler.allowed-failures': 1}):
+        cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host='127.0.0.1',
+                               dashboard_address=None, silence_logs=50)
+    killed: list[int] = []
+    try:
+        with Client(cluster) as client:
+            result: dict = {}
+            thread = threading.Thread(target=lambda: result.update(
+                r=run_study(study, tmp_path, scheduler=cluster.scheduler_address, show_progress=False)))
+            thread.start()
+            deadline = time.monotonic() + 240
+            while thread.is_alive() and time.monotonic() < deadline:
+                busy = [w for w, keys in client.processing().items() if keys]
+                if busy:
+                    try:
+                        pid = client.run(os.getpid, workers=busy)[busy[0]]
+                    except (OSError, CommClosedError):  # the worker just died; its replacement comes
+                        continue
+                    if pid not in killed:
+                        time.sleep(0.5)  # let the run start
+                        os.kill(pid, signal.SIGKILL)  # the worker process of this test's own cluster
+                        killed.append(pid)
+                time.sleep(0.1)
+            thread.join(timeout=60)
+    finally:
+        cluster.close()
+    assert not thread.is_alive()
+    assert len(killed) == 2  # one retry (allowed-failures 1), then no more
+    row = _table(tmp_path).iloc[0]
+    assert row['status'] == 'failed' and 'KilledWorker' in row['error']
+    assert result['r'].n_failed == 1
+
+
+def test_default_local_cluster_listens_on_loopback_only():
+    import psutil
+
+    from jaw_tasks.study.runner import _client
+
+    client, cluster = _client(None, 2)
+    try:
+        pids = {os.getpid(), *client.run(os.getpid).values()}
+        pids |= {c.pid for c in psutil.Process().children(recursive=True)}
+        listening = [c.laddr for pid in pids for c in psutil.Process(pid).net_connections(kind='inet')
+                     if c.status == psutil.CONN_LISTEN]
+    finally:
+        client.close()
+        cluster.close()
+    assert len(listening) >= 3  # scheduler, its HTTP server, the workers
+    assert {a.ip for a in listening} == {'127.0.0.1'}
+
+
+def test_sensitivity_effects_are_the_outputs_range_over_each_sweep(tmp_path):
+    from jaw_tasks.study.report import sensitivity_effects, write_study_report
+
+    spec = {'study': 'sens', 'kind': 'sensitivity', 'baseline': {'model': {'scar_stiffness_N_per_m': 200.0}},
+            'parameters': {'model.scar_pre_stretch_m': {'values': [0.0, 0.02]},
+                           'bounds.RSM': {'values': [[0.0, 0.2]]}},
+            'tasks': [{'task': 'clench_ip', 'bite_force_N': 60.0, **SHORT}], 'save_series': False}
+    (tmp_path / 'sens.yaml').write_text(yaml.safe_dump(spec))
+    study = expand_study(spec)
+    assert [r.patient for r in study.runs] == ['baseline', 'model.scar_pre_stretch_m=0.0',
+                                              'model.scar_pre_stretch_m=0.02', 'bounds.RSM=[0.0, 0.2]']
+    out = tmp_path / 'out'
+    table = _table(run_study(study, out, workers=1, show_progress=False, source=tmp_path / 'sens.yaml').table.parent)
+    effects = sensitivity_effects(table)
+    rsm = effects[(effects['parameter'] == 'bounds.RSM') & (effects['output'] == 'RDI peak (%)')]
+    assert len(rsm) == 1
+    peaks = dict(zip(table['patient'], table['RDI_peak_pct']))
+    expected = abs(peaks['bounds.RSM=[0.0, 0.2]'] - peaks['baseline'])
+    assert rsm['range'].iloc[0] == pytest.approx(expected, abs=1e-12)
+    stretch = effects[(effects['parameter'] == 'model.scar_pre_stretch_m') & (effects['output'] == 'RSP peak (%)')]
+    values = [peaks_ for peaks_ in table[table['sensitivity.parameter'] != 'bounds.RSM']['RSP_peak_pct']]
+    assert stretch['range'].iloc[0] == pytest.approx(max(values) - min(values), abs=1e-12)
+    write_study_report(out)
+    assert (out / 'tornado.png').stat().st_size > 10_000
