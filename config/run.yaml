@@ -10,6 +10,11 @@ model:                          # the simulated patient
   rmy: both_parts               # both_parts | anterior_only
   gravity: true
   muscle_damping_Ns_per_m: 1.0
+  scar_stiffness_N_per_m: null  # per spring and axis, N/m, [0, 4000] (null: the scar set's)
+  scar_damping_Ns_per_m: null   # N s/m, [0, 50] (null: the scar set's)
+  scar_pre_stretch_m: null      # m, [0, 0.03], scar: recommended only (null: the set's 0.01)
+  scar_jaw_point_m: []          # [x, y, z] m, scar: recommended only ([]: the cut-face centroid)
+  bite_plane_offset_m: 0.0      # bite plane moved down along its normal (a bolus), m, [0, 0.03]
 controller:                     # the tracking QP (paper Eq. 11)
   preset: paper                 # paper | normalized
   w_motion: 1.0

@@ -23,3 +23,8 @@ simulator:
       rmy: both_parts
       gravity: true
       muscle_damping_Ns_per_m: 1.0
+      scar_stiffness_N_per_m: ''       # per spring and axis, N/m ('' = the scar set's)
+      scar_damping_Ns_per_m: ''        # N s/m ('' = the scar set's)
+      scar_pre_stretch_m: ''           # m, scar: recommended only ('' = the set's 10 mm)
+      scar_jaw_point_m: ''             # 'x,y,z' m, scar: recommended only ('' = the cut-face centroid)
+      bite_plane_offset_m: 0.0         # bite plane moved down along its normal (bolus), m

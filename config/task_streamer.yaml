@@ -21,3 +21,8 @@ task_streamer:
       rmy: both_parts
       gravity: true
       muscle_damping_Ns_per_m: 1.0
+      scar_stiffness_N_per_m: ''
+      scar_damping_Ns_per_m: ''
+      scar_pre_stretch_m: ''
+      scar_jaw_point_m: ''
+      bite_plane_offset_m: 0.0

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from jaw_sim.config import check_choice, check_range
-from jaw_sim.errors import ModelError
+from jaw_sim.errors import ConfigError, ModelError
 from jaw_sim.muscles import MuscleLaw
 
 Array = NDArray[np.float64]
@@ -26,6 +26,22 @@ Array = NDArray[np.float64]
 FRAGMENT_MASS_VARIANTS = ('paper_126g', 'repo_as_coded_200g', 'intact_density_119g')
 SCAR_VARIANTS = ('recommended', 'repository', 'none')
 BITE_PLANES = ('RBITE', 'LBITE')
+#: Scar parameters that override the named set (``ModelConfig.scar``).
+SCAR_PARAMETERS = ('scar_stiffness_N_per_m', 'scar_damping_Ns_per_m', 'scar_pre_stretch_m', 'scar_jaw_point_m')
+#: Allowed scar stiffness per spring and axis, N/m: the paper gives 200 N/m, the repository 800 N/m
+#: per axis; up to 4000 N/m (5x the repository) covers a stiff scar without making the step stiff.
+SCAR_STIFFNESS_RANGE_N_PER_M = (0.0, 4000.0)
+#: Allowed scar damping, N s/m: not given by the paper (README 3.5); 0 (repository) to 50 (above the
+#: frame's 20 N s/m, so a scar can dominate the damping).
+SCAR_DAMPING_RANGE_NS_PER_M = (0.0, 50.0)
+#: Allowed pre-stretch, m: the package's 10 mm is a choice (README 3.5); 0 (force-free at IP, the
+#: repository's set-up) to 30 mm (15 N at 200 N/m, an eighth of the paper's DEV15 bite force).
+SCAR_PRE_STRETCH_RANGE_M = (0.0, 0.03)
+#: A scar jaw point must lie within this distance of the world origin per coordinate, m (the fragment and
+#: the resected body lie within +-60 mm in x, the jaw within 100 mm of the origin).
+SCAR_POINT_EXTENT_M = 0.1
+#: Largest bite-plane offset (bolus thickness), m.
+MAX_BITE_PLANE_OFFSET_M = 0.03
 
 
 @dataclass(frozen=True)
@@ -53,6 +69,19 @@ class ModelConfig:
         Gravity (0, 0, -9.8) m/s^2 on.
     muscle_damping_Ns_per_m : float
         Linear damping of every muscle line, N s/m (data: 1).
+    scar_stiffness_N_per_m, scar_damping_Ns_per_m : float, optional
+        Stiffness (N/m, per axis) and damping (N s/m) of each spring of the scar named by ``scar``
+        (``None``: that parameter set's value). Ranges :data:`SCAR_STIFFNESS_RANGE_N_PER_M`,
+        :data:`SCAR_DAMPING_RANGE_NS_PER_M`.
+    scar_pre_stretch_m : float, optional
+        Distance of the anchor from the jaw point at IP, along the data's left/back/down direction,
+        m (``None``: the set's 10 mm). Only for the single zero-rest-length spring (``recommended``).
+    scar_jaw_point_m : tuple of 3 floats, optional
+        Jaw attachment point in body (= IP world) coordinates, m (empty: the set's cut-face
+        centroid); the anchor moves with it. Only for ``recommended``.
+    bite_plane_offset_m : float
+        The bite plane moved along its normal (into the allowed side, i.e. down), m: a bolus of this
+        thickness between the molars, for clenching at an opened posture (0: the data's plane).
     """
 
     variant: Literal['hemi', 'intact'] = 'hemi'
@@ -63,6 +92,11 @@ class ModelConfig:
     rmy: Literal['both_parts', 'anterior_only'] = 'both_parts'
     gravity: bool = True
     muscle_damping_Ns_per_m: float = 1.0
+    scar_stiffness_N_per_m: float | None = None
+    scar_damping_Ns_per_m: float | None = None
+    scar_pre_stretch_m: float | None = None
+    scar_jaw_point_m: tuple[float, ...] = ()
+    bite_plane_offset_m: float = 0.0
 
     def __post_init__(self) -> None:
         check_choice('variant', self.variant, ('hemi', 'intact'))
@@ -74,6 +108,29 @@ class ModelConfig:
         for i, name in enumerate(self.bite_planes):
             check_choice(f'bite_planes[{i}]', name, allowed)
         check_range('muscle_damping_Ns_per_m', self.muscle_damping_Ns_per_m, 0.0)
+        check_range('bite_plane_offset_m', self.bite_plane_offset_m, 0.0, MAX_BITE_PLANE_OFFSET_M)
+        self._check_scar()
+
+    def _check_scar(self) -> None:
+        overrides = {name: getattr(self, name) for name in SCAR_PARAMETERS if getattr(self, name) not in (None, ())}
+        if overrides and (self.scar == 'none' or self.variant == 'intact'):
+            raise ConfigError(f'{next(iter(overrides))}: the model has no scar (variant {self.variant!r}, '
+                              f'scar {self.scar!r}); remove the scar parameters')
+        single_only = [n for n in ('scar_pre_stretch_m', 'scar_jaw_point_m') if n in overrides]
+        if single_only and self.scar != 'recommended':
+            raise ConfigError(f'{single_only[0]}: only the single spring (scar: recommended) takes it; '
+                              f'scar {self.scar!r} has its anchors at the jaw points (data README 3.5)')
+        if self.scar_stiffness_N_per_m is not None:
+            check_range('scar_stiffness_N_per_m', self.scar_stiffness_N_per_m, *SCAR_STIFFNESS_RANGE_N_PER_M)
+        if self.scar_damping_Ns_per_m is not None:
+            check_range('scar_damping_Ns_per_m', self.scar_damping_Ns_per_m, *SCAR_DAMPING_RANGE_NS_PER_M)
+        if self.scar_pre_stretch_m is not None:
+            check_range('scar_pre_stretch_m', self.scar_pre_stretch_m, *SCAR_PRE_STRETCH_RANGE_M)
+        if self.scar_jaw_point_m:
+            if len(self.scar_jaw_point_m) != 3:  # noqa: PLR2004 - a 3-vector
+                raise ConfigError(f'scar_jaw_point_m: expected 3 coordinates (m), got {list(self.scar_jaw_point_m)}')
+            for i, x in enumerate(self.scar_jaw_point_m):
+                check_range(f'scar_jaw_point_m[{i}]', x, -SCAR_POINT_EXTENT_M, SCAR_POINT_EXTENT_M)
 
 
 @dataclass(frozen=True)
@@ -213,6 +270,40 @@ def _plane(data: dict[str, Any], path: str) -> tuple[Array, Array]:
     return np.stack([point, point + 1e-2 * tangent / np.linalg.norm(tangent)]), normal[None, :]
 
 
+def _scar_springs(data: dict[str, Any], config: ModelConfig) -> tuple[list[Array], list[Array], list[float], list[float]]:
+    """Jaw points, anchors, stiffnesses and dampings of the scar springs: the named set, overridden.
+
+    Every spring is a zero-rest-length spring ``f = K (anchor - point) - d v`` (README 3.5); the
+    repository's three springs are each isotropic, i.e. three orthogonal axial springs of ``K``.
+    """
+    points, anchors, k, d = [], [], [], []
+    if config.scar == 'recommended':
+        rec = 'scar.recommended_reimplementation'
+        point = _vec(data, rec + '.jaw_point_m')
+        anchor = _vec(data, rec + '.anchor_m')
+        if config.scar_jaw_point_m or config.scar_pre_stretch_m is not None:
+            direction = _vec(data, rec + '.anchor_offset_direction')
+            stretch = (float(_get(data, rec + '.anchor_offset_m')) if config.scar_pre_stretch_m is None
+                       else config.scar_pre_stretch_m)
+            point = np.asarray(config.scar_jaw_point_m, dtype=float) if config.scar_jaw_point_m else point
+            anchor = point + stretch * direction / np.linalg.norm(direction)
+        points.append(point)
+        anchors.append(anchor)
+        k.append(float(_get(data, rec + '.stiffness_N_per_m')))
+        d.append(float(_get(data, rec + '.damping_Ns_per_m')))
+    elif config.scar == 'repository':
+        for key, spring in _get(data, 'scar.repo_JawHemi.springs').items():
+            points.append(_vec(data, f'scar.repo_JawHemi.springs.{key}.jaw_point_m'))
+            anchors.append(np.asarray(spring['anchor_m'], dtype=float))
+            k.append(float(_get(data, 'scar.repo_JawHemi.stiffness_N_per_m_each_axis')))
+            d.append(float(_get(data, 'scar.repo_JawHemi.damping')))
+    if config.scar_stiffness_N_per_m is not None:
+        k = [config.scar_stiffness_N_per_m] * len(k)
+    if config.scar_damping_Ns_per_m is not None:
+        d = [config.scar_damping_Ns_per_m] * len(d)
+    return points, anchors, k, d
+
+
 def build_model(config: ModelConfig | None = None) -> JawModel:
     """Build the arrays of the jaw model described by ``config``.
 
@@ -270,23 +361,12 @@ def build_model(config: ModelConfig | None = None) -> JawModel:
         constraints += [PlaneConstraint('LTMJ', 3, *_segments(data, 'constraints.intact_only_LTMJ'), unilateral),
                         PlaneConstraint('LPOST', 3, *_plane(data, 'constraints.intact_only_LPOST'), unilateral)]
     for name in config.bite_planes:
-        constraints.append(PlaneConstraint(name, 2 if name == 'RBITE' else 4,
-                                           *_plane(data, f'constraints.{name}'), False))
+        plane_points, plane_normal = _plane(data, f'constraints.{name}')
+        if config.bite_plane_offset_m:
+            plane_points = plane_points + config.bite_plane_offset_m * plane_normal
+        constraints.append(PlaneConstraint(name, 2 if name == 'RBITE' else 4, plane_points, plane_normal, False))
 
-    scar_points, scar_anchors, scar_k, scar_d = [], [], [], []
-    scar = config.scar if hemi else 'none'
-    if scar == 'recommended':
-        rec = 'scar.recommended_reimplementation'
-        scar_points.append(_vec(data, rec + '.jaw_point_m'))
-        scar_anchors.append(_vec(data, rec + '.anchor_m'))
-        scar_k.append(float(_get(data, rec + '.stiffness_N_per_m')))
-        scar_d.append(float(_get(data, rec + '.damping_Ns_per_m')))
-    elif scar == 'repository':
-        for key, spring in _get(data, 'scar.repo_JawHemi.springs').items():
-            scar_points.append(_vec(data, f'scar.repo_JawHemi.springs.{key}.jaw_point_m'))
-            scar_anchors.append(np.asarray(spring['anchor_m'], dtype=float))
-            scar_k.append(float(_get(data, 'scar.repo_JawHemi.stiffness_N_per_m_each_axis')))
-            scar_d.append(float(_get(data, 'scar.repo_JawHemi.damping')))
+    scar_points, scar_anchors, scar_k, scar_d = _scar_springs(data, config) if hemi else ([], [], [], [])
 
     gravity = _vec(data, 'gravity.gravity_m_s2') if config.gravity else np.zeros(3)
     return JawModel(

@@ -9,7 +9,11 @@ message (naming ``<prefix>.<field>``) as the library would.
 Two fields are strings on the ROS side because ROS parameter files cannot hold empty lists:
 
 * ``model.bite_planes``: comma-separated plane names, e.g. ``'RBITE'`` ('' = none);
-* ``controller.bounds``: comma-separated ``NAME:LOWER:UPPER`` items, e.g. ``'RSM:0:0.3,LSM:0:0'``.
+* ``controller.bounds``: comma-separated ``NAME:LOWER:UPPER`` items, e.g. ``'RSM:0:0.3,LSM:0:0'``;
+* ``model.scar_jaw_point_m``: ``'x,y,z'`` in m ('' = the scar set's point).
+
+ROS parameters cannot be unset either, so the optional scar numbers are strings too: ``''`` (``None`` in
+the library: the scar set's value) or the number, e.g. ``'400.0'``.
 """
 from __future__ import annotations
 
@@ -30,6 +34,9 @@ from jaw_sim.model import FRAGMENT_MASS_VARIANTS, SCAR_VARIANTS, ModelConfig
 
 T = TypeVar('T')
 
+#: Optional float fields: ``None`` (use the named set's value) is ``''`` on the ROS side.
+OPTIONAL_FLOATS = ('scar_stiffness_N_per_m', 'scar_damping_Ns_per_m', 'scar_pre_stretch_m')
+
 #: Per field: (description, (lower, upper) range or None). Ranges mirror the dataclasses' checks.
 FIELD_DOCS: dict[type, dict[str, tuple[str, tuple[float, float] | None]]] = {
     ModelConfig: {
@@ -41,6 +48,11 @@ FIELD_DOCS: dict[type, dict[str, tuple[str, tuple[float, float] | None]]] = {
         'rmy': ("RMY drives 'both_parts' or 'anterior_only' of the mylohyoid", None),
         'gravity': ('gravity (0, 0, -9.8) m/s^2 on', None),
         'muscle_damping_Ns_per_m': ('linear damping of every muscle line, N s/m', (0.0, math.inf)),
+        'scar_stiffness_N_per_m': ('scar stiffness per spring and axis, N/m ('' = the scar set\'s)', None),
+        'scar_damping_Ns_per_m': ('scar damping per spring, N s/m ('' = the scar set\'s)', None),
+        'scar_pre_stretch_m': ('scar anchor distance from its jaw point, m ('' = the scar set\'s)', None),
+        'scar_jaw_point_m': ("scar jaw point 'x,y,z' in m ('' = the scar set's)", None),
+        'bite_plane_offset_m': ('bite plane moved down along its normal (bolus thickness), m', (0.0, 0.03)),
     },
     ControllerConfig: {
         'preset': ("units of the QP terms: 'paper' or 'normalized'", None),
@@ -79,6 +91,10 @@ def _to_ros(name: str, value: Any) -> Any:
         return ','.join(value)
     if name == 'bounds':
         return ','.join(f'{k}:{lo!r}:{hi!r}' for k, (lo, hi) in value.items())
+    if name in OPTIONAL_FLOATS:
+        return '' if value is None else repr(value)
+    if name == 'scar_jaw_point_m':
+        return ','.join(repr(x) for x in value)
     return value
 
 
@@ -97,6 +113,16 @@ def _from_ros(prefix: str, name: str, value: Any) -> Any:
             except ValueError:
                 raise ConfigError(f'{prefix}.bounds: {item!r} is not NAME:LOWER:UPPER') from None
         return bounds
+    if name in OPTIONAL_FLOATS:
+        try:
+            return float(value) if value.strip() else None
+        except ValueError:
+            raise ConfigError(f'{prefix}.{name}: {value!r} is not a number') from None
+    if name == 'scar_jaw_point_m':
+        try:
+            return tuple(float(x) for x in value.split(',') if x.strip())
+        except ValueError:
+            raise ConfigError(f'{prefix}.scar_jaw_point_m: {value!r} is not x,y,z in m') from None
     return value
 
 
