@@ -11,7 +11,8 @@ setup(
     packages=find_packages(include=['jaw_sim', 'jaw_sim.*', 'jaw_inverse', 'jaw_inverse.*',
                                     'jaw_tasks', 'jaw_tasks.*']),
     package_data={'jaw_sim': ['data/*.json', 'data/*.md', 'data/*.txt', 'data/LICENSE',
-                              'data/NOTICE', 'data/meshes/*.obj']},
+                              'data/NOTICE', 'data/meshes/*.obj'],
+                  'jaw_tasks.core': ['data/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),

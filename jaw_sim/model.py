@@ -82,6 +82,12 @@ class ModelConfig:
     bite_plane_offset_m : float
         The bite plane moved along its normal (into the allowed side, i.e. down), m: a bolus of this
         thickness between the molars, for clenching at an opened posture (0: the data's plane).
+    rest_posture : {'equilibrium', 'data'}
+        What REST is for this patient: ``equilibrium``, the zero-activation static equilibrium of
+        this model (computed by settling); ``data``, the REST pose given by the data package
+        (``postures.json`` REST, the recommended-scar solution), held by the controller like any
+        measured posture. A calibrated patient uses ``data``: REST is observed, not a property of
+        the model's passive forces.
     """
 
     variant: Literal['hemi', 'intact'] = 'hemi'
@@ -97,6 +103,7 @@ class ModelConfig:
     scar_pre_stretch_m: float | None = None
     scar_jaw_point_m: tuple[float, ...] = ()
     bite_plane_offset_m: float = 0.0
+    rest_posture: Literal['equilibrium', 'data'] = 'equilibrium'
 
     def __post_init__(self) -> None:
         check_choice('variant', self.variant, ('hemi', 'intact'))
@@ -109,6 +116,7 @@ class ModelConfig:
             check_choice(f'bite_planes[{i}]', name, allowed)
         check_range('muscle_damping_Ns_per_m', self.muscle_damping_Ns_per_m, 0.0)
         check_range('bite_plane_offset_m', self.bite_plane_offset_m, 0.0, MAX_BITE_PLANE_OFFSET_M)
+        check_choice('rest_posture', self.rest_posture, ('equilibrium', 'data'))
         self._check_scar()
 
     def _check_scar(self) -> None:

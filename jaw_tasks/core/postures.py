@@ -1,8 +1,10 @@
 """Jaw postures: the data package's IP, OPEN, CLOSE, DEV15, DEV10, and REST from the dynamics.
 
-REST is not read from the data: it is the zero-activation static equilibrium of the model in
-use, found by letting the model settle (semi-implicit dynamics, damping only) until its speed is
-below ``1e-9`` (m/s and rad/s combined); tests compare it with the data's value.
+REST is by default not read from the data: it is the zero-activation static equilibrium of the
+model in use, found by letting the model settle (semi-implicit dynamics, damping only) until its
+speed is below ``1e-9`` (m/s and rad/s combined); tests compare it with the data's value. A patient
+with ``ModelConfig(rest_posture='data')`` (a calibrated one) takes REST as measured: the data's
+pose, whatever the model's passive equilibrium is.
 """
 from __future__ import annotations
 
@@ -22,6 +24,9 @@ Array = NDArray[np.float64]
 
 DATA_POSTURES = ('IP', 'OPEN', 'CLOSE', 'DEV15', 'DEV10')
 POSTURES = DATA_POSTURES + ('REST',)
+#: The data package's REST used by ``ModelConfig(rest_posture='data')``: the equilibrium of the
+#: paper's model with the recommended scar (``postures.json`` REST ``rest_solutions``).
+DATA_REST_SOLUTION = 'paper_single_spring_recommended'
 
 
 class Posture(NamedTuple):
@@ -49,7 +54,11 @@ def posture(name: str, model_config: ModelConfig | None = None) -> Posture:
         Unknown posture name (the message lists the known ones).
     """
     if name == 'REST':
-        return rest_posture(model_config or ModelConfig())
+        config = model_config or ModelConfig()
+        if config.rest_posture == 'data':
+            data = posture_data()['REST']['rest_solutions'][DATA_REST_SOLUTION]
+            return Posture('REST', np.array(data['R'], dtype=float), np.array(data['p_m'], dtype=float))
+        return rest_posture(config)
     if name not in DATA_POSTURES:
         raise TaskError(f'posture: unknown {name!r}; known postures are {list(POSTURES)}')
     data = posture_data()[name]
