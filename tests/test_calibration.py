@@ -10,8 +10,15 @@ import yaml
 from jaw_sim.config import dataclass_from_mapping
 from jaw_sim.errors import ConfigError
 from jaw_sim.model import ModelConfig, build_model
-from jaw_tasks.core.calibration import (FAILED_OBJECTIVE_PP, HingePrediction, Objective, Parameter, apply_parameters,
-                                        fit, patient_yaml)
+from jaw_tasks.core.calibration import (
+    FAILED_OBJECTIVE_PP,
+    HingePrediction,
+    Objective,
+    Parameter,
+    apply_parameters,
+    fit,
+    patient_yaml,
+)
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import RunConfig, run_task
 from jaw_tasks.core.observations import load_hinge_observations

@@ -7,7 +7,12 @@ import pytest
 from jaw_sim.model import ModelConfig
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import RunConfig, run_task
-from jaw_tasks.core.observations import COLUMNS, column_fit, hinge_columns, load_hinge_observations
+from jaw_tasks.core.observations import (
+    COLUMNS,
+    column_fit,
+    hinge_columns,
+    load_hinge_observations,
+)
 from jaw_tasks.core.summary import summarize
 from jaw_tasks.core.tasks import make_task
 
