@@ -70,3 +70,24 @@ def test_fit_on_a_dask_cluster_equals_the_serial_fit_and_writes_the_patient(tmp_
     assert patient.model.scar_stiffness_N_per_m == serial.values['scar_stiffness_N_per_m']
     with pytest.raises(Exception, match='holds a fit already'):
         run_fit_study(spec, tmp_path / 'fit', map, log=lambda _: None)
+
+
+def test_fit_report_shows_values_columns_and_predictions(tmp_path) -> None:
+    """A fit with predictions: the report's tables carry the numbers of fit.json."""
+    from jaw_tasks.study.fit_report import write_fit_report  # noqa: PLC0415
+
+    spec = fit_spec({**TINY, 'predict': True, 'budget': {'generations': 1, 'population': 2, 'polish_evaluations': 0}},
+                    'spec')
+    run_fit_study(spec, tmp_path, map, log=lambda _: None)
+    report = json.loads((tmp_path / 'fit.json').read_text())
+    capacity = report['predictions']['tiny_calibrated']['capacity:clench_dev15']
+    assert capacity['capacity_N'] > 0 and capacity['trials'] > 1
+    assert set(report['predictions']) == {'uncalibrated', 'tiny_calibrated'}
+    markdown = write_fit_report(tmp_path).read_text()
+    assert f'{report["values"]["scar_stiffness_N_per_m"]:.6g}' in markdown
+    assert f'| clench_dev15 | {report["predictions"]["uncalibrated"]["capacity:clench_dev15"]["capacity_N"]:.1f} |' \
+        in markdown
+    rdi_open = report['columns_pct']['observed']['RDI'][2]
+    assert rdi_open == pytest.approx(11.7)
+    assert f'| RDI | {rdi_open:.1f} |' in markdown
+    assert (tmp_path / 'profiles.png').stat().st_size > 1000

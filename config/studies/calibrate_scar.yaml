@@ -18,4 +18,5 @@ columns: [REST, peak_rest_to_open, OPEN, peak_open_to_close, CLOSE]
 budget: {generations: 12, population: 5, polish_evaluations: 60}
 profile: {steps: [0.01, 0.03, 0.1, 0.3], delta_pp: 1.0}
 leave_one_out: true
+predict: true                        # clenches, capacities, tracking errors: predicted, not fitted
 result: paper_calibrated

@@ -9,7 +9,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from jaw_tasks.app.commands_run import default_out_dir
+from jaw_sim.errors import JawSimError
+from jaw_tasks.app.commands_run import default_out_dir, load_run_config
 from jaw_tasks.core.errors import TaskError
 
 #: ``--open-loop`` fails (exit 1) above this incisor deviation, m.
@@ -88,6 +89,8 @@ def add_experiments(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--out', type=Path, help='output folder (default: out/experiments-<UTC date-time>); '
                    'must not exist or be empty')
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
+    p.add_argument('--config', type=Path, help='YAML run configuration, e.g. a calibrated patient '
+                   '(keys: h_s, model, controller, controller_model; see config/run.yaml)')
     p.set_defaults(func=experiments_command)
 
 
@@ -96,8 +99,9 @@ def experiments_command(args: argparse.Namespace) -> int:
     from jaw_tasks.app.paper_experiments import run_experiments  # noqa: PLC0415 - rclpy only when needed
 
     try:
-        result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes)
-    except TaskError as err:
+        config = load_run_config(args.config)
+        result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes, config=config)
+    except (JawSimError, TaskError) as err:
         print(f'error: {err}', file=sys.stderr)
         return 2
     for failure in result.failures:

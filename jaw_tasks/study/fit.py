@@ -15,6 +15,7 @@ A fit study file (``config/studies/calibrate_scar.yaml``)::
     budget: {generations: 15, population: 6, polish_evaluations: 60}
     profile: {steps: [0.01, 0.03, 0.1, 0.3], delta_pp: 1.0}
     leave_one_out: true
+    predict: true                    # also predict what is not fitted (clenches, capacity, errors)
     result: paper_calibrated         # name of the calibrated patient
 
 The fit itself is :func:`jaw_tasks.core.calibration.fit`; each generation's population is evaluated
@@ -55,9 +56,10 @@ from jaw_tasks.core.observations import (
     column_fit,
     load_hinge_observations,
 )
+from jaw_tasks.study.predictions import predict_paper_outputs
 
 KEYS = ('study', 'kind', 'seed', 'h_s', 'patient', 'observations', 'parameters', 'columns', 'budget', 'profile',
-        'leave_one_out', 'result')
+        'leave_one_out', 'predict', 'result')
 BUDGET_KEYS = {'generations': (1, 200), 'population': (2, 50), 'polish_evaluations': (0, 2000)}
 
 
@@ -72,6 +74,7 @@ class FitSpec:
     profile_steps: tuple[float, ...] = PROFILE_STEPS
     profile_delta_pp: float = 1.0
     leave_one_out: bool = False
+    predict: bool = False
     result: str = 'calibrated'
     source: dict[str, Any] = field(default_factory=dict)
 
@@ -118,12 +121,14 @@ def fit_spec(spec: Mapping[str, Any], where: str = 'study') -> FitSpec:
     for i, s in enumerate(steps):
         check_range(f'{where}.profile.steps[{i}]', s, 0.0, 1.0, lo_open=True)
     delta = check_range(f'{where}.profile.delta_pp', float(profile.get('delta_pp', 1.0)), 0.0, 100.0, lo_open=True)
-    leave_one_out = spec.get('leave_one_out', False)
-    if not isinstance(leave_one_out, bool):
-        raise ConfigError(f'{where}.leave_one_out: true or false, got {leave_one_out!r}')
+    flags = {}
+    for key in ('leave_one_out', 'predict'):
+        flags[key] = spec.get(key, False)
+        if not isinstance(flags[key], bool):
+            raise ConfigError(f'{where}.{key}: true or false, got {flags[key]!r}')
     objective = Objective(parameters, observed, HingePrediction(run.model, run), columns)
-    return FitSpec(str(spec['study']), seed, objective, budget, steps, delta, leave_one_out,
-                   str(spec.get('result', 'calibrated')), dict(spec))
+    return FitSpec(str(spec['study']), seed, objective, budget, steps, delta, flags['leave_one_out'],
+                   flags['predict'], str(spec.get('result', 'calibrated')), dict(spec))
 
 
 def _only(where: str, mapping: Mapping[str, Any], allowed: Iterable[str]) -> None:
@@ -205,9 +210,16 @@ def run_fit_study(spec: FitSpec, out_dir: Path, map_fn: Callable[[Callable[[Any]
         report['leave_one_out'] = leave_one_column_out(
             spec.objective, seed=spec.seed, map_fn=map_fn, max_generations=spec.budget['generations'],
             population=spec.budget['population'], polish_evaluations=spec.budget['polish_evaluations'])
-    report['wall_time_s'] = time.perf_counter() - started
     patient = spec.objective.predict.base
     calibrated = apply_parameters(dataclasses.replace(patient, rest_posture='data'), result.values)
+    report['columns_pct'] = _columns_pct(spec, result.values)
+    if spec.predict:
+        log('  predicting the clenches, capacities and tracking errors (not fitted) ...')
+        run = spec.objective.predict.run
+        report['predictions'] = predict_paper_outputs(
+            {'uncalibrated': dataclasses.replace(run, model=patient),
+             spec.result: dataclasses.replace(run, model=calibrated)}, map_fn)
+    report['wall_time_s'] = time.perf_counter() - started
     header = (f'{spec.result}: patient calibrated by study {spec.name} (seed {spec.seed}) to the hinge observations;\n'
               f'objective {result.objective_pp:.2f} pp RMS over {", ".join(spec.objective.columns)}.\n'
               'REST is taken as observed (rest_posture: data). Use: jaw-lab run TASK --config THIS_FILE')
@@ -215,6 +227,16 @@ def run_fit_study(spec: FitSpec, out_dir: Path, map_fn: Callable[[Callable[[Any]
     (out_dir / 'fit.json').write_text(json.dumps(report, indent=1))
     log(f'  wrote {out_dir / "fit.json"} and {out_dir / (spec.result + ".yaml")}')
     return result
+
+
+def _columns_pct(spec: FitSpec, values: Mapping[str, float]) -> dict[str, dict[str, list[float]]]:
+    """Observed, uncalibrated and calibrated activation (%) of the reported muscles, per column."""
+    observed = spec.objective.observed
+    out = {'observed': {n: (100 * observed.activation[i]).tolist() for i, n in enumerate(observed.names)}}
+    for label, params in (('uncalibrated', {}), ('calibrated', values)):
+        rows = spec.objective.predict(params).rows(observed.names).activation
+        out[label] = {n: (100 * rows[i]).tolist() for i, n in enumerate(observed.names)}
+    return out
 
 
 def _uncalibrated(spec: FitSpec) -> dict[str, dict[str, float]]:
