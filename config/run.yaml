@@ -23,6 +23,7 @@ model:                          # the simulated patient
   frame_damping_Ns_per_m: null  # N s/m (null: the data's 20)
   frame_damping_Nms_per_rad: null  # N m s/rad (null: the data's 2e-4)
   contact_compliance_per_kg: 0.0   # 1/kg, [0, 0.01]; > 0: compliant solve for redundant contacts
+  rest_posture: equilibrium     # equilibrium (of this model) | data (the data's REST pose; calibrated patients)
 controller:                     # the tracking QP (paper Eq. 11)
   preset: paper                 # paper | normalized
   w_motion: 1.0

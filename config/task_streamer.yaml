@@ -34,3 +34,4 @@ task_streamer:
       frame_damping_Ns_per_m: ''       # N s/m ('' = the data's 20)
       frame_damping_Nms_per_rad: ''    # N m s/rad ('' = the data's 2e-4)
       contact_compliance_per_kg: 0.0   # 1/kg; > 0: compliant contact solve for redundant contacts
+      rest_posture: equilibrium        # equilibrium (of this model) | data (the data's REST pose, observed)

@@ -107,6 +107,12 @@ class ModelConfig:
         (``G u = g - c lam``), and the one-sided set is found by Murty's least-index pivoting,
         which copes with redundant contacts (e.g. both TMJs, bite planes and posterior walls
         active at IP). 1e-6 changes an active contact velocity by ~1e-8 m/s.
+    rest_posture : {'equilibrium', 'data'}
+        What REST is for this patient: ``equilibrium``, the zero-activation static equilibrium of
+        this model (computed by settling); ``data``, the REST pose given by the data package
+        (``postures.json`` REST, the recommended-scar solution), held by the controller like any
+        measured posture. A calibrated patient uses ``data``: REST is observed, not a property of
+        the model's passive forces.
     """
 
     variant: Literal['hemi', 'intact'] = 'hemi'
@@ -130,6 +136,7 @@ class ModelConfig:
     frame_damping_Ns_per_m: float | None = None
     frame_damping_Nms_per_rad: float | None = None
     contact_compliance_per_kg: float = 0.0
+    rest_posture: Literal['equilibrium', 'data'] = 'equilibrium'
 
     def __post_init__(self) -> None:
         check_choice('variant', self.variant, ('hemi', 'intact'))
@@ -174,6 +181,7 @@ class ModelConfig:
             if getattr(self, name) is not None:
                 check_range(name, getattr(self, name), 0.0)
         check_range('contact_compliance_per_kg', self.contact_compliance_per_kg, 0.0, 1e-2)
+        check_choice('rest_posture', self.rest_posture, ('equilibrium', 'data'))
 
 
 @dataclass(frozen=True)
