@@ -364,9 +364,9 @@ def test_a_run_whose_worker_keeps_dying_is_retried_then_recorded_as_failed(tmp_p
 def test_default_local_cluster_listens_on_loopback_only():
     import psutil
 
-    from jaw_tasks.study.runner import _client
+    from jaw_tasks.study.runner import dask_client
 
-    client, cluster = _client(None, 2)
+    client, cluster = dask_client(None, 2)
     try:
         pids = {os.getpid(), *client.run(os.getpid).values()}
         pids |= {c.pid for c in psutil.Process().children(recursive=True)}

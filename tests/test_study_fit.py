@@ -10,7 +10,8 @@ from jaw_sim.config import dataclass_from_mapping
 from jaw_sim.errors import ConfigError
 from jaw_tasks.core.calibration import fit
 from jaw_tasks.core.loop import RunConfig
-from jaw_tasks.study.fit import fit_spec, load_fit_spec, local_cluster_map, run_fit_study
+from jaw_tasks.study.fit import dask_map, fit_spec, load_fit_spec, run_fit_study
+from jaw_tasks.study.runner import dask_client
 
 TINY = {'study': 'tiny', 'kind': 'fit', 'seed': 2, 'h_s': 0.005, 'parameters': {'scar_stiffness_N_per_m': [20, 400]},
         'budget': {'generations': 1, 'population': 3, 'polish_evaluations': 0}, 'profile': {'steps': [0.1]},
@@ -56,11 +57,12 @@ def test_fit_on_a_dask_cluster_equals_the_serial_fit_and_writes_the_patient(tmp_
     spec = fit_spec(TINY, 'spec')
     serial = fit(spec.objective, seed=spec.seed, max_generations=1, population=3, polish_evaluations=0,
                  profile_steps=(0.1,))
-    map_fn, close = local_cluster_map(2)
+    client, cluster = dask_client(None, 2)
     try:
-        result = run_fit_study(spec, tmp_path / 'fit', map_fn, log=lambda _: None)
+        result = run_fit_study(spec, tmp_path / 'fit', dask_map(client), log=lambda _: None)
     finally:
-        close()
+        client.close()
+        cluster.close()
     assert result.values == serial.values and result.objective_pp == serial.objective_pp
     report = json.loads((tmp_path / 'fit' / 'fit.json').read_text())
     assert report['values'] == serial.values
@@ -74,7 +76,7 @@ def test_fit_on_a_dask_cluster_equals_the_serial_fit_and_writes_the_patient(tmp_
 
 def test_fit_report_shows_values_columns_and_predictions(tmp_path) -> None:
     """A fit with predictions: the report's tables carry the numbers of fit.json."""
-    from jaw_tasks.study.fit_report import write_fit_report  # noqa: PLC0415
+    from jaw_tasks.study.fit_report import write_fit_report
 
     spec = fit_spec({**TINY, 'predict': True, 'budget': {'generations': 1, 'population': 2, 'polish_evaluations': 0}},
                     'spec')

@@ -8,6 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from jaw_sim.config import load_yaml
 from jaw_sim.errors import ConfigError
 from jaw_tasks.app.commands_run import default_out_dir
 from jaw_tasks.core.errors import TaskError
@@ -39,6 +40,8 @@ def study_command(args: argparse.Namespace) -> int:
         print(f'error: --workers: {args.workers} is out of range; allowed >= 1', file=sys.stderr)
         return 2
     try:
+        if load_yaml(args.spec).get('kind') == 'fit':
+            return fit_command(args)
         study = load_study(args.spec)
     except ConfigError as err:
         print(f'error: {err}', file=sys.stderr)
@@ -59,6 +62,32 @@ def study_command(args: argparse.Namespace) -> int:
     return 1 if result.n_failed else 0
 
 
+def fit_command(args: argparse.Namespace) -> int:
+    """Execute ``jaw-lab study`` of a ``kind: fit`` study (calibration, :mod:`jaw_tasks.study.fit`)."""
+    from jaw_tasks.study.fit import dask_map, load_fit_spec, run_fit_study  # noqa: PLC0415 - dask only when needed
+    from jaw_tasks.study.fit_report import write_fit_report  # noqa: PLC0415
+    from jaw_tasks.study.runner import dask_client  # noqa: PLC0415
+
+    try:
+        spec = load_fit_spec(args.spec)
+    except (ConfigError, TaskError) as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    out = args.out or default_out_dir(f'study-{spec.name}')
+    client, cluster = dask_client(args.scheduler, args.workers)
+    try:
+        run_fit_study(spec, out, dask_map(client))
+    except TaskError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 1
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    print(f'report: {write_fit_report(out)}')
+    return 0
+
+
 def add_study_report(sub: argparse._SubParsersAction) -> None:
     """Register ``study-report``."""
     p = sub.add_parser('study-report', help='figures and tables of a study folder (heat maps, tornado charts)',
@@ -70,10 +99,12 @@ def add_study_report(sub: argparse._SubParsersAction) -> None:
 
 def study_report_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab study-report`` (also ``jaw-lab report`` of a study folder)."""
+    from jaw_tasks.study.fit_report import write_fit_report  # noqa: PLC0415
     from jaw_tasks.study.report import write_study_report  # noqa: PLC0415 - matplotlib only when needed
 
     try:
-        print(f'report: {write_study_report(args.study_dir)}')
+        fit = (args.study_dir / 'fit.json').exists()
+        print(f'report: {write_fit_report(args.study_dir) if fit else write_study_report(args.study_dir)}')
     except (TaskError, ConfigError) as err:
         print(f'error: {err}', file=sys.stderr)
         return 2
@@ -82,4 +113,5 @@ def study_report_command(args: argparse.Namespace) -> int:
 
 def is_study_dir(path: Path) -> bool:
     """Whether ``path`` is a folder written by ``jaw-lab study``."""
-    return path.is_dir() and (path / 'results.parquet').exists() and (path / 'study.yaml').exists()
+    return path.is_dir() and (((path / 'results.parquet').exists() and (path / 'study.yaml').exists())
+                              or (path / 'fit.json').exists())

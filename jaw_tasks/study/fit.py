@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -153,7 +152,7 @@ def _parameters(where: str, entries: Any) -> tuple[Parameter, ...]:
         raise ConfigError(f'{where}.parameters: a mapping name: [lower, upper] with 1 to 6 entries, got {entries!r}')
     out = []
     for name, bounds in entries.items():
-        if not isinstance(bounds, (list, tuple)) or len(bounds) != 2:  # noqa: PLR2004 - a pair
+        if not isinstance(bounds, (list, tuple)) or len(bounds) != 2:
             raise ConfigError(f'{where}.parameters.{name}: [lower, upper], got {bounds!r}')
         try:
             out.append(Parameter(str(name), float(bounds[0]), float(bounds[1])))
@@ -241,17 +240,3 @@ def _columns_pct(spec: FitSpec, values: Mapping[str, float]) -> dict[str, dict[s
 
 def _uncalibrated(spec: FitSpec) -> dict[str, dict[str, float]]:
     return column_fit(spec.objective.observed, spec.objective.predict({})).as_dict()
-
-
-def local_cluster_map(workers: int | None) -> tuple[Callable[..., list[Any]], Callable[[], None]]:
-    """A Dask ``LocalCluster`` of processes on 127.0.0.1 (no dashboard): its map and its close."""
-    from dask.distributed import Client, LocalCluster  # noqa: PLC0415
-
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                           host='127.0.0.1', dashboard_address=None, silence_logs=40)
-    client = Client(cluster)
-
-    def close() -> None:
-        client.close()
-        cluster.close()
-    return dask_map(client), close

@@ -16,10 +16,10 @@ from typing import Any
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402 - after the backend is chosen
+import matplotlib.pyplot as plt
 
-from jaw_tasks.analysis.report_tables import Table  # noqa: E402
-from jaw_tasks.core.errors import TaskError  # noqa: E402
+from jaw_tasks.analysis.report_tables import Table
+from jaw_tasks.core.errors import TaskError
 
 DPI = 100
 
@@ -108,7 +108,9 @@ def _capacity(result: dict[str, Any]) -> str:
 
 
 def _joint(result: dict[str, Any]) -> str:
-    return result['error'] if 'error' in result else f'{result["max_joint_force_N"]:.1f} / {result["end_joint_force_N"]:.1f}'
+    if 'error' in result:
+        return str(result['error'])
+    return f'{result["max_joint_force_N"]:.1f} / {result["end_joint_force_N"]:.1f}'
 
 
 def _errors(result: dict[str, Any]) -> str:

@@ -88,7 +88,12 @@ def _failed_row(run: RunSpec, message: str) -> dict[str, Any]:
     return {**label_columns(run), 'status': 'failed', 'error': message, 'wall_time_s': float('nan')}
 
 
-def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
+def dask_client(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
+    """A Dask client and its local cluster (``None`` when ``scheduler`` names a running one).
+
+    Without ``scheduler``: a LocalCluster of ``workers`` processes (default: one per CPU) on 127.0.0.1,
+    no dashboard.
+    """
     import dask  # noqa: PLC0415 - only when a study runs
     from dask.distributed import Client, LocalCluster  # noqa: PLC0415
 
@@ -146,7 +151,7 @@ def run_study(study: Study, out_dir: Path, *, scheduler: str | None = None, work
         raise TaskError(f'{out_dir}: holds {len(done)} runs of another study (none of this one); use a new --out')
     counts = {'ok': 0, 'failed': 0}
     if todo:
-        client, cluster = _client(scheduler, workers)
+        client, cluster = dask_client(scheduler, workers)
         save = bool(study.settings.get('save_series', True))
         bar = tqdm(total=len(todo), unit='run', disable=not show_progress, file=sys.stderr, dynamic_ncols=True)
         try:
