@@ -88,7 +88,10 @@ def check_range(field: str, value: Any, lo: float | None = None, hi: float | Non
     interval = f'{"(" if lo_open or lo is None else "["}{lo_txt}, {hi_txt}{")" if hi_open or hi is None else "]"}'
     bad_lo = lo is not None and (value < lo or (lo_open and value == lo))
     bad_hi = hi is not None and (value > hi or (hi_open and value == hi))
-    if not math.isfinite(value) or bad_lo or bad_hi:
+    if not math.isfinite(value):
+        bounds = f'; allowed {interval}' if lo is not None or hi is not None else ''
+        raise ConfigError(f'{field}: {value!r} is not a finite number{bounds}')
+    if bad_lo or bad_hi:
         raise ConfigError(f'{field}: {value!r} is out of range; allowed {interval}')
     return value
 

@@ -298,8 +298,9 @@ def test_tables_show_each_bag_as_a_column_group(runs: dict[str, LibraryRun], rep
 
 def test_summary_json_holds_the_numbers(report) -> None:
     data = json.loads(report.summary_json.read_text())
+    assert data['status'] == 'complete'
     for run in report.runs:
-        _assert_same_numbers(data[run.label]['muscles'], run.summary['muscles'], ignore=())
+        _assert_same_numbers(data['runs'][run.label]['muscles'], run.summary['muscles'], ignore=())
 
 
 # --------------------------------------------------------------------------- figures
@@ -405,10 +406,7 @@ def test_a_damaged_bag_is_named_and_the_rest_is_reported(runs: dict[str, Library
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
     """``jaw-lab ARGS`` with the analysis commands, in a fresh process (as a user runs it)."""
-    code = ('import argparse, sys; from jaw_tasks.app import commands_analysis as c; '
-            'p = argparse.ArgumentParser(); s = p.add_subparsers(); '
-            '[add(s) for add in (c.add_report, c.add_replay, c.add_experiments)]; '
-            'a = p.parse_args(sys.argv[1:]); sys.exit(a.func(a))')
+    code = 'import sys; from jaw_tasks.app.cli import main; sys.exit(main(sys.argv[1:]))'
     env = {**os.environ, 'PYTHONPATH': f'{REPO}{os.pathsep}{os.environ.get("PYTHONPATH", "")}'}
     return subprocess.run([sys.executable, '-c', code, *args], env=env, capture_output=True, text=True, timeout=300)
 

@@ -13,7 +13,12 @@
   forces of the muscles above 1 % activation at some time), and ``<run>_postures.png`` (start and
   end postures, views like Figure 2);
 * once, ``paper_postures.png``: every posture of the paper;
-* ``summary.json``: the summaries as numbers.
+* ``summary.json``: the summaries as numbers, and the report's ``status``.
+
+The output folder must be new or empty (``overwrite=True`` replaces an earlier report); each file
+is written under a temporary name and renamed when complete. A run that did not finish (its bag
+unclosed, marked incomplete, or in a run folder whose ``summary.json`` says so,
+:func:`jaw_tasks.bag.status.incomplete_reason`) is reported with INCOMPLETE and the reason.
 
 A bag that cannot be read (truncated, corrupt) is reported in the report and on stderr with a
 message naming the file; the other bags are still reported.
@@ -28,7 +33,6 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 import re
 import sys
 from collections.abc import Callable, Sequence
@@ -56,7 +60,15 @@ from jaw_tasks.analysis.report_tables import (
     qp_table,
 )
 from jaw_tasks.analysis.series import series_from_bag
+from jaw_tasks.bag.status import incomplete_reason
 from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.outputs import (
+    COMPLETE,
+    INCOMPLETE,
+    prepare_out_dir,
+    write_status,
+    write_text_atomic,
+)
 from jaw_tasks.core.summary import summarize
 from jaw_tasks.core.tasks import BITE_CONSTRAINT
 from jaw_tasks.core.timeseries import TimeSeries
@@ -72,6 +84,8 @@ class RunReport:
     hold_from_s: float | None
     summary: dict[str, Any]
     figures: tuple[FigureData, ...]
+    incomplete: str = ''
+    """Why the run did not finish ('' if it did)."""
 
 
 @dataclass(frozen=True)
@@ -157,7 +171,7 @@ def report_run(bag: Path, label: str, out_dir: Path) -> RunReport:
     figures = (plot_incisor(series, out_dir / f'{label}_incisor.png', label),
                plot_muscles(series, out_dir / f'{label}_muscles.png', label),
                plot_start_end_postures(series, out_dir / f'{label}_postures.png'))
-    return RunReport(label, bag, series, hold, summarize(series, hold_from_s=hold), figures)
+    return RunReport(label, bag, series, hold, summarize(series, hold_from_s=hold), figures, incomplete_reason(bag))
 
 
 def _stderr(message: str) -> None:
@@ -166,7 +180,7 @@ def _stderr(message: str) -> None:
 
 def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] | None = None,
                  tables: Sequence[Table] = (), warn: Callable[[str], None] = _stderr,
-                 fork: bool = False) -> ReportResult:
+                 fork: bool = False, overwrite: bool = False) -> ReportResult:
     """Write the report of ``bags`` into ``out_dir`` (created if needed); see the module docstring.
 
     Parameters
@@ -174,7 +188,7 @@ def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] |
     bags : sequence of Path
         Bag folders or ``.mcap`` files; one column group each, in this order.
     out_dir : Path
-        Output folder; files of an earlier report there are overwritten.
+        Output folder; must be new or empty unless ``overwrite``.
     labels : sequence of str, optional
         Column-group and figure names, one per bag, unique and file-name-safe (default:
         :func:`bag_labels`).
@@ -185,11 +199,14 @@ def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] |
     fork : bool
         Draw the paper's postures (the slowest figure) in a forked process while the bags are
         read. Forking is safe only in a process that has not started DDS (``jaw-lab report``).
+    overwrite : bool
+        Replace an earlier jaw-lab output in ``out_dir`` (see :func:`jaw_tasks.core.outputs.prepare_out_dir`).
 
     Raises
     ------
     TaskError
-        ``labels`` do not match ``bags`` or are not unique, file-name-safe names.
+        ``labels`` do not match ``bags`` or are not unique, file-name-safe names; ``InputError`` if
+        ``out_dir`` is not empty (without ``overwrite``) or cannot be written.
     """
     out_dir = Path(out_dir)
     bags = [Path(b) for b in bags]
@@ -197,7 +214,8 @@ def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] |
     if len(labels) != len(bags) or len(set(labels)) != len(labels) or any(
             not re.fullmatch(r'[A-Za-z0-9_.-]+', label) for label in labels):
         raise TaskError(f'report: labels {labels} must be unique file-name-safe names, one per bag')
-    out_dir.mkdir(parents=True, exist_ok=True)
+    prepare_out_dir(out_dir, overwrite=overwrite)
+    write_status(out_dir, INCOMPLETE, 'the report is being written (or its writer was stopped)')
     runs: list[RunReport] = []
     errors: dict[Path, str] = {}
     with ProcessPoolExecutor(1, mp_context=get_context('fork')) if fork else nullcontext() as pool:
@@ -213,13 +231,11 @@ def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] |
     standard = [t for t in (*muscle_tables(runs), error_table(runs), bite_table(runs), qp_table(runs))
                 if t is not None] if runs else []
     tables = standard + list(tables)
-    markdown = out_dir / 'report.md'
-    markdown.write_text(_markdown(runs, errors, tables, paper), encoding='utf-8')
-    page = out_dir / 'report.html'
-    page.write_text(_html(runs, errors, tables, paper), encoding='utf-8')
-    summary_json = out_dir / 'summary.json'
-    summary_json.write_text(json.dumps({r.label: {'bag': str(r.bag), 'hold_from_s': r.hold_from_s, **r.summary}
-                                        for r in runs}, indent=1), encoding='utf-8')
+    markdown = write_text_atomic(out_dir / 'report.md', _markdown(runs, errors, tables, paper))
+    page = write_text_atomic(out_dir / 'report.html', _html(runs, errors, tables, paper))
+    summary_json = write_status(out_dir, COMPLETE, runs={
+        r.label: {'bag': str(r.bag), 'hold_from_s': r.hold_from_s, 'incomplete': r.incomplete, **r.summary}
+        for r in runs}, errors={str(b): m for b, m in errors.items()})
     figures = tuple(f for r in runs for f in r.figures) + (paper,)
     return ReportResult(markdown, page, summary_json, tuple(runs), errors, figures)
 
@@ -233,7 +249,8 @@ _PAPER_CAPTION = 'The paper\'s postures (Figures 2 and 5); + incisor, red circle
 
 def _intro(runs: Sequence[RunReport], errors: dict[Path, str]) -> list[tuple[str, str]]:
     """(label, text) lines describing the runs and the unreadable bags."""
-    lines = [(r.label, f'{r.bag} — {r.summary["n_steps"]} steps, {r.summary["duration_s"]:.3f} s') for r in runs]
+    lines = [(r.label, f'{r.bag} — {r.summary["n_steps"]} steps, {r.summary["duration_s"]:.3f} s'
+              + (f' — INCOMPLETE: {r.incomplete}' if r.incomplete else '')) for r in runs]
     return lines + [(str(bag), f'ERROR: {message}') for bag, message in errors.items()]
 
 

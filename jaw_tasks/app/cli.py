@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 
 from jaw_tasks.app.commands_analysis import add_experiments, add_replay, add_report
 from jaw_tasks.app.commands_run import add_run
+from jaw_tasks.app.errors import run_guarded
 
 #: Functions that add one subcommand each to the ``jaw-lab`` parser.
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_experiments, add_run, add_report, add_replay]
@@ -17,7 +18,10 @@ COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_experiments,
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``jaw-lab`` argument parser with every subcommand."""
-    parser = argparse.ArgumentParser(prog='jaw-lab', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog='jaw-lab', description=__doc__.splitlines()[0],
+                                     epilog='exit codes: 0 done, 1 a run or a bag failed, 2 bad input, '
+                                     '130 interrupted (docs/troubleshooting.md)')
+    parser.add_argument('--debug', action='store_true', help='print the Python traceback of an error')
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     for add in COMMANDS:
         add(sub)
@@ -27,7 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``jaw-lab`` with ``argv`` (default: the process arguments); returns the exit code."""
     args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    return run_guarded(args.command, args.func, args)
 
 
 if __name__ == '__main__':

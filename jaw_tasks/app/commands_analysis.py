@@ -9,13 +9,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from jaw_tasks.app.commands_run import default_out_dir
-from jaw_tasks.core.errors import TaskError
+from jaw_tasks.app.commands_run import add_overwrite, default_out_dir
+from jaw_tasks.app.errors import EXIT_FAILED, EXIT_OK
 
 #: ``--open-loop`` fails (exit 1) above this incisor deviation, m.
 OPEN_LOOP_TOLERANCE_M = 1e-6
-#: Exit status of a replay stopped by Ctrl-C.
-EXIT_INTERRUPTED = 130
 
 
 def add_report(sub: argparse._SubParsersAction) -> None:
@@ -24,7 +22,9 @@ def add_report(sub: argparse._SubParsersAction) -> None:
                        description='Write tables and figures like the paper\'s for one or more bags, one column '
                        'group per bag. Exit 1 if a bag cannot be read (the others are still reported).')
     p.add_argument('bags', nargs='+', type=Path, help='bag folders or .mcap files')
-    p.add_argument('--out', type=Path, help='output folder (default: out/report-<UTC date-time>)')
+    p.add_argument('--out', type=Path, help='output folder (default: out/report-<UTC date-time>); must not '
+                   'exist or be empty')
+    add_overwrite(p)
     p.set_defaults(func=report_command)
 
 
@@ -32,13 +32,12 @@ def report_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab report``."""
     from jaw_tasks.analysis.report import write_report  # noqa: PLC0415 - matplotlib only when needed
 
-    try:
-        result = write_report(args.bags, args.out or default_out_dir('report'), fork=True)  # this process has no DDS threads
-    except TaskError as err:
-        print(f'error: {err}', file=sys.stderr)
-        return 2
-    print(f'wrote {result.html} and {result.markdown} ({len(result.runs)} of {len(args.bags)} bags)')
-    return 0 if result.ok else 1
+    result = write_report(args.bags, args.out or default_out_dir('report'), fork=True,  # no DDS threads here
+                          overwrite=args.overwrite)
+    incomplete = [r.label for r in result.runs if r.incomplete]
+    print(f'wrote {result.html} and {result.markdown} ({len(result.runs)} of {len(args.bags)} bags'
+          + (f'; incomplete runs: {", ".join(incomplete)}' if incomplete else '') + ')')
+    return EXIT_OK if result.ok else EXIT_FAILED
 
 
 def add_replay(sub: argparse._SubParsersAction) -> None:
@@ -61,20 +60,13 @@ def replay_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab replay``."""
     from jaw_tasks.ros.replay import open_loop, replay  # noqa: PLC0415 - rclpy only when needed
 
-    try:
-        if args.open_loop:
-            result = open_loop(args.bag)
-            print(f'open loop: largest incisor deviation {result.max_deviation_m:.3g} m at t = '
-                  f'{result.at_t_s:.3f} s over {result.n_steps} steps')
-            return 0 if result.max_deviation_m < OPEN_LOOP_TOLERANCE_M else 1
-        played = replay(args.bag, args.rate, wait_for_subscribers=args.wait_for_subscribers, delay_s=args.delay_s,
-                        topics=args.topics)
-    except TaskError as err:
-        print(f'error: {err}', file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print('replay interrupted', file=sys.stderr)
-        return EXIT_INTERRUPTED
+    if args.open_loop:
+        result = open_loop(args.bag)
+        print(f'open loop: largest incisor deviation {result.max_deviation_m:.3g} m at t = '
+              f'{result.at_t_s:.3f} s over {result.n_steps} steps')
+        return EXIT_OK if result.max_deviation_m < OPEN_LOOP_TOLERANCE_M else EXIT_FAILED
+    played = replay(args.bag, args.rate, wait_for_subscribers=args.wait_for_subscribers, delay_s=args.delay_s,
+                    topics=args.topics)
     print(f'replayed {played.messages} messages on {played.topics} topics: {played.bag_duration_s:.3f} s of '
           f'recording in {played.wall_time_s:.3f} s')
     return 0
@@ -88,6 +80,7 @@ def add_experiments(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--out', type=Path, help='output folder (default: out/experiments-<UTC date-time>); '
                    'must not exist or be empty')
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
+    add_overwrite(p)
     p.set_defaults(func=experiments_command)
 
 
@@ -95,12 +88,9 @@ def experiments_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab experiments``."""
     from jaw_tasks.app.paper_experiments import run_experiments  # noqa: PLC0415 - rclpy only when needed
 
-    try:
-        result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes)
-    except TaskError as err:
-        print(f'error: {err}', file=sys.stderr)
-        return 2
+    result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes,
+                             overwrite=args.overwrite)
     for failure in result.failures:
         print(f'failed: {failure}', file=sys.stderr)
     print(f'report: {result.report.html.resolve()} (Markdown: {result.report.markdown.resolve()})')
-    return 0 if result.ok else 1
+    return EXIT_OK if result.ok else EXIT_FAILED

@@ -7,17 +7,30 @@ paper-style summary table.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from jaw_inverse.errors import InverseError
 from jaw_sim.config import dataclass_from_mapping, load_yaml
-from jaw_sim.errors import JawSimError
-from jaw_tasks.core.errors import TaskError
+from jaw_tasks.app.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    PROJECT_ERRORS,
+    describe,
+    is_interrupt,
+    report_error,
+)
+from jaw_tasks.core.errors import InputError
+from jaw_tasks.core.outputs import (
+    COMPLETE,
+    INCOMPLETE,
+    STARTED_REASON,
+    prepare_out_dir,
+    write_status,
+)
 
 #: Task names (``jaw_tasks.core.tasks.TASKS``), listed here so that ``jaw-lab --help`` stays fast.
 TASK_NAMES = ('clench_dev10', 'clench_dev15', 'clench_ip', 'open_to_close', 'rest_to_open')
@@ -45,6 +58,7 @@ def add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--clock-period-steps', type=int, metavar='N',
                    help='lock-step: publish /clock every N steps (1: every step; default '
                    'jaw_tasks.ros.graph.CLOCK_PERIOD_STEPS, see README "Timing")')
+    add_overwrite(p)
     p.set_defaults(func=run_command)
 
 
@@ -63,39 +77,38 @@ def default_out_dir(name: str) -> Path:
     return Path('out') / f'{name}-{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}'
 
 
-def prepare_out_dir(out: Path) -> Path:
-    """Create ``out``; refuse a non-empty existing folder (nothing is overwritten)."""
-    if out.exists() and any(out.iterdir()):
-        raise TaskError(f'{out}: output folder exists and is not empty; choose another --out')
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+def add_overwrite(parser: argparse.ArgumentParser) -> None:
+    """Add ``--overwrite`` (empty an earlier jaw-lab output folder given as ``--out``)."""
+    parser.add_argument('--overwrite', action='store_true', help='replace the contents of --out if it is an '
+                        'earlier jaw-lab output folder (default: refuse a non-empty folder)')
 
 
 def run_command(args: argparse.Namespace) -> int:
-    """Execute ``jaw-lab run``; returns the exit code (0 ok, 1 a run failed, 2 bad input)."""
+    """Execute ``jaw-lab run``; returns the exit code (0 ok, 1 a run failed, 2 bad input, 130 interrupted)."""
     from jaw_tasks.core.loop import run_task
     from jaw_tasks.core.summary import format_summary, summarize
     from jaw_tasks.core.tasks import make_task
 
+    debug = bool(getattr(args, 'debug', False))
     try:
         config = load_run_config(args.config, args.h_s)
         options = {k: v for k, v in (('bite_force_N', args.bite_force_N), ('duration_s', args.duration_s))
                    if v is not None}
         task = make_task(args.task, config.model, **options)
+        task.n_steps(config.h_s)  # InputError if the run would have no step
         if args.clock_period_steps is not None and args.clock_period_steps < 1:
-            raise TaskError(f'--clock-period-steps: {args.clock_period_steps} is not a whole number >= 1')
-        out = prepare_out_dir(args.out or default_out_dir(args.task))
-    except (JawSimError, InverseError, TaskError) as err:
-        print(f'jaw-lab run: {err}', file=sys.stderr)
-        return 2
+            raise InputError(f'--clock-period-steps: {args.clock_period_steps} is not a whole number >= 1')
+        if args.no_ros and (args.processes or args.realtime):
+            raise InputError('--processes and --realtime need the ROS graph (drop --no-ros)')
+        out = prepare_out_dir(args.out or default_out_dir(args.task), overwrite=args.overwrite)
+    except (*PROJECT_ERRORS, OSError) as err:
+        return report_error('run', err, debug=debug, code=EXIT_BAD_INPUT)
+    write_status(out, INCOMPLETE, STARTED_REASON, task=task.name)
     started = time.perf_counter()
+    bag = out / 'bag'
     try:
         if args.no_ros:
-            if args.processes or args.realtime:
-                print('jaw-lab run: --processes and --realtime need the ROS graph (drop --no-ros)', file=sys.stderr)
-                return 2
-            series = run_task(task, config)
-            bag = None
+            series, bag = run_task(task, config), None
         else:
             from jaw_tasks.ros.graph import (
                 CLOCK_PERIOD_STEPS,
@@ -107,23 +120,27 @@ def run_command(args: argparse.Namespace) -> int:
                               task_options=options, clock_period_steps=period,
                               lookahead_steps=max(LOOKAHEAD_STEPS, period), pin_cpus=not args.no_pin_cpus)
             if graph.exit_status != 0 or graph.series is None:
-                print(f'jaw-lab run: {task.name}: the graph failed (exit {graph.exit_status}): '
-                      f'{"; ".join(graph.errors) or "incomplete run"}; bag kept at {graph.bag_path}', file=sys.stderr)
-                return 1
+                why = 'interrupted' if graph.exit_status == EXIT_INTERRUPTED else 'the graph failed'
+                reason = f'{why} (exit {graph.exit_status}): {"; ".join(graph.errors) or "incomplete run"}'
+                write_status(out, INCOMPLETE, reason, task=task.name, bag=graph.bag_path, steps=graph.steps)
+                print(f'jaw-lab run: {task.name}: {reason}; bag kept at {graph.bag_path}', file=sys.stderr)
+                return graph.exit_status or EXIT_FAILED
             series, bag = graph.series, graph.bag_path
             if graph.late_steps:
                 print(f'jaw-lab run: warning: real time: {graph.late_steps} of {graph.steps} steps had no fresh '
                       f'activations and held the previous ones (the graph is slower than 1/h_s; see README '
                       f'"Speed"; try a larger --h-s)', file=sys.stderr)
-    except (JawSimError, InverseError, TaskError) as err:
-        print(f'jaw-lab run: {task.name} failed: {err}', file=sys.stderr)
-        return 1
-    wall = time.perf_counter() - started
-    summary = summarize(series, hold_from_s=task.force_ramp_s if task.is_clench else None)
-    series.to_csv(out / 'timeseries.csv')
-    (out / 'summary.json').write_text(json.dumps(
-        {'task': task.name, 'summary': summary, 'wall_time_s': wall, 'config': asdict(config),
-         'bag': str(bag) if bag else None}, indent=2, default=str))
+        wall = time.perf_counter() - started
+        summary = summarize(series, hold_from_s=task.force_ramp_s if task.is_clench else None)
+        series.to_csv(out / '.timeseries.csv.tmp').replace(out / 'timeseries.csv')
+    except (*PROJECT_ERRORS, OSError, KeyboardInterrupt, SystemError) as err:
+        if isinstance(err, SystemError) and not is_interrupt(err):
+            raise
+        kept = f'; the bag is complete: {bag}' if bag is not None and (bag / 'metadata.yaml').exists() else ''
+        reason = f'{"" if is_interrupt(err) else "failed: "}{describe(err)}{kept}'
+        write_status(out, INCOMPLETE, reason, task=task.name, bag=bag)
+        return report_error('run', err, debug=debug, message=f'{task.name}: {reason}')
+    write_status(out, COMPLETE, task=task.name, summary=summary, wall_time_s=wall, config=asdict(config), bag=bag)
     print(format_summary(summary, f'{task.name} ({series.n} steps, {wall:.2f} s wall)'))
     print(f'wrote {out}/timeseries.csv, {out}/summary.json' + (f', bag {bag}' if bag else ''))
     return 0

@@ -20,9 +20,17 @@ from pathlib import Path
 
 from jaw_tasks.analysis.report import ReportResult, write_report
 from jaw_tasks.analysis.report_tables import Table
+from jaw_tasks.app.errors import EXIT_INTERRUPTED, describe
 from jaw_tasks.core.capacity import Capacity, CapacityCriteria, find_capacity
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import RunConfig
+from jaw_tasks.core.outputs import (
+    COMPLETE,
+    INCOMPLETE,
+    STARTED_REASON,
+    prepare_out_dir,
+    write_status,
+)
 from jaw_tasks.core.tasks import make_task
 
 MOVEMENTS = ('rest_to_open', 'open_to_close')
@@ -75,7 +83,7 @@ def _default_progress(message: str) -> None:
 
 def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_progress, *,
                     config: RunConfig | None = None, processes: bool = False,
-                    criteria: CapacityCriteria = CapacityCriteria()) -> ExperimentsResult:
+                    criteria: CapacityCriteria = CapacityCriteria(), overwrite: bool = False) -> ExperimentsResult:
     """Run the paper's experiments through the ROS graph and write the combined report.
 
     Parameters
@@ -90,25 +98,32 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
         Run each graph with one process per node (as ``ros2 run``) instead of one process.
     criteria : CapacityCriteria
         When a clench counts as held in the capacity search.
+    overwrite : bool
+        Replace an earlier jaw-lab output in ``out_dir``.
+
+    ``out_dir/summary.json`` says ``incomplete`` from the start until every run finished, and
+    then names the stage at which an interruption or a failure stopped the experiments.
 
     Raises
     ------
-    TaskError
-        ``out_dir`` exists and is not empty.
+    InputError
+        ``out_dir`` exists and is not empty (without ``overwrite``), or cannot be written.
     """
     from jaw_tasks.ros.graph import run_graph  # noqa: PLC0415 - rclpy only when the graph runs
 
-    out_dir = Path(out_dir)
-    if out_dir.exists() and any(out_dir.iterdir()):
-        raise TaskError(f'{out_dir}: output folder exists and is not empty')
+    out_dir = prepare_out_dir(Path(out_dir), overwrite=overwrite)
+    write_status(out_dir, INCOMPLETE, STARTED_REASON)
     config = config or RunConfig()
     n_stages = len(MOVEMENTS) + 3 * len(CLENCHES) + 1
     stage = 0
     started = time.perf_counter()
 
+    phase = 'starting'
+
     def announce(text: str) -> None:
-        nonlocal stage
+        nonlocal stage, phase
         stage += 1
+        phase = text
         progress(f'[{stage}/{n_stages} {time.perf_counter() - started:5.1f} s] {text}')
 
     bags: dict[str, Path] = {}
@@ -124,29 +139,40 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
             progress(f'    failed: {err}')
             return
         bags[label] = run.bag_path
+        if run.exit_status == EXIT_INTERRUPTED:  # the graph caught the SIGINT; stop here as well
+            raise KeyboardInterrupt
         if run.exit_status != 0:
             failures.append(f'{label}: exit status {run.exit_status}: {"; ".join(run.errors)}')
             progress(f'    failed: {"; ".join(run.errors)}')
         else:
             progress(f'    {run.steps} steps in {run.wall_time_s:.1f} s')
 
-    for name in MOVEMENTS:
-        graph(name, name, {})
-    capacities = []
-    for name in CLENCHES:
-        announce(f'{name}: capacity search (library loop)')
-        capacity = find_capacity(name, config, criteria, progress=lambda t: progress(
-            f'    {t.bite_force_N:7.1f} N: {"held" if t.held else "not held (" + t.reason + ")"}'))
-        capacities.append(capacity)
-        progress(f'    capacity {capacity.capacity_N:.1f} N ({len(capacity.trials)} trials)')
-        if capacity.capacity_N > 0:
-            graph(f'{name}_capacity', name, {'bite_force_N': capacity.capacity_N})
-        else:
-            announce(f'{name}: no force held, no capacity run')
-            failures.append(f'{name}: not even the smallest force was held')
-        graph(f'{name}_paper', name, {})
-    announce('report')
-    report = write_report(list(bags.values()), out_dir / 'report', labels=list(bags),
-                          tables=[capacity_table(capacities)])
+    capacities: list[Capacity] = []
+    try:
+        for name in MOVEMENTS:
+            graph(name, name, {})
+        for name in CLENCHES:
+            announce(f'{name}: capacity search (library loop)')
+            capacity = find_capacity(name, config, criteria, progress=lambda t: progress(
+                f'    {t.bite_force_N:7.1f} N: {"held" if t.held else "not held (" + t.reason + ")"}'))
+            capacities.append(capacity)
+            progress(f'    capacity {capacity.capacity_N:.1f} N ({len(capacity.trials)} trials)')
+            if capacity.capacity_N > 0:
+                graph(f'{name}_capacity', name, {'bite_force_N': capacity.capacity_N})
+            else:
+                announce(f'{name}: no force held, no capacity run')
+                failures.append(f'{name}: not even the smallest force was held')
+            graph(f'{name}_paper', name, {})
+        announce('report')
+        report = write_report(list(bags.values()), out_dir / 'report', labels=list(bags),
+                              tables=[capacity_table(capacities)])
+    except BaseException as err:  # marked, then raised on: jaw_tasks.app.errors prints it
+        write_status(out_dir, INCOMPLETE, f'{describe(err)} during stage {stage}/{n_stages} ({phase})',
+                     bags={k: str(v) for k, v in bags.items()}, failures=failures)
+        raise
+    write_status(out_dir, INCOMPLETE if failures else COMPLETE, '; '.join(failures),
+                 bags={k: str(v) for k, v in bags.items()}, failures=failures,
+                 capacities={c.task_name: {'capacity_N': c.capacity_N, 'limit_N': c.limit_N} for c in capacities},
+                 report=str(report.markdown))
     progress(f'    {report.html} written; all done in {time.perf_counter() - started:.1f} s')
     return ExperimentsResult(report, bags, tuple(capacities), tuple(failures))

@@ -7,7 +7,7 @@ re-raised as one of these, chained with ``from err``.
 
 from __future__ import annotations
 
-__all__ = ['BagError', 'GraphError', 'RecorderError', 'TaskError']
+__all__ = ['BagError', 'GraphError', 'InputError', 'RecorderError', 'TaskError']
 
 
 class TaskError(Exception):
@@ -33,3 +33,11 @@ class BagError(TaskError):
 
 class GraphError(TaskError):
     """The ROS graph cannot be started or did not run to its end (a node failed or timed out)."""
+
+
+class InputError(TaskError):
+    """The user's input is refused: an argument, an option's value or an output folder.
+
+    The message names the field or file and what is allowed, e.g.
+    ``duration_s: 0.0001 s is shorter than one step (h_s = 0.001 s)``.
+    """

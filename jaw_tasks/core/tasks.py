@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from jaw_inverse.targets import StepTarget
 from jaw_sim.config import check_range
 from jaw_sim.model import ModelConfig
-from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.errors import InputError, TaskError
 from jaw_tasks.core.postures import Posture, posture
 from jaw_tasks.core.trajectories import PoseTrajectory, quintic
 
@@ -63,8 +63,17 @@ class Task:
         return dataclasses.replace(base, bite_planes=(BITE_CONSTRAINT,) if self.is_clench else ())
 
     def n_steps(self, h_s: float) -> int:
-        """Number of steps of the run at step ``h_s``."""
-        return int(round(self.duration_s / h_s))
+        """Number of steps of the run at step ``h_s``.
+
+        Raises
+        ------
+        InputError
+            The run would have no step (``duration_s`` shorter than half a step).
+        """
+        n = int(round(self.duration_s / h_s))
+        if n < 1:
+            raise InputError(f'duration_s: {self.duration_s!r} s is shorter than one step (h_s = {h_s!r} s)')
+        return n
 
     def bite_target_N(self, t_s: float) -> float:
         """Bite-force target at ``t_s``, N."""

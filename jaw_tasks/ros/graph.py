@@ -31,8 +31,10 @@ import yaml
 from jaw_sim.model import build_model
 from jaw_tasks.analysis.series import series_from_bag
 from jaw_tasks.bag.reader import BagContents, read_bag
+from jaw_tasks.bag.status import mark_bag
 from jaw_tasks.core.errors import BagError, GraphError, TaskError
 from jaw_tasks.core.loop import RunConfig
+from jaw_tasks.core.outputs import COMPLETE, INCOMPLETE
 from jaw_tasks.core.tasks import Task, make_task
 from jaw_tasks.core.timeseries import TimeSeries
 from jaw_tasks.ros.env import (
@@ -193,6 +195,7 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         Unknown task or option. ``GraphError`` if a process cannot be started.
     """
     task = make_task(task_name, run_config.model, **(task_options or {}))
+    task.n_steps(run_config.h_s)  # InputError if the run would have no step
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     bag_path = out_dir / 'bag'
@@ -206,6 +209,10 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         published, errors, interrupted = _run_processes(params, params_file, timeout_s, pin_cpus)
     else:
         published, errors, interrupted = _run_in_process(params, params_file, timeout_s)
+    status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
+    if (bag_path / 'metadata.yaml').exists():
+        mark_bag(bag_path, COMPLETE if status == 0 else INCOMPLETE,
+                 'interrupted' if interrupted else '; '.join(errors))
     contents = read_bag(bag_path, allow_truncated=True)
     model = build_model(task.model_config(run_config.model))
     try:
@@ -213,7 +220,9 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     except BagError as err:  # no complete step: the run failed before its first answer
         errors.append(str(err))
         series = None
-    status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
+        if status == 0 and (bag_path / 'metadata.yaml').exists():
+            mark_bag(bag_path, INCOMPLETE, str(err))
+    status = status or (1 if errors else 0)
     return GraphRun(bag_path, series, published, {t.name: contents.message_count(t.name) for t in contents.topics},
                     series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start,
                     *_simulator_report(contents))
