@@ -15,7 +15,12 @@ from test_report import record_library_run
 
 from jaw_tasks.app.cli import main
 from jaw_tasks.bag.status import bag_mark, incomplete_reason, mark_bag
-from jaw_tasks.core.outputs import INCOMPLETE, prepare_out_dir, read_status, write_status
+from jaw_tasks.core.outputs import (
+    INCOMPLETE,
+    prepare_out_dir,
+    read_status,
+    write_status,
+)
 from jaw_tasks.core.tasks import make_task
 
 
@@ -74,7 +79,7 @@ def test_debug_prints_the_traceback(capsys, tmp_path: Path) -> None:
 
 
 def test_report_of_a_missing_bag_is_a_run_failure_in_one_line(capsys, tmp_path: Path) -> None:
-    code, out, err = _jaw_lab(capsys, 'report', str(tmp_path / 'nope'), '--out', str(tmp_path / 'r'))
+    code, _, err = _jaw_lab(capsys, 'report', str(tmp_path / 'nope'), '--out', str(tmp_path / 'r'))
     assert code == 1 and 'Traceback' not in err and f'{tmp_path / "nope"}: no such bag folder or file' in err
     assert read_status(tmp_path / 'r') == ('complete', '')  # the report itself was written, with the error
 
@@ -107,7 +112,7 @@ def test_overwrite_empties_only_a_jaw_lab_output(tmp_path: Path) -> None:
 
 def test_run_marks_its_folder_complete_or_incomplete(capsys, tmp_path: Path) -> None:
     out = tmp_path / 'run'
-    code, stdout, _ = _jaw_lab(capsys, 'run', 'rest_to_open', '--no-ros', '--duration-s', '0.02', '--out', str(out))
+    code, _, _ = _jaw_lab(capsys, 'run', 'rest_to_open', '--no-ros', '--duration-s', '0.02', '--out', str(out))
     assert code == 0
     data = json.loads((out / 'summary.json').read_text())
     assert data['status'] == 'complete' and data['summary']['n_steps'] == 20

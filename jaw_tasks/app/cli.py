@@ -1,4 +1,4 @@
-"""``jaw-lab``: command-line entry point (run, report, replay, experiments).
+"""``jaw-lab``: command-line entry point (run, report, replay, experiments, bag repair).
 
 Each subcommand registers itself from its own module; this file only dispatches.
 """
@@ -9,11 +9,13 @@ import sys
 from collections.abc import Callable, Sequence
 
 from jaw_tasks.app.commands_analysis import add_experiments, add_replay, add_report
+from jaw_tasks.app.commands_bag import add_bag
 from jaw_tasks.app.commands_run import add_run
 from jaw_tasks.app.errors import run_guarded
 
 #: Functions that add one subcommand each to the ``jaw-lab`` parser.
-COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_experiments, add_run, add_report, add_replay]
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_experiments, add_run, add_report, add_replay,
+                                                                 add_bag]
 
 
 def build_parser() -> argparse.ArgumentParser:

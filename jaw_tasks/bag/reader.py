@@ -224,8 +224,8 @@ def _scan(path: Path, *, allow_truncated: bool) -> _Scan:
             where = 'no complete chunk' if chunk_end_ns is None else \
                 f'last complete chunk at t={(chunk_end_ns - (start_ns or 0)) / 1e9:.3f} s'
             if not allow_truncated:
-                msg = (f'{path}: {what} ({where}); read_bag(..., allow_truncated=True) '
-                       'reads the complete chunks')
+                msg = (f'{path}: {what} ({where}); `jaw-lab bag repair {path.parent}` recovers the '
+                       'complete chunks (read_bag(..., allow_truncated=True) reads them)')
                 raise BagError(msg) from err
             scan.problem = f'{what} ({where})'
             return scan
