@@ -214,7 +214,10 @@ class CdrReader:
         """One ``string``."""
         n = self.uint32()
         self._need(n)
-        text = bytes(self._data[self._pos:self._pos + max(n - 1, 0)]).decode('utf-8')
+        try:
+            text = bytes(self._data[self._pos:self._pos + max(n - 1, 0)]).decode('utf-8')
+        except UnicodeDecodeError as err:
+            raise CdrError(f'string at byte {self._pos} is not UTF-8: {err.reason}') from None
         self._pos += n
         return text
 

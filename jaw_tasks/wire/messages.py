@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from jaw_sim.rotations import matrix_from_quaternion_xyzw, quaternion_xyzw
 from jaw_sim.simulator import StepRecord
 from jaw_sim.state import JawState
-from jaw_tasks.wire.cdr import CdrReader, CdrWriter, FixedLayout
+from jaw_tasks.wire.cdr import CdrError, CdrReader, CdrWriter, FixedLayout
 
 Array = NDArray[np.float64]
 
@@ -238,14 +238,14 @@ def activations_cdr(names: Sequence[str], activations: Array, t_ns: int) -> byte
 
 
 def activations_from_cdr(data: bytes, names: Sequence[str]) -> tuple[int, Array]:
-    """Stamp (ns) and activations in the order ``names``; ValueError if the names differ."""
+    """Stamp (ns) and activations in the order ``names``; CdrError if the names differ."""
     fast = _joint_layout(tuple(names)).unpack(data)
     if fast is not None:  # the layout holds the names: they match
         t_ns, (position, _, _) = fast
         return t_ns, np.array(position)
     msg = joint_state_from_cdr(data)
     if msg.names != list(names):
-        raise ValueError(f'activations: names {msg.names} differ from the model\'s {list(names)}')
+        raise CdrError(f'activations: names {msg.names} differ from the model\'s {list(names)}')
     return msg.t_ns, msg.position
 
 

@@ -1,0 +1,121 @@
+"""Issue 17, part 2: the raw-CDR decoders and the target-pose guard never raise anything but the project's errors.
+
+hypothesis feeds random bytes, valid messages with mutated bytes, and messages with NaN/inf
+fields; the only exception allowed out of a decoder is a :class:`~jaw_tasks.core.errors.TaskError`
+(CdrError), and :class:`~jaw_tasks.wire.validation.TargetPoseGuard` never raises at all.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from jaw_sim.rotations import quaternion_xyzw
+from jaw_tasks.core.errors import TaskError
+from jaw_tasks.wire import messages as m
+from jaw_tasks.wire.diagnostics import diagnostics_cdr, diagnostics_from_cdr
+from jaw_tasks.wire.validation import MAX_TARGET_SPEED_M_S, TargetPoseGuard
+
+NAMES = ('RBITE', 'LTM', 'RTM')
+EYE = np.eye(3)
+VALID = {
+    'pose': m.pose_cdr(EYE, np.array([0.01, -0.02, 0.03]), 1_000_000),
+    'joint': m.joint_state_cdr(list(NAMES), 2_000_000, [1.0, 2.0, 3.0], [0.0] * 3, [4.0, 5.0, 6.0]),
+    'forces': m.forces_cdr({'RBITE': 12.5}, 3_000_000),
+    'diagnostics': diagnostics_cdr('x', 0, 'optimal', 4_000_000, {'held': 0, 'qp_iterations': 3}),
+    'clock': m.clock_cdr(5_000_000),
+}
+DECODERS = {
+    'pose_from_cdr': m.pose_from_cdr,
+    'joint_state_from_cdr': m.joint_state_from_cdr,
+    'forces_from_cdr': lambda d: m.forces_from_cdr(d, ('RBITE',)),
+    'activations_from_cdr': lambda d: m.activations_from_cdr(d, NAMES),
+    'state_from_cdr': lambda d: m.state_from_cdr(d, np.zeros(3)),
+    'diagnostics_from_cdr': diagnostics_from_cdr,
+    'cdr_stamp_ns': lambda d: m.cdr_stamp_ns('geometry_msgs/msg/PoseStamped', d),
+}
+FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@st.composite
+def mutated(draw: st.DrawFn) -> bytes:
+    """A valid message with some bytes changed, cut off or extended."""
+    data = bytearray(draw(st.sampled_from(sorted(VALID.values()))))
+    for _ in range(draw(st.integers(1, 6))):
+        data[draw(st.integers(0, len(data) - 1))] = draw(st.integers(0, 255))
+    cut = draw(st.integers(0, len(data)))
+    return bytes(data[:cut] if draw(st.booleans()) else data + draw(st.binary(max_size=16)))
+
+
+MESSAGES = st.one_of(st.binary(max_size=200), st.binary(max_size=12).map(lambda b: b'\x00\x01\x00\x00' + b), mutated())
+
+
+def _only_project_errors(decode, data: bytes) -> None:
+    try:
+        decode(data)
+    except TaskError:
+        pass
+
+
+@pytest.mark.parametrize('name', sorted(DECODERS))
+@FUZZ
+@given(data=MESSAGES)
+def test_decoders_raise_only_the_projects_errors(name: str, data: bytes) -> None:
+    _only_project_errors(DECODERS[name], data)
+
+
+def _pose(p_m, q_xyzw, t_ns: int, frame: str = m.FRAME_ID) -> bytes:
+    from jaw_tasks.wire.cdr import CdrWriter
+    w = CdrWriter()
+    w.time(t_ns)
+    w.string(frame)
+    w.doubles([*p_m, *q_xyzw], sequence=False)
+    return w.bytes()
+
+
+FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+@FUZZ
+@given(frames=st.lists(st.one_of(
+    st.tuples(st.lists(FLOATS, min_size=3, max_size=3), st.lists(FLOATS, min_size=4, max_size=4),
+              st.integers(-2**40, 2**40), st.sampled_from([m.FRAME_ID, 'world', ''])).map(lambda a: _pose(*a)),
+    MESSAGES), max_size=20))
+def test_the_guard_never_raises_and_accepts_only_good_frames(frames: list[bytes]) -> None:
+    guard = TargetPoseGuard(max_consecutive=5)
+    for data in frames:
+        checked = guard.check(data)
+        if checked.rejection is None:
+            pose = checked.pose
+            assert pose is not None and np.isfinite(pose.R).all() and np.isfinite(pose.p_m).all()
+            assert np.allclose(pose.R @ pose.R.T, EYE, atol=1e-9)
+        else:
+            assert checked.rejection.reason
+    assert guard.exhausted == (guard.consecutive > 5)
+
+
+def test_bad_frames_are_rejected_with_their_reason_and_the_target_held() -> None:
+    q = quaternion_xyzw(EYE)
+    guard = TargetPoseGuard(max_consecutive=2)
+    good = guard.check(_pose([0.0, 0.0, 0.0], q, 1_000_000))
+    assert good.rejection is None
+    cases = [(_pose([math.nan, 0.0, 0.0], q, 2_000_000), 'not finite: position.x = nan'),
+             (_pose([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], 3_000_000), 'quaternion norm 0 is not 1 within 0.001'),
+             (_pose([1.0, 0.0, 0.0], q, 4_000_000), f'moved 1 m in 0.003 s from the previous target (limit '
+                                                   f'{MAX_TARGET_SPEED_M_S:g} m/s)')]
+    for i, (data, reason) in enumerate(cases):
+        checked = guard.check(data)
+        assert checked.rejection is not None and checked.rejection.reason == reason
+        assert checked.pose is not None and checked.pose.t_ns == (i + 2) * 1_000_000  # held at the bad stamp
+        assert np.array_equal(checked.pose.p_m, np.zeros(3))
+    assert guard.rejected == 3 and guard.exhausted  # 3 in a row > 2
+    assert guard.check(_pose([0.001, 0.0, 0.0], q, 5_000_000)).rejection is None
+    assert not guard.exhausted and guard.rejected == 3
+    for data, reason in ((_pose([0.0] * 3, q, 5_000_000), 'stamp does not increase'),
+                         (_pose([0.0] * 3, q, 6_000_000, 'world'), "frame_id 'world' is not 'skull'"),
+                         (b'\x00\x01\x00\x00\x01', 'does not decode')):
+        rejection = guard.check(data).rejection
+        assert rejection is not None and reason in rejection.reason, rejection
