@@ -104,8 +104,8 @@ def test_bad_frames_are_rejected_with_their_reason_and_the_target_held() -> None
     assert good.rejection is None
     cases = [(_pose([math.nan, 0.0, 0.0], q, 2_000_000), 'not finite: position.x = nan'),
              (_pose([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], 3_000_000), 'quaternion norm 0 is not 1 within 0.001'),
-             (_pose([1.0, 0.0, 0.0], q, 4_000_000), f'moved 1 m in 0.003 s from the previous target (limit '
-                                                   f'{MAX_TARGET_SPEED_M_S:g} m/s)')]
+             (_pose([1.0, 0.0, 0.0], q, 4_000_000),
+              f'moved 1 m in 0.003 s from the previous target (limit {MAX_TARGET_SPEED_M_S:g} m/s)')]
     for i, (data, reason) in enumerate(cases):
         checked = guard.check(data)
         assert checked.rejection is not None and checked.rejection.reason == reason

@@ -73,7 +73,8 @@ CONTROLLER_STATUS = 'inverse_controller: tracking QP'
 
 
 def controller_diagnostics_cdr(control: ControlResult | None, t_ns: int, *, held_steps: int, failed_steps: int,
-                               constraint_names: Sequence[str], error: str | None = None) -> bytes:
+                               constraint_names: Sequence[str], error: str | None = None,
+                               rejected_frames: int = 0, rejection: str = '') -> bytes:
     """``/jaw/inverse/diagnostics``: OK (solved), WARN (held previous activations), ERROR (failed, ``error``).
 
     Values (floats in repr, so they round-trip): ``qp_iterations``, ``qp_solve_time_s``,
@@ -82,6 +83,8 @@ def controller_diagnostics_cdr(control: ControlResult | None, t_ns: int, *, held
     target force) of each targeted constraint.
     """
     counters = ['held_steps', str(held_steps), 'failed_steps', str(failed_steps)]
+    if rejected_frames:  # target frames refused so far; ``rejection``: one since the previous answer (WARN)
+        counters += ['rejected_frames', str(rejected_frames), *(('rejection', rejection) if rejection else ())]
     if control is None:
         return _diagnostics_texts_cdr(CONTROLLER_STATUS, ERROR, error or 'failed', t_ns, counters)
     s = control.solution
@@ -91,5 +94,5 @@ def controller_diagnostics_cdr(control: ControlResult | None, t_ns: int, *, held
     for name, force_error in zip(constraint_names, control.force_error_N.tolist()):
         if force_error != 0.0:
             texts += (f'force_error_N.{name}', repr(force_error))
-    return _diagnostics_texts_cdr(CONTROLLER_STATUS, WARN if control.held else OK, str(s.status), t_ns,
+    return _diagnostics_texts_cdr(CONTROLLER_STATUS, WARN if control.held or rejection else OK, str(s.status), t_ns,
                                   texts + counters)

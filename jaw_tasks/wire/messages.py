@@ -185,16 +185,21 @@ def pose_cdr(R: Array, p_m: Array, t_ns: int) -> bytes:
     return _pose_layout().pack(t_ns, _pose_values(R, p_m))
 
 
-def pose_from_cdr(data: bytes) -> tuple[int, Array, Array]:
-    """Stamp (ns) and ``(R, p_m)`` of any ``geometry_msgs/PoseStamped`` message."""
+def pose_values_from_cdr(data: bytes) -> tuple[int, str, tuple[float, ...]]:
+    """Stamp (ns), frame id and the 7 values (x, y, z, qx, qy, qz, qw) of any ``geometry_msgs/PoseStamped``."""
     fast = _pose_layout().unpack(data)
     if fast is not None:
         t_ns, (pose,) = fast
-    else:
-        r = CdrReader(data)
-        t_ns = r.time()
-        r.string()
-        pose = tuple(r.doubles(7))
+        return t_ns, FRAME_ID, pose
+    r = CdrReader(data)
+    t_ns = r.time()
+    frame_id = r.string()
+    return t_ns, frame_id, tuple(r.doubles(7).tolist())
+
+
+def pose_from_cdr(data: bytes) -> tuple[int, Array, Array]:
+    """Stamp (ns) and ``(R, p_m)`` of any ``geometry_msgs/PoseStamped`` message."""
+    t_ns, _, pose = pose_values_from_cdr(data)
     return (t_ns, *_pose_of(pose))
 
 

@@ -11,7 +11,9 @@ Force targets act on bite planes only, so without one no force target is awaited
 arrives is an error (the streamer publishes them only for a model with a bite plane). Real time:
 answers every state at once with the latest pose, the velocity of the two latest samples (their
 stamps give ``dt``) and the latest force target; any publisher of ``/jaw/target_pose`` (motion
-capture) works.
+capture) works. Every target frame is checked (:class:`jaw_tasks.wire.validation.TargetPoseGuard`): a
+bad one is rejected with a warning, counted (``rejected_frames`` in the diagnostics, WARN) and the
+previous target held; more than ``max_bad_target_frames`` in a row end the run.
 
 The targets are not dispatched one message at a time: they wait in polled subscriptions
 (:class:`jaw_tasks.ros.polled.PolledReaders`) and are taken when a state arrives, so a target stream
@@ -47,6 +49,7 @@ from jaw_tasks.ros.polled import PolledReaders
 from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import controller_diagnostics_cdr
+from jaw_tasks.wire.validation import MAX_CONSECUTIVE_BAD_FRAMES, TargetPoseGuard
 
 Pose = tuple[np.ndarray, np.ndarray]
 #: Wall time between takes of the targets while a state waits for them, s.
@@ -67,6 +70,11 @@ class InverseControllerNode(Node):
         self.controller.warm_up()  # compile before the graph starts: the first answer is then on time
         #: Lock-step: wait for a force target each step (the model has a bite plane to apply it to).
         self.awaits_force_targets = any(name in BITE_PLANES for name in self.model.constraint_names)
+        self.max_bad_frames = d('max_bad_target_frames', MAX_CONSECUTIVE_BAD_FRAMES, descriptor(
+            f'bad {m.TARGET_POSE} frames in a row a run survives (each is rejected with a warning and counted, the '
+            'previous target held); one more ends the run', int_range=(0, 1_000_000))).value
+        self._pose_guard = TargetPoseGuard(self.max_bad_frames)
+        self._rejection = ''  # the last rejection since the previous answer (WARN in its diagnostics)
         self.error: str | None = None
         self.held_steps = self.failed_steps = 0
         self.published: dict[str, int] = {}
@@ -112,12 +120,31 @@ class InverseControllerNode(Node):
     def _take_targets(self) -> None:
         """Take the targets that arrived: poses and force targets by stamp (real time: the latest)."""
         for _, data in self._targets.take(m.TARGET_POSE):
-            t_ns, R, p = m.pose_from_cdr(data)
+            checked = self._pose_guard.check(data)
+            if checked.rejection is not None:
+                self._reject(str(checked.rejection))
+            if checked.pose is None:
+                continue
+            t_ns, R, p = checked.pose
             self._poses[t_ns] = R, p
             if not self.lock_step and len(self._poses) > 2:
                 del self._poses[min(self._poses)]
         for _, data in self._targets.take(m.TARGET_FORCES):
             self._keep_forces(data)
+
+    @property
+    def rejected_frames(self) -> int:
+        """Target-pose frames rejected so far (:class:`jaw_tasks.wire.validation.TargetPoseGuard`)."""
+        return self._pose_guard.rejected
+
+    def _reject(self, reason: str) -> None:
+        """Warn of a rejected target frame; past ``max_bad_target_frames`` in a row, end the run."""
+        self._rejection = reason
+        self.get_logger().warning(f'rejected {reason}; previous target held ({self.rejected_frames} rejected)')
+        if self._pose_guard.exhausted and self.error is None:
+            self.error = (f'{self._pose_guard.consecutive} bad frames in a row on {m.TARGET_POSE} (limit '
+                          f'max_bad_target_frames = {self.max_bad_frames}); last: {reason}')
+            self.get_logger().error(self.error)
 
     def _keep_forces(self, data: bytes) -> None:
         """Keep a force target by stamp (real time: the latest); lock-step without a bite plane: error."""
@@ -165,7 +192,7 @@ class InverseControllerNode(Node):
             self._retry.cancel()
             return
         self._take_targets()
-        if self.done:  # a refused force target
+        if self.done:  # a refused force target, or too many bad target frames
             self._retry.cancel()
             return
         t_ns, state = self._state
@@ -190,7 +217,9 @@ class InverseControllerNode(Node):
         self.held_steps += control.held
         self._publish(m.ACTIVATIONS, m.activations_cdr(self.model.activation_names, control.activations, t_ns))
         self._publish(m.DIAGNOSTICS, controller_diagnostics_cdr(
-            control, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps, constraint_names=names))
+            control, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps, constraint_names=names,
+            rejected_frames=self.rejected_frames, rejection=self._rejection))
+        self._rejection = ''
 
     def _publish(self, topic: str, msg: object) -> None:
         self._pubs[topic].publish(msg)

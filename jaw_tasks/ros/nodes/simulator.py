@@ -39,6 +39,7 @@ from jaw_tasks.ros.qos import MARKER_QOS, PUBLISHER_QOS, subscriber_qos, time_ms
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.cdr import CdrError
 from jaw_tasks.wire.diagnostics import ERROR, OK, diagnostics_cdr
+from jaw_tasks.wire.validation import TargetPoseGuard
 
 #: Real time: wall-clock ticks per step (see SimulatorNode.on_wall_tick).
 REALTIME_TICKS_PER_STEP = 4
@@ -102,6 +103,7 @@ class SimulatorNode(Node):
                                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self._static_pub = self.create_publisher(MarkerArray, m.MARKERS, static_qos)
             self._target_pose: tuple[np.ndarray, np.ndarray] | None = None
+            self._marker_guard = TargetPoseGuard()
             # the latest target, taken when a frame is drawn (polled: the stream costs nothing between
             # frames); transient local in lock-step, where the start waits for one (_ready), so the
             # first frame has a target too
@@ -193,10 +195,10 @@ class SimulatorNode(Node):
 
     def _latest_target_pose(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The latest target pose for the marker triad (None before the first)."""
-        taken = self._targets.take(m.TARGET_POSE)
-        if taken:
-            _, R, p = m.pose_from_cdr(taken[-1][1])
-            self._target_pose = R, p
+        for _, data in self._targets.take(m.TARGET_POSE):
+            pose = self._marker_guard.check(data).pose  # a bad frame: the previous target (the controller warns)
+            if pose is not None:
+                self._target_pose = pose.R, pose.p_m
         return self._target_pose
 
     def _ready(self) -> bool:
