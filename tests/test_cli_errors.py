@@ -1,4 +1,4 @@
-"""Issue 17, parts 1 and 3: one error path for users, outputs never overwritten nor half-written silently.
+"""Issue 17, parts 1, 3 and 5: one error path, outputs never overwritten nor half-written silently, missed goals.
 
 Every case runs the real ``jaw-lab`` entry point (:func:`jaw_tasks.app.cli.main`) and checks the
 exit code (2 bad input, 1 run failure, 130 interrupted), that stderr is one line naming the
@@ -15,6 +15,7 @@ from test_report import record_library_run
 
 from jaw_tasks.app.cli import main
 from jaw_tasks.bag.status import bag_mark, incomplete_reason, mark_bag
+from jaw_tasks.core.goals import GoalBounds, missed_goals
 from jaw_tasks.core.outputs import (
     INCOMPLETE,
     prepare_out_dir,
@@ -140,3 +141,33 @@ def test_an_incomplete_run_is_shown_in_the_report(capsys, tmp_path: Path, bag: P
     assert incomplete_reason(run_dir / 'bag') == 'the run started and has not finished'
     os.remove(run_dir / 'bag' / 'metadata.yaml')
     assert 'did not close the bag' in incomplete_reason(run_dir / 'bag')
+
+
+# --------------------------------------------------------------------------- 5. missed goals
+
+
+def test_a_force_target_beyond_the_posture_is_a_warning_with_the_achieved_force(capsys, tmp_path: Path) -> None:
+    """999 N at DEV15 (capacity ~194 N): every QP step is optimal, but the hold misses by ~800 N."""
+    out = tmp_path / 'big'
+    code, stdout, err = _jaw_lab(capsys, 'run', 'clench_dev15', '--no-ros', '--bite-force-N', '999',
+                                 '--duration-s', '0.25', '--out', str(out))
+    data = json.loads((out / 'summary.json').read_text())
+    bite = data['summary']['bite_force_N']
+    assert code == 0 and data['summary']['qp']['non_optimal_steps'] == 0
+    assert bite['hold_mean'] < 250 and bite['hold_max_abs_error'] > 700  # the physics: far below the target
+    [warning] = data['warnings']
+    assert warning.startswith(f'bite force target 999.0 N not reached in the hold: achieved mean '
+                              f'{bite["hold_mean"]:.1f} N, off by up to {bite["hold_max_abs_error"]:.1f} N')
+    assert 'capacity is unknown' in warning
+    assert f'WARNING: {warning}' in stdout and f'jaw-lab run: warning: clench_dev15: {warning}' in err
+    assert missed_goals(data['summary'], capacity_N=194.2)[0].endswith('the posture holds at most 194.2 N '
+                                                                        '(capacity search)')
+
+
+def test_goals_met_give_no_warning_and_a_tighter_bound_names_the_axis(capsys, tmp_path: Path) -> None:
+    out = tmp_path / 'paper'
+    assert _jaw_lab(capsys, 'run', 'clench_dev15', '--no-ros', '--duration-s', '0.25', '--out', str(out))[0] == 0
+    assert json.loads((out / 'summary.json').read_text())['warnings'] == []
+    summary = {'incisor_error_mm': {'max_abs': {'x (left)': 0.2, 'y (posterior)': 1.7, 'z (superior)': 0.9}}}
+    assert missed_goals(summary) == ['incisor error up to 1.70 mm on y (posterior) (bound 1 mm)']
+    assert missed_goals(summary, bounds=GoalBounds(max_incisor_error_m=2e-3)) == []

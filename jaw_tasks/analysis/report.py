@@ -62,6 +62,7 @@ from jaw_tasks.analysis.report_tables import (
 from jaw_tasks.analysis.series import series_from_bag
 from jaw_tasks.bag.status import incomplete_reason
 from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.goals import missed_goals
 from jaw_tasks.core.outputs import (
     COMPLETE,
     INCOMPLETE,
@@ -86,6 +87,8 @@ class RunReport:
     figures: tuple[FigureData, ...]
     incomplete: str = ''
     """Why the run did not finish ('' if it did)."""
+    warnings: tuple[str, ...] = ()
+    """Missed goals (:func:`jaw_tasks.core.goals.missed_goals`)."""
 
 
 @dataclass(frozen=True)
@@ -171,7 +174,8 @@ def report_run(bag: Path, label: str, out_dir: Path) -> RunReport:
     figures = (plot_incisor(series, out_dir / f'{label}_incisor.png', label),
                plot_muscles(series, out_dir / f'{label}_muscles.png', label),
                plot_start_end_postures(series, out_dir / f'{label}_postures.png'))
-    return RunReport(label, bag, series, hold, summarize(series, hold_from_s=hold), figures, incomplete_reason(bag))
+    summary = summarize(series, hold_from_s=hold)
+    return RunReport(label, bag, series, hold, summary, figures, incomplete_reason(bag), tuple(missed_goals(summary)))
 
 
 def _stderr(message: str) -> None:
@@ -234,7 +238,8 @@ def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] |
     markdown = write_text_atomic(out_dir / 'report.md', _markdown(runs, errors, tables, paper))
     page = write_text_atomic(out_dir / 'report.html', _html(runs, errors, tables, paper))
     summary_json = write_status(out_dir, COMPLETE, runs={
-        r.label: {'bag': str(r.bag), 'hold_from_s': r.hold_from_s, 'incomplete': r.incomplete, **r.summary}
+        r.label: {'bag': str(r.bag), 'hold_from_s': r.hold_from_s, 'incomplete': r.incomplete,
+                  'warnings': list(r.warnings), **r.summary}
         for r in runs}, errors={str(b): m for b, m in errors.items()})
     figures = tuple(f for r in runs for f in r.figures) + (paper,)
     return ReportResult(markdown, page, summary_json, tuple(runs), errors, figures)
@@ -250,7 +255,8 @@ _PAPER_CAPTION = 'The paper\'s postures (Figures 2 and 5); + incisor, red circle
 def _intro(runs: Sequence[RunReport], errors: dict[Path, str]) -> list[tuple[str, str]]:
     """(label, text) lines describing the runs and the unreadable bags."""
     lines = [(r.label, f'{r.bag} — {r.summary["n_steps"]} steps, {r.summary["duration_s"]:.3f} s'
-              + (f' — INCOMPLETE: {r.incomplete}' if r.incomplete else '')) for r in runs]
+              + (f' — INCOMPLETE: {r.incomplete}' if r.incomplete else '')
+              + ''.join(f' — WARNING: {w}' for w in r.warnings)) for r in runs]
     return lines + [(str(bag), f'ERROR: {message}') for bag, message in errors.items()]
 
 

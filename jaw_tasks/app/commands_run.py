@@ -85,6 +85,7 @@ def add_overwrite(parser: argparse.ArgumentParser) -> None:
 
 def run_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab run``; returns the exit code (0 ok, 1 a run failed, 2 bad input, 130 interrupted)."""
+    from jaw_tasks.core.goals import missed_goals
     from jaw_tasks.core.loop import run_task
     from jaw_tasks.core.summary import format_summary, summarize
     from jaw_tasks.core.tasks import make_task
@@ -140,7 +141,12 @@ def run_command(args: argparse.Namespace) -> int:
         reason = f'{"" if is_interrupt(err) else "failed: "}{describe(err)}{kept}'
         write_status(out, INCOMPLETE, reason, task=task.name, bag=bag)
         return report_error('run', err, debug=debug, message=f'{task.name}: {reason}')
-    write_status(out, COMPLETE, task=task.name, summary=summary, wall_time_s=wall, config=asdict(config), bag=bag)
+    warnings = missed_goals(summary)
+    write_status(out, COMPLETE, task=task.name, warnings=warnings, summary=summary, wall_time_s=wall,
+                 config=asdict(config), bag=bag)
     print(format_summary(summary, f'{task.name} ({series.n} steps, {wall:.2f} s wall)'))
+    for warning in warnings:
+        print(f'WARNING: {warning}')
+        print(f'jaw-lab run: warning: {task.name}: {warning}', file=sys.stderr)
     print(f'wrote {out}/timeseries.csv, {out}/summary.json' + (f', bag {bag}' if bag else ''))
     return 0

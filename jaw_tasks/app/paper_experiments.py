@@ -23,6 +23,7 @@ from jaw_tasks.analysis.report_tables import Table
 from jaw_tasks.app.errors import EXIT_INTERRUPTED, describe
 from jaw_tasks.core.capacity import Capacity, CapacityCriteria, find_capacity
 from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.goals import missed_goals
 from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.outputs import (
     COMPLETE,
@@ -31,6 +32,7 @@ from jaw_tasks.core.outputs import (
     prepare_out_dir,
     write_status,
 )
+from jaw_tasks.core.summary import summarize
 from jaw_tasks.core.tasks import make_task
 
 MOVEMENTS = ('rest_to_open', 'open_to_close')
@@ -129,7 +131,9 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
     bags: dict[str, Path] = {}
     failures: list[str] = []
 
-    def graph(label: str, task_name: str, options: dict[str, float]) -> None:
+    warnings: dict[str, list[str]] = {}
+
+    def graph(label: str, task_name: str, options: dict[str, float], capacity_N: float | None = None) -> None:
         announce(f'{label}: ROS graph run')
         try:
             run = run_graph(task_name, config, out_dir / label, processes=processes, task_options=options,
@@ -146,6 +150,13 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
             progress(f'    failed: {"; ".join(run.errors)}')
         else:
             progress(f'    {run.steps} steps in {run.wall_time_s:.1f} s')
+        if run.series is not None:
+            task = make_task(task_name, config.model, **options)
+            missed = missed_goals(summarize(run.series, hold_from_s=task.force_ramp_s if task.is_clench else None),
+                                  capacity_N=capacity_N)
+            warnings.update({label: missed} if missed else {})
+            for warning in missed:
+                progress(f'    WARNING: {warning}')
 
     capacities: list[Capacity] = []
     try:
@@ -158,11 +169,11 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
             capacities.append(capacity)
             progress(f'    capacity {capacity.capacity_N:.1f} N ({len(capacity.trials)} trials)')
             if capacity.capacity_N > 0:
-                graph(f'{name}_capacity', name, {'bite_force_N': capacity.capacity_N})
+                graph(f'{name}_capacity', name, {'bite_force_N': capacity.capacity_N}, capacity.capacity_N)
             else:
                 announce(f'{name}: no force held, no capacity run')
                 failures.append(f'{name}: not even the smallest force was held')
-            graph(f'{name}_paper', name, {})
+            graph(f'{name}_paper', name, {}, capacity.capacity_N)
         announce('report')
         report = write_report(list(bags.values()), out_dir / 'report', labels=list(bags),
                               tables=[capacity_table(capacities)])
@@ -171,7 +182,7 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
                      bags={k: str(v) for k, v in bags.items()}, failures=failures)
         raise
     write_status(out_dir, INCOMPLETE if failures else COMPLETE, '; '.join(failures),
-                 bags={k: str(v) for k, v in bags.items()}, failures=failures,
+                 bags={k: str(v) for k, v in bags.items()}, failures=failures, warnings=warnings,
                  capacities={c.task_name: {'capacity_N': c.capacity_N, 'limit_N': c.limit_N} for c in capacities},
                  report=str(report.markdown))
     progress(f'    {report.html} written; all done in {time.perf_counter() - started:.1f} s')
