@@ -5,6 +5,7 @@ inverse_controller:
     use_sim_time: true
     h_s: 0.001                       # time step of the simulation it drives, s
     lock_step: true                  # wait for complete targets (true) or track the latest (false)
+    max_bad_target_frames: 50        # bad /jaw/target_pose frames in a row a run survives (rejected, previous held)
     model:                           # the controller's own model (jaw_sim.model.ModelConfig)
       variant: hemi
       fragment_mass: paper_126g

@@ -119,3 +119,16 @@ def test_bad_frames_are_rejected_with_their_reason_and_the_target_held() -> None
                          (b'\x00\x01\x00\x00\x01', 'does not decode')):
         rejection = guard.check(data).rejection
         assert rejection is not None and reason in rejection.reason, rejection
+
+
+@FUZZ
+@given(q=st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(lambda q: math.hypot(*q) > 0.1),
+       p=st.lists(st.floats(-0.1, 0.1), min_size=3, max_size=3))
+def test_an_accepted_pose_is_bit_equal_to_the_plain_decoders(q: list[float], p: list[float]) -> None:
+    """The guard changes nothing of a good frame: the lock-step graph stays equal to the library loop."""
+    unit = (np.array(q) / np.linalg.norm(q)).tolist()
+    data = _pose(p, unit, 7_000_000)
+    checked = TargetPoseGuard().check(data)
+    t_ns, R, p_m = m.pose_from_cdr(data)
+    assert checked.rejection is None and checked.pose.t_ns == t_ns
+    assert np.array_equal(checked.pose.R, R) and np.array_equal(checked.pose.p_m, p_m)

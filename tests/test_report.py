@@ -429,7 +429,7 @@ def test_report_command_exit_status(runs: dict[str, LibraryRun], tmp_path: Path)
 
 @pytest.mark.parametrize('limit_N', [150.3, 5000.0, 0.5])
 def test_capacity_search_brackets_then_bisects(monkeypatch: pytest.MonkeyPatch, limit_N: float) -> None:
-    def fake(task_name: str, force_N: float, config=None, criteria=None) -> Trial:
+    def fake(task_name: str, force_N: float, config=None, criteria=None, **task_options) -> Trial:
         return Trial(force_N, force_N <= limit_N, '' if force_N <= limit_N else 'too much')
 
     monkeypatch.setattr(capacity, 'try_clench', fake)

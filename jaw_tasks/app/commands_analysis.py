@@ -12,6 +12,8 @@ from pathlib import Path
 from jaw_tasks.app.commands_run import add_overwrite, default_out_dir
 from jaw_tasks.app.errors import EXIT_FAILED, EXIT_OK
 
+#: ``jaw-lab experiments --tasks`` choices (``jaw_tasks.app.paper_experiments``: MOVEMENTS + CLENCHES).
+EXPERIMENT_TASKS = ('rest_to_open', 'open_to_close', 'clench_dev15', 'clench_dev10', 'clench_ip')
 #: ``--open-loop`` fails (exit 1) above this incisor deviation, m.
 OPEN_LOOP_TOLERANCE_M = 1e-6
 
@@ -80,6 +82,10 @@ def add_experiments(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--out', type=Path, help='output folder (default: out/experiments-<UTC date-time>); '
                    'must not exist or be empty')
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
+    p.add_argument('--tasks', nargs='+', choices=EXPERIMENT_TASKS, metavar='TASK',
+                   help=f'only these of {", ".join(EXPERIMENT_TASKS)} (default: all)')
+    p.add_argument('--duration-s', type=float, help='shorten every run and capacity trial to this length, s '
+                   '(a clench ramps its force over at most 40 %% of it); for a quick look')
     add_overwrite(p)
     p.set_defaults(func=experiments_command)
 
@@ -89,7 +95,7 @@ def experiments_command(args: argparse.Namespace) -> int:
     from jaw_tasks.app.paper_experiments import run_experiments  # noqa: PLC0415 - rclpy only when needed
 
     result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes,
-                             overwrite=args.overwrite)
+                             overwrite=args.overwrite, tasks=args.tasks, duration_s=args.duration_s)
     for failure in result.failures:
         print(f'failed: {failure}', file=sys.stderr)
     print(f'report: {result.report.html.resolve()} (Markdown: {result.report.markdown.resolve()})')

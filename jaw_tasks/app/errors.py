@@ -9,9 +9,13 @@ naming the file, field or value; the Python traceback follows only with ``jaw-la
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
+import threading
 import traceback
 from collections.abc import Callable
+from typing import Any
 
 from jaw_inverse.errors import InverseError, SettingError
 from jaw_sim.errors import ConfigError, JawSimError
@@ -75,6 +79,8 @@ def run_guarded(command: str, func: Callable[[argparse.Namespace], int], args: a
     Any other exception is a bug and propagates with its traceback.
     """
     debug = bool(getattr(args, 'debug', False))
+    hook = sys.unraisablehook
+    sys.unraisablehook = _redeliver_interrupts(hook)
     try:
         return int(func(args))
     except (KeyboardInterrupt, *PROJECT_ERRORS, OSError) as err:
@@ -83,3 +89,21 @@ def run_guarded(command: str, func: Callable[[argparse.Namespace], int], args: a
         if not is_interrupt(err):
             raise
         return report_error(command, err, debug=debug)
+    finally:
+        sys.unraisablehook = hook
+
+
+def _redeliver_interrupts(hook: Callable[[Any], object]) -> Callable[[Any], None]:
+    """An ``unraisablehook`` that re-raises SIGINT when a Ctrl-C was swallowed in a finalizer.
+
+    Python raises Ctrl-C's KeyboardInterrupt wherever the main thread is; inside a ``__del__`` or a
+    weakref callback it cannot propagate and would only be printed (a traceback) while the command
+    goes on. Sending SIGINT again, from another thread once the finalizer has returned, raises it
+    in the command's code, where it stops the command.
+    """
+    def handle(unraisable: Any) -> None:
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            threading.Timer(0.01, os.kill, (os.getpid(), signal.SIGINT)).start()
+            return
+        hook(unraisable)
+    return handle

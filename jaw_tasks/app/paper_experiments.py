@@ -22,7 +22,7 @@ from jaw_tasks.analysis.report import ReportResult, write_report
 from jaw_tasks.analysis.report_tables import Table
 from jaw_tasks.app.errors import EXIT_INTERRUPTED, describe
 from jaw_tasks.core.capacity import Capacity, CapacityCriteria, find_capacity
-from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.errors import InputError, TaskError
 from jaw_tasks.core.goals import missed_goals
 from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.outputs import (
@@ -39,6 +39,18 @@ MOVEMENTS = ('rest_to_open', 'open_to_close')
 CLENCHES = ('clench_dev15', 'clench_dev10', 'clench_ip')
 #: Wall-time limit of one graph run, s.
 GRAPH_TIMEOUT_S = 300.0
+#: A shortened clench ramps its force over at most this fraction of its duration.
+SHORT_RAMP_FRACTION = 0.4
+
+
+def task_options(name: str, duration_s: float | None) -> dict[str, float]:
+    """Options of task ``name`` for runs of ``duration_s`` (None: the paper's); a clench's ramp shortened to fit."""
+    if duration_s is None:
+        return {}
+    if name in CLENCHES:
+        ramp_s = min(make_task(name).force_ramp_s, SHORT_RAMP_FRACTION * duration_s)
+        return {'duration_s': duration_s, 'force_ramp_s': ramp_s}
+    return {'duration_s': duration_s}
 
 
 @dataclass(frozen=True)
@@ -85,7 +97,8 @@ def _default_progress(message: str) -> None:
 
 def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_progress, *,
                     config: RunConfig | None = None, processes: bool = False,
-                    criteria: CapacityCriteria = CapacityCriteria(), overwrite: bool = False) -> ExperimentsResult:
+                    criteria: CapacityCriteria = CapacityCriteria(), overwrite: bool = False,
+                    tasks: Sequence[str] | None = None, duration_s: float | None = None) -> ExperimentsResult:
     """Run the paper's experiments through the ROS graph and write the combined report.
 
     Parameters
@@ -102,6 +115,11 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
         When a clench counts as held in the capacity search.
     overwrite : bool
         Replace an earlier jaw-lab output in ``out_dir``.
+    tasks : sequence of str, optional
+        Only these of :data:`MOVEMENTS` and :data:`CLENCHES` (default: all), in that order.
+    duration_s : float, optional
+        Shorten every run (and capacity trial) to this length, s; a clench's force ramp to at
+        most :data:`SHORT_RAMP_FRACTION` of it (default: the paper's durations). For a quick look.
 
     ``out_dir/summary.json`` says ``incomplete`` from the start until every run finished, and
     then names the stage at which an interruption or a failure stopped the experiments.
@@ -113,10 +131,17 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
     """
     from jaw_tasks.ros.graph import run_graph  # noqa: PLC0415 - rclpy only when the graph runs
 
+    unknown = sorted(set(tasks or ()) - set(MOVEMENTS + CLENCHES))
+    if unknown:
+        raise InputError(f'tasks: unknown {unknown}; the experiments have {list(MOVEMENTS + CLENCHES)}')
+    movements = [t for t in MOVEMENTS if tasks is None or t in tasks]
+    clenches = [t for t in CLENCHES if tasks is None or t in tasks]
+    config = config or RunConfig()
+    for name in movements + clenches:  # refuse a bad duration before anything is written
+        make_task(name, config.model, **task_options(name, duration_s)).n_steps(config.h_s)
     out_dir = prepare_out_dir(Path(out_dir), overwrite=overwrite)
     write_status(out_dir, INCOMPLETE, STARTED_REASON)
-    config = config or RunConfig()
-    n_stages = len(MOVEMENTS) + 3 * len(CLENCHES) + 1
+    n_stages = len(movements) + 3 * len(clenches) + 1
     stage = 0
     started = time.perf_counter()
 
@@ -160,20 +185,21 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
 
     capacities: list[Capacity] = []
     try:
-        for name in MOVEMENTS:
-            graph(name, name, {})
-        for name in CLENCHES:
+        for name in movements:
+            graph(name, name, task_options(name, duration_s))
+        for name in clenches:
+            options = task_options(name, duration_s)
             announce(f'{name}: capacity search (library loop)')
             capacity = find_capacity(name, config, criteria, progress=lambda t: progress(
-                f'    {t.bite_force_N:7.1f} N: {"held" if t.held else "not held (" + t.reason + ")"}'))
+                f'    {t.bite_force_N:7.1f} N: {"held" if t.held else "not held (" + t.reason + ")"}'), **options)
             capacities.append(capacity)
             progress(f'    capacity {capacity.capacity_N:.1f} N ({len(capacity.trials)} trials)')
             if capacity.capacity_N > 0:
-                graph(f'{name}_capacity', name, {'bite_force_N': capacity.capacity_N}, capacity.capacity_N)
+                graph(f'{name}_capacity', name, {**options, 'bite_force_N': capacity.capacity_N}, capacity.capacity_N)
             else:
                 announce(f'{name}: no force held, no capacity run')
                 failures.append(f'{name}: not even the smallest force was held')
-            graph(f'{name}_paper', name, {}, capacity.capacity_N)
+            graph(f'{name}_paper', name, options, capacity.capacity_N)
         announce('report')
         report = write_report(list(bags.values()), out_dir / 'report', labels=list(bags),
                               tables=[capacity_table(capacities)])

@@ -103,10 +103,13 @@ def held_clench(series: TimeSeries, bite_force_N: float, hold_from_s: float,
 
 
 def try_clench(task_name: str, bite_force_N: float, config: RunConfig | None = None,
-               criteria: CapacityCriteria = CapacityCriteria()) -> Trial:
-    """Run clench ``task_name`` at ``bite_force_N`` in the library and judge it (:func:`held_clench`)."""
+               criteria: CapacityCriteria = CapacityCriteria(), **task_options: float) -> Trial:
+    """Run clench ``task_name`` at ``bite_force_N`` in the library and judge it (:func:`held_clench`).
+
+    ``task_options`` (``duration_s``, ``force_ramp_s``) go to :func:`jaw_tasks.core.tasks.make_task`.
+    """
     config = config or RunConfig()
-    task = make_task(task_name, config.model, bite_force_N=bite_force_N)
+    task = make_task(task_name, config.model, bite_force_N=bite_force_N, **task_options)
     try:
         series = run_task(task, config)
     except (JawSimError, InverseError) as err:
@@ -117,7 +120,7 @@ def try_clench(task_name: str, bite_force_N: float, config: RunConfig | None = N
 
 def find_capacity(task_name: str, config: RunConfig | None = None,
                   criteria: CapacityCriteria = CapacityCriteria(),
-                  progress: Callable[[Trial], None] | None = None) -> Capacity:
+                  progress: Callable[[Trial], None] | None = None, **task_options: float) -> Capacity:
     """Largest bite force clench ``task_name`` holds, to ``criteria.resolution_N``.
 
     Parameters
@@ -130,6 +133,8 @@ def find_capacity(task_name: str, config: RunConfig | None = None,
         When a clench counts as held, and the resolution of the search.
     progress : callable, optional
         Called with each :class:`Trial` as it finishes.
+    **task_options : float
+        Options of every trial's task (``duration_s``, ``force_ramp_s``; default: the task's).
 
     Raises
     ------
@@ -137,13 +142,13 @@ def find_capacity(task_name: str, config: RunConfig | None = None,
         ``task_name`` is not a clench.
     """
     config = config or RunConfig()
-    start = make_task(task_name, config.model)
+    start = make_task(task_name, config.model, **task_options)
     if not start.is_clench:
         raise TaskError(f'capacity: {task_name!r} is not a clench')
     trials: list[Trial] = []
 
     def attempt(force_N: float) -> bool:
-        trial = try_clench(task_name, force_N, config, criteria)
+        trial = try_clench(task_name, force_N, config, criteria, **task_options)
         trials.append(trial)
         if progress is not None:
             progress(trial)

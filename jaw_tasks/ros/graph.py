@@ -193,6 +193,9 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     ------
     TaskError
         Unknown task or option. ``GraphError`` if a process cannot be started.
+    KeyboardInterrupt
+        SIGINT or SIGTERM came after the task had ended (the bag is closed and marked complete);
+        one during the run ends it early instead (``exit_status`` 130).
     """
     task = make_task(task_name, run_config.model, **(task_options or {}))
     task.n_steps(run_config.h_s)  # InputError if the run would have no step
@@ -206,13 +209,15 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     params_file.write_text(yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}, sort_keys=False))
     start = time.monotonic()
     if processes:
-        published, errors, interrupted = _run_processes(params, params_file, timeout_s, pin_cpus)
+        published, errors, interrupted, stopped_late = _run_processes(params, params_file, timeout_s, pin_cpus)
     else:
-        published, errors, interrupted = _run_in_process(params, params_file, timeout_s)
+        published, errors, interrupted, stopped_late = _run_in_process(params, params_file, timeout_s)
     status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
     if (bag_path / 'metadata.yaml').exists():
         mark_bag(bag_path, COMPLETE if status == 0 else INCOMPLETE,
                  'interrupted' if interrupted else '; '.join(errors))
+    if stopped_late:  # Ctrl-C after the run had ended (its bag is complete): stop here, before decoding
+        raise KeyboardInterrupt
     contents = read_bag(bag_path, allow_truncated=True)
     model = build_model(task.model_config(run_config.model))
     try:
@@ -238,7 +243,7 @@ def _simulator_report(contents: BagContents) -> tuple[int, float]:
 
 
 def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,
-                    timeout_s: float | None) -> tuple[dict[str, int], list[str], bool]:
+                    timeout_s: float | None) -> tuple[dict[str, int], list[str], bool, bool]:
     apply_loopback_defaults()
     import rclpy  # noqa: PLC0415 - after the environment is set
     from rclpy.context import Context  # noqa: PLC0415
@@ -284,9 +289,10 @@ def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,
             for node in nodes.values():
                 node.destroy_node()
             executor.shutdown()
+            stopped_late = stop.requested and not interrupted
     finally:
         rclpy.try_shutdown(context=context)
-    return published, errors, interrupted
+    return published, errors, interrupted, stopped_late
 
 
 class _NoSignal:
@@ -321,7 +327,7 @@ def node_command(name: str, params_file: Path, report_file: Path) -> list[str]:
 
 
 def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout_s: float | None,
-                   pin_cpus: bool = True) -> tuple[dict[str, int], list[str], bool]:
+                   pin_cpus: bool = True) -> tuple[dict[str, int], list[str], bool, bool]:
     env = node_environment()
     reports = {name: params_file.parent / f'{name}.report.yaml' for name in NODE_MODULES}
     for path in reports.values():
@@ -356,6 +362,7 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
             interrupted = stop.requested
             for name in ('simulator', 'task_streamer', 'inverse_controller', 'recorder'):
                 _stop_process(procs[name])
+            stopped_late = stop.requested and not interrupted
     finally:
         for proc in procs.values():
             if proc.poll() is None:
@@ -372,7 +379,7 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
             errors.append(f'{name}: {report["error"] or f"exit status {proc.returncode}"}')
         for topic, count in report['published'].items():
             published[topic] = published.get(topic, 0) + count
-    return published, errors, interrupted
+    return published, errors, interrupted, stopped_late
 
 
 def _stop_process(proc: subprocess.Popen[bytes], timeout_s: float = 20.0) -> None:

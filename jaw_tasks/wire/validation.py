@@ -96,7 +96,8 @@ def check_pose_stamped(data: bytes, *, quaternion_tolerance: float = QUATERNION_
     if not abs(norm - 1.0) <= quaternion_tolerance:
         raise MessageRejected(TARGET_POSE, f'quaternion norm {norm:.6g} is not 1 within {quaternion_tolerance:g}',
                               t_ns)
-    return PoseSample(t_ns, matrix_from_quaternion_xyzw(np.array(values[3:]) / norm), np.array(values[:3]))
+    # R from the quaternion as received, as pose_from_cdr does (the kernel normalises): bit-equal to the library loop
+    return PoseSample(t_ns, matrix_from_quaternion_xyzw(np.array(values[3:])), np.array(values[:3]))
 
 
 class TargetPoseGuard:
