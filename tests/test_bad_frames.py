@@ -20,6 +20,7 @@ from jaw_tasks.core.tasks import make_task
 from jaw_tasks.ros.graph import graph_parameters
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.cdr import CdrWriter
+from jaw_tasks.wire.diagnostics import WARN, diagnostics_from_cdr
 
 
 def pose_bytes(p_m, q_xyzw, t_ns: int, frame_id: str = m.FRAME_ID) -> bytes:
@@ -40,6 +41,7 @@ def glitch(kind: int, p_m: np.ndarray, q: np.ndarray, t_ns: int) -> bytes:
 def run_with_mocap(tmp_path: Path, bad_from_frame: int | None, every: int, controller_extra: dict) -> tuple:
     """Run rest_to_open in real time (h = 5 ms, 0.3 s) with a mocap stream; every ``every``-th frame is bad."""
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
     from rclpy.clock import Clock, ClockType
     from rclpy.context import Context
@@ -74,13 +76,16 @@ def run_with_mocap(tmp_path: Path, bad_from_frame: int | None, every: int, contr
             frames[1] += bad
             pub.publish(glitch(frames[1], p, q, t_ns) if bad else pose_bytes(p, q, t_ns))
         mocap.create_timer(1 / 400, publish_pose, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        diagnostics: list[bytes] = []
+        mocap.create_subscription(DiagnosticArray, m.DIAGNOSTICS, diagnostics.append, 100, raw=True)
         executor = make_executor(context=context)
         for node in (sim, controller, mocap):
             executor.add_node(node)
         with StopSignal() as stop:
             spin_until(executor, lambda: sim.done or controller.error is not None, stop, timeout_s=30)
+        spin_until(executor, lambda: False, stop, timeout_s=0.2)  # the last diagnostics arrive
         result = (sim.error, controller.error, sim.steps, controller.rejected_frames, frames[1], sim.simulator.state,
-                  sim.late_steps)
+                  sim.late_steps, [diagnostics_from_cdr(d) for d in diagnostics])
         for node in (sim, controller, mocap):
             node.destroy_node()
         executor.shutdown()
@@ -90,10 +95,14 @@ def run_with_mocap(tmp_path: Path, bad_from_frame: int | None, every: int, contr
 
 
 def test_glitches_are_rejected_counted_and_the_run_goes_on(tmp_path: Path) -> None:
-    task, model, (sim_error, controller_error, steps, rejected, bad, state, late) = run_with_mocap(tmp_path, None, 3, {})
+    task, model, (sim_error, controller_error, steps, rejected, bad, state, late, diagnostics) = run_with_mocap(
+        tmp_path, None, 3, {})
     assert sim_error is None and controller_error is None
     assert steps == 60
     assert bad >= 5 and 3 <= rejected <= bad  # bad frames rejected, no good one (some bad ones are never taken)
+    assert diagnostics[-1].values['rejected_frames'] == str(rejected)  # counted where the bag records it
+    warned = [d for d in diagnostics if d.level == WARN and 'rejection' in d.values]
+    assert warned and all(d.message == 'optimal' for d in warned)  # the QP status stays the message
     incisor_b = model.body_points_m[model.point_index('lower_incisor')]
     R_t, p_t = task.trajectory.pose_at(0.3)
     error_m = np.linalg.norm(state.R @ incisor_b + state.body_origin_m(model.com_body_m) - (R_t @ incisor_b + p_t))

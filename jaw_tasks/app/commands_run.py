@@ -127,6 +127,9 @@ def run_command(args: argparse.Namespace) -> int:
                 print(f'jaw-lab run: {task.name}: {reason}; bag kept at {graph.bag_path}', file=sys.stderr)
                 return graph.exit_status or EXIT_FAILED
             series, bag = graph.series, graph.bag_path
+            if graph.rejected_frames:
+                print(f'jaw-lab run: warning: {graph.rejected_frames} bad /jaw/target_pose frames were rejected '
+                      '(the previous target held; reasons in the controller log)', file=sys.stderr)
             if graph.late_steps:
                 print(f'jaw-lab run: warning: real time: {graph.late_steps} of {graph.steps} steps had no fresh '
                       f'activations and held the previous ones (the graph is slower than 1/h_s; see README '

@@ -91,6 +91,9 @@ class GraphRun:
     stepping_time_s : float
         Wall time from the simulator's first step to its last, s (its last diagnostics; 0 if
         none): ``(steps - 1) / stepping_time_s`` is the graph's step rate without start-up.
+    rejected_frames : int
+        ``/jaw/target_pose`` frames the controller rejected (its last diagnostics; see
+        :class:`jaw_tasks.wire.validation.TargetPoseGuard`).
     """
 
     bag_path: Path
@@ -103,6 +106,7 @@ class GraphRun:
     wall_time_s: float
     late_steps: int = 0
     stepping_time_s: float = 0.0
+    rejected_frames: int = 0
 
 
 def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path: Path, *, realtime: bool = False,
@@ -230,7 +234,13 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     status = status or (1 if errors else 0)
     return GraphRun(bag_path, series, published, {t.name: contents.message_count(t.name) for t in contents.topics},
                     series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start,
-                    *_simulator_report(contents))
+                    *_simulator_report(contents), _rejected_frames(contents))
+
+
+def _rejected_frames(contents: BagContents) -> int:
+    """Target frames the controller rejected, from its last diagnostics message (0 if none)."""
+    records = contents.records.get(m.DIAGNOSTICS, ())
+    return int(diagnostics_from_cdr(records[-1].data).values.get('rejected_frames', 0)) if records else 0
 
 
 def _simulator_report(contents: BagContents) -> tuple[int, float]:
