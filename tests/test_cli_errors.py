@@ -171,3 +171,10 @@ def test_goals_met_give_no_warning_and_a_tighter_bound_names_the_axis(capsys, tm
     summary = {'incisor_error_mm': {'max_abs': {'x (left)': 0.2, 'y (posterior)': 1.7, 'z (superior)': 0.9}}}
     assert missed_goals(summary) == ['incisor error up to 1.70 mm on y (posterior) (bound 1 mm)']
     assert missed_goals(summary, bounds=GoalBounds(max_incisor_error_m=2e-3)) == []
+
+
+def test_replay_options_are_bad_input(capsys, tmp_path: Path, bag: Path) -> None:
+    for option, value, text in (('--rate', 'nan', '--rate: must be a positive number, got nan'),
+                                ('--delay-s', '-1', '--delay-s: must be a number >= 0, got -1.0')):
+        code, _, err = _jaw_lab(capsys, 'replay', str(bag), option, value)
+        assert code == 2 and _one_line(err) == f'jaw-lab replay: {text}'

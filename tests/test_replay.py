@@ -181,7 +181,7 @@ def test_replay_of_a_graph_bag_is_byte_identical(graph_movement: GraphRun) -> No
 
 
 def test_replay_refuses_bad_requests(movement: LibraryRun) -> None:
-    with pytest.raises(TaskError, match='rate must be positive'):
+    with pytest.raises(TaskError, match='--rate: must be a positive number'):
         replay(movement.bag, rate=0.0)
     with pytest.raises(BagError, match="no topic '/nope'"):
         replay(movement.bag, topics=['/nope'])

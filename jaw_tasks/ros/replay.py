@@ -27,7 +27,7 @@ from jaw_sim.model import BITE_PLANES, ModelConfig, build_model
 from jaw_sim.simulator import Simulator
 from jaw_tasks.analysis.series import series_from_bag
 from jaw_tasks.bag.reader import BagContents, read_bag
-from jaw_tasks.core.errors import BagError, TaskError
+from jaw_tasks.core.errors import BagError, InputError, TaskError
 from jaw_tasks.ros.env import apply_loopback_defaults
 from jaw_tasks.ros.message_types import message_class
 from jaw_tasks.wire.messages import STATE, state_from_cdr
@@ -150,9 +150,9 @@ def replay(bag: Path | str | BagContents, rate: float = 1.0, *, wait_for_subscri
         BagError (a TaskError) if the bag cannot be read.
     """
     if not rate > 0:
-        raise TaskError(f'replay: rate must be positive, got {rate!r}')
+        raise InputError(f'--rate: must be a positive number, got {rate!r}')
     if not delay_s >= 0:
-        raise TaskError(f'replay: delay_s must be >= 0, got {delay_s!r}')
+        raise InputError(f'--delay-s: must be a number >= 0, got {delay_s!r}')
     contents = bag if isinstance(bag, BagContents) else read_bag(bag)
     names = [t.name for t in contents.topics] if topics is None else list(topics)
     for name in names:
