@@ -94,6 +94,7 @@ def run_with_mocap(tmp_path: Path, bad_from_frame: int | None, every: int, contr
         rclpy.try_shutdown(context=context)
 
 
+@pytest.mark.ros
 def test_glitches_are_rejected_counted_and_the_run_goes_on(tmp_path: Path) -> None:
     task, model, (sim_error, controller_error, steps, rejected, bad, state, late, diagnostics) = run_with_mocap(
         tmp_path, None, 3, {})
@@ -111,6 +112,7 @@ def test_glitches_are_rejected_counted_and_the_run_goes_on(tmp_path: Path) -> No
         assert error_m < 2e-3, f'{late} late steps'  # still tracks the good frames
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('limit', [5])
 def test_a_long_run_of_bad_frames_ends_the_run(tmp_path: Path, limit: int) -> None:
     _, _, (_, controller_error, steps, rejected, *_) = run_with_mocap(tmp_path, 10, 0, {'max_bad_target_frames': limit})

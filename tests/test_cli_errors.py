@@ -88,6 +88,7 @@ def test_report_of_a_missing_bag_is_a_run_failure_in_one_line(capsys, tmp_path: 
 # --------------------------------------------------------------------------- 3. outputs never overwritten
 
 
+@pytest.mark.slow
 def test_report_refuses_an_earlier_report_unless_overwrite(capsys, tmp_path: Path, bag: Path) -> None:
     out = tmp_path / 'report'
     assert _jaw_lab(capsys, 'report', str(bag), '--out', str(out))[0] == 0
@@ -120,6 +121,7 @@ def test_run_marks_its_folder_complete_or_incomplete(capsys, tmp_path: Path) -> 
     assert (out / 'timeseries.csv').read_text().count('\n') == 21
 
 
+@pytest.mark.slow
 def test_an_incomplete_run_is_shown_in_the_report(capsys, tmp_path: Path, bag: Path) -> None:
     """A bag marked incomplete, a bag never closed and a run folder whose summary says so are all flagged."""
     assert incomplete_reason(bag) == ''

@@ -53,8 +53,10 @@ def interrupt_experiments(out: Path, args: list[str], trigger: str, delay_s: flo
     return proc.returncode, ''.join(lines) + rest, err
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 @pytest.mark.parametrize('phase, args, trigger, delay_s', [
-    ('graph', ['--tasks', 'rest_to_open', '--duration-s', '3'], 'rest_to_open: ROS graph run', 4.0),
+    ('graph', ['--tasks', 'rest_to_open', '--duration-s', '10'], 'rest_to_open: ROS graph run', 4.0),
     ('capacity', ['--tasks', 'clench_ip'], ' N: held', 0.3),
     ('report', ['--tasks', 'rest_to_open', '--duration-s', '0.05'], '] report', 1.0),
 ])
@@ -81,6 +83,8 @@ def test_sigint_leaves_the_folder_marked_partial(tmp_path: Path, phase: str, arg
         assert json.loads((out / 'report' / 'summary.json').read_text())['status'] == 'incomplete'
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_sigint_while_the_bag_is_decoded_keeps_the_bag_and_says_so(tmp_path: Path) -> None:
     """``jaw-lab run``: Ctrl-C after the graph closed the bag (metadata.yaml written), while it is decoded."""
     out = tmp_path / 'run'
