@@ -106,7 +106,7 @@ def run_command(args: argparse.Namespace) -> int:
         return report_error('run', err, debug=debug, code=EXIT_BAD_INPUT)
     write_status(out, INCOMPLETE, STARTED_REASON, task=task.name)
     started = time.perf_counter()
-    bag = out / 'bag'
+    bag: Path | None = out / 'bag'
     try:
         if args.no_ros:
             series, bag = run_task(task, config), None

@@ -62,10 +62,10 @@ def repair_bag(folder: Path | str) -> Repair:
     records = sorted(((r.log_time_ns, topic, r) for topic, rs in contents.records.items() for r in rs),
                      key=lambda item: item[0])
     with BagWriter(staged) as writer:
-        for topic in contents.topics:
-            writer.add_topic(topic.name, topic.type_name, topic.offered_qos_profiles or DEFAULT_QOS_PROFILES_YAML)
-        for _, topic, record in records:
-            writer.write(topic, record.data, record.log_time_ns, record.publish_time_ns, sequence=record.sequence)
+        for info in contents.topics:
+            writer.add_topic(info.name, info.type_name, info.offered_qos_profiles or DEFAULT_QOS_PROFILES_YAML)
+        for _, name, record in records:
+            writer.write(name, record.data, record.log_time_ns, record.publish_time_ns, sequence=record.sequence)
     reason = f'recovered by jaw-lab bag repair: {contents.message_count()} messages of the complete chunks ({problem})'
     mark_bag(staged, INCOMPLETE, reason)
     kept = []
