@@ -132,3 +132,17 @@ def test_an_accepted_pose_is_bit_equal_to_the_plain_decoders(q: list[float], p: 
     t_ns, R, p_m = m.pose_from_cdr(data)
     assert checked.rejection is None and checked.pose.t_ns == t_ns
     assert np.array_equal(checked.pose.R, R) and np.array_equal(checked.pose.p_m, p_m)
+
+
+@FUZZ
+@given(data=MESSAGES, values=st.lists(FLOATS, min_size=13, max_size=13))
+def test_check_state_rejects_what_does_not_decode_or_is_not_finite(data: bytes, values: list[float]) -> None:
+    from jaw_sim.state import JawState
+    from jaw_tasks.wire.validation import MessageRejected, check_state
+    for raw in (data, m._odometry_layout().pack(9_000_000, values[:7], values[7:])):
+        try:
+            _, state = check_state(raw, np.zeros(3))
+        except MessageRejected as err:
+            assert err.topic == m.STATE and err.reason
+        else:
+            assert isinstance(state, JawState) and np.isfinite(state.R).all() and np.isfinite(state.com_m).all()

@@ -18,8 +18,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from jaw_sim.rotations import matrix_from_quaternion_xyzw
+from jaw_sim.state import JawState
 from jaw_tasks.core.errors import TaskError
-from jaw_tasks.wire.messages import FRAME_ID, TARGET_POSE, pose_values_from_cdr
+from jaw_tasks.wire.messages import (
+    FRAME_ID,
+    STATE,
+    TARGET_POSE,
+    pose_values_from_cdr,
+    state_from_cdr,
+)
 
 Array = NDArray[np.float64]
 
@@ -98,6 +105,20 @@ def check_pose_stamped(data: bytes, *, quaternion_tolerance: float = QUATERNION_
                               t_ns)
     # R from the quaternion as received, as pose_from_cdr does (the kernel normalises): bit-equal to the library loop
     return PoseSample(t_ns, matrix_from_quaternion_xyzw(np.array(values[3:])), np.array(values[:3]))
+
+
+def check_state(data: bytes, com_body_m: Array) -> tuple[int, JawState]:
+    """Stamp (ns) and state of a raw ``/jaw/state``, or MessageRejected (does not decode, or not finite)."""
+    try:
+        t_ns, state = state_from_cdr(data, com_body_m)
+    except TaskError as err:
+        raise MessageRejected(STATE, f'does not decode as nav_msgs/Odometry: {err}') from err
+    parts = {'pose': np.concatenate([state.R.ravel(), state.com_m]), 'twist': np.concatenate(
+        [state.v_m_s, state.omega_rad_s])}
+    bad = [name for name, values in parts.items() if not np.isfinite(values).all()]
+    if bad or t_ns < 0:
+        raise MessageRejected(STATE, f'not finite: {" and ".join(bad)}' if bad else f'negative stamp {t_ns} ns')
+    return t_ns, state
 
 
 class TargetPoseGuard:

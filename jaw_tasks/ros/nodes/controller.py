@@ -49,7 +49,12 @@ from jaw_tasks.ros.polled import PolledReaders
 from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import controller_diagnostics_cdr
-from jaw_tasks.wire.validation import MAX_CONSECUTIVE_BAD_FRAMES, TargetPoseGuard
+from jaw_tasks.wire.validation import (
+    MAX_CONSECUTIVE_BAD_FRAMES,
+    MessageRejected,
+    TargetPoseGuard,
+    check_state,
+)
 
 Pose = tuple[np.ndarray, np.ndarray]
 #: Wall time between takes of the targets while a state waits for them, s.
@@ -113,8 +118,12 @@ class InverseControllerNode(Node):
         return SetParametersResult(successful=True)
 
     def on_state(self, data: bytes) -> None:
-        """Keep the state; answer it when the targets are there."""
-        self._state = m.state_from_cdr(data, self.model.com_body_m)
+        """Keep the state; answer it when the targets are there (a bad state is rejected with a warning)."""
+        try:
+            self._state = check_state(data, self.model.com_body_m)
+        except MessageRejected as err:
+            self.get_logger().warning(f'rejected {err}')
+            return
         self._answer()
 
     def _take_targets(self) -> None:
