@@ -180,3 +180,16 @@ def test_replay_options_are_bad_input(capsys, tmp_path: Path, bag: Path) -> None
                                 ('--delay-s', '-1', '--delay-s: must be a number >= 0, got -1.0')):
         code, _, err = _jaw_lab(capsys, 'replay', str(bag), option, value)
         assert code == 2 and _one_line(err) == f'jaw-lab replay: {text}'
+
+
+@pytest.mark.slow
+def test_the_report_shows_a_missed_force_target(capsys, tmp_path: Path) -> None:
+    task = make_task('clench_ip', bite_force_N=900.0, duration_s=0.05, force_ramp_s=0.02)
+    big = record_library_run(task, tmp_path / 'clench_ip_900').bag
+    assert _jaw_lab(capsys, 'report', str(big), '--out', str(tmp_path / 'r'))[0] == 0
+    run = json.loads((tmp_path / 'r' / 'summary.json').read_text())['runs']['clench_ip_900']
+    [warning] = run['warnings']
+    assert warning.startswith(f'bite force target 900.0 N not reached in the hold: achieved mean '
+                              f'{run["bite_force_N"]["hold_mean"]:.1f} N')
+    for page in ('report.md', 'report.html'):
+        assert f'WARNING: {warning}' in (tmp_path / 'r' / page).read_text().replace('&#x27;', "'")
