@@ -299,8 +299,9 @@ def test_tables_show_each_bag_as_a_column_group(runs: dict[str, LibraryRun], rep
 
 def test_summary_json_holds_the_numbers(report) -> None:
     data = json.loads(report.summary_json.read_text())
+    assert data['status'] == 'complete'
     for run in report.runs:
-        _assert_same_numbers(data[run.label]['muscles'], run.summary['muscles'], ignore=())
+        _assert_same_numbers(data['runs'][run.label]['muscles'], run.summary['muscles'], ignore=())
 
 
 # --------------------------------------------------------------------------- figures
@@ -406,10 +407,7 @@ def test_a_damaged_bag_is_named_and_the_rest_is_reported(runs: dict[str, Library
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
     """``jaw-lab ARGS`` with the analysis commands, in a fresh process (as a user runs it)."""
-    code = ('import argparse, sys; from jaw_tasks.app import commands_analysis as c; '
-            'p = argparse.ArgumentParser(); s = p.add_subparsers(); '
-            '[add(s) for add in (c.add_report, c.add_replay, c.add_experiments)]; '
-            'a = p.parse_args(sys.argv[1:]); sys.exit(a.func(a))')
+    code = 'import sys; from jaw_tasks.app.cli import main; sys.exit(main(sys.argv[1:]))'
     env = {**os.environ, 'PYTHONPATH': f'{REPO}{os.pathsep}{os.environ.get("PYTHONPATH", "")}'}
     return subprocess.run([sys.executable, '-c', code, *args], env=env, capture_output=True, text=True, timeout=300)
 
@@ -432,7 +430,7 @@ def test_report_command_exit_status(runs: dict[str, LibraryRun], tmp_path: Path)
 
 @pytest.mark.parametrize('limit_N', [150.3, 5000.0, 0.5])
 def test_capacity_search_brackets_then_bisects(monkeypatch: pytest.MonkeyPatch, limit_N: float) -> None:
-    def fake(task_name: str, force_N: float, config=None, criteria=None) -> Trial:
+    def fake(task_name: str, force_N: float, config=None, criteria=None, **task_options) -> Trial:
         return Trial(force_N, force_N <= limit_N, '' if force_N <= limit_N else 'too much')
 
     monkeypatch.setattr(capacity, 'try_clench', fake)

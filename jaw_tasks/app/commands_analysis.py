@@ -9,14 +9,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from jaw_sim.errors import JawSimError
-from jaw_tasks.app.commands_run import default_out_dir, load_run_config
-from jaw_tasks.core.errors import TaskError
+from jaw_tasks.app.commands_run import add_overwrite, default_out_dir, load_run_config
+from jaw_tasks.app.errors import EXIT_FAILED, EXIT_OK
 
+#: ``jaw-lab experiments --tasks`` choices (``jaw_tasks.app.paper_experiments``: MOVEMENTS + CLENCHES).
+EXPERIMENT_TASKS = ('rest_to_open', 'open_to_close', 'clench_dev15', 'clench_dev10', 'clench_ip')
 #: ``--open-loop`` fails (exit 1) above this incisor deviation, m.
 OPEN_LOOP_TOLERANCE_M = 1e-6
-#: Exit status of a replay stopped by Ctrl-C.
-EXIT_INTERRUPTED = 130
 
 
 def add_report(sub: argparse._SubParsersAction) -> None:
@@ -25,7 +24,9 @@ def add_report(sub: argparse._SubParsersAction) -> None:
                        description='Write tables and figures like the paper\'s for one or more bags, one column '
                        'group per bag. Exit 1 if a bag cannot be read (the others are still reported).')
     p.add_argument('bags', nargs='+', type=Path, help='bag folders or .mcap files')
-    p.add_argument('--out', type=Path, help='output folder (default: out/report-<UTC date-time>)')
+    p.add_argument('--out', type=Path, help='output folder (default: out/report-<UTC date-time>); must not '
+                   'exist or be empty')
+    add_overwrite(p)
     p.set_defaults(func=report_command)
 
 
@@ -37,14 +38,12 @@ def report_command(args: argparse.Namespace) -> int:
         return study_report_command(argparse.Namespace(study_dir=args.bags[0]))
     from jaw_tasks.analysis.report import write_report  # noqa: PLC0415 - matplotlib only when needed
 
-    try:
-        # fork=True: this process has no DDS threads
-        result = write_report(args.bags, args.out or default_out_dir('report'), fork=True)
-    except TaskError as err:
-        print(f'error: {err}', file=sys.stderr)
-        return 2
-    print(f'wrote {result.html} and {result.markdown} ({len(result.runs)} of {len(args.bags)} bags)')
-    return 0 if result.ok else 1
+    result = write_report(args.bags, args.out or default_out_dir('report'), fork=True,  # no DDS threads here
+                          overwrite=args.overwrite)
+    incomplete = [r.label for r in result.runs if r.incomplete]
+    print(f'wrote {result.html} and {result.markdown} ({len(result.runs)} of {len(args.bags)} bags'
+          + (f'; incomplete runs: {", ".join(incomplete)}' if incomplete else '') + ')')
+    return EXIT_OK if result.ok else EXIT_FAILED
 
 
 def add_replay(sub: argparse._SubParsersAction) -> None:
@@ -67,20 +66,13 @@ def replay_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab replay``."""
     from jaw_tasks.ros.replay import open_loop, replay  # noqa: PLC0415 - rclpy only when needed
 
-    try:
-        if args.open_loop:
-            result = open_loop(args.bag)
-            print(f'open loop: largest incisor deviation {result.max_deviation_m:.3g} m at t = '
-                  f'{result.at_t_s:.3f} s over {result.n_steps} steps')
-            return 0 if result.max_deviation_m < OPEN_LOOP_TOLERANCE_M else 1
-        played = replay(args.bag, args.rate, wait_for_subscribers=args.wait_for_subscribers, delay_s=args.delay_s,
-                        topics=args.topics)
-    except TaskError as err:
-        print(f'error: {err}', file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print('replay interrupted', file=sys.stderr)
-        return EXIT_INTERRUPTED
+    if args.open_loop:
+        result = open_loop(args.bag)
+        print(f'open loop: largest incisor deviation {result.max_deviation_m:.3g} m at t = '
+              f'{result.at_t_s:.3f} s over {result.n_steps} steps')
+        return EXIT_OK if result.max_deviation_m < OPEN_LOOP_TOLERANCE_M else EXIT_FAILED
+    played = replay(args.bag, args.rate, wait_for_subscribers=args.wait_for_subscribers, delay_s=args.delay_s,
+                    topics=args.topics)
     print(f'replayed {played.messages} messages on {played.topics} topics: {played.bag_duration_s:.3f} s of '
           f'recording in {played.wall_time_s:.3f} s')
     return 0
@@ -96,6 +88,11 @@ def add_experiments(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
     p.add_argument('--config', type=Path, help='YAML run configuration, e.g. a calibrated patient '
                    '(keys: h_s, model, controller, controller_model; see config/run.yaml)')
+    p.add_argument('--tasks', nargs='+', choices=EXPERIMENT_TASKS, metavar='TASK',
+                   help=f'only these of {", ".join(EXPERIMENT_TASKS)} (default: all)')
+    p.add_argument('--duration-s', type=float, help='shorten every run and capacity trial to this length, s '
+                   '(a clench ramps its force over at most 40 %% of it); for a quick look')
+    add_overwrite(p)
     p.set_defaults(func=experiments_command)
 
 
@@ -103,13 +100,10 @@ def experiments_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab experiments``."""
     from jaw_tasks.app.paper_experiments import run_experiments  # noqa: PLC0415 - rclpy only when needed
 
-    try:
-        config = load_run_config(args.config)
-        result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes, config=config)
-    except (JawSimError, TaskError) as err:
-        print(f'error: {err}', file=sys.stderr)
-        return 2
+    result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes,
+                             config=load_run_config(args.config), overwrite=args.overwrite, tasks=args.tasks,
+                             duration_s=args.duration_s)
     for failure in result.failures:
         print(f'failed: {failure}', file=sys.stderr)
     print(f'report: {result.report.html.resolve()} (Markdown: {result.report.markdown.resolve()})')
-    return 0 if result.ok else 1
+    return EXIT_OK if result.ok else EXIT_FAILED

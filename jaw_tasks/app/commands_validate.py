@@ -14,7 +14,7 @@ from jaw_tasks.app.commands_run import default_out_dir
 def add_validate(sub: argparse._SubParsersAction) -> None:
     """Register ``validate``."""
     p = sub.add_parser('validate', help="compare jaw_lab with ArtiSynth's recorded runs of the intact jaw",
-                       description="Reproduce the reference runs shipped in jaw_sim/data/reference (incisorForce, "
+                       description='Reproduce the reference runs shipped in jaw_sim/data/reference (incisorForce, '
                        'stiffness, stability, inverse, hingeopenchew, leftchew; rightchew has no outputs) with '
                        'the intact model set up as each ArtiSynth demo was, and write report.md, report.html and '
                        'agreement.json: overlays per axis, RMS and maximum differences, correlation, best lag, '

@@ -125,16 +125,18 @@ def _clench_task(task_name: str, config: RunConfig, at: Posture | None, **option
 
 
 def try_clench(task_name: str, bite_force_N: float, config: RunConfig | None = None,
-               criteria: CapacityCriteria = CapacityCriteria(), *, at: Posture | None = None) -> Trial:
+               criteria: CapacityCriteria = CapacityCriteria(), *, at: Posture | None = None,
+               **task_options: float) -> Trial:
     """Run clench ``task_name`` (or a clench at posture ``at``) at ``bite_force_N`` in the library and judge it.
 
     The run stops at the first step that breaks a criterion of :func:`held_clench` (force off in the
     hold, incisor too far, a non-optimal or held QP step): the verdict is the same as judging the whole
     run, at a fraction of its cost for the trials that fail (half of a search's). Only the reason may
     name a different criterion than :func:`held_clench` would when several are broken.
+    ``task_options`` (``duration_s``, ``force_ramp_s``) go to the task.
     """
     config = config or RunConfig()
-    task = _clench_task(task_name, config, at, bite_force_N=bite_force_N)
+    task = _clench_task(task_name, config, at, bite_force_N=bite_force_N, **task_options)
     try:
         return _run_until_broken(task, config, criteria)
     except (JawSimError, InverseError) as err:
@@ -166,7 +168,8 @@ def _run_until_broken(task: Task, config: RunConfig, criteria: CapacityCriteria)
 
 def find_capacity(task_name: str, config: RunConfig | None = None,
                   criteria: CapacityCriteria = CapacityCriteria(),
-                  progress: Callable[[Trial], None] | None = None, *, at: Posture | None = None) -> Capacity:
+                  progress: Callable[[Trial], None] | None = None, *, at: Posture | None = None,
+                  **task_options: float) -> Capacity:
     """Largest bite force clench ``task_name`` holds, to ``criteria.resolution_N``.
 
     Parameters
@@ -182,6 +185,8 @@ def find_capacity(task_name: str, config: RunConfig | None = None,
     at : Posture, optional
         Clench at this posture instead of the task's (e.g. a bite-force map's grid posture); the
         search starts from ``task_name``'s default force.
+    **task_options : float
+        Options of every trial's task (``duration_s``, ``force_ramp_s``; default: the task's).
 
     Raises
     ------
@@ -189,16 +194,16 @@ def find_capacity(task_name: str, config: RunConfig | None = None,
         ``task_name`` is not a clench.
     """
     config = config or RunConfig()
-    start = make_task(task_name, config.model)
+    start = make_task(task_name, config.model, **task_options)
     if at is not None:
-        start = _clench_task(task_name, config, at, bite_force_N=start.bite_force_N) if start.is_clench else start
+        start = (_clench_task(task_name, config, at, bite_force_N=start.bite_force_N, **task_options)
+                 if start.is_clench else start)
     if not start.is_clench:
         raise TaskError(f'capacity: {task_name!r} is not a clench')
     trials: list[Trial] = []
 
     def attempt(force_N: float) -> Trial:
-        trial = (try_clench(task_name, force_N, config, criteria) if at is None
-                 else try_clench(task_name, force_N, config, criteria, at=at))
+        trial = try_clench(task_name, force_N, config, criteria, at=at, **task_options)
         trials.append(trial)
         if progress is not None:
             progress(trial)

@@ -31,8 +31,10 @@ import yaml
 from jaw_sim.model import build_model
 from jaw_tasks.analysis.series import series_from_bag
 from jaw_tasks.bag.reader import BagContents, read_bag
+from jaw_tasks.bag.status import mark_bag
 from jaw_tasks.core.errors import BagError, GraphError, TaskError
 from jaw_tasks.core.loop import RunConfig
+from jaw_tasks.core.outputs import COMPLETE, INCOMPLETE
 from jaw_tasks.core.tasks import Task, make_task
 from jaw_tasks.core.timeseries import TimeSeries
 from jaw_tasks.ros.env import (
@@ -89,6 +91,9 @@ class GraphRun:
     stepping_time_s : float
         Wall time from the simulator's first step to its last, s (its last diagnostics; 0 if
         none): ``(steps - 1) / stepping_time_s`` is the graph's step rate without start-up.
+    rejected_frames : int
+        ``/jaw/target_pose`` frames the controller rejected (its last diagnostics; see
+        :class:`jaw_tasks.wire.validation.TargetPoseGuard`).
     """
 
     bag_path: Path
@@ -101,6 +106,7 @@ class GraphRun:
     wall_time_s: float
     late_steps: int = 0
     stepping_time_s: float = 0.0
+    rejected_frames: int = 0
 
 
 def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path: Path, *, realtime: bool = False,
@@ -192,8 +198,12 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     ------
     TaskError
         Unknown task or option. ``GraphError`` if a process cannot be started.
+    KeyboardInterrupt
+        SIGINT or SIGTERM came after the task had ended (the bag is closed and marked complete);
+        one during the run ends it early instead (``exit_status`` 130).
     """
     task = make_task(task_name, run_config.model, **(task_options or {}))
+    task.n_steps(run_config.h_s)  # InputError if the run would have no step
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     bag_path = out_dir / 'bag'
@@ -204,9 +214,15 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     params_file.write_text(yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}, sort_keys=False))
     start = time.monotonic()
     if processes:
-        published, errors, interrupted = _run_processes(params, params_file, timeout_s, pin_cpus)
+        published, errors, interrupted, stopped_late = _run_processes(params, params_file, timeout_s, pin_cpus)
     else:
-        published, errors, interrupted = _run_in_process(params, params_file, timeout_s)
+        published, errors, interrupted, stopped_late = _run_in_process(params, params_file, timeout_s)
+    status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
+    if (bag_path / 'metadata.yaml').exists():
+        mark_bag(bag_path, COMPLETE if status == 0 else INCOMPLETE,
+                 'interrupted' if interrupted else '; '.join(errors))
+    if stopped_late:  # Ctrl-C after the run had ended (its bag is complete): stop here, before decoding
+        raise KeyboardInterrupt
     contents = read_bag(bag_path, allow_truncated=True)
     model = build_model(task.model_config(run_config.model))
     try:
@@ -214,10 +230,18 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     except BagError as err:  # no complete step: the run failed before its first answer
         errors.append(str(err))
         series = None
-    status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
+        if status == 0 and (bag_path / 'metadata.yaml').exists():
+            mark_bag(bag_path, INCOMPLETE, str(err))
+    status = status or (1 if errors else 0)
     return GraphRun(bag_path, series, published, {t.name: contents.message_count(t.name) for t in contents.topics},
                     series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start,
-                    *_simulator_report(contents))
+                    *_simulator_report(contents), _rejected_frames(contents))
+
+
+def _rejected_frames(contents: BagContents) -> int:
+    """Target frames the controller rejected, from its last diagnostics message (0 if none)."""
+    records = contents.records.get(m.DIAGNOSTICS, ())
+    return int(diagnostics_from_cdr(records[-1].data).values.get('rejected_frames', 0)) if records else 0
 
 
 def _simulator_report(contents: BagContents) -> tuple[int, float]:
@@ -230,7 +254,7 @@ def _simulator_report(contents: BagContents) -> tuple[int, float]:
 
 
 def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,
-                    timeout_s: float | None) -> tuple[dict[str, int], list[str], bool]:
+                    timeout_s: float | None) -> tuple[dict[str, int], list[str], bool, bool]:
     apply_loopback_defaults()
     import rclpy  # noqa: PLC0415 - after the environment is set
     from rclpy.context import Context  # noqa: PLC0415
@@ -276,9 +300,10 @@ def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,
             for node in nodes.values():
                 node.destroy_node()
             executor.shutdown()
+            stopped_late = stop.requested and not interrupted
     finally:
         rclpy.try_shutdown(context=context)
-    return published, errors, interrupted
+    return published, errors, interrupted, stopped_late
 
 
 class _NoSignal:
@@ -313,7 +338,7 @@ def node_command(name: str, params_file: Path, report_file: Path) -> list[str]:
 
 
 def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout_s: float | None,
-                   pin_cpus: bool = True) -> tuple[dict[str, int], list[str], bool]:
+                   pin_cpus: bool = True) -> tuple[dict[str, int], list[str], bool, bool]:
     env = node_environment()
     reports = {name: params_file.parent / f'{name}.report.yaml' for name in NODE_MODULES}
     for path in reports.values():
@@ -348,6 +373,7 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
             interrupted = stop.requested
             for name in ('simulator', 'task_streamer', 'inverse_controller', 'recorder'):
                 _stop_process(procs[name])
+            stopped_late = stop.requested and not interrupted
     finally:
         for proc in procs.values():
             if proc.poll() is None:
@@ -364,7 +390,7 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
             errors.append(f'{name}: {report["error"] or f"exit status {proc.returncode}"}')
         for topic, count in report['published'].items():
             published[topic] = published.get(topic, 0) + count
-    return published, errors, interrupted
+    return published, errors, interrupted, stopped_late
 
 
 def _stop_process(proc: subprocess.Popen[bytes], timeout_s: float = 20.0) -> None:

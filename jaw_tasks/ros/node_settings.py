@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from jaw_tasks.core.postures import POSTURES
 from jaw_tasks.core.tasks import TASKS
 from jaw_tasks.ros.parameters import setting
+from jaw_tasks.wire.validation import MAX_CONSECUTIVE_BAD_FRAMES
 
 __all__ = ['PACES', 'ControllerSettings', 'RecorderSettings', 'SimulatorSettings', 'StreamerSettings',
            'TaskOptions']
@@ -77,10 +78,14 @@ class ControllerSettings:
         Time step of the simulation it drives, s.
     lock_step : bool
         Wait for complete targets (true) or track the latest.
+    max_bad_target_frames : int
+        Bad /jaw/target_pose frames in a row a run survives (each is rejected with a warning and
+        counted, the previous target held); one more ends the run.
     """
 
     h_s: float = setting(1e-3, float_range=H_RANGE_S)
     lock_step: bool = setting(True)
+    max_bad_target_frames: int = setting(MAX_CONSECUTIVE_BAD_FRAMES, int_range=(0, 1_000_000))
 
 
 @dataclass(frozen=True)

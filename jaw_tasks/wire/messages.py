@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from jaw_sim.rotations import matrix_from_quaternion_xyzw, quaternion_xyzw
 from jaw_sim.simulator import StepRecord
 from jaw_sim.state import JawState
-from jaw_tasks.wire.cdr import CdrReader, CdrWriter, FixedLayout
+from jaw_tasks.wire.cdr import CdrError, CdrReader, CdrWriter, FixedLayout
 
 Array = NDArray[np.float64]
 
@@ -185,16 +185,21 @@ def pose_cdr(R: Array, p_m: Array, t_ns: int) -> bytes:
     return _pose_layout().pack(t_ns, _pose_values(R, p_m))
 
 
-def pose_from_cdr(data: bytes) -> tuple[int, Array, Array]:
-    """Stamp (ns) and ``(R, p_m)`` of any ``geometry_msgs/PoseStamped`` message."""
+def pose_values_from_cdr(data: bytes) -> tuple[int, str, tuple[float, ...]]:
+    """Stamp (ns), frame id and the 7 values (x, y, z, qx, qy, qz, qw) of any ``geometry_msgs/PoseStamped``."""
     fast = _pose_layout().unpack(data)
     if fast is not None:
         t_ns, (pose,) = fast
-    else:
-        r = CdrReader(data)
-        t_ns = r.time()
-        r.string()
-        pose = tuple(r.doubles(7))
+        return t_ns, FRAME_ID, pose
+    r = CdrReader(data)
+    t_ns = r.time()
+    frame_id = r.string()
+    return t_ns, frame_id, tuple(r.doubles(7).tolist())
+
+
+def pose_from_cdr(data: bytes) -> tuple[int, Array, Array]:
+    """Stamp (ns) and ``(R, p_m)`` of any ``geometry_msgs/PoseStamped`` message."""
+    t_ns, _, pose = pose_values_from_cdr(data)
     return (t_ns, *_pose_of(pose))
 
 
@@ -238,14 +243,14 @@ def activations_cdr(names: Sequence[str], activations: Array, t_ns: int) -> byte
 
 
 def activations_from_cdr(data: bytes, names: Sequence[str]) -> tuple[int, Array]:
-    """Stamp (ns) and activations in the order ``names``; ValueError if the names differ."""
+    """Stamp (ns) and activations in the order ``names``; CdrError if the names differ."""
     fast = _joint_layout(tuple(names)).unpack(data)
     if fast is not None:  # the layout holds the names: they match
         t_ns, (position, _, _) = fast
         return t_ns, np.array(position)
     msg = joint_state_from_cdr(data)
     if msg.names != list(names):
-        raise ValueError(f'activations: names {msg.names} differ from the model\'s {list(names)}')
+        raise CdrError(f'activations: names {msg.names} differ from the model\'s {list(names)}')
     return msg.t_ns, msg.position
 
 

@@ -11,6 +11,9 @@ target stamped ``t_{i+1}``; the frame target is then exactly the library's. Forc
 bite planes only, so without one no force target is awaited, and one that arrives is an error (the
 streamer publishes them only for a model with a bite plane). Real time: answers every state at once
 with the latest targets; any publisher of ``/jaw/target_pose`` (motion capture) works.
+Every target frame is checked (:class:`jaw_tasks.wire.validation.TargetPoseGuard`): a bad one is
+rejected with a warning, counted (``rejected_frames`` in the diagnostics, WARN) and the previous
+target held; more than ``max_bad_target_frames`` in a row end the run.
 
 The targets are not dispatched one message at a time: they wait in polled subscriptions
 (:class:`jaw_tasks.ros.polled.PolledReaders`) and are taken when a state arrives, so a target stream
@@ -45,6 +48,11 @@ from jaw_tasks.ros.parameters import config_from_parameters
 from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import controller_diagnostics_cdr
+from jaw_tasks.wire.validation import (
+    MessageRejected,
+    TargetPoseGuard,
+    check_state,
+)
 
 #: Wall time between takes of the targets while a state waits for them, s.
 TARGET_RETRY_S = 1e-4
@@ -64,6 +72,8 @@ class InverseControllerNode(GraphNodeBase):
         #: Lock-step: wait for a force target each step (the model has a bite plane to apply it to).
         self.awaits_force_targets = any(name in BITE_PLANES for name in self.model.constraint_names)
         self.targets = StampedTargets(self.h_s, lock_step=self.lock_step, awaits_forces=self.awaits_force_targets)
+        self._pose_guard = TargetPoseGuard(s.max_bad_target_frames)
+        self._rejection = ''  # the last rejection since the previous answer (WARN in its diagnostics)
         self.held_steps = self.failed_steps = 0
         self._force_names: tuple[str, ...] = ()  # those of the last force target (the decoder's fast path)
         self._state: tuple[int, JawState] | None = None
@@ -92,14 +102,22 @@ class InverseControllerNode(GraphNodeBase):
         return SetParametersResult(successful=True)
 
     def on_state(self, data: bytes) -> None:
-        """Keep the state; answer it when the targets are there."""
-        self._state = m.state_from_cdr(data, self.model.com_body_m)
+        """Keep the state; answer it when the targets are there (a bad state is rejected with a warning)."""
+        try:
+            self._state = check_state(data, self.model.com_body_m)
+        except MessageRejected as err:
+            self.get_logger().warning(f'rejected {err}')
+            return
         self._answer()
 
     def _take_targets(self) -> None:
         """Put the targets that arrived into :attr:`targets`; a refused force target is the node's error."""
         for _, data in self.readers.take(m.TARGET_POSE):
-            self.targets.add_pose(*m.pose_from_cdr(data))
+            checked = self._pose_guard.check(data)
+            if checked.rejection is not None:
+                self._reject(str(checked.rejection))
+            if checked.pose is not None:
+                self.targets.add_pose(*checked.pose)
         for _, data in self.readers.take(m.TARGET_FORCES):
             t_ns, forces = m.forces_from_cdr(data, self._force_names)
             try:
@@ -109,6 +127,19 @@ class InverseControllerNode(GraphNodeBase):
                 return
             self._force_names = tuple(forces)
 
+    @property
+    def rejected_frames(self) -> int:
+        """Target-pose frames rejected so far (:class:`jaw_tasks.wire.validation.TargetPoseGuard`)."""
+        return self._pose_guard.rejected
+
+    def _reject(self, reason: str) -> None:
+        """Warn of a rejected target frame; past ``max_bad_target_frames`` in a row, end the run."""
+        self._rejection = reason
+        self.get_logger().warning(f'rejected {reason}; previous target held ({self.rejected_frames} rejected)')
+        if self._pose_guard.exhausted:
+            self.fail(f'{self._pose_guard.consecutive} bad frames in a row on {m.TARGET_POSE} (limit '
+                      f'max_bad_target_frames = {self._pose_guard.max_consecutive}); last: {reason}')
+
     def _answer(self) -> None:
         """Compute and publish the activations of the current state if its targets are complete.
 
@@ -116,7 +147,7 @@ class InverseControllerNode(GraphNodeBase):
         """
         if self._state is not None and not self.done:
             self._take_targets()
-        if self._state is None or self.done:  # nothing to answer, or a refused force target
+        if self._state is None or self.done:  # nothing to answer; a refused force target or too many bad frames
             self._retry.cancel()
             return
         t_ns, state = self._state
@@ -140,7 +171,9 @@ class InverseControllerNode(GraphNodeBase):
         self.held_steps += control.held
         self.publish(m.ACTIVATIONS, m.activations_cdr(self.model.activation_names, control.activations, t_ns))
         self.publish(m.DIAGNOSTICS, controller_diagnostics_cdr(
-            control, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps, constraint_names=names))
+            control, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps, constraint_names=names,
+            rejected_frames=self.rejected_frames, rejection=self._rejection))
+        self._rejection = ''
 
 
 def main(args: list[str] | None = None) -> int:

@@ -19,6 +19,7 @@ from jaw_tasks.ros.markers import FRAGMENT_MESH_NAME, MarkerBuilder, jaw_markers
 from jaw_tasks.ros.nodes.base import GraphNodeBase
 from jaw_tasks.ros.qos import MARKER_QOS, subscriber_qos, time_msg
 from jaw_tasks.wire import messages as m
+from jaw_tasks.wire.validation import TargetPoseGuard
 
 __all__ = ['SimulatorMarkers']
 
@@ -54,6 +55,7 @@ class SimulatorMarkers:
         node.add_publisher(m.MARKERS, MarkerArray, MARKER_QOS)
         self._static_pub = node.create_publisher(MarkerArray, m.MARKERS, STATIC_QOS)
         self._target_pose: tuple[np.ndarray, np.ndarray] | None = None
+        self._guard = TargetPoseGuard()
         node.readers.subscribe(m.TARGET_POSE, PoseStamped, subscriber_qos(lock_step, depth=1))
 
     def publish_static(self) -> None:
@@ -73,8 +75,8 @@ class SimulatorMarkers:
 
     def _latest_target_pose(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The latest target pose for the marker triad (None before the first)."""
-        taken = self._node.readers.take(m.TARGET_POSE)
-        if taken:
-            _, R, p = m.pose_from_cdr(taken[-1][1])
-            self._target_pose = R, p
+        for _, data in self._node.readers.take(m.TARGET_POSE):
+            pose = self._guard.check(data).pose  # a bad frame: the previous target (the controller warns)
+            if pose is not None:
+                self._target_pose = pose.R, pose.p_m
         return self._target_pose
