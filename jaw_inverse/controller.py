@@ -149,9 +149,16 @@ class TrackingController:
         position_error = orientation_error = 0.0
         if target.frame is not None:
             frame = target.frame
+            scale, p_t, v_t, measured_com_b = self._frame_scale, frame.p_m, frame.v_m_s, com_b
+            if target.frame_point_m is not None:  # rows of the point b: its offset from the COM replaces the origin's
+                b = np.asarray(target.frame_point_m, dtype=float)
+                lever = frame.R @ b
+                p_t, v_t, measured_com_b = p_t + lever, v_t + np.cross(frame.omega_rad_s, lever), com_b - b
+            if target.rotation_weight_m is not None:
+                scale = np.concatenate([scale[:3], np.full(3, self._v_scale * target.rotation_weight_m)])
             position_error, orientation_error = frame_rows(
-                state.R, state.com_m, com_b, frame.R, frame.p_m, frame.v_m_s, frame.omega_rad_s, T,
-                self._frame_scale, self._frame_J, self._frame_v_star)
+                state.R, state.com_m, measured_com_b, frame.R, p_t, v_t, frame.omega_rad_s, T,
+                scale, self._frame_J, self._frame_v_star)
             rows.append(self._frame_J)
             desired.append(self._frame_v_star)
         for i, point in enumerate(target.points):

@@ -86,11 +86,22 @@ class StepTarget:
         Point targets (one point: partly unconstrained motion; several: weighted fit).
     constraint_forces_N : mapping of str to float
         Target force (N, positive in compression) per named constraint, e.g. ``{'RBITE': 50.0}``.
+    frame_point_m : (3,), optional
+        Body point (body frame, m) at which the frame target's translation is measured: its
+        target position is ``R_t b + p_t`` and velocity ``v_t + omega_t x R_t b``. None: the
+        body-frame origin (which lies far from the joint). The position error reported is this point's.
+    rotation_weight_m : float, optional
+        Weight of the frame's rotation rows against its translation rows, m/rad: an orientation
+        error of 1 rad counts like a translation error of ``rotation_weight_m`` metres (a rotation
+        ``theta`` about the condyle moves the incisor by ~0.1 m x ``theta``). None: the preset's
+        ratio (``paper``: 1e-3 m/rad, i.e. rad/s against mm/s; ``normalized``: 1 m/rad).
     """
 
     frame: FrameTarget | None = None
     points: Sequence[PointTarget] = ()
     constraint_forces_N: Mapping[str, float] = field(default_factory=dict)
+    frame_point_m: Array | None = None
+    rotation_weight_m: float | None = None
 
 
 def _finite(name: str, value: Array, shape: tuple[int, ...]) -> Array:
@@ -129,6 +140,11 @@ def check_target(target: StepTarget, constraint_names: Sequence[str], *, max_dis
         raise TargetError('target: empty; give a frame, points or constraint forces')
     if target.frame is not None:
         _check_frame(target.frame, max_displacement_m, reference_point_m)
+    if target.frame_point_m is not None:
+        _finite('frame_point_m', target.frame_point_m, (3,))
+    if target.rotation_weight_m is not None and not (math.isfinite(target.rotation_weight_m)
+                                                      and target.rotation_weight_m > 0):
+        raise TargetError(f'rotation_weight_m: {target.rotation_weight_m!r} is out of range; allowed (0, inf) m/rad')
     for i, point in enumerate(target.points):
         body = _finite(f'points[{i}].body_point_m', point.body_point_m, (3,))
         position = _finite(f'points[{i}].position_m', point.position_m, (3,))

@@ -1,0 +1,52 @@
+"""Frame targets measured at a stated body point, rotation weighed by an explicit factor (m/rad)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from jaw_inverse.controller import TrackingController
+from jaw_inverse.errors import TargetError
+from jaw_inverse.targets import FrameTarget, StepTarget
+from jaw_sim.model import build_model
+from jaw_sim.rotations import exp_so3, log_so3, skew
+from jaw_sim.simulator import Simulator
+from jaw_tasks.core.postures import posture
+
+
+def test_frame_rows_at_a_point_match_rows_assembled_by_hand():
+    """P and q of the QP equal ``S J Hu`` built here from the point's kinematics (paper preset, T = h)."""
+    model = build_model()
+    h = 1e-3
+    start = posture('REST').state(model).as_received(model.com_body_m)
+    condyle = model.body_points_m[model.point_index('right_condyle')]
+    R_t = exp_so3(np.array([0.05, -0.02, 0.01])) @ start.R
+    frame = FrameTarget(R_t, start.body_origin_m(model.com_body_m) + [1e-3, -2e-3, 0.5e-3],
+                        np.array([0.01, 0.0, -0.02]), np.array([0.3, 0.1, -0.2]))
+    weight_m = 0.08
+    controller = TrackingController(model, h)
+    result = controller.compute(start, StepTarget(frame=frame, frame_point_m=condyle, rotation_weight_m=weight_m))
+    sim = Simulator(model, h)
+    sim.reset(start)
+    lin = sim.linearize()
+    where = start.R @ (condyle - model.com_body_m) + start.com_m
+    J = np.block([[np.eye(3), -skew(where - start.com_m)], [np.zeros((3, 3)), np.eye(3)]])
+    target_point = R_t @ condyle + frame.p_m
+    v_point = frame.v_m_s + np.cross(frame.omega_rad_s, R_t @ condyle)
+    v_star = np.r_[v_point + (target_point - where) / h, frame.omega_rad_s + log_so3(R_t @ start.R.T) / h]
+    S = np.diag([1e3] * 3 + [1e3 * weight_m] * 3)
+    H, b = S @ J @ lin.Hu, S @ (v_star - J @ lin.u0)
+    P = 0.1 * np.diag(1.0 / model.activation_csa_mm2) + H.T @ H
+    np.testing.assert_allclose(result.problem.P, P, rtol=1e-10, atol=1e-12 * np.abs(P).max())
+    np.testing.assert_allclose(result.problem.q, -H.T @ b, rtol=1e-10, atol=1e-12 * np.abs(H.T @ b).max())
+    assert result.position_error_m == pytest.approx(np.linalg.norm(target_point - where), rel=1e-12)
+
+
+def test_bad_point_or_weight_refused():
+    model = build_model()
+    state = posture('REST').state(model).as_received(model.com_body_m)
+    frame = FrameTarget(state.R, state.body_origin_m(model.com_body_m), np.zeros(3), np.zeros(3))
+    controller = TrackingController(model, 1e-3)
+    with pytest.raises(TargetError, match='rotation_weight_m'):
+        controller.compute(state, StepTarget(frame=frame, rotation_weight_m=-1.0))
+    with pytest.raises(TargetError, match='frame_point_m'):
+        controller.compute(state, StepTarget(frame=frame, frame_point_m=np.array([np.nan, 0, 0])))
