@@ -1,0 +1,145 @@
+"""Plausibility monitor: is the fragment (or its target) where a jaw can be, moving as a jaw can move?
+
+Every QP of a spin-out can report "optimal": the QP only sees one step. The monitor checks, per
+step, what the QP cannot: joint-space limits of the target and of the state (rotation from the
+intercuspal position, IP, and condyle displacement from IP), the fragment's speed (incisor
+speed, angular speed) and the tracking error of the incisor. The defaults lie well beyond what
+a human jaw does (opening ~30 deg, incisor speeds < 0.5 m/s) and well below a spin-out (180 deg,
+12 m/s).
+"""
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from typing import Literal, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from jaw_inverse.targets import FrameTarget
+from jaw_sim.config import check_choice, check_range
+from jaw_sim.model import JawModel
+from jaw_sim.rotations import log_so3
+from jaw_sim.state import JawState
+from jaw_tasks.core.errors import TaskError
+
+Array = NDArray[np.float64]
+
+
+class PlausibilityError(TaskError):
+    """The monitor stopped a run (``action='stop'``); the message names the limit and the value."""
+
+
+@dataclass(frozen=True)
+class PlausibilityLimits:
+    """Limits of the monitor and what to do when one is exceeded.
+
+    Parameters
+    ----------
+    max_rotation_rad : float
+        Largest rotation of the body frame from IP (target or state), rad (0.45 rad = 26 deg; the
+        controller refuses targets moving the incisor > 50 mm, ~0.5 rad about the condyle).
+    max_condyle_shift_m : float
+        Largest displacement of either condyle from IP (target or state), m.
+    max_incisor_speed_m_s : float
+        Largest incisor speed of the state or the target, m/s.
+    max_angular_speed_rad_s : float
+        Largest angular speed of the state or the target, rad/s.
+    max_tracking_error_m : float
+        Largest distance of the incisor from its target, m.
+    action : {'stop', 'hold'}
+        ``'stop'``: end the run with an error; ``'hold'``: keep the last plausible target until
+        the monitor is clear again (each held step is counted).
+    """
+
+    max_rotation_rad: float = 0.45
+    max_condyle_shift_m: float = 0.02
+    max_incisor_speed_m_s: float = 1.0
+    max_angular_speed_rad_s: float = 15.0
+    max_tracking_error_m: float = 0.01
+    action: Literal['stop', 'hold'] = 'stop'
+
+    def __post_init__(self) -> None:
+        for name in ('max_rotation_rad', 'max_condyle_shift_m', 'max_incisor_speed_m_s', 'max_angular_speed_rad_s',
+                     'max_tracking_error_m'):
+            check_range(name, getattr(self, name), 0.0, lo_open=True)
+        check_choice('action', self.action, ('stop', 'hold'))
+
+
+class Violation(NamedTuple):
+    """A limit exceeded: which (``limit`` is the :class:`PlausibilityLimits` field), by what, when."""
+
+    limit: str
+    value: float
+    bound: float
+    t_s: float
+    of: str  # 'target' or 'state'
+
+    def message(self) -> str:
+        """One line naming the limit, the value and the bound."""
+        return (f't = {self.t_s:.3f} s: {self.of} exceeds {self.limit} = {self.bound:g} '
+                f'({self.value:.4g}); implausible for a jaw')
+
+
+class PlausibilityMonitor:
+    """Checks targets and states against :class:`PlausibilityLimits` (see the module docstring).
+
+    Parameters
+    ----------
+    model : JawModel
+        For the incisor and condyle body points.
+    ip_R, ip_p_m : (3, 3), (3,)
+        The intercuspal pose of the body frame.
+    limits : PlausibilityLimits, optional
+    """
+
+    def __init__(self, model: JawModel, ip_R: Array, ip_p_m: Array, limits: PlausibilityLimits | None = None) -> None:
+        self.limits = limits or PlausibilityLimits()
+        self.model = model
+        self._ip_R, self._ip_p = np.asarray(ip_R, dtype=float), np.asarray(ip_p_m, dtype=float)
+        self._incisor_b = model.body_points_m[model.point_index('lower_incisor')]
+        self._condyles_b = model.body_points_m[[model.point_index('right_condyle'), model.point_index('left_condyle')]]
+        self._ip_condyles = self._condyles_b @ self._ip_R.T + self._ip_p
+        #: Violations per limit name.
+        self.counts: Counter[str] = Counter()
+        self.first: Violation | None = None
+
+    def _joint_space(self, R: Array, p_m: Array, t_s: float, of: str) -> Violation | None:
+        lim = self.limits
+        rotation = float(np.linalg.norm(log_so3(R @ self._ip_R.T)))
+        if rotation > lim.max_rotation_rad:
+            return Violation('max_rotation_rad', rotation, lim.max_rotation_rad, t_s, of)
+        shift = float(np.linalg.norm(self._condyles_b @ R.T + p_m - self._ip_condyles, axis=1).max())
+        if shift > lim.max_condyle_shift_m:
+            return Violation('max_condyle_shift_m', shift, lim.max_condyle_shift_m, t_s, of)
+        return None
+
+    def _speeds(self, v_point_m_s: Array, omega_rad_s: Array, t_s: float, of: str) -> Violation | None:
+        lim = self.limits
+        speed, spin = float(np.linalg.norm(v_point_m_s)), float(np.linalg.norm(omega_rad_s))
+        if speed > lim.max_incisor_speed_m_s:
+            return Violation('max_incisor_speed_m_s', speed, lim.max_incisor_speed_m_s, t_s, of)
+        if spin > lim.max_angular_speed_rad_s:
+            return Violation('max_angular_speed_rad_s', spin, lim.max_angular_speed_rad_s, t_s, of)
+        return None
+
+    def check(self, state: JawState, target: FrameTarget) -> Violation | None:
+        """The first limit that the target or the state exceeds (None if all hold); counted."""
+        lim = self.limits
+        com_b, t = self.model.com_body_m, state.t_s
+        incisor = state.point_m(self._incisor_b, com_b)
+        target_lever = target.R @ self._incisor_b
+        violation = (self._joint_space(target.R, target.p_m, t, 'target')
+                     or self._speeds(target.v_m_s + np.cross(target.omega_rad_s, target_lever), target.omega_rad_s,
+                                     t, 'target')
+                     or self._joint_space(state.R, state.body_origin_m(com_b), t, 'state')
+                     or self._speeds(state.v_m_s + np.cross(state.omega_rad_s, incisor - state.com_m),
+                                     state.omega_rad_s, t, 'state'))
+        if violation is None:
+            error = float(np.linalg.norm(target_lever + target.p_m - incisor))
+            if error > lim.max_tracking_error_m:
+                violation = Violation('max_tracking_error_m', error, lim.max_tracking_error_m, state.t_s, 'state')
+        if violation is not None:
+            self.counts[violation.limit] += 1
+            self.first = self.first or violation
+        return violation

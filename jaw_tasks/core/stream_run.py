@@ -1,0 +1,178 @@
+"""The library loop driven by a sampled pose stream, with real-time faults injected deterministically.
+
+:class:`StreamTask` is a task whose frame target comes from a :class:`~jaw_tasks.core.target_stream.TargetStream`
+(measured at a stated body point, rotation weighed by an explicit factor). :func:`run_stream` runs
+it like :func:`jaw_tasks.core.loop.run_task`, and can replay a pattern of late answers as the
+real-time graph produces them: at a late step the simulator applies the newest answer that has
+arrived, the one to the previous state (:class:`jaw_tasks.ros.nodes.simulator.SimulatorNode`
+keeps the last activations received). With ``compensate_latency`` the controller, seeing that
+the previous step was late, answers for the step at which its activations will be applied: it
+predicts that state with its own model and the activations in effect and tracks that step's target.
+:func:`burst_pattern` makes such patterns.
+"""
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from jaw_inverse.errors import InverseError
+from jaw_inverse.targets import StepTarget
+from jaw_sim.config import check_range
+from jaw_sim.model import ModelConfig
+from jaw_sim.simulator import Simulator
+from jaw_tasks.core.loop import Run, RunConfig
+from jaw_tasks.core.plausibility import PlausibilityLimits, PlausibilityMonitor
+from jaw_tasks.core.postures import Posture, posture
+from jaw_tasks.core.target_stream import TargetStream
+from jaw_tasks.core.timeseries import TimeSeries
+
+Array = NDArray[np.float64]
+
+
+@dataclass
+class StreamTask:
+    """A movement whose frame target is a sampled stream (duck-types :class:`jaw_tasks.core.tasks.Task`).
+
+    Parameters
+    ----------
+    name : str
+        Name of the run.
+    start : Posture
+        Initial posture (at rest).
+    stream : TargetStream
+        The samples (body-frame origin pose in the skull frame).
+    duration_s : float
+        Length of the run, s.
+    frame_point_m : (3,), optional
+        Body point at which the target's translation is measured (:class:`jaw_inverse.targets.StepTarget`).
+    rotation_weight_m : float, optional
+        Rotation against translation, m/rad (:class:`jaw_inverse.targets.StepTarget`).
+    """
+
+    name: str
+    start: Posture
+    stream: TargetStream
+    duration_s: float
+    frame_point_m: Array | None = None
+    rotation_weight_m: float | None = None
+    bite_force_N: float = 0.0
+    is_clench: bool = False
+
+    def model_config(self, base: ModelConfig) -> ModelConfig:
+        """The model unchanged (no bite plane)."""
+        return base
+
+    def n_steps(self, h_s: float) -> int:
+        """Number of steps of the run at step ``h_s``."""
+        return int(round(self.duration_s / h_s))
+
+    def target(self, t_s: float, h_s: float, count: bool = True) -> StepTarget:
+        """Controller target for the step ``[t_s, t_s + h_s]`` (counts the stream event unless told not to)."""
+        return StepTarget(frame=self.stream.frame_target(t_s, h_s, count), frame_point_m=self.frame_point_m,
+                          rotation_weight_m=self.rotation_weight_m)
+
+
+@dataclass
+class StreamReport:
+    """What happened in a stream run: stream events, late steps, monitor violations, why it ended."""
+
+    stream_events: Counter[str]
+    late_steps: int
+    compensated_steps: int
+    monitor_counts: Counter[str] = field(default_factory=Counter)
+    held_target_steps: int = 0
+    error: str | None = None
+
+
+def burst_pattern(n_steps: int, late_fraction: float = 0.2, max_burst: int = 32, seed: int = 0) -> NDArray[np.bool_]:
+    """A deterministic pattern of late steps: bursts of 1..``max_burst`` steps, ``late_fraction`` of all steps.
+
+    Burst lengths are drawn uniformly (seeded), gaps so that the late fraction comes out as asked;
+    the first step is never late.
+    """
+    check_range('late_fraction', late_fraction, 0.0, 0.9)
+    rng = np.random.default_rng(seed)
+    late = np.zeros(n_steps, dtype=bool)
+    mean_burst = (1 + max_burst) / 2
+    mean_gap = mean_burst * (1 - late_fraction) / max(late_fraction, 1e-9)
+    i = 1 + int(rng.integers(0, max(int(mean_gap), 1)))
+    while i < n_steps:
+        burst = int(rng.integers(1, max_burst + 1))
+        late[i:i + burst] = True
+        i += burst + int(rng.integers(1, max(int(2 * mean_gap), 2)))
+    return late
+
+
+def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArray[np.bool_] | None = None,
+               compensate_latency: bool = False, limits: PlausibilityLimits | None = None) -> tuple[TimeSeries, StreamReport]:
+    """Run ``task`` in the library, with late answers at the steps flagged in ``late``.
+
+    Parameters
+    ----------
+    task : StreamTask
+        What to track.
+    config : RunConfig, optional
+        Step, models and controller settings (choose ``controller.chase_time_s`` for the stream rate).
+    late : (n_steps,) bool, optional
+        Steps whose answer comes too late (see the module docstring).
+    compensate_latency : bool
+        After a late step, answer for the next step (see the module docstring).
+    limits : PlausibilityLimits, optional
+        Monitor limits (default limits if None); ``action='stop'`` ends the run with ``report.error``.
+
+    Returns
+    -------
+    series : TimeSeries
+        One row per step run.
+    report : StreamReport
+    """
+    run = Run(task, config or RunConfig())  # type: ignore[arg-type]
+    h = run.config.h_s
+    n = task.n_steps(h)
+    late = np.zeros(n, dtype=bool) if late is None else np.asarray(late, dtype=bool)
+    if late.shape != (n,):
+        raise ValueError(f'late: expected shape {(n,)}, got {late.shape}')
+    ip = posture('IP')
+    monitor = PlausibilityMonitor(run.model, ip.R, ip.p_m, limits)
+    predictor = Simulator(run.controller.model, h)
+    com_b = run.model.com_body_m
+    report = StreamReport(task.stream.counts, int(late.sum()), 0, monitor.counts)
+    delivered = np.zeros(run.model.n_activations)
+    plausible: StepTarget | None = None
+    for i in range(n):
+        state = run.simulator.state
+        target = task.target(state.t_s, h)
+        frame = target.frame
+        assert frame is not None
+        violation = monitor.check(state, frame)
+        holding = False
+        if violation is not None:
+            if monitor.limits.action == 'stop':
+                report.error = violation.message()
+                break
+            holding = plausible is not None
+            if holding:
+                target, report.held_target_steps = plausible, report.held_target_steps + 1
+        else:
+            plausible = target
+        seen = state.as_received(com_b)
+        try:
+            if compensate_latency and i > 0 and late[i - 1]:
+                predictor.reset(seen)
+                predictor.step(delivered)
+                ahead = target if holding else task.target(state.t_s + h, h, count=False)
+                control = run.controller.compute(predictor.state.as_received(com_b), ahead)
+                report.compensated_steps += 1
+            else:
+                control = run.controller.compute(seen, target)
+        except InverseError as err:  # a refused target or a failed solve ends the run, reported
+            report.error = f't = {state.t_s:.3f} s: {err}'
+            break
+        applied = delivered if late[i] else control.activations
+        record = run.simulator.step(applied)
+        delivered = control.activations
+        run.record(record, control, target)
+    return run.builder.build(), report

@@ -1,0 +1,139 @@
+"""A sampled pose stream (motion capture) turned into per-step controller targets.
+
+Trackers deliver poses at 50-250 Hz; the controller steps at ``h`` (1 kHz). Holding each sample
+for ~15 steps asks for the whole 15 ms jump within one step (saturated muscles, activations 0 -> 1
+in a step). :class:`TargetStream` instead reads the stream between samples on SE(3): the position
+linearly and the rotation along the geodesic ``R(s) = exp(s log(R1 R0^T)) R0``; the frame target of
+a step is the interpolant at ``t`` with its finite-difference velocity over the step (the
+velocity feed-forward of the interpolant, as :mod:`jaw_inverse.targets` builds trajectory
+targets). Past the last sample it extrapolates at the last segment's velocity for at most
+``horizon_s``, then holds the pose reached there. Each step's case is counted (:data:`EVENTS`).
+
+Which body point moves on the straight line is a choice (``point_m``): the body-frame origin lies
+far from the joint, so between samples of a hinge rotation a straight origin path moves the
+condyle off the joint; interpolating the condyle's (or the incisor's) position does not.
+
+``delay_s`` reads the stream that much in the past: a live stream's newest sample is older than
+now, so a delay of about one sample interval turns extrapolation into interpolation at the cost
+of that delay in tracking. Positions are of the body-frame origin in the skull frame, m.
+"""
+from __future__ import annotations
+
+import bisect
+from collections import Counter
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from jaw_inverse.targets import FrameTarget, frame_target_between
+from jaw_sim.config import check_range
+from jaw_sim.rotations import exp_so3, log_so3, through_quaternion
+from jaw_tasks.core.errors import TaskError
+
+Array = NDArray[np.float64]
+
+#: What a step's target came from: between two samples, past the last (within the horizon),
+#: held after the horizon, or held at the first sample before the stream began.
+EVENTS = ('interpolated', 'extrapolated', 'held', 'before_first')
+
+
+class StreamPose(NamedTuple):
+    """The stream read at one time: pose (``x_world = R x_body + p_m``) and which case it was."""
+
+    R: Array
+    p_m: Array
+    event: str
+
+
+class TargetStream:
+    """Pose samples in time order, read at any time (see the module docstring).
+
+    Parameters
+    ----------
+    horizon_s : float
+        Longest extrapolation past the newest sample, s; later the pose is held.
+    delay_s : float
+        The stream is read at ``t - delay_s``, s.
+    point_m : (3,), optional
+        Body point (body frame, m) whose position is interpolated linearly (default: the origin).
+    """
+
+    def __init__(self, horizon_s: float = 0.03, delay_s: float = 0.0, point_m: Array | None = None) -> None:
+        self.horizon_s = check_range('horizon_s', horizon_s, 0.0, 1.0)
+        self.delay_s = check_range('delay_s', delay_s, 0.0, 1.0)
+        self.point_m = np.zeros(3) if point_m is None else np.asarray(point_m, dtype=float)
+        self._t: list[float] = []
+        self._R: list[Array] = []
+        self._x: list[Array] = []  # positions of point_m
+        self._log: list[Array] = []  # log(R_{k+1} R_k^T) of each segment
+        #: Steps per :data:`EVENTS` case, and ``'dropouts'`` (samples without a pose) and
+        #: ``'out_of_order'`` (samples not newer than the newest, ignored).
+        self.counts: Counter[str] = Counter()
+
+    def __len__(self) -> int:
+        return len(self._t)
+
+    @property
+    def newest_s(self) -> float | None:
+        """Time of the newest sample, s (None before the first)."""
+        return self._t[-1] if self._t else None
+
+    def add(self, t_s: float, R: Array, p_m: Array) -> bool:
+        """Append a sample; a NaN pose counts as a dropout, one not newer than the newest as out of order.
+
+        Returns True if the sample was kept.
+        """
+        R, p_m = np.asarray(R, dtype=float), np.asarray(p_m, dtype=float)
+        if not (np.isfinite(R).all() and np.isfinite(p_m).all()):
+            self.counts['dropouts'] += 1
+            return False
+        if self._t and t_s <= self._t[-1]:
+            self.counts['out_of_order'] += 1
+            return False
+        if R.shape != (3, 3) or p_m.shape != (3,):
+            raise TaskError(f'target stream: pose shapes must be (3, 3) and (3,), got {R.shape}, {p_m.shape}')
+        R = through_quaternion(R)  # orthonormal, as it crosses a pose message
+        if self._t:
+            self._log.append(log_so3(R @ self._R[-1].T))
+        self._t.append(float(t_s))
+        self._R.append(R)
+        self._x.append(R @ self.point_m + p_m)
+        return True
+
+    def pose_at(self, t_s: float) -> StreamPose:
+        """The stream at ``t_s - delay_s`` (without counting)."""
+        if not self._t:
+            raise TaskError('target stream: no sample yet')
+        t = t_s - self.delay_s
+        k = bisect.bisect_right(self._t, t) - 1
+        if k < 0:
+            return self._pose(self._R[0], self._x[0], 'before_first')
+        if k < len(self._t) - 1:
+            s = (t - self._t[k]) / (self._t[k + 1] - self._t[k])
+            return self._pose(exp_so3(s * self._log[k]) @ self._R[k], self._x[k] + s * (self._x[k + 1] - self._x[k]),
+                              'interpolated')
+        if len(self._t) == 1:
+            return self._pose(self._R[-1], self._x[-1], 'held')
+        ahead = t - self._t[-1]
+        s = min(ahead, self.horizon_s) / (self._t[-1] - self._t[-2])
+        return self._pose(exp_so3(s * self._log[-1]) @ self._R[-1], self._x[-1] + s * (self._x[-1] - self._x[-2]),
+                          'extrapolated' if ahead <= self.horizon_s else 'held')
+
+    def _pose(self, R: Array, x_m: Array, event: str) -> StreamPose:
+        return StreamPose(R, x_m - R @ self.point_m, event)
+
+    def frame_target(self, t_s: float, h_s: float, count: bool = True) -> FrameTarget:
+        """Frame target of the step ``[t_s, t_s + h_s]``: the stream at ``t_s`` and its velocity over the step.
+
+        Counts the step's case (that of ``t_s``) unless ``count`` is False.
+        """
+        here, after = self.pose_at(t_s), self.pose_at(t_s + h_s)
+        self.counts[here.event] += count
+        return frame_target_between(here.R, here.p_m, after.R, after.p_m, h_s)
+
+    def forget_before(self, t_s: float) -> None:
+        """Drop samples no longer needed to read the stream at ``t_s`` or later (keeps two)."""
+        k = bisect.bisect_right(self._t, t_s - self.delay_s) - 2
+        if k > 0:
+            del self._t[:k], self._R[:k], self._x[:k], self._log[:k]
