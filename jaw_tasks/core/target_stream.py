@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from jaw_inverse.targets import FrameTarget, frame_target_between
+from jaw_inverse.targets import FrameTarget, StepTarget, frame_target_between
 from jaw_sim.config import check_range
 from jaw_sim.rotations import exp_so3, log_so3, through_quaternion
 from jaw_tasks.core.errors import TaskError
@@ -137,3 +137,40 @@ class TargetStream:
         k = bisect.bisect_right(self._t, t_s - self.delay_s) - 2
         if k > 0:
             del self._t[:k], self._R[:k], self._x[:k], self._log[:k]
+
+
+class StreamTargeting:
+    """Per-step targets from a stream whose samples arrive as messages (the controller node's logic).
+
+    Parameters
+    ----------
+    stream : TargetStream
+        Holds the samples.
+    h_s : float
+        Step, s.
+    lock_step : bool
+        Lock-step: the target of the state at ``t_i`` is ready once a sample at or after
+        ``t_i + h + delay`` has arrived (the step is then interpolated, never extrapolated); real
+        time: at once, with whatever has arrived.
+    frame_point_m : (3,), optional
+        Body point where the translation is measured (also :attr:`TargetStream.point_m`).
+    rotation_weight_m : float, optional
+        Rotation against translation, m/rad (:class:`jaw_inverse.targets.StepTarget`).
+    """
+
+    def __init__(self, stream: TargetStream, h_s: float, lock_step: bool, frame_point_m: Array | None = None,
+                 rotation_weight_m: float | None = None) -> None:
+        self.stream, self.h_s, self.lock_step = stream, h_s, lock_step
+        self.frame_point_m, self.rotation_weight_m = frame_point_m, rotation_weight_m
+        #: Per answered step: sim time of the step minus the stamp of the newest sample then held, s.
+        self.sample_age_s: list[float] = []
+
+    def target(self, t_s: float) -> StepTarget | None:
+        """The step target for the state at ``t_s``, or None while it cannot be built yet."""
+        newest = self.stream.newest_s
+        if newest is None or (self.lock_step and newest < t_s + self.h_s - self.stream.delay_s - 1e-12):
+            return None
+        self.sample_age_s.append(t_s - newest)
+        frame = self.stream.frame_target(t_s, self.h_s)
+        self.stream.forget_before(t_s)
+        return StepTarget(frame=frame, frame_point_m=self.frame_point_m, rotation_weight_m=self.rotation_weight_m)

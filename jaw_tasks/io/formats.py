@@ -1,0 +1,51 @@
+"""Read or write a tracking file by format name or file suffix (``.c3d``, ``.trc``, ``.csv``)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from jaw_tasks.io.c3d import read_c3d, write_c3d
+from jaw_tasks.io.csv_tracking import read_csv_tracking, write_csv_tracking
+from jaw_tasks.io.recording import TrackingFileError, TrackingRecording
+from jaw_tasks.io.trc import read_trc, write_trc
+
+FORMATS = ('c3d', 'trc', 'csv')
+
+
+def format_of(path: str | Path, fmt: str = 'auto') -> str:
+    """The format of ``path``: ``fmt`` if given, else its suffix; raises naming the known formats."""
+    name = Path(path).suffix.lstrip('.').lower() if fmt == 'auto' else fmt
+    if name not in FORMATS:
+        raise TrackingFileError(f'{Path(path).name}: unknown tracking format {name!r}; known formats are '
+                                f'{list(FORMATS)} (by suffix or option)')
+    return name
+
+
+def read_tracking(path: str | Path, fmt: str = 'auto', *, length_unit: str | None = None,
+                  angle_unit: str | None = None, frame: str | None = None,
+                  point: str | None = None) -> TrackingRecording:
+    """Read a tracking file; options the format does not use must not be given (they would be ignored).
+
+    Raises
+    ------
+    TrackingFileError
+        Unknown format, an option the format has no use for, or what the reader refuses.
+    """
+    name = format_of(path, fmt)
+    given = {k: v for k, v in (('length_unit', length_unit), ('angle_unit', angle_unit), ('frame', frame),
+                               ('point', point)) if v}
+    allowed = {'c3d': ('length_unit', 'frame'), 'trc': ('frame',),
+               'csv': ('length_unit', 'angle_unit', 'frame', 'point')}[name]
+    unused = sorted(set(given) - set(allowed))
+    if unused:
+        raise TrackingFileError(f'{Path(path).name}: option(s) {unused} do not apply to {name} files '
+                                f'(they take {list(allowed)})')
+    reader = {'c3d': read_c3d, 'trc': read_trc, 'csv': read_csv_tracking}[name]
+    return reader(path, **given)  # type: ignore[operator]
+
+
+def write_tracking(recording: TrackingRecording, path: str | Path, fmt: str = 'auto', *,
+                   length_unit: str = 'mm') -> None:
+    """Write ``recording`` as a tracking file of format ``fmt`` (default: by suffix)."""
+    name = format_of(path, fmt)
+    writer = {'c3d': write_c3d, 'trc': write_trc, 'csv': write_csv_tracking}[name]
+    writer(recording, path, length_unit=length_unit)  # type: ignore[operator]
