@@ -30,6 +30,7 @@ setup(
             'inverse_controller = jaw_tasks.ros.nodes.controller:main',
             'task_streamer = jaw_tasks.ros.nodes.streamer:main',
             'recorder = jaw_tasks.ros.nodes.recorder:main',
+            'mocap_source = jaw_tasks.ros.nodes.mocap_source:main',
         ],
     },
 )

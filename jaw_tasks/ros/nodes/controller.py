@@ -45,6 +45,7 @@ from jaw_tasks.ros.env import run_node, wait_for_acks
 from jaw_tasks.ros.parameters import config_from_parameters, declare_config, descriptor
 from jaw_tasks.ros.polled import PolledReaders
 from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
+from jaw_tasks.ros.stream_parameters import declare_stream_targeting
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import controller_diagnostics_cdr
 
@@ -65,6 +66,8 @@ class InverseControllerNode(Node):
         config = declare_config(self, 'controller', ControllerConfig, read_only=False)
         self.controller = TrackingController(self.model, self.h_s, config)
         self.controller.warm_up()  # compile before the graph starts: the first answer is then on time
+        #: ``target_stream``: targets interpolated from a sampled stream (motion capture) at its own rate.
+        self.stream = declare_stream_targeting(self, self.model, self.h_s, self.lock_step)
         #: Lock-step: wait for a force target each step (the model has a bite plane to apply it to).
         self.awaits_force_targets = any(name in BITE_PLANES for name in self.model.constraint_names)
         self.error: str | None = None
@@ -113,6 +116,9 @@ class InverseControllerNode(Node):
         """Take the targets that arrived: poses and force targets by stamp (real time: the latest)."""
         for _, data in self._targets.take(m.TARGET_POSE):
             t_ns, R, p = m.pose_from_cdr(data)
+            if self.stream is not None:
+                self.stream.stream.add(t_ns * 1e-9, R, p)
+                continue
             self._poses[t_ns] = R, p
             if not self.lock_step and len(self._poses) > 2:
                 del self._poses[min(self._poses)]
@@ -134,6 +140,8 @@ class InverseControllerNode(Node):
 
     def _target(self, t_ns: int) -> StepTarget | None:
         """The step target for the state at ``t_ns``, or None while incomplete."""
+        if self.stream is not None:
+            return self.stream.target(t_ns * 1e-9)
         if not self.lock_step:
             if not self._poses:
                 return None

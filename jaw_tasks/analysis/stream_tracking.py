@@ -1,0 +1,55 @@
+"""Tracking errors of a run whose targets came as a sampled stream at their own rate.
+
+The recorded ``/jaw/target_pose`` samples (any rate, any gaps) are read back into a
+:class:`~jaw_tasks.core.target_stream.TargetStream` and interpolated at each recorded state's time,
+so every step has a target to compare with, whatever the stream's rate.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from jaw_sim.model import JawModel
+from jaw_tasks.bag.reader import BagContents
+from jaw_tasks.core.errors import BagError
+from jaw_tasks.core.target_stream import TargetStream
+from jaw_tasks.wire.messages import STATE, TARGET_POSE, pose_from_cdr, state_from_cdr
+
+Array = NDArray[np.float64]
+
+
+class StreamTracking(NamedTuple):
+    """Per recorded state: time (s), incisor and its interpolated target (m), the distance (m)."""
+
+    t_s: Array
+    incisor_m: Array
+    target_incisor_m: Array
+    error_m: Array
+    samples: int
+
+
+def stream_tracking(contents: BagContents, model: JawModel, point: str = 'lower_incisor') -> StreamTracking:
+    """Incisor tracking errors of the states in ``contents`` against the recorded target stream.
+
+    ``point`` is the body point interpolated between samples (as the controller's ``stream.point``).
+
+    Raises
+    ------
+    BagError
+        No state or no target sample in the bag.
+    """
+    incisor_b = model.body_points_m[model.point_index('lower_incisor')]
+    stream = TargetStream(horizon_s=1.0, point_m=model.body_points_m[model.point_index(point)])
+    samples = sorted(pose_from_cdr(r.data) for r in contents.records.get(TARGET_POSE, ()))
+    for t_ns, R, p in samples:
+        stream.add(t_ns * 1e-9, R, p)
+    states = sorted((state_from_cdr(r.data, model.com_body_m) for r in contents.records.get(STATE, ())),
+                    key=lambda s: s[0])
+    if not samples or not states:
+        raise BagError(f'{contents.path}: {len(states)} states and {len(samples)} target samples; need both')
+    t = np.array([t_ns * 1e-9 for t_ns, _ in states])
+    incisor = np.array([s.point_m(incisor_b, model.com_body_m) for _, s in states])
+    target = np.array([pose.R @ incisor_b + pose.p_m for pose in (stream.pose_at(ti) for ti in t)])
+    return StreamTracking(t, incisor, target, np.linalg.norm(incisor - target, axis=1), len(samples))

@@ -1,0 +1,168 @@
+"""Run the graph from a tracking file: ``mocap_source`` in place of ``task_streamer``.
+
+:func:`run_stream_graph` starts the simulator, the controller (``target_stream: true``), the recorder
+and a :class:`~jaw_tasks.ros.nodes.mocap_source.MocapSourceNode` in one process (one executor), runs
+until the simulator has covered the recording, and returns the counts and the tracking errors
+(:func:`jaw_tasks.analysis.stream_tracking.stream_tracking`). Lock-step (default): the source is
+paced on ``/clock``, the run is deterministic; real time: the source on the wall clock.
+"""
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from jaw_sim.model import build_model
+from jaw_tasks.analysis.stream_tracking import StreamTracking, stream_tracking
+from jaw_tasks.bag.reader import read_bag
+from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.loop import RunConfig
+from jaw_tasks.io.source import RecordedSource
+from jaw_tasks.ros.env import StopSignal, apply_loopback_defaults, make_executor, spin_until
+from jaw_tasks.ros.parameters import parameter_overrides
+from jaw_tasks.wire import messages as m
+
+#: /clock every this many steps (lock-step).
+CLOCK_PERIOD_STEPS = 10
+
+
+@dataclass(frozen=True)
+class StreamGraphRun:
+    """Outcome of :func:`run_stream_graph` (counts per topic, errors, the stream's counters)."""
+
+    bag_path: Path
+    steps: int
+    late_steps: int
+    samples: int
+    sent: int
+    dropouts: int
+    published: dict[str, int]
+    recorded: dict[str, int]
+    errors: tuple[str, ...]
+    tracking: StreamTracking | None
+    stream_events: dict[str, int]
+    sample_age_s: tuple[float, ...]
+    wall_time_s: float
+
+
+def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfig | None = None, *,
+                     realtime: bool = False, initial_posture: str = 'REST', point: str = 'lower_incisor',
+                     read_options: dict[str, Any] | None = None, horizon_s: float = 0.03, delay_s: float = 0.0,
+                     timeout_s: float = 120.0) -> StreamGraphRun:
+    """Stream the tracking file ``path`` through the graph; bag in ``out_dir/bag`` (must not exist).
+
+    Parameters
+    ----------
+    realtime : bool
+        Simulator on the wall clock and the source paced on it (default: lock-step on ``/clock``).
+    point : str
+        Body point interpolated and tracked (the controller's ``stream.point``).
+    read_options : dict, optional
+        ``format``, ``length_unit``, ``angle_unit``, ``frame``, ``point`` of the file.
+    horizon_s, delay_s : float
+        The controller's ``stream.horizon_s`` and ``stream.delay_s``.
+    """
+    config = run_config or RunConfig()
+    options = {k: v for k, v in (read_options or {}).items() if v}
+    model = build_model(config.model)
+    source = RecordedSource(path, model, options.get('format', 'auto'),
+                            **{k: v for k, v in options.items() if k != 'format'})
+    h = config.h_s
+    clock_period_s = CLOCK_PERIOD_STEPS * h
+    n_steps = math.floor(source.last_stamp_ns * 1e-9 / h + 1e-9) - 1  # the last step still has a sample after it
+    if n_steps < 1:
+        raise TaskError(f'{Path(path).name}: lasts {source.last_stamp_ns * 1e-9:.4f} s, less than two steps')
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    bag_path = out / 'bag'
+    lock = {'lock_step': not realtime}
+    interval_s = 1.0 / source.recording.rate_hz if source.recording.rate_hz > 0 else h
+    params: dict[str, dict[str, Any]] = {
+        'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), **lock},
+        'inverse_controller': {'use_sim_time': True, 'h_s': h, **lock, 'target_stream': True,
+                               'stream.point': point, 'stream.horizon_s': horizon_s, 'stream.delay_s': delay_s,
+                               **parameter_overrides('model', config.controller_model or config.model),
+                               **parameter_overrides('controller', config.controller)},
+        'mocap_source': {'use_sim_time': True, 'file': str(path), 'pace': 'wall' if realtime else 'clock',
+                         'lookahead_s': clock_period_s + 2 * interval_s + h, 'min_subscribers': 2,
+                         **{k: v for k, v in options.items()}, **parameter_overrides('model', config.model)},
+        'simulator': {'use_sim_time': True, 'h_s': h, **lock, **parameter_overrides('model', config.model),
+                      'initial_posture': initial_posture, 'duration_s': n_steps * h, 'min_subscribers': 2,
+                      'marker_rate_hz': 0.0, 'clock_period_s': clock_period_s},
+    }
+    start = time.monotonic()
+    nodes, errors = _run(params, timeout_s)
+    contents = read_bag(bag_path, allow_truncated=True)
+    try:
+        tracking = stream_tracking(contents, model, point)
+    except TaskError as err:
+        errors.append(str(err))
+        tracking = None
+    sim, src, ctl = nodes['simulator'], nodes['mocap_source'], nodes['inverse_controller']
+    published: dict[str, int] = {}
+    for node in nodes.values():
+        for topic, count in node.published.items():
+            published[topic] = published.get(topic, 0) + count
+    return StreamGraphRun(bag_path, sim.steps, sim.late_steps, len(src.source.stamps_ns), src.source.sent,
+                          src.source.dropouts, published,
+                          {t.name: contents.message_count(t.name) for t in contents.topics}, tuple(errors), tracking,
+                          dict(ctl.stream.stream.counts), tuple(ctl.stream.sample_age_s), time.monotonic() - start)
+
+
+def _run(params: dict[str, dict[str, Any]], timeout_s: float) -> tuple[dict[str, Any], list[str]]:
+    """The four nodes in one process until the simulator is done; their objects and errors."""
+    apply_loopback_defaults()
+    import rclpy  # noqa: PLC0415 - after the environment is set
+    from rclpy.context import Context  # noqa: PLC0415
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    from jaw_tasks.ros.nodes.controller import InverseControllerNode  # noqa: PLC0415
+    from jaw_tasks.ros.nodes.mocap_source import MocapSourceNode  # noqa: PLC0415
+    from jaw_tasks.ros.nodes.recorder import RecorderNode  # noqa: PLC0415
+    from jaw_tasks.ros.nodes.simulator import SimulatorNode  # noqa: PLC0415
+
+    classes = {'recorder': RecorderNode, 'inverse_controller': InverseControllerNode,
+               'mocap_source': MocapSourceNode, 'simulator': SimulatorNode}
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    nodes: dict[str, Any] = {}
+    errors: list[str] = []
+    try:
+        main = threading.current_thread() is threading.main_thread()
+        with StopSignal() if main else _NoSignal() as stop:
+            executor = make_executor(context=context)
+            for name, cls in classes.items():
+                nodes[name] = cls(context=context, parameter_overrides=[Parameter(k, value=v)
+                                                                        for k, v in params[name].items()])
+                executor.add_node(nodes[name])
+            sim = nodes['simulator']
+            spin_until(executor, lambda: sim.done or any(n.error for n in nodes.values()), stop, timeout_s)
+            for name in ('simulator', 'mocap_source', 'inverse_controller'):
+                executor.remove_node(nodes[name])
+                nodes[name].finish()
+            nodes['recorder'].finish()
+            errors = [f'{n}: {node.error}' for n, node in nodes.items() if node.error]
+            if not sim.done and not stop.requested and not errors:
+                errors.append(f'simulator: timeout after {timeout_s} s at step {sim.steps}')
+            for node in nodes.values():
+                node.destroy_node()
+            executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
+    return nodes, errors
+
+
+class _NoSignal:
+    """Stand-in for :class:`StopSignal` off the main thread."""
+
+    requested = False
+
+    def __enter__(self) -> _NoSignal:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None

@@ -1,0 +1,70 @@
+"""Tracking files streamed through the ROS graph by ``mocap_source`` (lock-step, one process)."""
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jaw_sim.model import build_model
+from jaw_tasks.bag.reader import read_bag
+from jaw_tasks.core.loop import run_task
+from jaw_tasks.core.tasks import make_task
+from jaw_tasks.io.export import recording_from_series
+from jaw_tasks.io.formats import write_tracking
+from jaw_tasks.io.recording import TrackingFileError
+from jaw_tasks.ros.stream_graph import run_stream_graph
+from jaw_tasks.wire import messages as m
+
+
+@lru_cache(maxsize=1)
+def rest_to_open():
+    return run_task(make_task('rest_to_open'))
+
+
+def _export(path: Path, noise_m: float, drop: float):
+    recording = recording_from_series(rest_to_open(), build_model(), 100.0, noise_m=noise_m, drop_fraction=drop,
+                                      seed=3)
+    write_tracking(recording, path)
+    return recording
+
+
+def _error_to_truth(run):
+    series = rest_to_open()
+    truth = np.stack([np.interp(run.tracking.t_s, series['t_s'], series['incisor_m'][:, k]) for k in range(3)], 1)
+    return np.linalg.norm(run.tracking.incisor_m - truth, axis=1)
+
+
+def test_rest_to_open_c3d_round_trip_through_the_graph(tmp_path: Path) -> None:
+    """0.2 mm marker noise and 5 % dropped frames at 100 Hz: mean incisor error within 0.3 mm of the
+    noise-free file's; dropouts counted exactly; the same file streamed twice gives identical bags."""
+    clean = _export(tmp_path / 'clean.c3d', 0.0, 0.0)
+    noisy = _export(tmp_path / 'noisy.c3d', 0.2e-3, 0.05)
+    dropped = int(np.isnan(noisy.markers_m[:, 0, 0]).sum())
+    assert dropped == 2
+    runs = {name: run_stream_graph(tmp_path / f'{name}.c3d', tmp_path / name) for name in ('clean', 'noisy')}
+    again = run_stream_graph(tmp_path / 'noisy.c3d', tmp_path / 'again')
+    for run in (*runs.values(), again):
+        assert run.errors == () and run.steps == 489 and run.late_steps == 0
+        assert run.stream_events == {'interpolated': 489}
+    assert runs['clean'].dropouts == 0 and runs['clean'].sent == clean.n == 50
+    noisy_run = runs['noisy']
+    assert noisy_run.dropouts == dropped and noisy_run.sent == noisy.n - dropped
+    assert noisy_run.recorded[m.TARGET_POSE] == noisy.n - dropped
+    clean_error, noisy_error = _error_to_truth(runs['clean']), _error_to_truth(noisy_run)
+    assert clean_error.mean() < 0.1e-3
+    assert abs(noisy_error.mean() - clean_error.mean()) < 0.3e-3
+    assert noisy_run.tracking.error_m.mean() < 0.1e-3  # it tracks the stream it was given
+    states = [[r.data for r in read_bag(run.bag_path).records[topic]] for run in (noisy_run, again)
+              for topic in (m.STATE, m.ACTIVATIONS)]
+    assert states[0] == states[2] and states[1] == states[3]  # bit-identical
+
+
+def test_a_file_in_a_tracker_frame_needs_a_registration(tmp_path: Path) -> None:
+    recording = recording_from_series(rest_to_open(), build_model(), 100.0)
+    write_tracking(recording, tmp_path / 'x.csv')
+    text = (tmp_path / 'x.csv').read_text().replace('# frame: skull', '# frame: tracker')
+    (tmp_path / 'x.csv').write_text(text)
+    with pytest.raises(TrackingFileError, match="frame 'tracker'; give a registration"):
+        run_stream_graph(tmp_path / 'x.csv', tmp_path / 'run')
