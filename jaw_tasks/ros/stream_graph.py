@@ -21,9 +21,16 @@ from jaw_tasks.bag.reader import read_bag
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.io.source import RecordedSource
-from jaw_tasks.ros.env import StopSignal, apply_loopback_defaults, make_executor, spin_until
+from jaw_tasks.ros.env import (
+    StopSignal,
+    apply_loopback_defaults,
+    make_executor,
+    spin_until,
+)
+from jaw_tasks.ros.graph import (
+    _NoSignal,  # the graph's stand-in for StopSignal off the main thread
+)
 from jaw_tasks.ros.parameters import parameter_overrides
-from jaw_tasks.wire import messages as m
 
 #: /clock every this many steps (lock-step).
 CLOCK_PERIOD_STEPS = 10
@@ -155,14 +162,3 @@ def _run(params: dict[str, dict[str, Any]], timeout_s: float) -> tuple[dict[str,
         rclpy.try_shutdown(context=context)
     return nodes, errors
 
-
-class _NoSignal:
-    """Stand-in for :class:`StopSignal` off the main thread."""
-
-    requested = False
-
-    def __enter__(self) -> _NoSignal:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        return None
