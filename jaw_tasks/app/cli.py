@@ -9,10 +9,12 @@ import sys
 from collections.abc import Callable, Sequence
 
 from jaw_tasks.app.commands_analysis import add_experiments, add_replay, add_report
+from jaw_tasks.app.commands_mocap import add_export, add_stream
 from jaw_tasks.app.commands_run import add_run
 
 #: Functions that add one subcommand each to the ``jaw-lab`` parser.
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_experiments, add_run, add_report, add_replay]
+COMMANDS += [add_stream, add_export]  # motion capture (jaw_tasks.app.commands_mocap)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -14,7 +14,7 @@ from jaw_sim.config import check_range
 from jaw_sim.model import JawModel
 from jaw_tasks.core.timeseries import TimeSeries
 from jaw_tasks.core.tracking import body_points_at
-from jaw_tasks.io.recording import TrackingRecording
+from jaw_tasks.io.recording import Array, TrackingRecording
 
 #: Body points written as markers.
 LANDMARKS = ('lower_incisor', 'right_condyle', 'left_condyle', 'right_molar', 'left_molar')
@@ -23,12 +23,24 @@ LANDMARKS = ('lower_incisor', 'right_condyle', 'left_condyle', 'right_molar', 'l
 def recording_from_series(series: TimeSeries, model: JawModel, rate_hz: float = 100.0, *,
                           noise_m: float = 0.0, drop_fraction: float = 0.0, seed: int = 0,
                           source: str = 'run') -> TrackingRecording:
-    """The run's motion sampled at ``rate_hz`` as a pose + marker recording in the skull frame.
+    """The run's motion sampled at ``rate_hz`` (:func:`recording_from_poses` of its pose columns)."""
+    return recording_from_poses(series['t_s'], series['quaternion'], series['p_m'], model, rate_hz, noise_m=noise_m,
+                                drop_fraction=drop_fraction, seed=seed, source=source)
+
+
+def recording_from_poses(t_s: Array, quaternion_xyzw: Array, p_m: Array, model: JawModel, rate_hz: float = 100.0, *,
+                         noise_m: float = 0.0, drop_fraction: float = 0.0, seed: int = 0,
+                         source: str = 'run') -> TrackingRecording:
+    """Body-frame poses (one per step) sampled at ``rate_hz`` as a pose + marker recording in the skull frame.
 
     Parameters
     ----------
-    series : TimeSeries
-        The run (``t_s``, ``quaternion``, ``p_m`` columns).
+    t_s : (n,)
+        Step times, s.
+    quaternion_xyzw : (n, 4)
+        Body orientations.
+    p_m : (n, 3)
+        Body-frame origins, m.
     model : JawModel
         For the landmark body points.
     rate_hz : float
@@ -44,18 +56,17 @@ def recording_from_series(series: TimeSeries, model: JawModel, rate_hz: float = 
     check_range('rate_hz', rate_hz, 0.0, 10000.0, lo_open=True)
     check_range('noise_m', noise_m, 0.0, 0.01)
     check_range('drop_fraction', drop_fraction, 0.0, 0.5)
-    t = series['t_s']
+    t = np.asarray(t_s, dtype=float)
     n = int(np.floor((t[-1] - t[0]) * rate_hz + 1e-9)) + 1
     times = t[0] + np.arange(n) / rate_hz
-    slerp = Slerp(t, Rotation.from_quat(series['quaternion']))
-    R = slerp(times).as_matrix()
-    p = np.stack([np.interp(times, t, series['p_m'][:, k]) for k in range(3)], axis=1)
+    R = Slerp(t, Rotation.from_quat(quaternion_xyzw))(times).as_matrix()
+    p = np.stack([np.interp(times, t, np.asarray(p_m)[:, k]) for k in range(3)], axis=1)
     body = model.body_points_m[[model.point_index(name) for name in LANDMARKS]]
     markers = body_points_at(R, p, body)
+    incisor = markers[:, 0].copy()
     rng = np.random.default_rng(seed)
     if noise_m > 0:
         markers = markers + rng.normal(scale=noise_m, size=markers.shape)
-    incisor = markers[:, 0].copy() if noise_m == 0 else body_points_at(R, p, body[:1])[:, 0]
     if drop_fraction > 0:
         dropped = rng.choice(n, size=int(round(drop_fraction * n)), replace=False)
         markers[dropped], R[dropped], incisor[dropped] = np.nan, np.nan, np.nan

@@ -31,6 +31,8 @@ def read_tracking(path: str | Path, fmt: str = 'auto', *, length_unit: str | Non
         Unknown format, an option the format has no use for, or what the reader refuses.
     """
     name = format_of(path, fmt)
+    if not Path(path).is_file():
+        raise TrackingFileError(f'{path}: no such tracking file')
     given = {k: v for k, v in (('length_unit', length_unit), ('angle_unit', angle_unit), ('frame', frame),
                                ('point', point)) if v}
     allowed = {'c3d': ('length_unit', 'frame'), 'trc': ('frame',),

@@ -1,0 +1,114 @@
+"""``jaw-lab stream FILE`` (a tracking file drives the graph) and ``jaw-lab export BAG`` (a run as a tracking file).
+
+``stream`` replays a C3D, TRC or CSV file through the graph with ``mocap_source`` (lock-step by
+default, ``--realtime`` on the wall clock), writes the bag in ``--out`` and prints the tracking
+summary: steps, samples sent, dropouts, stream events, late steps, incisor error against the
+stream (interpolated at each step). ``export`` writes a recorded run's jaw pose and landmarks
+(incisor, condyles, molars) at ``--rate-hz`` as C3D, TRC or CSV.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from jaw_inverse.errors import InverseError
+from jaw_sim.errors import JawSimError
+from jaw_tasks.core.errors import TaskError
+
+#: Body points a tracking file's pose positions may refer to (jaw_tasks.io.recording.POSE_POINTS).
+POINTS = ('body_origin', 'lower_incisor', 'right_condyle', 'left_condyle')
+
+
+def add_stream(sub: argparse._SubParsersAction) -> None:
+    """Register ``stream``."""
+    p = sub.add_parser('stream', help='drive the graph from a tracking file (C3D, TRC, CSV)',
+                       description=__doc__.splitlines()[0])
+    p.add_argument('file', type=Path, help='tracking file (.c3d, .trc, .csv)')
+    p.add_argument('--out', type=Path, help='output folder (default: out/stream-<UTC date-time>)')
+    p.add_argument('--format', default='auto', choices=('auto', 'c3d', 'trc', 'csv'), help='file format (default: '
+                   'by suffix)')
+    p.add_argument('--length-unit', choices=('m', 'cm', 'mm'), help='length unit, if the file does not declare it')
+    p.add_argument('--angle-unit', choices=('rad', 'deg'), help='CSV rotation-vector unit, if undeclared')
+    p.add_argument('--frame', help="frame of the positions, if the file does not say (default: 'skull')")
+    p.add_argument('--point', choices=POINTS, help='CSV: body point of the pose positions, if the file does not say')
+    p.add_argument('--track-point', default='lower_incisor', choices=POINTS,
+                   help='body point interpolated and tracked by the controller (default: lower_incisor)')
+    p.add_argument('--posture', default='REST', help='start posture of the simulated jaw (default: REST)')
+    p.add_argument('--config', type=Path, help='YAML run configuration (h_s, model, controller)')
+    p.add_argument('--h-s', type=float, help='time step, s')
+    p.add_argument('--realtime', action='store_true', help='on the wall clock (default: lock-step on /clock)')
+    p.set_defaults(func=stream_command)
+
+
+def add_export(sub: argparse._SubParsersAction) -> None:
+    """Register ``export``."""
+    p = sub.add_parser('export', help="write a recorded run's jaw motion as a tracking file",
+                       description=__doc__.splitlines()[0])
+    p.add_argument('bag', type=Path, help='bag folder of a run')
+    group = p.add_mutually_exclusive_group(required=True)
+    for fmt in ('c3d', 'trc', 'csv'):
+        group.add_argument(f'--{fmt}', type=Path, metavar='FILE', help=f'write a .{fmt} file')
+    p.add_argument('--rate-hz', type=float, default=100.0, help='sample rate of the file, Hz (default 100)')
+    p.add_argument('--length-unit', default='mm', choices=('m', 'cm', 'mm'), help='length unit of the file')
+    p.set_defaults(func=export_command)
+
+
+def stream_command(args: argparse.Namespace) -> int:
+    """Execute ``jaw-lab stream``."""
+    from jaw_tasks.app.commands_run import load_run_config
+    from jaw_tasks.ros.stream_graph import run_stream_graph
+
+    out = args.out or Path('out') / f'stream-{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}'
+    options = {'format': args.format, 'length_unit': args.length_unit, 'angle_unit': args.angle_unit,
+               'frame': args.frame, 'point': args.point}
+    try:
+        run = run_stream_graph(args.file, out, load_run_config(args.config, args.h_s), realtime=args.realtime,
+                               initial_posture=args.posture, point=args.track_point, read_options=options)
+    except (TaskError, JawSimError, InverseError) as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    print(f'bag: {run.bag_path}')
+    print(f'steps {run.steps}, late {run.late_steps}; samples {run.samples}: sent {run.sent}, dropouts {run.dropouts}; '
+          f'stream events {run.stream_events}')
+    if run.tracking is not None:
+        e = run.tracking.error_m * 1e3
+        print(f'incisor error against the stream: mean {e.mean():.4f} mm, max {e.max():.4f} mm')
+    if run.sample_age_s:
+        ages = sorted(run.sample_age_s)
+        print(f'newest sample when answered: {1e3 * ages[len(ages) // 2]:+.1f} ms (median; negative = ahead of the step)')
+    for error in run.errors:
+        print(f'error: {error}', file=sys.stderr)
+    return 1 if run.errors else 0
+
+
+def export_command(args: argparse.Namespace) -> int:
+    """Execute ``jaw-lab export``."""
+    import numpy as np
+
+    from jaw_sim.model import build_model
+    from jaw_tasks.bag.reader import read_bag
+    from jaw_tasks.io.export import recording_from_poses
+    from jaw_tasks.io.formats import write_tracking
+    from jaw_tasks.wire.messages import STATE, quaternion_xyzw, state_from_cdr
+
+    path = args.c3d or args.trc or args.csv
+    fmt = 'c3d' if args.c3d else 'trc' if args.trc else 'csv'
+    try:
+        model = build_model()
+        states = sorted((state_from_cdr(r.data, model.com_body_m) for r in read_bag(args.bag).records.get(STATE, ())),
+                        key=lambda s: s[0])
+        if len(states) < 2:
+            raise TaskError(f'{args.bag}: {len(states)} message(s) on {STATE}; a run needs at least 2')
+        t = np.array([t_ns * 1e-9 for t_ns, _ in states])
+        q = np.array([quaternion_xyzw(s.R) for _, s in states])
+        p = np.array([s.body_origin_m(model.com_body_m) for _, s in states])
+        recording = recording_from_poses(t, q, p, model, args.rate_hz, source=args.bag.name)
+        write_tracking(recording, path, fmt, length_unit=args.length_unit)
+    except (TaskError, JawSimError) as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    print(f'{path}: {recording.n} samples at {args.rate_hz:g} Hz ({", ".join(recording.marker_names)}; '
+          f'{"pose + markers" if fmt == "csv" else "markers"})')
+    return 0
