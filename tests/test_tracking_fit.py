@@ -95,3 +95,24 @@ def test_origin_from_point_inverts_body_points_at():
     b = np.array([0.01, -0.08, 0.02])
     at_point = body_points_at(R, p, b[None])[:, 0]
     np.testing.assert_allclose(np.array([origin_from_point(R[i], at_point[i], b) for i in range(5)]), p, atol=1e-15)
+
+
+def test_driver_rigid_body_registered_at_ip_gives_the_jaw_pose():
+    """A driver reports its splint body in the tracker frame; registered at IP, later poses give the jaw's."""
+    from jaw_tasks.core.tracking import (
+        body_in_rigid_body,
+        compose,
+        inverse,
+        jaw_pose_from_driver,
+    )
+
+    splint_in_body = RigidTransform(Rotation.from_rotvec([0.1, 0.4, -0.2]).as_matrix(), np.array([0.0, -0.1, -0.02]))
+    skull_to_tracker = inverse(TRACKER)
+    R, p = _poses(3)
+    driver = [compose(skull_to_tracker, compose(RigidTransform(R[i], p[i]), splint_in_body)) for i in range(3)]
+    at_ip = compose(skull_to_tracker, compose(RigidTransform(IP_R, IP_P), splint_in_body))
+    registration = body_in_rigid_body(at_ip, IP_R, IP_P, TRACKER)
+    for i in range(3):
+        jaw = jaw_pose_from_driver(driver[i], TRACKER, registration)
+        np.testing.assert_allclose(jaw.R, R[i], atol=1e-12)
+        np.testing.assert_allclose(jaw.p_m, p[i], atol=1e-12)

@@ -42,7 +42,7 @@ def stream_tracking(contents: BagContents, model: JawModel, point: str = 'lower_
     """
     incisor_b = model.body_points_m[model.point_index('lower_incisor')]
     stream = TargetStream(horizon_s=1.0, point_m=model.body_points_m[model.point_index(point)])
-    samples = sorted(pose_from_cdr(r.data) for r in contents.records.get(TARGET_POSE, ()))
+    samples = sorted((pose_from_cdr(r.data) for r in contents.records.get(TARGET_POSE, ())), key=lambda s: s[0])
     for t_ns, R, p in samples:
         stream.add(t_ns * 1e-9, R, p)
     states = sorted((state_from_cdr(r.data, model.com_body_m) for r in contents.records.get(STATE, ())),

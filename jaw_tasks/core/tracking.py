@@ -206,3 +206,32 @@ def body_points_at(R: Array, p_m: Array, body_points_m: Array) -> Array:
 def origin_from_point(R: Array, p_point_m: Array, body_point_m: Array) -> Array:
     """Body-origin positions (n, 3) from the positions of the body point ``body_point_m`` (3,): ``p - R b``."""
     return p_point_m - R @ np.asarray(body_point_m, dtype=float)
+
+
+def compose(a: RigidTransform, b: RigidTransform) -> RigidTransform:
+    """``a`` after ``b``: ``x -> a(b(x))``."""
+    return RigidTransform(a.R @ b.R, a.R @ b.p_m + a.p_m)
+
+
+def inverse(a: RigidTransform) -> RigidTransform:
+    """The transform undoing ``a``."""
+    return RigidTransform(a.R.T, -a.R.T @ a.p_m)
+
+
+def body_in_rigid_body(static_pose: RigidTransform, ip_R: Array, ip_p_m: Array,
+                       tracker_to_skull: RigidTransform | None = None) -> RigidTransform:
+    """Registration of a driver's rigid body from a static trial at IP: the jaw body frame in the rigid body's frame.
+
+    A tracker driver reports its rigid body (the splint) as a pose ``static_pose`` in the tracker
+    frame. At IP the jaw body pose in the skull frame is ``(ip_R, ip_p_m)``, so the jaw body frame
+    seen from the rigid body is ``(T_ts static_pose)^-1 T_ip``; every later driver pose ``T`` gives the
+    jaw pose ``T_ts T body_in_rigid_body`` (:func:`jaw_pose_from_driver`).
+    """
+    to_skull = tracker_to_skull or RigidTransform.identity()
+    return compose(inverse(compose(to_skull, static_pose)), RigidTransform(np.asarray(ip_R, float), np.asarray(ip_p_m, float)))
+
+
+def jaw_pose_from_driver(driver_pose: RigidTransform, tracker_to_skull: RigidTransform,
+                         body_in_rigid: RigidTransform) -> RigidTransform:
+    """The jaw body pose in the skull frame from a driver's rigid-body pose in the tracker frame."""
+    return compose(compose(tracker_to_skull, driver_pose), body_in_rigid)

@@ -31,6 +31,7 @@ from jaw_tasks.ros.graph import (
     _NoSignal,  # the graph's stand-in for StopSignal off the main thread
 )
 from jaw_tasks.ros.parameters import parameter_overrides
+from jaw_tasks.wire import messages as m
 
 #: /clock every this many steps (lock-step).
 CLOCK_PERIOD_STEPS = 10
@@ -38,7 +39,13 @@ CLOCK_PERIOD_STEPS = 10
 
 @dataclass(frozen=True)
 class StreamGraphRun:
-    """Outcome of :func:`run_stream_graph` (counts per topic, errors, the stream's counters)."""
+    """Outcome of :func:`run_stream_graph` / :func:`run_live_graph`.
+
+    ``sample_age_s``: per answered step, the step's time minus the newest sample's stamp (the
+    controller's view of the stream's latency; negative in lock-step, where the sample after the
+    step is held). ``relayed_ages_s``: live, each driver sample's age on arrival at the relay
+    (its transport latency). ``samples``/``sent`` live: samples relayed.
+    """
 
     bag_path: Path
     steps: int
@@ -53,6 +60,7 @@ class StreamGraphRun:
     stream_events: dict[str, int]
     sample_age_s: tuple[float, ...]
     wall_time_s: float
+    relayed_ages_s: tuple[float, ...] = ()
 
 
 def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfig | None = None, *,
@@ -100,6 +108,46 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
                       'initial_posture': initial_posture, 'duration_s': n_steps * h, 'min_subscribers': 2,
                       'marker_rate_hz': 0.0, 'clock_period_s': clock_period_s},
     }
+    return _finish(params, timeout_s, bag_path, model, point)
+
+
+def run_live_graph(input_topic: str, out_dir: str | Path, duration_s: float, run_config: RunConfig | None = None, *,
+                   tracker_to_skull: tuple[float, ...] | None = None,
+                   body_in_rigid_body: tuple[float, ...] | None = None, initial_posture: str = 'REST',
+                   point: str = 'lower_incisor', horizon_s: float = 0.05, delay_s: float = 0.0,
+                   timeout_s: float = 120.0) -> StreamGraphRun:
+    """The real-time graph tracking a live driver's ``geometry_msgs/PoseStamped`` on ``input_topic``.
+
+    ``mocap_source`` relays it (registration ``tracker_to_skull``, ``body_in_rigid_body``: 7 values
+    ``[x, y, z, qx, qy, qz, qw]`` each, identity by default) for ``duration_s`` of simulated time.
+    """
+    config = run_config or RunConfig()
+    model = build_model(config.model)
+    h = config.h_s
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    bag_path = out / 'bag'
+    identity = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    params: dict[str, dict[str, Any]] = {
+        'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), 'lock_step': False},
+        'inverse_controller': {'use_sim_time': True, 'h_s': h, 'lock_step': False, 'target_stream': True,
+                               'stream.point': point, 'stream.horizon_s': horizon_s, 'stream.delay_s': delay_s,
+                               **parameter_overrides('model', config.controller_model or config.model),
+                               **parameter_overrides('controller', config.controller)},
+        'mocap_source': {'use_sim_time': True, 'input_topic': input_topic,
+                         'tracker_to_skull': list(tracker_to_skull or identity),
+                         'body_in_rigid_body': list(body_in_rigid_body or identity),
+                         **parameter_overrides('model', config.model)},
+        'simulator': {'use_sim_time': True, 'h_s': h, 'lock_step': False, **parameter_overrides('model', config.model),
+                      'initial_posture': initial_posture, 'duration_s': float(duration_s), 'min_subscribers': 2,
+                      'marker_rate_hz': 0.0, 'clock_period_s': CLOCK_PERIOD_STEPS * h},
+    }
+    return _finish(params, timeout_s, bag_path, model, point)
+
+
+def _finish(params: dict[str, dict[str, Any]], timeout_s: float, bag_path: Path, model: Any,
+            point: str) -> StreamGraphRun:
+    """Run the nodes, read the bag, and gather the outcome."""
     start = time.monotonic()
     nodes, errors = _run(params, timeout_s)
     contents = read_bag(bag_path, allow_truncated=True)
@@ -113,10 +161,13 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
     for node in nodes.values():
         for topic, count in node.published.items():
             published[topic] = published.get(topic, 0) + count
-    return StreamGraphRun(bag_path, sim.steps, sim.late_steps, len(src.source.stamps_ns), src.source.sent,
-                          src.source.dropouts, published,
+    source = src.source
+    samples, sent, dropouts = ((len(source.stamps_ns), source.sent, source.dropouts) if source is not None
+                               else (src.published[m.TARGET_POSE], src.published[m.TARGET_POSE], 0))
+    return StreamGraphRun(bag_path, sim.steps, sim.late_steps, samples, sent, dropouts, published,
                           {t.name: contents.message_count(t.name) for t in contents.topics}, tuple(errors), tracking,
-                          dict(ctl.stream.stream.counts), tuple(ctl.stream.sample_age_s), time.monotonic() - start)
+                          dict(ctl.stream.stream.counts), tuple(ctl.stream.sample_age_s), time.monotonic() - start,
+                          tuple(getattr(src, 'relayed_ages_s', ())))
 
 
 def _run(params: dict[str, dict[str, Any]], timeout_s: float) -> tuple[dict[str, Any], list[str]]:

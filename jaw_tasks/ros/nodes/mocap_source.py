@@ -12,20 +12,35 @@ the skull frame, stamped with the sample's time (the first sample at 0), at the 
 
 Dropouts (frames without a pose) are not sent; they are counted. At the end it publishes
 ``/jaw/mocap/diagnostics`` (samples, sent, dropouts, rate, mean fit residual) and is done.
+
+Live (``input_topic`` set, no ``file``): relays a tracker driver's ``geometry_msgs/PoseStamped`` (its
+rigid body in the tracker frame, stamped with the capture time on the system clock) to
+``/jaw/target_pose`` as the jaw body pose in the skull frame, ``T_ts T body_in_rigid_body``
+(:func:`jaw_tasks.core.tracking.jaw_pose_from_driver`; both transforms are parameters, from a
+static trial at IP, :func:`jaw_tasks.core.tracking.body_in_rigid_body`). The stamp is moved to
+the simulation's clock by the offset between the system clock and the sim time measured at the
+latest ``/clock`` tick, ``t_sim = stamp - (system_at_tick - sim_at_tick)``: the driver's spacing of
+samples is kept exactly (a stamp that moved with each arrival's delay would turn jitter into
+velocity) and its latency reaches the controller as the age of the newest sample. A stamp more
+than ``max_clock_extrapolation_s`` past the latest tick (a simulator waiting for its first
+answer does not advance) is held there. It relays until stopped.
 """
 from __future__ import annotations
 
 import time
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 
 from jaw_sim.model import ModelConfig, build_model
+from jaw_tasks.core.tracking import RigidTransform, jaw_pose_from_driver
 from jaw_tasks.io.recording import TrackingFileError
 from jaw_tasks.io.source import RecordedSource, transform_from_pose7
 from jaw_tasks.ros.env import run_node, wait_for_acks
@@ -56,6 +71,13 @@ class MocapSourceNode(Node):
             ('point', "body point the pose positions refer to if the file does not say ('' = from the file)"))}
         to_skull = d('tracker_to_skull', _IDENTITY7, descriptor(
             'registration: tracker frame in the skull frame, [x_m, y_m, z_m, qx, qy, qz, qw]')).value
+        body_in_rigid = d('body_in_rigid_body', _IDENTITY7, descriptor(
+            "live: the jaw body frame in the driver's rigid-body frame, [x_m, y_m, z_m, qx, qy, qz, qw]")).value
+        input_topic = d('input_topic', '', descriptor(
+            "live: a tracker driver's geometry_msgs/PoseStamped topic to relay ('' = replay file)")).value
+        self.max_ahead_ns = round(1e9 * d('max_clock_extrapolation_s', 0.05, descriptor(
+            'live: relayed stamps are held at most this far past the latest /clock tick, s (a simulator '
+            'waiting for its first answer does not advance)', float_range=(0.0, 10.0))).value)
         self.pace = d('pace', 'clock', descriptor("'clock' (lock-step) or 'wall' (real time)",
                                                   choices=('clock', 'wall'))).value
         self.lookahead_ns = round(1e9 * d('lookahead_s', 0.05, descriptor(
@@ -63,29 +85,55 @@ class MocapSourceNode(Node):
         self.min_subscribers = d('min_subscribers', 1, descriptor(
             f'matched {m.TARGET_POSE} subscribers before the first sample goes out', int_range=(0, 100))).value
         model = build_model(declare_config(self, 'model', ModelConfig))
-        if not path:
-            raise TrackingFileError('file: required (a .c3d, .trc or .csv tracking file)')
+        if bool(path) == bool(input_topic):
+            raise TrackingFileError('file or input_topic: give exactly one (a tracking file to replay, or a '
+                                    'driver topic to relay)')
         registration = transform_from_pose7(list(to_skull)) if list(to_skull) != _IDENTITY7 else None
-        self.source = RecordedSource(path, model, fmt, tracker_to_skull=registration,
-                                     **{k: v or None for k, v in text.items()})
         self.error: str | None = None
         self.published: dict[str, int] = {m.TARGET_POSE: 0, MOCAP_DIAGNOSTICS: 0}
         self._pub = self.create_publisher(PoseStamped, m.TARGET_POSE, PUBLISHER_QOS)
         self._diag = self.create_publisher(DiagnosticArray, MOCAP_DIAGNOSTICS, PUBLISHER_QOS)
         self._matched_at: float | None = None
         self._clock_ns = 0
+        self._anchor: tuple[int, int] | None = None  # latest /clock tick: (sim ns, system ns - sim ns)
+        self.source: RecordedSource | None = None
+        if input_topic:
+            self._to_skull = registration or RigidTransform.identity()
+            self._body_in_rigid = transform_from_pose7(list(body_in_rigid))
+            #: Live: samples relayed and their ages on arrival (system clock minus stamp), s.
+            self.relayed_ages_s: list[float] = []
+            self.create_subscription(PoseStamped, input_topic, self.on_driver_pose, qos_profile_sensor_data, raw=True)
+        else:
+            self.source = RecordedSource(path, model, fmt, tracker_to_skull=registration,
+                                         **{k: v or None for k, v in text.items()})
         self.create_subscription(Clock, m.CLOCK, self.on_clock, subscriber_qos(True), raw=True)
         self.create_timer(TICK_S, self.on_tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
 
     @property
     def done(self) -> bool:
-        """True once every sample is out and the summary is published."""
+        """Replay: true once every sample is out and the summary is published (live: never)."""
         return self.published[MOCAP_DIAGNOSTICS] > 0
 
     def on_clock(self, data: bytes) -> None:
-        """Pace ``clock``: release the samples up to the tick plus the lookahead."""
+        """Keep the sim time; pace ``clock``: release the samples up to the tick plus the lookahead."""
         self._clock_ns = m.cdr_stamp_ns('rosgraph_msgs/msg/Clock', data) or 0
+        self._anchor = self._clock_ns, time.time_ns() - self._clock_ns
         self._release()
+
+    def on_driver_pose(self, data: bytes) -> None:
+        """Live: relay a driver pose as the jaw pose in the skull frame, stamped in sim time with its age kept."""
+        if self._anchor is None:
+            return  # no sim time yet
+        stamp_ns, R, p = m.pose_from_cdr(data)
+        age_ns = time.time_ns() - stamp_ns
+        tick_ns, offset_ns = self._anchor
+        t_ns = min(stamp_ns - offset_ns, tick_ns + self.max_ahead_ns)
+        if t_ns < 0 or not np.isfinite(R).all():
+            return
+        jaw = jaw_pose_from_driver(RigidTransform(R, p), self._to_skull, self._body_in_rigid)
+        self._pub.publish(m.pose_cdr(jaw.R, jaw.p_m, t_ns))
+        self.published[m.TARGET_POSE] += 1
+        self.relayed_ages_s.append(age_ns * 1e-9)
 
     def on_tick(self) -> None:
         """Wait for the subscribers; pace ``wall``: release the samples whose time has come."""
@@ -96,7 +144,7 @@ class MocapSourceNode(Node):
         self._release()
 
     def _release(self) -> None:
-        if self._matched_at is None or self.done:
+        if self._matched_at is None or self.done or self.source is None:
             return
         if self.pace == 'wall':
             until = round((time.monotonic() - self._matched_at) * 1e9)
@@ -110,6 +158,7 @@ class MocapSourceNode(Node):
 
     def _publish_summary(self) -> None:
         s = self.source
+        assert s is not None
         values = {'samples': len(s.stamps_ns), 'sent': s.sent, 'dropouts': s.dropouts,
                   'rate_hz': repr(s.recording.rate_hz), 'mean_fit_residual_m': repr(s.mean_residual_m)}
         level = WARN if s.dropouts else OK
