@@ -16,6 +16,7 @@ from jaw_tasks.io.formats import write_tracking
 from jaw_tasks.io.recording import TrackingFileError
 from jaw_tasks.ros.stream_graph import run_stream_graph
 from jaw_tasks.wire import messages as m
+from jaw_tasks.wire.diagnostics import OK, diagnostics_from_cdr
 
 
 @lru_cache(maxsize=1)
@@ -56,6 +57,9 @@ def test_rest_to_open_c3d_round_trip_through_the_graph(tmp_path: Path) -> None:
     assert clean_error.mean() < 0.1e-3
     assert abs(noisy_error.mean() - clean_error.mean()) < 0.3e-3
     assert noisy_run.tracking.error_m.mean() < 0.1e-3  # it tracks the stream it was given
+    diagnostics = [diagnostics_from_cdr(r.data) for r in read_bag(noisy_run.bag_path).records[m.DIAGNOSTICS]]
+    assert {d.level for d in diagnostics} == {OK} and diagnostics[-1].values['stream.interpolated'] == '489'
+    assert diagnostics[-1].values['stream_event'] == 'interpolated'
     states = [[r.data for r in read_bag(run.bag_path).records[topic]] for run in (noisy_run, again)
               for topic in (m.STATE, m.ACTIVATIONS)]
     assert states[0] == states[2] and states[1] == states[3]  # bit-identical

@@ -10,11 +10,14 @@ from scipy.spatial.transform import Rotation
 
 from jaw_inverse.settings import ControllerConfig
 from jaw_sim.rotations import quaternion_xyzw
+from jaw_tasks.bag.reader import read_bag
 from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.postures import posture
 from jaw_tasks.core.tracking import RigidTransform, body_in_rigid_body, compose
 from jaw_tasks.ros.graph import node_environment
 from jaw_tasks.ros.stream_graph import run_live_graph
+from jaw_tasks.wire import messages as m
+from jaw_tasks.wire.diagnostics import WARN, diagnostics_from_cdr
 
 TRACKER_TO_SKULL = RigidTransform(Rotation.from_rotvec([0.2, -1.0, 0.4]).as_matrix(), np.array([0.3, -0.1, 0.9]))
 SPLINT_IN_BODY = RigidTransform(Rotation.from_rotvec([0.0, 0.3, 0.1]).as_matrix(), np.array([0.0, -0.09, 0.02]))
@@ -54,5 +57,9 @@ def test_live_driver_with_jitter_drops_and_latency_is_tracked_in_real_time(tmp_p
     ages = np.array(run.relayed_ages_s)
     assert 0.019 < np.median(ages) < 0.06  # the driver's 20 ms latency, measured on arrival
     assert run.stream_events.get('extrapolated', 0) > 0.5 * run.steps  # newest sample always 20-30 ms old
+    diagnostics = [diagnostics_from_cdr(r.data) for r in read_bag(run.bag_path).records[m.DIAGNOSTICS]]
+    warned = sum(d.level == WARN for d in diagnostics)  # each step not interpolated is a WARN
+    assert warned == sum(d.values['stream_event'] != 'interpolated' for d in diagnostics) > 0.5 * run.steps
+    assert int(diagnostics[-1].values['stream.extrapolated']) == run.stream_events['extrapolated']
     error = run.tracking.error_m[run.tracking.t_s > 0.1]
     assert error.mean() < 1e-3 and error.max() < 3e-3  # measured: mean 0.18 mm, max 0.33-0.39 mm

@@ -70,6 +70,8 @@ class TargetStream:
         #: Steps per :data:`EVENTS` case, and ``'dropouts'`` (samples without a pose) and
         #: ``'out_of_order'`` (samples not newer than the newest, ignored).
         self.counts: Counter[str] = Counter()
+        #: The case of the latest :meth:`frame_target`.
+        self.last_event = ''
 
     def __len__(self) -> int:
         return len(self._t)
@@ -130,6 +132,7 @@ class TargetStream:
         """
         here, after = self.pose_at(t_s), self.pose_at(t_s + h_s)
         self.counts[here.event] += count
+        self.last_event = here.event
         return frame_target_between(here.R, here.p_m, after.R, after.p_m, h_s)
 
     def forget_before(self, t_s: float) -> None:
@@ -174,3 +177,11 @@ class StreamTargeting:
         frame = self.stream.frame_target(t_s, self.h_s)
         self.stream.forget_before(t_s)
         return StepTarget(frame=frame, frame_point_m=self.frame_point_m, rotation_weight_m=self.rotation_weight_m)
+
+    def diagnostics(self) -> tuple[bool, dict[str, str]]:
+        """Whether the latest step's target was not interpolated (a WARN), and the values to report:
+        ``stream_event``, ``sample_age_s`` (step time minus newest stamp) and the counts ``stream.<case>``."""
+        values = {'stream_event': self.stream.last_event,
+                  'sample_age_s': repr(self.sample_age_s[-1]) if self.sample_age_s else 'nan'}
+        values.update({f'stream.{k}': str(v) for k, v in sorted(self.stream.counts.items())})
+        return self.stream.last_event not in ('interpolated', ''), values

@@ -73,15 +73,18 @@ CONTROLLER_STATUS = 'inverse_controller: tracking QP'
 
 
 def controller_diagnostics_cdr(control: ControlResult | None, t_ns: int, *, held_steps: int, failed_steps: int,
-                               constraint_names: Sequence[str], error: str | None = None) -> bytes:
+                               constraint_names: Sequence[str], error: str | None = None,
+                               extra: Mapping[str, str] | None = None, warn: bool = False) -> bytes:
     """``/jaw/inverse/diagnostics``: OK (solved), WARN (held previous activations), ERROR (failed, ``error``).
 
     Values (floats in repr, so they round-trip): ``qp_iterations``, ``qp_solve_time_s``,
     ``compute_time_s``, ``position_error_m``, ``orientation_error_rad``, ``held`` (0/1), the
     counters ``held_steps`` and ``failed_steps``, and ``force_error_N.<name>`` (predicted minus
-    target force) of each targeted constraint.
+    target force) of each targeted constraint. ``extra`` values are appended (a sampled target
+    stream's event and counts); ``warn`` raises an OK step to WARN (its target was extrapolated or held).
     """
     counters = ['held_steps', str(held_steps), 'failed_steps', str(failed_steps)]
+    counters += [text for key, value in (extra or {}).items() for text in (key, value)]
     if control is None:
         return _diagnostics_texts_cdr(CONTROLLER_STATUS, ERROR, error or 'failed', t_ns, counters)
     s = control.solution
@@ -91,5 +94,5 @@ def controller_diagnostics_cdr(control: ControlResult | None, t_ns: int, *, held
     for name, force_error in zip(constraint_names, control.force_error_N.tolist()):
         if force_error != 0.0:
             texts += (f'force_error_N.{name}', repr(force_error))
-    return _diagnostics_texts_cdr(CONTROLLER_STATUS, WARN if control.held else OK, str(s.status), t_ns,
+    return _diagnostics_texts_cdr(CONTROLLER_STATUS, WARN if control.held or warn else OK, str(s.status), t_ns,
                                   texts + counters)

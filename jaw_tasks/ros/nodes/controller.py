@@ -197,8 +197,10 @@ class InverseControllerNode(Node):
             return
         self.held_steps += control.held
         self._publish(m.ACTIVATIONS, m.activations_cdr(self.model.activation_names, control.activations, t_ns))
+        warn, extra = self.stream.diagnostics() if self.stream is not None else (False, None)
         self._publish(m.DIAGNOSTICS, controller_diagnostics_cdr(
-            control, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps, constraint_names=names))
+            control, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps, constraint_names=names,
+            extra=extra, warn=warn))
 
     def _publish(self, topic: str, msg: object) -> None:
         self._pubs[topic].publish(msg)

@@ -7,8 +7,10 @@ the skull frame, stamped with the sample's time (the first sample at 0), at the 
 * ``pace: clock`` (lock-step): on each ``/clock`` tick, every sample stamped up to the tick plus
   ``lookahead_s`` (at least the clock period plus one sample interval, so the controller holds the
   sample after each step);
-* ``pace: wall`` (real time): each sample when its time has passed on the wall clock, from the
-  moment ``min_subscribers`` readers matched.
+* ``pace: wall`` (real time): each sample when its time has passed on the simulation's clock as
+  the wall clock runs it (the latest ``/clock`` tick plus the wall time since, at most
+  ``max_clock_extrapolation_s`` ahead of the tick: a simulator waiting for its first answer gets the
+  first samples, then the stream follows it).
 
 Dropouts (frames without a pose) are not sent; they are counted. At the end it publishes
 ``/jaw/mocap/diagnostics`` (samples, sent, dropouts, rate, mean fit residual) and is done.
@@ -76,8 +78,8 @@ class MocapSourceNode(Node):
         input_topic = d('input_topic', '', descriptor(
             "live: a tracker driver's geometry_msgs/PoseStamped topic to relay ('' = replay file)")).value
         self.max_ahead_ns = round(1e9 * d('max_clock_extrapolation_s', 0.05, descriptor(
-            'live: relayed stamps are held at most this far past the latest /clock tick, s (a simulator '
-            'waiting for its first answer does not advance)', float_range=(0.0, 10.0))).value)
+            "live and pace 'wall': sim time is taken at most this far past the latest /clock tick, s (a "
+            'simulator waiting for its first answer does not advance)', float_range=(0.0, 10.0))).value)
         self.pace = d('pace', 'clock', descriptor("'clock' (lock-step) or 'wall' (real time)",
                                                   choices=('clock', 'wall'))).value
         self.lookahead_ns = round(1e9 * d('lookahead_s', 0.05, descriptor(
@@ -147,7 +149,10 @@ class MocapSourceNode(Node):
         if self._matched_at is None or self.done or self.source is None:
             return
         if self.pace == 'wall':
-            until = round((time.monotonic() - self._matched_at) * 1e9)
+            if self._anchor is None:
+                return
+            tick_ns, offset_ns = self._anchor
+            until = min(time.time_ns() - offset_ns, tick_ns + self.max_ahead_ns)
         else:
             until = self._clock_ns + self.lookahead_ns
         for t_ns, R, p in self.source.due(until):
