@@ -5,6 +5,12 @@ inverse_controller:
     use_sim_time: true
     h_s: 0.001                       # time step of the simulation it drives, s
     lock_step: true                  # wait for complete targets (true) or track the latest (false)
+    target_stream: false             # /jaw/target_pose is a sampled stream at its own rate (motion capture)
+    stream:                          # with target_stream (docs/motion_capture.md)
+      horizon_s: 0.03                # longest extrapolation past the newest sample, s
+      delay_s: 0.0                   # read the stream this much in the past, s
+      point: lower_incisor           # body point interpolated and tracked
+      rotation_weight_m: 0.0         # rotation against translation, m/rad (0: the preset's)
     model:                           # the controller's own model (jaw_sim.model.ModelConfig)
       variant: hemi
       fragment_mass: paper_126g

@@ -99,3 +99,30 @@ def test_jaw_lab_stream_a_hand_written_csv_then_export_it(tmp_path: Path, capfd:
     moved = (back.p_m[-1] - back.p_m[0]) * 1e3  # the simulated incisor followed the stream: 0.9 mm down
     np.testing.assert_allclose(moved, [0.0, 0.0, -0.18 * 5], atol=0.1)
     assert main(['stream', str(tmp_path / 'missing.csv'), '--out', str(tmp_path / 'x')]) == 2
+
+
+def test_mocap_source_yaml_lists_every_declared_default(tmp_path: Path) -> None:
+    """config/mocap_source.yaml holds the node's declared defaults (a file given, since one is required)."""
+    import rclpy
+    import yaml
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from jaw_tasks.ros.nodes.mocap_source import MocapSourceNode
+
+    _export(tmp_path / 'x.csv', 0.0, 0.0)
+    text = yaml.safe_load((Path(__file__).parents[1] / 'config' / 'mocap_source.yaml').read_text())
+    in_yaml = text['mocap_source']['ros__parameters']
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = MocapSourceNode(context=context, parameter_overrides=[Parameter('file', value=str(tmp_path / 'x.csv'))])
+        declared = {p: node.get_parameter(p).value for p in node.get_parameters_by_prefix('')
+                    if p not in ('use_sim_time', 'start_type_description_service')}
+        flat = {k: v for k, v in in_yaml.items() if k not in ('model', 'use_sim_time')}
+        flat.update({f'model.{k}': v for k, v in in_yaml['model'].items()})
+        flat['file'] = str(tmp_path / 'x.csv')
+        assert {k: list(v) if k.endswith(('skull', 'body')) else v for k, v in declared.items()} == flat
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)

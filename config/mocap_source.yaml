@@ -1,0 +1,27 @@
+# Parameters of the mocap_source node (jaw_tasks/ros/nodes/mocap_source.py); see docs/motion_capture.md.
+#   ros2 run jaw_lab mocap_source --ros-args --params-file config/mocap_source.yaml -p file:=recording.c3d
+mocap_source:
+  ros__parameters:
+    use_sim_time: true
+    file: ''                         # tracking file to replay (.c3d, .trc, .csv); or input_topic
+    format: auto                     # auto (by suffix), c3d, trc, csv
+    length_unit: ''                  # if the file does not declare it: m, cm, mm
+    angle_unit: ''                   # CSV rotation vectors, if undeclared: rad, deg
+    frame: ''                        # frame of the positions if the file does not say ('' = skull)
+    point: ''                        # CSV: body point of the pose positions if the file does not say
+    tracker_to_skull: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]    # registration [x, y, z, qx, qy, qz, qw]
+    body_in_rigid_body: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]  # live: jaw body frame in the driver's rigid body
+    input_topic: ''                  # live: a driver's geometry_msgs/PoseStamped topic to relay
+    max_clock_extrapolation_s: 0.05  # live and pace wall: sim time at most this far past the latest /clock tick, s
+    pace: clock                      # clock: on /clock ticks (lock-step); wall: on the sim clock as the wall runs it
+    lookahead_s: 0.05                # pace clock: publish samples up to this far ahead of /clock, s
+    min_subscribers: 1               # /jaw/target_pose readers before the first sample
+    model:
+      variant: hemi
+      fragment_mass: paper_126g
+      scar: recommended
+      joint: bilateral
+      bite_planes: ''
+      rmy: both_parts
+      gravity: true
+      muscle_damping_Ns_per_m: 1.0
