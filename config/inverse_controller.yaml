@@ -11,6 +11,7 @@ inverse_controller:
       delay_s: 0.0                   # read the stream this much in the past, s
       point: lower_incisor           # body point interpolated and tracked
       rotation_weight_m: 0.0         # rotation against translation, m/rad (0: the preset's)
+      monitor: stop                  # plausibility monitor: stop (ERROR), hold (last plausible target) or off
     model:                           # the controller's own model (jaw_sim.model.ModelConfig)
       variant: hemi
       fragment_mass: paper_126g

@@ -12,7 +12,7 @@ mocap_source:
     tracker_to_skull: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]    # registration [x, y, z, qx, qy, qz, qw]
     body_in_rigid_body: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]  # live: jaw body frame in the driver's rigid body
     input_topic: ''                  # live: a driver's geometry_msgs/PoseStamped topic to relay
-    max_clock_extrapolation_s: 0.05  # live and pace wall: sim time at most this far past the latest /clock tick, s
+    max_clock_extrapolation_s: 0.05  # live and pace wall: before the simulation starts, stamps up to this, s
     pace: clock                      # clock: on /clock ticks (lock-step); wall: on the sim clock as the wall runs it
     lookahead_s: 0.05                # pace clock: publish samples up to this far ahead of /clock, s
     min_subscribers: 1               # /jaw/target_pose readers before the first sample

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from jaw_sim.model import build_model
+from jaw_tasks.analysis.report import write_report
+from jaw_tasks.analysis.series import series_from_bag
 from jaw_tasks.bag.reader import read_bag
 from jaw_tasks.core.loop import run_task
 from jaw_tasks.core.tasks import make_task
@@ -16,7 +18,7 @@ from jaw_tasks.io.formats import write_tracking
 from jaw_tasks.io.recording import TrackingFileError
 from jaw_tasks.ros.stream_graph import run_stream_graph
 from jaw_tasks.wire import messages as m
-from jaw_tasks.wire.diagnostics import OK, diagnostics_from_cdr
+from jaw_tasks.wire.diagnostics import ERROR, OK, diagnostics_from_cdr
 
 
 @lru_cache(maxsize=1)
@@ -60,6 +62,11 @@ def test_rest_to_open_c3d_round_trip_through_the_graph(tmp_path: Path) -> None:
     diagnostics = [diagnostics_from_cdr(r.data) for r in read_bag(noisy_run.bag_path).records[m.DIAGNOSTICS]]
     assert {d.level for d in diagnostics} == {OK} and diagnostics[-1].values['stream.interpolated'] == '489'
     assert diagnostics[-1].values['stream_event'] == 'interpolated'
+    series = series_from_bag(noisy_run.bag_path, build_model())  # targets at 100 Hz, interpolated per step
+    assert series.n == 489
+    np.testing.assert_allclose(series['target_incisor_m'], noisy_run.tracking.target_incisor_m, atol=1e-12)
+    write_report([noisy_run.bag_path], tmp_path / 'report')
+    assert (tmp_path / 'report' / 'report.md').exists() and '489 steps' in (tmp_path / 'report' / 'report.md').read_text()
     states = [[r.data for r in read_bag(run.bag_path).records[topic]] for run in (noisy_run, again)
               for topic in (m.STATE, m.ACTIVATIONS)]
     assert states[0] == states[2] and states[1] == states[3]  # bit-identical
@@ -126,3 +133,22 @@ def test_mocap_source_yaml_lists_every_declared_default(tmp_path: Path) -> None:
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_the_controller_monitor_stops_a_stream_flipping_by_180_degrees(tmp_path: Path) -> None:
+    """From 0.1 s the file says the jaw turned 180 deg: an ERROR diagnostic names the limit, the graph stops."""
+    from jaw_sim.rotations import exp_so3
+    from jaw_tasks.core.postures import posture
+    from jaw_tasks.io.recording import TrackingRecording
+
+    rest = posture('REST')
+    t = np.arange(0.0, 0.3, 0.01)
+    R = np.array([exp_so3(np.array([np.pi if ti >= 0.1 else 0.0, 0.0, 0.0])) @ rest.R for ti in t])
+    p = np.array([rest.p_m] * len(t))
+    write_tracking(TrackingRecording(t, R=R, p_m=p, point='body_origin'), tmp_path / 'flip.csv')
+    run = run_stream_graph(tmp_path / 'flip.csv', tmp_path / 'run')
+    assert len(run.errors) == 1 and run.errors[0].startswith('inverse_controller: t = 0.09')
+    assert 'target exceeds max_' in run.errors[0]
+    last = diagnostics_from_cdr(read_bag(run.bag_path).records[m.DIAGNOSTICS][-1].data)
+    assert last.level == ERROR and 'implausible for a jaw' in last.message
+    assert 90 <= run.steps <= 100

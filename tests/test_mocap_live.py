@@ -28,11 +28,12 @@ def _seven(t: RigidTransform) -> list[float]:
 
 
 def test_live_driver_with_jitter_drops_and_latency_is_tracked_in_real_time(tmp_path: Path) -> None:
-    """100 Hz, +-2 ms jitter, 5 % dropped, 20 ms latency, tracker frame; h = 5 ms, 1.5 s of sim time;
-    extrapolation up to 0.1 s past the newest sample, chase time 20 ms.
+    """100 Hz, +-2 ms jitter, 5 % dropped, 20 ms latency, tracker frame; h = 10 ms, 1.5 s of sim time;
+    extrapolation up to 0.1 s past the newest sample, chase time 30 ms.
 
     The registration of the driver's rigid body comes from the static pose it reports at IP.
-    Bounds hold on a 3x slower machine: at ~1 ms of compute per 5 ms step the graph has 5x headroom.
+    Bounds hold on a 3x slower machine: at ~1 ms of compute per 10 ms step the graph has 10x headroom
+    (measured with a load average of 9-12 on 2 cores: 0 late steps).
     """
     ip = posture('IP')
     skull_to_tracker = RigidTransform(TRACKER_TO_SKULL.R.T, -TRACKER_TO_SKULL.R.T @ TRACKER_TO_SKULL.p_m)
@@ -43,14 +44,14 @@ def test_live_driver_with_jitter_drops_and_latency_is_tracked_in_real_time(tmp_p
          '--seconds', '60', '--tracker-to-skull', *map(str, _seven(TRACKER_TO_SKULL)),
          '--splint-in-body', *map(str, _seven(SPLINT_IN_BODY))], env=node_environment(), stdout=subprocess.PIPE)
     try:
-        config = RunConfig(h_s=0.005, controller=ControllerConfig(chase_time_s=0.02))  # chase ~ 2 sample intervals
+        config = RunConfig(h_s=0.01, controller=ControllerConfig(chase_time_s=0.03))  # chase ~ 3 sample intervals
         run = run_live_graph('/tracker/jaw/pose', tmp_path / 'live', 1.5, config,
                              tracker_to_skull=tuple(_seven(TRACKER_TO_SKULL)),
                              body_in_rigid_body=tuple(_seven(registration)), horizon_s=0.1)
     finally:
         driver.terminate()
         driver.wait(timeout=10)
-    assert run.errors == () and run.steps == 300
+    assert run.errors == () and run.steps == 150
     assert run.late_steps < 0.3 * run.steps
     # ~150 samples in 1.5 s at 100 Hz less 5 % (and those relayed while the graph started)
     assert run.sent > 80
@@ -62,4 +63,4 @@ def test_live_driver_with_jitter_drops_and_latency_is_tracked_in_real_time(tmp_p
     assert warned == sum(d.values['stream_event'] != 'interpolated' for d in diagnostics) > 0.5 * run.steps
     assert int(diagnostics[-1].values['stream.extrapolated']) == run.stream_events['extrapolated']
     error = run.tracking.error_m[run.tracking.t_s > 0.1]
-    assert error.mean() < 1e-3 and error.max() < 3e-3  # measured: mean 0.18 mm, max 0.33-0.39 mm
+    assert error.mean() < 1e-3 and error.max() < 3e-3  # measured: mean 0.23-0.27 mm, max 0.5-1.0 mm

@@ -9,6 +9,10 @@ half a step):
 * at ``t_i``: ``/jaw/state`` (pose, twist), ``/jaw/muscles`` (length, tension),
   ``/jaw/constraint_forces``, ``/jaw/target_pose`` (the target at ``t_i``),
   ``/jaw/inverse/diagnostics``;
+* a run whose controller tracked a sampled stream (``target_stream``: its diagnostics carry
+  ``stream_event``) has targets at their own rate: ``/jaw/target_pose`` is then interpolated at each
+  step on SE(3) about the incisor (:class:`~jaw_tasks.core.target_stream.TargetStream`, the
+  controller's default ``stream.point``), as the controller read it;
 * at ``t_i + h``: ``/jaw/target_constraint_forces`` (the target for the end of step ``i``). Only a
   run with a bite plane among its constraints has force targets; without one the topic may be
   absent, and the target forces are 0 as in the library's series.
@@ -34,6 +38,7 @@ from jaw_sim.evaluation import Evaluator
 from jaw_sim.model import BITE_PLANES, JawModel, build_model
 from jaw_tasks.bag.reader import BagContents, read_bag
 from jaw_tasks.core.errors import BagError, TaskError
+from jaw_tasks.core.target_stream import TargetStream
 from jaw_tasks.core.timeseries import TimeSeries
 from jaw_tasks.wire.diagnostics import diagnostics_from_cdr
 from jaw_tasks.wire.messages import (
@@ -128,8 +133,11 @@ def series_from_bag(bag: Path | str | BagContents, model: JawModel | None = None
         (TARGET_POSE, pose_from_cdr, lambda m: m[0], 0), (DIAGNOSTICS, diagnostics_from_cdr, lambda m: m.t_ns, 0)]
     if contents.records.get(TARGET_FORCES):  # none without a bite plane
         sources.append((TARGET_FORCES, joint_state_from_cdr, _joint_stamp, h_ns))
+    streamed = _streamed_targets(contents)
     for topic, decode, stamp, offset_ns in sources:
         messages, stamps = _decode(contents, topic, decode, stamp)
+        if topic == TARGET_POSE and streamed:
+            messages, stamps = _interpolated_targets(messages, rows_ns)
         pick, missing = _nearest(stamps, rows_ns + offset_ns, h_ns)
         if missing.any() and not complete_steps_only:
             k = int(np.argmax(missing))
@@ -179,6 +187,24 @@ def series_from_bag(bag: Path | str | BagContents, model: JawModel | None = None
         series.columns[column] = np.array([float(d.values.get(column, 'nan')) for d in diagnostics])
     series.qp_status = [d.message for d in diagnostics]
     return series
+
+
+def _streamed_targets(contents: BagContents) -> bool:
+    """True if the controller tracked a sampled target stream (its first diagnostics say ``stream_event``)."""
+    records = contents.records.get(DIAGNOSTICS, ())
+    return bool(records) and 'stream_event' in diagnostics_from_cdr(records[0].data).values
+
+
+def _interpolated_targets(samples: list[tuple[int, Array, Array]],
+                          rows_ns: NDArray[np.int64]) -> tuple[list[tuple[int, Array, Array]], NDArray[np.int64]]:
+    """The target samples (any rate) interpolated at each row's time, as ``pose_from_cdr`` tuples."""
+    stream = TargetStream(horizon_s=0.0, point_m=incisor_body_point_m())
+    for t_ns, R, p in samples:
+        stream.add(t_ns * 1e-9, R, p)
+    if not len(stream):
+        return [], np.zeros(0, dtype=np.int64)
+    poses = [stream.pose_at(t * 1e-9) for t in rows_ns]
+    return [(int(t), pose.R, pose.p_m) for t, pose in zip(rows_ns, poses)], rows_ns.copy()
 
 
 def _joint_stamp(msg: JointStateData) -> int:

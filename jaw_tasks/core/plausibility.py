@@ -16,7 +16,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from jaw_inverse.targets import FrameTarget
+from jaw_inverse.targets import FrameTarget, StepTarget
 from jaw_sim.config import check_choice, check_range
 from jaw_sim.model import JawModel
 from jaw_sim.rotations import log_so3
@@ -143,3 +143,34 @@ class PlausibilityMonitor:
             self.counts[violation.limit] += 1
             self.first = self.first or violation
         return violation
+
+
+class TargetGuard:
+    """The monitor applied to each step's target: pass it, hold the last plausible one, or stop.
+
+    Parameters
+    ----------
+    monitor : PlausibilityMonitor
+        Its ``limits.action`` decides: ``'stop'`` returns the violation as fatal, ``'hold'``
+        replaces the target by the last plausible one (counted in :attr:`held_steps`).
+    """
+
+    def __init__(self, monitor: PlausibilityMonitor) -> None:
+        self.monitor = monitor
+        self.held_steps = 0
+        self._plausible: StepTarget | None = None
+
+    def check(self, state: JawState, target: StepTarget) -> tuple[StepTarget, Violation | None, bool]:
+        """``(target to track, violation or None, stop)`` for the step from ``state``."""
+        if target.frame is None:
+            return target, None, False
+        violation = self.monitor.check(state, target.frame)
+        if violation is None:
+            self._plausible = target
+            return target, None, False
+        if self.monitor.limits.action == 'stop':
+            return target, violation, True
+        if self._plausible is not None:
+            self.held_steps += 1
+            return self._plausible, violation, False
+        return target, violation, False

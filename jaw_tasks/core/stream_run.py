@@ -24,7 +24,11 @@ from jaw_sim.config import check_range
 from jaw_sim.model import ModelConfig
 from jaw_sim.simulator import Simulator
 from jaw_tasks.core.loop import Run, RunConfig
-from jaw_tasks.core.plausibility import PlausibilityLimits, PlausibilityMonitor
+from jaw_tasks.core.plausibility import (
+    PlausibilityLimits,
+    PlausibilityMonitor,
+    TargetGuard,
+)
 from jaw_tasks.core.postures import Posture, posture
 from jaw_tasks.core.target_stream import TargetStream
 from jaw_tasks.core.timeseries import TimeSeries
@@ -137,27 +141,20 @@ def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArr
         raise ValueError(f'late: expected shape {(n,)}, got {late.shape}')
     ip = posture('IP')
     monitor = PlausibilityMonitor(run.model, ip.R, ip.p_m, limits)
+    guard = TargetGuard(monitor)
     predictor = Simulator(run.controller.model, h)
     com_b = run.model.com_body_m
     report = StreamReport(task.stream.counts, int(late.sum()), 0, monitor.counts)
     delivered = np.zeros(run.model.n_activations)
-    plausible: StepTarget | None = None
     for i in range(n):
         state = run.simulator.state
-        target = task.target(state.t_s, h)
-        frame = target.frame
-        assert frame is not None
-        violation = monitor.check(state, frame)
-        holding = False
-        if violation is not None:
-            if monitor.limits.action == 'stop':
-                report.error = violation.message()
-                break
-            holding = plausible is not None
-            if holding:
-                target, report.held_target_steps = plausible, report.held_target_steps + 1
-        else:
-            plausible = target
+        target, violation, stop = guard.check(state, task.target(state.t_s, h))
+        report.held_target_steps = guard.held_steps
+        if stop:
+            assert violation is not None
+            report.error = violation.message()
+            break
+        holding = violation is not None
         seen = state.as_received(com_b)
         try:
             if compensate_latency and i > 0 and late[i - 1]:

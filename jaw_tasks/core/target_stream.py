@@ -29,7 +29,9 @@ from numpy.typing import NDArray
 from jaw_inverse.targets import FrameTarget, StepTarget, frame_target_between
 from jaw_sim.config import check_range
 from jaw_sim.rotations import exp_so3, log_so3, through_quaternion
+from jaw_sim.state import JawState
 from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.plausibility import PlausibilityError, TargetGuard, Violation
 
 Array = NDArray[np.float64]
 
@@ -162,9 +164,12 @@ class StreamTargeting:
     """
 
     def __init__(self, stream: TargetStream, h_s: float, lock_step: bool, frame_point_m: Array | None = None,
-                 rotation_weight_m: float | None = None) -> None:
+                 rotation_weight_m: float | None = None, guard: TargetGuard | None = None) -> None:
         self.stream, self.h_s, self.lock_step = stream, h_s, lock_step
         self.frame_point_m, self.rotation_weight_m = frame_point_m, rotation_weight_m
+        #: The plausibility monitor's guard of each step's target (None: unchecked).
+        self.guard = guard
+        self._violation: Violation | None = None
         #: Per answered step: sim time of the step minus the stamp of the newest sample then held, s.
         self.sample_age_s: list[float] = []
 
@@ -178,10 +183,31 @@ class StreamTargeting:
         self.stream.forget_before(t_s)
         return StepTarget(frame=frame, frame_point_m=self.frame_point_m, rotation_weight_m=self.rotation_weight_m)
 
+    def guarded(self, state: JawState, target: StepTarget) -> StepTarget:
+        """``target`` checked by the guard: passed, or the last plausible one held.
+
+        Raises
+        ------
+        PlausibilityError
+            The monitor's action is ``'stop'`` and a limit is exceeded (the message names it).
+        """
+        if self.guard is None:
+            return target
+        checked, self._violation, stop = self.guard.check(state, target)
+        if stop:
+            assert self._violation is not None
+            raise PlausibilityError(self._violation.message())
+        return checked
+
     def diagnostics(self) -> tuple[bool, dict[str, str]]:
         """Whether the latest step's target was not interpolated (a WARN), and the values to report:
         ``stream_event``, ``sample_age_s`` (step time minus newest stamp) and the counts ``stream.<case>``."""
         values = {'stream_event': self.stream.last_event,
                   'sample_age_s': repr(self.sample_age_s[-1]) if self.sample_age_s else 'nan'}
         values.update({f'stream.{k}': str(v) for k, v in sorted(self.stream.counts.items())})
-        return self.stream.last_event not in ('interpolated', ''), values
+        if self.guard is not None:
+            values.update({f'monitor.{k}': str(v) for k, v in sorted(self.guard.monitor.counts.items())})
+            values['monitor.held_steps'] = str(self.guard.held_steps)
+            if self._violation is not None:
+                values['monitor'] = self._violation.message()
+        return self.stream.last_event not in ('interpolated', '') or self._violation is not None, values

@@ -3,7 +3,14 @@ from __future__ import annotations
 
 from rclpy.node import Node
 
+from jaw_inverse.errors import ControllerConfigError
 from jaw_sim.model import JawModel
+from jaw_tasks.core.plausibility import (
+    PlausibilityLimits,
+    PlausibilityMonitor,
+    TargetGuard,
+)
+from jaw_tasks.core.postures import posture
 from jaw_tasks.core.target_stream import StreamTargeting, TargetStream
 from jaw_tasks.io.recording import POSE_POINTS
 from jaw_tasks.ros.parameters import descriptor
@@ -27,7 +34,16 @@ def declare_stream_targeting(node: Node, model: JawModel, h_s: float, lock_step:
                                                           choices=POSE_POINTS)).value
     weight = d('stream.rotation_weight_m', 0.0, descriptor('rotation against translation, m/rad (0: the preset)',
                                                            float_range=(0.0, 10.0))).value
+    action = d('stream.monitor', 'stop', descriptor(
+        "plausibility monitor (jaw_tasks.core.plausibility, default limits): 'stop' (ERROR, the controller "
+        "stops), 'hold' (keep the last plausible target) or 'off'", choices=('stop', 'hold', 'off'))).value
     if not on:
         return None
+    if action not in ('stop', 'hold', 'off'):
+        raise ControllerConfigError(f"stream.monitor: {action!r}; allowed 'stop', 'hold', 'off'")
+    guard = None
+    if action != 'off':
+        ip = posture('IP')
+        guard = TargetGuard(PlausibilityMonitor(model, ip.R, ip.p_m, PlausibilityLimits(action=action)))
     b = model.body_points_m[model.point_index(point)]
-    return StreamTargeting(TargetStream(horizon, delay, b), h_s, lock_step, b, weight or None)
+    return StreamTargeting(TargetStream(horizon, delay, b), h_s, lock_step, b, weight or None, guard)

@@ -41,6 +41,7 @@ from jaw_inverse.targets import StepTarget, frame_target_between
 from jaw_sim.errors import ConfigError
 from jaw_sim.model import BITE_PLANES, ModelConfig, build_model
 from jaw_sim.state import JawState
+from jaw_tasks.core.plausibility import PlausibilityError
 from jaw_tasks.ros.env import run_node, wait_for_acks
 from jaw_tasks.ros.parameters import config_from_parameters, declare_config, descriptor
 from jaw_tasks.ros.polled import PolledReaders
@@ -186,8 +187,10 @@ class InverseControllerNode(Node):
         self._state = None
         names = self.model.constraint_names
         try:
+            if self.stream is not None:
+                target = self.stream.guarded(state, target)  # PlausibilityError: the monitor stops the run
             control = self.controller.compute(state, target)
-        except InverseError as err:
+        except (InverseError, PlausibilityError) as err:
             self.failed_steps += 1
             self.error = f't = {state.t_s:.6f} s: {err}'
             self.get_logger().error(self.error)

@@ -8,9 +8,9 @@ the skull frame, stamped with the sample's time (the first sample at 0), at the 
   ``lookahead_s`` (at least the clock period plus one sample interval, so the controller holds the
   sample after each step);
 * ``pace: wall`` (real time): each sample when its time has passed on the simulation's clock as
-  the wall clock runs it (the latest ``/clock`` tick plus the wall time since, at most
-  ``max_clock_extrapolation_s`` ahead of the tick: a simulator waiting for its first answer gets the
-  first samples, then the stream follows it).
+  the wall clock runs it (system time minus the system-to-sim offset of the ``/clock`` ticks, see
+  below); before the simulation starts (clock at 0, waiting for its first answer), the samples
+  up to ``max_clock_extrapolation_s``.
 
 Dropouts (frames without a pose) are not sent; they are counted. At the end it publishes
 ``/jaw/mocap/diagnostics`` (samples, sent, dropouts, rate, mean fit residual) and is done.
@@ -20,12 +20,13 @@ rigid body in the tracker frame, stamped with the capture time on the system clo
 ``/jaw/target_pose`` as the jaw body pose in the skull frame, ``T_ts T body_in_rigid_body``
 (:func:`jaw_tasks.core.tracking.jaw_pose_from_driver`; both transforms are parameters, from a
 static trial at IP, :func:`jaw_tasks.core.tracking.body_in_rigid_body`). The stamp is moved to
-the simulation's clock by the offset between the system clock and the sim time measured at the
-latest ``/clock`` tick, ``t_sim = stamp - (system_at_tick - sim_at_tick)``: the driver's spacing of
-samples is kept exactly (a stamp that moved with each arrival's delay would turn jitter into
-velocity) and its latency reaches the controller as the age of the newest sample. A stamp more
-than ``max_clock_extrapolation_s`` past the latest tick (a simulator waiting for its first
-answer does not advance) is held there. It relays until stopped.
+the simulation's clock by the offset between the system clock and the sim time,
+``t_sim = stamp - min(system_at_tick - sim_at_tick)`` over the ``/clock`` ticks since the
+simulation started (a tick arrives late, never early): the driver's spacing of samples is kept
+exactly (a stamp moved by each arrival's or each tick's delay turns jitter into velocity and
+reorders samples) and its latency reaches the controller as the age of the newest sample. Until
+the simulation has started (its clock at 0, waiting for its first answer) stamps are held at
+``max_clock_extrapolation_s`` at most. It relays until stopped.
 """
 from __future__ import annotations
 
@@ -78,8 +79,8 @@ class MocapSourceNode(Node):
         input_topic = d('input_topic', '', descriptor(
             "live: a tracker driver's geometry_msgs/PoseStamped topic to relay ('' = replay file)")).value
         self.max_ahead_ns = round(1e9 * d('max_clock_extrapolation_s', 0.05, descriptor(
-            "live and pace 'wall': sim time is taken at most this far past the latest /clock tick, s (a "
-            'simulator waiting for its first answer does not advance)', float_range=(0.0, 10.0))).value)
+            "live and pace 'wall': before the simulation starts (clock at 0), samples are stamped / released up "
+            'to this sim time, s', float_range=(0.0, 10.0))).value)
         self.pace = d('pace', 'clock', descriptor("'clock' (lock-step) or 'wall' (real time)",
                                                   choices=('clock', 'wall'))).value
         self.lookahead_ns = round(1e9 * d('lookahead_s', 0.05, descriptor(
@@ -119,7 +120,10 @@ class MocapSourceNode(Node):
     def on_clock(self, data: bytes) -> None:
         """Keep the sim time; pace ``clock``: release the samples up to the tick plus the lookahead."""
         self._clock_ns = m.cdr_stamp_ns('rosgraph_msgs/msg/Clock', data) or 0
-        self._anchor = self._clock_ns, time.time_ns() - self._clock_ns
+        offset = time.time_ns() - self._clock_ns
+        if self._clock_ns > 0 and self._anchor is not None and self._anchor[0] > 0:
+            offset = min(offset, self._anchor[1])  # a tick is delivered late, never early: the least offset
+        self._anchor = self._clock_ns, offset
         self._release()
 
     def on_driver_pose(self, data: bytes) -> None:
@@ -129,7 +133,7 @@ class MocapSourceNode(Node):
         stamp_ns, R, p = m.pose_from_cdr(data)
         age_ns = time.time_ns() - stamp_ns
         tick_ns, offset_ns = self._anchor
-        t_ns = min(stamp_ns - offset_ns, tick_ns + self.max_ahead_ns)
+        t_ns = stamp_ns - offset_ns if tick_ns > 0 else min(stamp_ns - offset_ns, self.max_ahead_ns)
         if t_ns < 0 or not np.isfinite(R).all():
             return
         jaw = jaw_pose_from_driver(RigidTransform(R, p), self._to_skull, self._body_in_rigid)
@@ -152,7 +156,7 @@ class MocapSourceNode(Node):
             if self._anchor is None:
                 return
             tick_ns, offset_ns = self._anchor
-            until = min(time.time_ns() - offset_ns, tick_ns + self.max_ahead_ns)
+            until = time.time_ns() - offset_ns if tick_ns > 0 else self.max_ahead_ns
         else:
             until = self._clock_ns + self.lookahead_ns
         for t_ns, R, p in self.source.due(until):
