@@ -16,9 +16,10 @@ from jaw_tasks.core.tasks import make_task
 from jaw_tasks.io.export import recording_from_series
 from jaw_tasks.io.formats import write_tracking
 from jaw_tasks.io.recording import TrackingFileError
+from jaw_tasks.ros.nodes.mocap_source import MOCAP_DIAGNOSTICS
 from jaw_tasks.ros.stream_graph import run_stream_graph
 from jaw_tasks.wire import messages as m
-from jaw_tasks.wire.diagnostics import ERROR, OK, diagnostics_from_cdr
+from jaw_tasks.wire.diagnostics import ERROR, OK, WARN, diagnostics_from_cdr
 
 
 @lru_cache(maxsize=1)
@@ -55,6 +56,13 @@ def test_rest_to_open_c3d_round_trip_through_the_graph(tmp_path: Path) -> None:
     noisy_run = runs['noisy']
     assert noisy_run.dropouts == dropped and noisy_run.sent == noisy.n - dropped
     assert noisy_run.recorded[m.TARGET_POSE] == noisy.n - dropped
+    assert noisy_run.published[MOCAP_DIAGNOSTICS] == noisy.n + 1  # a fit residual or a dropout per frame, a summary
+    mocap = [diagnostics_from_cdr(r.data) for r in read_bag(noisy_run.bag_path).records.get(MOCAP_DIAGNOSTICS, ())]
+    if len(mocap) == noisy.n + 1:  # the recorder discovers the topic (1 s period) and gets its transient history
+        assert sum(d.message == 'dropout' and d.level == WARN for d in mocap) == dropped
+        residuals = [float(d.values['fit_residual_m']) for d in mocap if d.message == 'fitted']
+        # RMS residual of a 6-dof fit to 5 markers with 0.2 mm noise per coordinate: 0.2 sqrt(3 (15 - 6) / 15) mm
+        assert len(residuals) == noisy.n - dropped and 0.22e-3 < np.mean(residuals) < 0.32e-3
     clean_error, noisy_error = _error_to_truth(runs['clean']), _error_to_truth(noisy_run)
     assert clean_error.mean() < 0.1e-3
     assert abs(noisy_error.mean() - clean_error.mean()) < 0.3e-3

@@ -80,14 +80,18 @@ class RecordedSource:
         valid = ~self.poses.dropout
         return float(self.poses.residual_m[valid].mean()) if valid.any() else float('nan')
 
-    def due(self, until_ns: int) -> Iterator[tuple[int, Array, Array]]:
-        """The samples stamped up to ``until_ns`` not handed out yet: ``(t_ns, R, p_m)``; dropouts counted."""
+    def due(self, until_ns: int) -> Iterator[tuple[int, Array | None, Array | None, float]]:
+        """The samples stamped up to ``until_ns`` not handed out yet: ``(t_ns, R, p_m, residual_m)``.
+
+        A dropout comes as ``(t_ns, None, None, nan)`` and is counted; the others count as sent.
+        """
         poses = self.poses
         while self._next < len(self.stamps_ns) and self.stamps_ns[self._next] <= until_ns:
             k = self._next
             self._next += 1
             if poses.dropout[k]:
                 self.dropouts += 1
+                yield int(self.stamps_ns[k]), None, None, float('nan')
                 continue
             self.sent += 1
-            yield int(self.stamps_ns[k]), poses.R[k], poses.p_m[k]
+            yield int(self.stamps_ns[k]), poses.R[k], poses.p_m[k], float(poses.residual_m[k])

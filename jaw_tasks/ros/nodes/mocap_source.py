@@ -12,8 +12,9 @@ the skull frame, stamped with the sample's time (the first sample at 0), at the 
   below); before the simulation starts (clock at 0, waiting for its first answer), the samples
   up to ``max_clock_extrapolation_s``.
 
-Dropouts (frames without a pose) are not sent; they are counted. At the end it publishes
-``/jaw/mocap/diagnostics`` (samples, sent, dropouts, rate, mean fit residual) and is done.
+Dropouts (frames without a pose) are not sent; each is a WARN on ``/jaw/mocap/diagnostics``, and
+each pose fitted to markers an OK there with its ``fit_residual_m``. At the end it publishes the
+summary (samples, sent, dropouts, rate, mean fit residual) and is done.
 
 Live (``input_topic`` set, no ``file``): relays a tracker driver's ``geometry_msgs/PoseStamped`` (its
 rigid body in the tracker frame, stamped with the capture time on the system clock) to
@@ -97,6 +98,7 @@ class MocapSourceNode(Node):
         self._pub = self.create_publisher(PoseStamped, m.TARGET_POSE, PUBLISHER_QOS)
         self._diag = self.create_publisher(DiagnosticArray, MOCAP_DIAGNOSTICS, PUBLISHER_QOS)
         self._matched_at: float | None = None
+        self._summarised = False
         self._clock_ns = 0
         self._anchor: tuple[int, int] | None = None  # latest /clock tick: (sim ns, system ns - sim ns)
         self.source: RecordedSource | None = None
@@ -115,7 +117,7 @@ class MocapSourceNode(Node):
     @property
     def done(self) -> bool:
         """Replay: true once every sample is out and the summary is published (live: never)."""
-        return self.published[MOCAP_DIAGNOSTICS] > 0
+        return self._summarised
 
     def on_clock(self, data: bytes) -> None:
         """Keep the sim time; pace ``clock``: release the samples up to the tick plus the lookahead."""
@@ -159,9 +161,14 @@ class MocapSourceNode(Node):
             until = time.time_ns() - offset_ns if tick_ns > 0 else self.max_ahead_ns
         else:
             until = self._clock_ns + self.lookahead_ns
-        for t_ns, R, p in self.source.due(until):
+        for t_ns, R, p, residual in self.source.due(until):
+            if R is None or p is None:  # a dropout: reported, not sent
+                self._publish_diagnostics(WARN, 'dropout', t_ns, {'dropouts': self.source.dropouts})
+                continue
             self._pub.publish(m.pose_cdr(R, p, t_ns))
             self.published[m.TARGET_POSE] += 1
+            if self.source.recording.marker_names and not self.source.recording.has_pose:
+                self._publish_diagnostics(OK, 'fitted', t_ns, {'fit_residual_m': repr(residual)})
         if self.source.done:
             self._publish_summary()
 
@@ -172,7 +179,11 @@ class MocapSourceNode(Node):
                   'rate_hz': repr(s.recording.rate_hz), 'mean_fit_residual_m': repr(s.mean_residual_m)}
         level = WARN if s.dropouts else OK
         message = f'{s.dropouts} dropout(s) of {len(s.stamps_ns)} samples' if s.dropouts else 'all samples sent'
-        self._diag.publish(diagnostics_cdr('mocap_source', level, message, s.last_stamp_ns, values))
+        self._publish_diagnostics(level, message, s.last_stamp_ns, values)
+        self._summarised = True
+
+    def _publish_diagnostics(self, level: int, message: str, t_ns: int, values: dict[str, object]) -> None:
+        self._diag.publish(diagnostics_cdr('mocap_source', level, message, t_ns, values))
         self.published[MOCAP_DIAGNOSTICS] += 1
 
     def finish(self) -> None:
