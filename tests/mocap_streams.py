@@ -30,7 +30,8 @@ def true_pose(t_s: float, period_s: float = 1.0) -> tuple[np.ndarray, np.ndarray
     return exp_so3(s * w) @ rest.R, rest.p_m + s * (opened.p_m - rest.p_m)
 
 
-def tracker_samples(duration_s: float, quantise: bool = True, seed: int = 1) -> list[tuple[float, np.ndarray, np.ndarray]]:
+def tracker_samples(duration_s: float, quantise: bool = True,
+                    seed: int = 1) -> list[tuple[float, np.ndarray, np.ndarray]]:
     """Samples ``(t_s, R, p_m)`` at 14-15 ms intervals; quantised as a tracker reports them."""
     rng = np.random.default_rng(seed)
     b = incisor_b()

@@ -74,7 +74,7 @@ def test_rest_to_open_c3d_round_trip_through_the_graph(tmp_path: Path) -> None:
     assert series.n == 489
     np.testing.assert_allclose(series['target_incisor_m'], noisy_run.tracking.target_incisor_m, atol=1e-12)
     write_report([noisy_run.bag_path], tmp_path / 'report')
-    assert (tmp_path / 'report' / 'report.md').exists() and '489 steps' in (tmp_path / 'report' / 'report.md').read_text()
+    assert '489 steps' in (tmp_path / 'report' / 'report.md').read_text()
     states = [[r.data for r in read_bag(run.bag_path).records[topic]] for run in (noisy_run, again)
               for topic in (m.STATE, m.ACTIVATIONS)]
     assert states[0] == states[2] and states[1] == states[3]  # bit-identical

@@ -51,7 +51,8 @@ def test_c3d_refuses_unknown_or_missing_units(tmp_path):
     _ezc3d_file(tmp_path / 'none.c3d', units='', residual_invalid=())
     with pytest.raises(TrackingFileError, match='POINT:UNITS is empty'):
         read_c3d(tmp_path / 'none.c3d')
-    np.testing.assert_allclose(read_c3d(tmp_path / 'none.c3d', length_unit='cm').markers_m, MARKERS_MM * 1e-2, rtol=1e-6)
+    in_cm = read_c3d(tmp_path / 'none.c3d', length_unit='cm')
+    np.testing.assert_allclose(in_cm.markers_m, MARKERS_MM * 1e-2, rtol=1e-6)
     _ezc3d_file(tmp_path / 'inch.c3d', units='in', residual_invalid=())
     with pytest.raises(TrackingFileError, match="unknown length unit 'in'"):
         read_c3d(tmp_path / 'inch.c3d')
@@ -173,7 +174,8 @@ def test_csv_round_trip_pose_and_markers(tmp_path):
     ('time_s,x_mm,y_mm,z_mm,qx,qy,qz,qw', ['0,1,2,3,0,0,0,1', '0.01,1,2'], '# point: body_origin\n', 'truncated'),
     ('time_s,x_mm,y_mm,z_mm,qx,qy,qz,qw', ['0,1,nan,3,0,0,0,1', '0.01,1,,3,0,0,0,1'], '# point: body_origin\n',
      r"\['y_mm'\] are empty or NaN"),
-    ('time_s,x_ft,y_ft,z_ft,qx,qy,qz,qw', ['0,1,2,3,0,0,0,1'], '# point: body_origin\n', "column 'x_ft': unknown unit 'ft'"),
+    ('time_s,x_ft,y_ft,z_ft,qx,qy,qz,qw', ['0,1,2,3,0,0,0,1'], '# point: body_origin\n',
+     "column 'x_ft': unknown unit 'ft'"),
     ('time_s,x_mm,y_mm,z_mm,qx,qy,qz,qw', ['0,1,2,3,0,0,0,1'], '# point: chin\n', "point 'chin' unknown"),
     ('time_s,x,y,z,qx,qy,qz,qw', ['0,1,2,3,0,0,0,1'], '# point: body_origin\n# length_unit: inch\n', "'inch' unknown"),
     ('time_s,x_mm,y_mm,z_mm,qx,qy,qz,qw', ['0,1,2,3,0,0,0,1', '0,1,2,3,0,0,0,1'], '# point: body_origin\n',

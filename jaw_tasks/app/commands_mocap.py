@@ -77,7 +77,8 @@ def stream_command(args: argparse.Namespace) -> int:
         print(f'incisor error against the stream: mean {e.mean():.4f} mm, max {e.max():.4f} mm')
     if run.sample_age_s:
         ages = sorted(run.sample_age_s)
-        print(f'newest sample when answered: {1e3 * ages[len(ages) // 2]:+.1f} ms (median; negative = ahead of the step)')
+        print(f'newest sample when answered: {1e3 * ages[len(ages) // 2]:+.1f} ms '
+              f'(median; negative = ahead of the step)')
     for error in run.errors:
         print(f'error: {error}', file=sys.stderr)
     return 1 if run.errors else 0

@@ -111,7 +111,8 @@ def burst_pattern(n_steps: int, late_fraction: float = 0.2, max_burst: int = 32,
 
 
 def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArray[np.bool_] | None = None,
-               compensate_latency: bool = False, limits: PlausibilityLimits | None = None) -> tuple[TimeSeries, StreamReport]:
+               compensate_latency: bool = False,
+               limits: PlausibilityLimits | None = None) -> tuple[TimeSeries, StreamReport]:
     """Run ``task`` in the library, with late answers at the steps flagged in ``late``.
 
     Parameters

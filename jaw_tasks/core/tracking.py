@@ -65,7 +65,8 @@ def fit_rigid(body_m: Array, measured_m: Array) -> RigidFit:
     """
     body, measured = np.asarray(body_m, dtype=float), np.asarray(measured_m, dtype=float)
     if len(body) < MIN_MARKERS or body.shape != measured.shape:
-        raise TrackingError(f'rigid fit: needs >= {MIN_MARKERS} corresponding points, got {body.shape}, {measured.shape}')
+        raise TrackingError(f'rigid fit: needs >= {MIN_MARKERS} corresponding points, '
+                            f'got {body.shape}, {measured.shape}')
     cb, cm = body.mean(axis=0), measured.mean(axis=0)
     spread = np.linalg.svd(body - cb, compute_uv=False)
     if spread[1] < MIN_SPREAD_M * np.sqrt(len(body)):
@@ -228,7 +229,8 @@ def body_in_rigid_body(static_pose: RigidTransform, ip_R: Array, ip_p_m: Array,
     jaw pose ``T_ts T body_in_rigid_body`` (:func:`jaw_pose_from_driver`).
     """
     to_skull = tracker_to_skull or RigidTransform.identity()
-    return compose(inverse(compose(to_skull, static_pose)), RigidTransform(np.asarray(ip_R, float), np.asarray(ip_p_m, float)))
+    ip = RigidTransform(np.asarray(ip_R, dtype=float), np.asarray(ip_p_m, dtype=float))
+    return compose(inverse(compose(to_skull, static_pose)), ip)
 
 
 def jaw_pose_from_driver(driver_pose: RigidTransform, tracker_to_skull: RigidTransform,

@@ -62,7 +62,8 @@ def read_c3d(path: str | Path, *, length_unit: str | None = None, frame: str | N
     if file_unit is None and length_unit is None:
         raise TrackingFileError(f'{path.name}: length unit unknown (POINT:UNITS is empty); give length_unit')
     if file_unit is not None and length_unit is not None and file_unit.lower() != length_unit.lower():
-        raise TrackingFileError(f'{path.name}: POINT:UNITS says {file_unit!r} but length_unit {length_unit!r} was given')
+        raise TrackingFileError(f'{path.name}: POINT:UNITS says {file_unit!r} '
+                                f'but length_unit {length_unit!r} was given')
     scale = length_scale_m(file_unit or str(length_unit), f'{path.name}: POINT:UNITS')
     names = tuple(str(s).strip() for s in labels)[: points.shape[1]]
     xyz = points[:3].transpose(2, 1, 0) * scale  # (n, k, 3)
@@ -101,7 +102,8 @@ def write_c3d(recording: TrackingRecording, path: str | Path, *, length_unit: st
     path = Path(path)
     k = len(recording.marker_names)
     if k == 0:
-        raise TrackingFileError(f'{path.name}: the recording has no markers to write (fit landmarks from the pose first)')
+        raise TrackingFileError(f'{path.name}: the recording has no markers to write '
+                                f'(fit landmarks from the pose first)')
     t = recording.times_s
     rate = recording.rate_hz
     if recording.n > 1 and np.abs(np.diff(t) * rate - 1.0).max() > 1e-6:

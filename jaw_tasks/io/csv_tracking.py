@@ -95,7 +95,8 @@ def read_csv_tracking(path: str | Path, *, length_unit: str | None = None, angle
     header = [c.strip() for c in next(csv.reader([lines[start]]))]
     declared_length = meta.get('length_unit', length_unit)
     declared_angle = meta.get('angle_unit', angle_unit)
-    for label, value, units in (('length_unit', declared_length, LENGTH_UNITS_M), ('angle_unit', declared_angle, ANGLE_UNITS_RAD)):
+    for label, value, units in (('length_unit', declared_length, LENGTH_UNITS_M),
+                                ('angle_unit', declared_angle, ANGLE_UNITS_RAD)):
         if value is not None and value not in units:
             raise TrackingFileError(f'{name}: {label} {value!r} unknown; known units are {list(units)}')
     columns = {c: i for i, c in enumerate(header)}
@@ -119,13 +120,15 @@ def read_csv_tracking(path: str | Path, *, length_unit: str | None = None, angle
             try:
                 data[i, j] = float(text) if text else math.nan
             except ValueError:
-                raise TrackingFileError(f'{name}: data row {i + 1}, column {header[j]!r}: {text!r} is not a number') from None
+                raise TrackingFileError(f'{name}: data row {i + 1}, column {header[j]!r}: '
+                                        f'{text!r} is not a number') from None
     empty = [header[j] for j in range(len(header)) if not np.isfinite(data[:, j]).any()]
     if empty:
         raise TrackingFileError(f'{name}: column(s) {empty} are empty or NaN in every row')
     times = data[:, columns[time_column]] * _TIME_UNITS_S[time_unit]
 
-    def vector(names: tuple[str, str, str], units: dict[str, float], declared: str | None, kind: str) -> np.ndarray | None:
+    def vector(names: tuple[str, str, str], units: dict[str, float], declared: str | None,
+               kind: str) -> np.ndarray | None:
         found = {}
         for c in header:
             base, unit = _split_unit(c, units)
@@ -166,7 +169,8 @@ def read_csv_tracking(path: str | Path, *, length_unit: str | None = None, angle
             valid = np.isfinite(raw).all(axis=1)
             norms = np.linalg.norm(np.where(valid[:, None], raw, 1.0), axis=1)
             if (norms[valid] < 1e-6).any():
-                raise TrackingFileError(f'{name}: zero quaternion at data row {int(np.argmax(valid & (norms < 1e-6))) + 1}')
+                row = int(np.argmax(valid & (norms < 1e-6))) + 1
+                raise TrackingFileError(f'{name}: zero quaternion at data row {row}')
         R = np.full((len(rows), 3, 3), np.nan)
         if valid.any():
             rot = Rotation.from_rotvec(raw[valid]) if rotvec is not None else Rotation.from_quat(raw[valid])
@@ -216,7 +220,8 @@ def write_csv_tracking(recording: TrackingRecording, path: str | Path, *, length
         rot = np.full((recording.n, 4 if orientation == 'quaternion' else 3), np.nan)
         if valid.any():
             r = Rotation.from_matrix(recording.R[valid])
-            rot[valid] = r.as_quat() if orientation == 'quaternion' else r.as_rotvec(degrees=orientation == 'rotvec_deg')
+            degrees = orientation == 'rotvec_deg'
+            rot[valid] = r.as_quat() if orientation == 'quaternion' else r.as_rotvec(degrees=degrees)
         unit = 'deg' if orientation == 'rotvec_deg' else 'rad'
         header += [f'{a}_{length_unit}' for a in 'xyz']
         header += ['qx', 'qy', 'qz', 'qw'] if orientation == 'quaternion' else [f'r{a}_{unit}' for a in 'xyz']

@@ -32,7 +32,8 @@ def length_scale_m(unit: str, where: str) -> float:
     try:
         return LENGTH_UNITS_M[unit.strip().lower()]
     except KeyError:
-        raise TrackingFileError(f'{where}: unknown length unit {unit!r}; known units are {list(LENGTH_UNITS_M)}') from None
+        raise TrackingFileError(f'{where}: unknown length unit {unit!r}; '
+                                f'known units are {list(LENGTH_UNITS_M)}') from None
 
 
 def angle_scale_rad(unit: str, where: str) -> float:
@@ -40,7 +41,8 @@ def angle_scale_rad(unit: str, where: str) -> float:
     try:
         return ANGLE_UNITS_RAD[unit.strip().lower()]
     except KeyError:
-        raise TrackingFileError(f'{where}: unknown angle unit {unit!r}; known units are {list(ANGLE_UNITS_RAD)}') from None
+        raise TrackingFileError(f'{where}: unknown angle unit {unit!r}; '
+                                f'known units are {list(ANGLE_UNITS_RAD)}') from None
 
 
 @dataclass(frozen=True)
@@ -118,7 +120,8 @@ class TrackingRecording:
                                         f'got {body.shape}')
             object.__setattr__(self, 'marker_body_m', body)
         if self.point not in POSE_POINTS:
-            raise TrackingFileError(f'{where}: point {self.point!r} unknown; positions may refer to {list(POSE_POINTS)}')
+            raise TrackingFileError(f'{where}: point {self.point!r} unknown; '
+                                    f'positions may refer to {list(POSE_POINTS)}')
 
     @property
     def n(self) -> int:
@@ -146,4 +149,5 @@ class TrackingRecording:
         try:
             return self.markers_m[:, self.marker_names.index(name)]
         except ValueError:
-            raise TrackingFileError(f'{self.source}: no marker {name!r}; the file has {list(self.marker_names)}') from None
+            raise TrackingFileError(f'{self.source}: no marker {name!r}; '
+                                    f'the file has {list(self.marker_names)}') from None
