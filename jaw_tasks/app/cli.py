@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 
 from jaw_tasks.app.commands_analysis import add_experiments, add_replay, add_report
 from jaw_tasks.app.commands_bag import add_bag
+from jaw_tasks.app.commands_mocap import add_export, add_stream
 from jaw_tasks.app.commands_run import add_run
 from jaw_tasks.app.commands_study import add_study, add_study_report
 from jaw_tasks.app.commands_validate import add_validate
@@ -17,7 +18,8 @@ from jaw_tasks.app.errors import run_guarded
 
 #: Functions that add one subcommand each to the ``jaw-lab`` parser.
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_experiments, add_run, add_report, add_replay,
-                                                                 add_bag, add_study, add_study_report, add_validate]
+                                                                 add_bag, add_study, add_study_report, add_validate,
+                                                                 add_stream, add_export]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -40,12 +40,14 @@ from jaw_inverse.settings import ControllerConfig
 from jaw_sim.errors import ConfigError
 from jaw_sim.model import BITE_PLANES, ModelConfig, build_model
 from jaw_sim.state import JawState
+from jaw_tasks.core.plausibility import PlausibilityError
 from jaw_tasks.core.target_pairing import StampedTargets
 from jaw_tasks.ros.env import run_node
 from jaw_tasks.ros.node_settings import ControllerSettings
 from jaw_tasks.ros.nodes.base import GraphNodeBase
 from jaw_tasks.ros.parameters import config_from_parameters
 from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
+from jaw_tasks.ros.stream_parameters import declare_stream_targeting
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import controller_diagnostics_cdr
 from jaw_tasks.wire.validation import (
@@ -69,6 +71,8 @@ class InverseControllerNode(GraphNodeBase):
         config = self.declare_settings(ControllerConfig, 'controller', read_only=False)
         self.controller = FusedController(self.model, self.h_s, config)
         self.controller.warm_up()  # compile before the graph starts: the first answer is then on time
+        #: ``target_stream``: targets interpolated from a sampled stream (motion capture) at its own rate.
+        self.stream = declare_stream_targeting(self, self.model, self.h_s, self.lock_step)
         #: Lock-step: wait for a force target each step (the model has a bite plane to apply it to).
         self.awaits_force_targets = any(name in BITE_PLANES for name in self.model.constraint_names)
         self.targets = StampedTargets(self.h_s, lock_step=self.lock_step, awaits_forces=self.awaits_force_targets)
@@ -111,12 +115,20 @@ class InverseControllerNode(GraphNodeBase):
         self._answer()
 
     def _take_targets(self) -> None:
-        """Put the targets that arrived into :attr:`targets`; a refused force target is the node's error."""
+        """Put the targets that arrived into :attr:`targets` or the sampled :attr:`stream`.
+
+        A refused force target, or too many bad pose frames in a row, is the node's error.
+        """
         for _, data in self.readers.take(m.TARGET_POSE):
             checked = self._pose_guard.check(data)
             if checked.rejection is not None:
                 self._reject(str(checked.rejection))
-            if checked.pose is not None:
+            if checked.pose is None:
+                continue
+            if self.stream is not None:
+                if checked.rejection is None:  # a stream interpolates its own samples: a held one adds nothing
+                    self.stream.stream.add(checked.pose.t_ns * 1e-9, checked.pose.R, checked.pose.p_m)
+            else:
                 self.targets.add_pose(*checked.pose)
         for _, data in self.readers.take(m.TARGET_FORCES):
             t_ns, forces = m.forces_from_cdr(data, self._force_names)
@@ -151,7 +163,7 @@ class InverseControllerNode(GraphNodeBase):
             self._retry.cancel()
             return
         t_ns, state = self._state
-        target = self.targets.target_for(t_ns)
+        target = self.stream.target(t_ns * 1e-9) if self.stream is not None else self.targets.target_for(t_ns)
         if target is None:
             if self._retry.is_canceled():
                 self._retry.reset()
@@ -160,8 +172,10 @@ class InverseControllerNode(GraphNodeBase):
         self._state = None
         names = self.model.constraint_names
         try:
+            if self.stream is not None:
+                target = self.stream.guarded(state, target)  # PlausibilityError: the monitor stops the run
             control = self.controller.compute(state, target)
-        except InverseError as err:
+        except (InverseError, PlausibilityError) as err:
             self.failed_steps += 1
             self.fail(f't = {state.t_s:.6f} s: {err}')
             self.publish(m.DIAGNOSTICS, controller_diagnostics_cdr(
@@ -170,9 +184,10 @@ class InverseControllerNode(GraphNodeBase):
             return
         self.held_steps += control.held
         self.publish(m.ACTIVATIONS, m.activations_cdr(self.model.activation_names, control.activations, t_ns))
+        warn, extra = self.stream.diagnostics() if self.stream is not None else (False, None)
         self.publish(m.DIAGNOSTICS, controller_diagnostics_cdr(
             control, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps, constraint_names=names,
-            rejected_frames=self.rejected_frames, rejection=self._rejection))
+            rejected_frames=self.rejected_frames, rejection=self._rejection, extra=extra, warn=warn))
         self._rejection = ''
 
 
