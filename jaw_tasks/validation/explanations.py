@@ -14,7 +14,7 @@ from scipy.optimize import fsolve
 
 from jaw_sim.model import model_data
 from jaw_tasks.io.artisynth_probes import ProbeData, read_probe_data
-from jaw_tasks.validation import runs_forward
+from jaw_tasks.validation import muscle_sides, runs_forward
 from jaw_tasks.validation.compare import (
     Trace,
     agreement,
@@ -67,10 +67,14 @@ def _displacement_at(probe: ProbeData, t_s: float, origin: np.ndarray | None = N
     return float(np.linalg.norm(value - (probe.values[0] if origin is None else origin)))
 
 
-def _leftchew_mirrored(metric: Callable[[RunResult], float]) -> Callable[[RunResult], float]:
+def _leftchew_as_named(metric: Callable[[RunResult], float]) -> Callable[[RunResult], float]:
     def run(_: RunResult) -> float:
-        return metric(runs_forward.forward_run('leftchew', 'leftchew.art', JAW_LARYNX_DEMO, swap_sides=True))
+        return metric(runs_forward.leftchew(muscle_sides='as_named'))
     return run
+
+
+def _x_correlation(run: RunResult) -> float:
+    return agreement(run.traces[0])[0].correlation
 
 
 def _forces_r(run: RunResult) -> float:
@@ -162,17 +166,25 @@ EXPLANATIONS: tuple[Explanation, ...] = (
     Explanation('hingeopenchew', 'incisor RMS mm', 'without the lateral walls',
                 lambda run: distance_rms(runs_forward.hingeopenchew(
                     with_changes(JAW_LARYNX_DEMO, lateral_walls=())).traces[0])),
-    Explanation('leftchew', 'incisor RMS mm', 'left and right excitations swapped',
-                _leftchew_mirrored(lambda run: distance_rms(run.traces[0])),
-                summary='our lateral excursion has the opposite sign (x correlation -0.99): swapping left and '
-                        'right inputs fixes x but breaks the force-by-name match, cause not found; the fixed '
-                        'hyoid costs 1 mm of the vertical error'),
+    Explanation('leftchew', 'incisor RMS mm', "muscles driven as ArtiSynth's probes name them",
+                _leftchew_as_named(lambda run: distance_rms(run.traces[0])),
+                summary='the recorded run behaves as if its r-named muscles were on the +x side: its passive '
+                        'forces on its own recorded pose fit our mirrored lines (0.12 vs 0.28 N), and so does '
+                        'its lateral excursion; driven as named, x runs the other way (x correlation -0.96); '
+                        'the fixed hyoid costs 0.9 mm of the vertical error'),
+    Explanation('leftchew', "passive closer forces (rmt rpt rdm lmt lpt, 0.3-0.55 s) vs our law on ArtiSynth's "
+                            'recorded pose, RMS N', 'our line on the other side (mirrored)',
+                lambda run: muscle_sides.side_test('leftchew', 'leftchew.art').rms_mirrored_N, 'as named',
+                lambda run: muscle_sides.side_test('leftchew', 'leftchew.art').rms_as_named_N),
+    Explanation('leftchew', 'lateral (x) correlation', "muscles driven as ArtiSynth's probes name them",
+                _leftchew_as_named(_x_correlation), a=_x_correlation),
+    Explanation('leftchew', 'lateral (x) RMS mm', "muscles driven as ArtiSynth's probes name them",
+                _leftchew_as_named(_lateral_rms), a=_lateral_rms),
+    Explanation('leftchew', 'muscle force correlation', "muscles driven as ArtiSynth's probes name them",
+                _leftchew_as_named(_forces_r), a=_forces_r),
     Explanation('leftchew', 'vertical (z) RMS mm', "hyoid moved along ArtiSynth's recorded path (translation)",
                 lambda run: agreement(runs_forward.forward_run(
-                    'leftchew', 'leftchew.art', JAW_LARYNX_DEMO, hyoid='recorded').traces[0])[2].rms,
+                    'leftchew', 'leftchew.art', JAW_LARYNX_DEMO, hyoid='recorded', muscle_sides='mirrored',
+                ).traces[0])[2].rms,
                 a=lambda run: agreement(run.traces[0])[2].rms),
-    Explanation('leftchew', 'lateral (x) RMS mm', 'left and right excitations swapped',
-                _leftchew_mirrored(_lateral_rms), a=_lateral_rms),
-    Explanation('leftchew', 'muscle force correlation', 'left and right excitations swapped',
-                _leftchew_mirrored(_forces_r), a=_forces_r),
 )

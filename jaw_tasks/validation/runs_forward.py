@@ -8,7 +8,10 @@ lists ``ram``/``lam`` only because its probe does not record ``rpm``/``lpm``). `
 the jaw (posterior digastric, stylo-, sterno-, thyro-, omohyoid) move only the hyoid, which is
 fixed in our model, and are listed as not represented. An input is 0 before its start time and
 holds its value after its stop time. The recorded bolus resistances (``rightBolusForce.raw``,
-``leftBolusForce.raw``, N) act at the molar bite points along the bite-plane normal (opening).
+``leftBolusForce.raw``, N) act at the molar bite points along the bite-plane normal (opening);
+the recorded ``rightbolus`` force follows from ArtiSynth's own recorded pose at the x < 0 molar
+(``rbite``, FoodBolus law 3.5 N/mm x (10 mm - distance to RBITE): RMS 0.96 N, at +x 2.41 N), as ours.
+``leftchew`` is run with the muscle sides mirrored (see :func:`leftchew`).
 """
 from __future__ import annotations
 
@@ -40,6 +43,11 @@ H_S = 5e-4
 MYLOHYOID_EXCITERS = {'rmy': ('RMY', 'ram'), 'lmy': ('LMY', 'lam')}
 #: Muscle forces below this reference range (N) are left out of the mean correlation.
 FORCE_RANGE_N = 1.0
+
+
+def mirror_name(name: str) -> str:
+    """The other side's muscle or exciter name (``'rpt'`` -> ``'lpt'``, ``'RMY'`` -> ``'LMY'``)."""
+    return {'l': 'r', 'r': 'l', 'L': 'R', 'R': 'L'}[name[0]] + name[1:]
 
 
 def excitation_inputs(folder: str, art: str, model: JawModel) -> tuple[dict[str, ProbeData], list[str]]:
@@ -128,24 +136,30 @@ def recorded_hyoid(folder: str, model: JawModel) -> Callable[[float], np.ndarray
 
 def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | None = None,
                 h_s: float = H_S, progress: Callable[[float], None] | None = None,
-                rmy_parts: str = 'both', swap_sides: bool = False, hyoid: str = 'fixed') -> RunResult:
+                rmy_parts: str = 'both', muscle_sides: str = 'as_named', hyoid: str = 'fixed') -> RunResult:
     """Reproduce a recorded-excitation run: incisor, both TMJ points and the muscle forces.
 
     ``rmy_parts``: ``'both'`` (ArtiSynth's ``my`` group) or ``'anterior'`` (anterior parts only).
-    ``swap_sides`` drives each left muscle with the right one's input and vice versa (a hypothesis
-    test for the sign of the lateral excursion). ``hyoid='recorded'`` moves the hyoid ends of the
+    ``muscle_sides='mirrored'`` drives each of our left lines with the input ArtiSynth's probes name
+    for the right muscle and vice versa, and compares ArtiSynth's force of muscle ``rXX`` with our
+    ``lXX`` line (the one that received its input): the set-up of ``leftchew``, whose recorded run
+    had its ``r``-named muscles on the +x side (:mod:`jaw_tasks.validation.muscle_sides`).
+    ``hyoid='recorded'`` moves the hyoid ends of the
     suprahyoid lines along ArtiSynth's recorded hyoid displacement (translation only: its rotation
     was not recorded), which measures what our fixed hyoid costs.
     """
     if hyoid not in ('fixed', 'recorded'):
         raise ValueError(f"hyoid: {hyoid!r} is not allowed; choose 'fixed' or 'recorded'")
+    if muscle_sides not in ('as_named', 'mirrored'):
+        raise ValueError(f"muscle_sides: {muscle_sides!r} is not allowed; choose 'as_named' or 'mirrored'")
     if rmy_parts not in ('both', 'anterior'):
         raise ValueError(f"rmy_parts: {rmy_parts!r} is not allowed; choose 'both' or 'anterior'")
     config = replace(config, rmy='both_parts' if rmy_parts == 'both' else 'separate_parts')
     model = build_model(config)
     inputs, ignored = excitation_inputs(folder, art, model)
-    if swap_sides:
-        inputs = {({'l': 'r', 'r': 'l', 'L': 'R', 'R': 'L'}[k[0]] + k[1:]): v for k, v in inputs.items()}
+    mirrored = muscle_sides == 'mirrored'
+    if mirrored:
+        inputs = {mirror_name(k): v for k, v in inputs.items()}
     ref_dir = reference_dir() / folder
     incisor_ref = read_probe_data(ref_dir / 'incisorDisp.raw')
     duration = float(incisor_ref.times_s[-1]) if duration_s is None else duration_s
@@ -166,12 +180,13 @@ def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, du
     columns = next(p for p in read_probe_definitions(ref_dir / art)
                    if p.attached_file == 'musclesForceNorm.raw').component_names
     keep = forces.times_s <= run.t_s[-1] + 1e-9
-    lines = [model.line_names.index(c) for c in columns]
+    lines = [model.line_names.index(mirror_name(c) if mirrored else c) for c in columns]
     ours = on_times(run.t_s, run.tensions_N[:, lines], forces.times_s[keep])
     traces.append(Trace(f'{folder}: muscle forces', 'N', forces.times_s[keep], ours, forces.values[keep],
                         tuple(columns)))
     hyoid_mm = read_probe_data(ref_dir / 'hyoidDisp.raw').values
-    notes = (f'excitation inputs: {", ".join(sorted(inputs))}',
+    notes = (f'excitation inputs: {", ".join(sorted(inputs))}'
+             + (" (ArtiSynth's left/right names mirrored: its r muscles on our +x side)" if mirrored else ''),
              f'not represented (hyoid fixed here): {"; ".join(ignored) or "none"}',
              f"ArtiSynth's hyoid moved up to {np.linalg.norm(hyoid_mm, axis=1).max():.1f} mm (fixed in ours)")
     return RunResult(folder, 'JawLarynxDemo (our hyoid fixed)', tuple(traces), notes)
@@ -184,6 +199,13 @@ def hingeopenchew(config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | Non
 
 
 def leftchew(config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | None = None,
-             progress: Callable[[float], None] | None = None) -> RunResult:
-    """``leftchew``: the Hannam et al. (2008) chewing cycle (bolus forces recorded)."""
-    return forward_run('leftchew', 'leftchew.art', config, duration_s, progress=progress)
+             progress: Callable[[float], None] | None = None, muscle_sides: str = 'mirrored') -> RunResult:
+    """``leftchew``: the Hannam et al. (2008) chewing cycle (bolus forces recorded), muscle sides mirrored.
+
+    Its input probes are ``rightchew``'s with the left and right file names exchanged, while the
+    recorded run behaves as if its ``r``-named muscles were on the +x side: its recorded passive
+    forces fit our mirrored lines (:func:`jaw_tasks.validation.muscle_sides.side_test`: 0.12 N vs
+    0.28 N as named) and so does its lateral excursion (x correlation 0.99 vs −0.96).
+    ``muscle_sides='as_named'`` runs it as named (measured in the report).
+    """
+    return forward_run('leftchew', 'leftchew.art', config, duration_s, progress=progress, muscle_sides=muscle_sides)
