@@ -193,3 +193,14 @@ def test_hinge_and_slide_recovers_our_condyle_slide():
     angle, slide = hinge_and_slide(d_incisor[1:])
     assert np.linalg.norm(d_condyle) > 0.5 and angle > 5.0
     assert slide == pytest.approx(np.linalg.norm(d_condyle), abs=1e-3)
+
+
+def test_static_residual_balances_our_own_run_but_not_artisynths_configuration():
+    """The incisorForce gap is in the static forces: our run is in quasi-static balance, ArtiSynth's pose is not."""
+    from jaw_tasks.validation.statics import residual_at, static_residual
+    ours = incisor_force(duration_s=3.0).traces[0]
+    theirs = static_residual(3.0)
+    mine = residual_at(ours.ours[int(np.argmin(np.abs(ours.t_s - 3.0)))], theirs.load_N, 3.0)
+    assert abs(mine.total[1]) < 0.08 and abs(mine.total[0]) < 0.01  # measured 0.043 N, 0.0058 N m (lag)
+    assert theirs.total[1] == pytest.approx(-0.621, abs=0.02)  # measured: 0.62 N left pushing backward
+    assert theirs.total[0] == pytest.approx(0.029, abs=0.002)  # and 0.029 N m opening

@@ -10,11 +10,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import fsolve
 
-from jaw_sim.model import model_data
 from jaw_tasks.io.artisynth_probes import ProbeData, read_probe_data
-from jaw_tasks.validation import muscle_sides, runs_forward
+from jaw_tasks.validation import muscle_sides, runs_forward, statics
 from jaw_tasks.validation.compare import (
     Trace,
     agreement,
@@ -28,6 +26,7 @@ from jaw_tasks.validation.setups import (
     reference_dir,
     with_changes,
 )
+from jaw_tasks.validation.statics import hinge_and_slide
 
 
 @dataclass(frozen=True)
@@ -98,31 +97,17 @@ def _excitation_r(run: RunResult, merge_lateral_pterygoid: bool = False) -> floa
     return mean_correlation(Trace(trace.name, trace.unit, trace.t_s, ours, theirs, tuple(columns)), 0.01)
 
 
-def hinge_and_slide(displacement_mm: np.ndarray) -> tuple[float, float]:
-    """(rotation deg, slide mm) of a symmetric opening that moves the incisor by ``displacement_mm`` (y, z).
-
-    Rotation about the medio-lateral axis through the condyle points plus a slide of the condyles
-    along the 40 deg plane of JawDemo's TMJs (the only motions its constraints allow a symmetric
-    jaw), solved from the incisor displacement alone.
-    """
-    data = model_data()
-    r0 = 1e3 * (np.asarray(data['landmarks']['lower_incisor']['pos_m']) -
-                np.asarray(data['landmarks']['right_condyle_rtmj']['pos_m']))[1:]
-    normal = np.asarray(data['constraints']['planar_TMJ_intact_JawDemo']['normal'])[1:]
-    forward = np.array([normal[1], -normal[0]]) / np.linalg.norm(normal)  # along the plane, forward (-y) and down
-
-    def residual(x: np.ndarray) -> np.ndarray:
-        c, s = np.cos(x[0]), np.sin(x[0])
-        return x[1] * forward + np.array([[c, -s], [s, c]]) @ r0 - r0 - displacement_mm
-
-    angle, slide = fsolve(residual, [0.1, 1.0], xtol=1e-12)
-    return float(np.degrees(angle)), float(slide)
-
-
 def _split_at(run: RunResult, t_s: float, which: str, index: int) -> float:
     trace = run.traces[0]
     i = int(np.argmin(np.abs(trace.t_s - t_s)))
     return hinge_and_slide((trace.ours if which == 'ours' else trace.theirs)[i, 1:])[index]
+
+
+def _our_residual(run: RunResult, t_s: float, index: int) -> float:
+    trace = run.traces[0]
+    i = int(np.argmin(np.abs(trace.t_s - t_s)))
+    load_N = statics.static_residual(t_s).load_N
+    return statics.residual_at(trace.ours[i], load_N, t_s).total[index]
 
 
 EXPLANATIONS: tuple[Explanation, ...] = (
@@ -133,13 +118,22 @@ EXPLANATIONS: tuple[Explanation, ...] = (
     Explanation('incisorForce', 'incisor RMS mm', 'first 0.1 s only (load < 0.12 N, gravity release)',
                 lambda run: _window_rms(run, 0.1),
                 summary='release under gravity agrees to 0.15 mm; the gap grows with the load: at 5 s our jaw '
-                        'has rotated 3.1 deg more and its condyles slid 1.4 mm less along the 40 deg plane; '
-                        'damping does not explain it; cause not found'),
+                        'has rotated 3.1 deg more and its condyles slid 1.4 mm less along the 40 deg plane. At '
+                        "ArtiSynth's own configurations our model is not in static balance (0.62 N backward, "
+                        '0.029 N m opening at 3 s; 0.04 N at ours): the difference is in the static forces, not '
+                        'the dynamics; damping, walls, TMJ angle, uniform passive scaling do not explain it; '
+                        'cause not found'),
     Explanation('incisorForce', 'y range, ours / ArtiSynth', 'ours', _y_range_ratio, 'ArtiSynth', lambda run: 1.0),
     Explanation('incisorForce', 'condylar slide along the 40 deg plane at 5 s, mm (from the incisor path)', 'ours',
                 lambda run: _split_at(run, 5.0, 'ours', 1), 'ArtiSynth', lambda run: _split_at(run, 5.0, 'theirs', 1)),
     Explanation('incisorForce', 'jaw rotation at 5 s, deg (from the incisor path)', 'ours',
                 lambda run: _split_at(run, 5.0, 'ours', 0), 'ArtiSynth', lambda run: _split_at(run, 5.0, 'theirs', 0)),
+    Explanation('incisorForce', 'backward slide force our model leaves unbalanced at 3 s, N (quasi-static)',
+                "at ArtiSynth's recorded configuration", lambda run: -statics.static_residual(3.0).total[1],
+                'at our own configuration', lambda run: -_our_residual(run, 3.0, 1)),
+    Explanation('incisorForce', 'opening moment our model leaves unbalanced at 3 s, N m (quasi-static)',
+                "at ArtiSynth's recorded configuration", lambda run: statics.static_residual(3.0).total[0],
+                'at our own configuration', lambda run: _our_residual(run, 3.0, 0)),
     Explanation('incisorForce', 'incisor RMS mm', 'muscle and frame damping as JawLarynxDemo (1; 20, 2e-4)',
                 lambda run: distance_rms(incisor_force(with_changes(
                     JAW_DEMO, muscle_damping_Ns_per_m=1.0, frame_damping_Ns_per_m=20.0,
@@ -150,7 +144,7 @@ EXPLANATIONS: tuple[Explanation, ...] = (
                         'planes are needed'),
     Explanation('stability', 'incisor drop in the first 10 ms, mm', 'ArtiSynth stability run',
                 lambda run: _displacement_at(read_probe_data(reference_dir() / 'stability/pos.txt'), 0.01),
-                "ArtiSynth JawDemo incisorForce run",
+                'ArtiSynth JawDemo incisorForce run',
                 lambda run: _displacement_at(read_probe_data(reference_dir() / 'incisorForce/incDisp.raw'), 0.01,
                                              np.zeros(3)),
                 summary="an older model: released at IP its incisor moves 2.37 mm in 10 ms (JawDemo's 0.58 mm, "
