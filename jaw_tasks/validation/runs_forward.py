@@ -4,9 +4,9 @@ Set-up: each active input probe of the run's ``.art`` file drives what its ``pro
 ``axialSprings/<muscle>:excitation`` that muscle line, ``exciters/rmy`` / ``lmy`` both mylohyoid
 parts (``muscleGroupsInfo.txt``: group ``my`` = am + pm; the recorded ``musclesExcitation.raw``
 lists ``ram``/``lam`` only because its probe does not record ``rpm``/``lpm``). ``rmy_parts=
-'anterior'`` drives the anterior parts alone (the alternative reading, measured in the report). Probes of muscles that do not reach
-the jaw (posterior digastric, stylo-, sterno-, thyro-, omohyoid) move only the hyoid, which is
-fixed in our model, and are listed as not represented. An input is 0 before its start time and
+'anterior'`` drives the anterior parts alone (the alternative reading, measured in the report).
+Probes of muscles that do not reach the jaw (posterior digastric, stylo-, sterno-, thyro-,
+omohyoid) move only the hyoid, which is fixed in our model, and are listed as not represented. An input is 0 before its start time and
 holds its value after its stop time. The recorded bolus resistances (``rightBolusForce.raw``,
 ``leftBolusForce.raw``, N) act at the molar bite points along the bite-plane normal (opening);
 the recorded ``rightbolus`` force follows from ArtiSynth's own recorded pose at the x < 0 molar
@@ -51,8 +51,10 @@ def mirror_name(name: str) -> str:
 
 
 def excitation_inputs(folder: str, art: str, model: JawModel) -> tuple[dict[str, ProbeData], list[str]]:
-    """Active excitation probes of a run by the muscle line they drive (``RMY``/``LMY``: both mylohyoid
-    parts when the model drives them together), and the active probes not represented."""
+    """Active excitation probes of a run by the muscle line they drive, and the active probes not represented.
+
+    ``RMY``/``LMY`` stand for both mylohyoid parts when the model drives them together.
+    """
     inputs, ignored = {}, []
     for probe in read_probe_definitions(reference_dir() / folder / art):
         if not (probe.kind == 'NumericInputProbe' and probe.active and probe.props and probe.attached_file):
