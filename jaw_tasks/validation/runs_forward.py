@@ -5,13 +5,13 @@ Set-up: each active input probe of the run's ``.art`` file drives what its ``pro
 parts (``muscleGroupsInfo.txt``: group ``my`` = am + pm; the recorded ``musclesExcitation.raw``
 lists ``ram``/``lam`` only because its probe does not record ``rpm``/``lpm``). ``rmy_parts=
 'anterior'`` drives the anterior parts alone (the alternative reading, measured in the report).
-Probes of muscles that do not reach the jaw (posterior digastric, stylo-, sterno-, thyro-,
-omohyoid) move only the hyoid, which is fixed in our model, and are listed as not represented.
-An input is 0 before its start time and holds its value after its stop time. The recorded bolus resistances (``rightBolusForce.raw``,
-``leftBolusForce.raw``, N) act at the molar bite points along the bite-plane normal (opening);
-the recorded ``rightbolus`` force follows from ArtiSynth's own recorded pose at the x < 0 molar
-(``rbite``, FoodBolus law 3.5 N/mm x (10 mm - distance to RBITE): RMS 0.96 N, at +x 2.41 N), as ours.
-``leftchew`` is run with the muscle sides mirrored (see :func:`leftchew`).
+Probes of muscles that do not reach the jaw (posterior digastric, stylo-, sterno-, thyro-, omohyoid)
+move only the hyoid, which is fixed in our model, and are listed as not represented. An input is 0
+before its start time and holds its value after its stop time. The recorded bolus resistances
+(``rightBolusForce.raw``, ``leftBolusForce.raw``, N) act at the molar bite points along the bite-
+plane normal (opening); the recorded ``rightbolus`` force follows from ArtiSynth's own recorded pose
+at the x < 0 molar (``rbite``, FoodBolus law 3.5 N/mm x (10 mm - distance to RBITE): RMS 0.96 N, at
++x 2.41 N), as ours. ``leftchew`` is run with the muscle sides mirrored (see :func:`leftchew`).
 """
 from __future__ import annotations
 
