@@ -19,7 +19,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from mocap_streams import true_pose  # noqa: E402
+from mocap_streams import true_pose
 
 
 def _transform(values):

@@ -67,7 +67,7 @@ def test_predicted_columns_are_the_summary_start_peak_end(hinge_runs) -> None:
 
 
 def test_data_rest_starts_the_movement_at_the_data_pose(hinge_runs) -> None:
-    from jaw_sim.model import posture_data  # noqa: PLC0415
+    from jaw_sim.model import posture_data
 
     rest = posture_data()['REST']['rest_solutions']['paper_single_spring_recommended']
     r2o, _ = hinge_runs

@@ -81,7 +81,7 @@ def test_c3d_writer_read_back_by_ezc3d(tmp_path):
                   tmp_path / 'x.c3d')
 
 
-TRC = '''PathFileType\t4\t(X/Y/Z)\tjaw.trc
+TRC = """PathFileType\t4\t(X/Y/Z)\tjaw.trc
 DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames
 60\t60\t3\t2\t{units}\t60\t1\t3
 Frame#\tTime\tINC\t\t\tCON\t\t
@@ -90,7 +90,7 @@ Frame#\tTime\tINC\t\t\tCON\t\t
 1\t0.0\t1.0\t2.0\t3.0\t4.0\t5.0\t6.0
 2\t0.016667\t1.5\t2.5\t3.5\t\t\t
 3\t0.033333\t2.0\t3.0\t4.0\t7.0\t8.0\t9.0
-'''
+"""
 
 
 def test_trc_hand_written_units_and_gaps(tmp_path):
@@ -112,7 +112,7 @@ def test_trc_hand_written_units_and_gaps(tmp_path):
 @pytest.mark.parametrize('edit, message', [
     (lambda s: s.replace('\tmm\t', '\tfurlong\t'), "unknown length unit 'furlong'"),
     (lambda s: s.replace('PathFileType', 'Path'), 'not a TRC file'),
-    (lambda s: s.replace('Units\t', 'Unit\t'), "lacks header field"),
+    (lambda s: s.replace('Units\t', 'Unit\t'), 'lacks header field'),
     (lambda s: s.rsplit('\n3\t', 1)[0] + '\n', 'truncated: 2 data rows, NumFrames says 3'),
     (lambda s: s.replace('\t4.0\t5.0\t6.0', '\tnan\tnan\tnan').replace('\t7.0\t8.0\t9.0', '\t\t\t'),
      r"marker column\(s\) \['CON'\] are empty"),

@@ -201,7 +201,8 @@ class StreamTargeting:
 
     def diagnostics(self) -> tuple[bool, dict[str, str]]:
         """Whether the latest step's target was not interpolated (a WARN), and the values to report:
-        ``stream_event``, ``sample_age_s`` (step time minus newest stamp) and the counts ``stream.<case>``."""
+        ``stream_event``, ``sample_age_s`` (step time minus newest stamp) and the counts ``stream.<case>``.
+        """
         values = {'stream_event': self.stream.last_event,
                   'sample_age_s': repr(self.sample_age_s[-1]) if self.sample_age_s else 'nan'}
         values.update({f'stream.{k}': str(v) for k, v in sorted(self.stream.counts.items())})

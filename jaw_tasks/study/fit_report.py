@@ -58,7 +58,7 @@ def _values_table(fit: dict[str, Any]) -> Table:
                   f'{fit["profiles"][name]["interval"][1]:.6g}') if name in fit['profiles']
                  else (name, f'{value:.6g}', '', '') for name, value in fit['values'].items())
     return Table('Calibrated values (interval: objective within delta of the optimum, others fixed)',
-                 (('', 3),), ('parameter', 'value', 'interval low', 'interval high'), rows)
+                 (('value', 1), ('interval', 2)), ('parameter', '', 'low', 'high'), rows)
 
 
 def _columns_table(fit: dict[str, Any]) -> Table:
@@ -75,7 +75,8 @@ def _activation_tables(columns_pct: dict[str, dict[str, list[float]]]) -> list[T
     tables = []
     for j, column in enumerate(('REST', 'peak REST→OPEN', 'OPEN', 'peak OPEN→CLOSE', 'CLOSE')):
         rows = tuple((m, *[f'{columns_pct[label][m][j]:.1f}' for label in labels]) for m in names)
-        tables.append(Table(f'Activation (%) in column {column}', (('', len(labels)),), ('muscle', *labels), rows))
+        tables.append(Table(f'Activation (%) in column {column}', tuple((label, 1) for label in labels),
+                            ('muscle', *[''] * len(labels)), rows))
     return tables
 
 
@@ -96,10 +97,10 @@ def _prediction_tables(predictions: dict[str, dict[str, Any]]) -> list[Table]:
                        for key in predictions[patients[0]] if key.startswith('run:'))
     error_rows = tuple((key.split(':', 1)[1], *[_errors(predictions[p][key]) for p in patients])
                        for key in predictions[patients[0]] if key.startswith('run:'))
-    group = tuple((p, 1) for p in patients)
-    return [Table('Predicted bite-force capacity (N; not fitted)', group, ('clench', *patients), capacity_rows),
-            Table('Predicted TMJ force, max / end (N; not fitted)', group, ('run', *patients), joint_rows),
-            Table('Predicted mean incisor error x / y / z (mm); max activation (%)', group, ('run', *patients),
+    group, blank = tuple((p, 1) for p in patients), [''] * len(patients)
+    return [Table('Predicted bite-force capacity (N; not fitted)', group, ('clench', *blank), capacity_rows),
+            Table('Predicted TMJ force, max / end (N; not fitted)', group, ('run', *blank), joint_rows),
+            Table('Predicted mean incisor error x / y / z (mm); max activation (%)', group, ('run', *blank),
                   error_rows)]
 
 
