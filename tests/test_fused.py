@@ -68,6 +68,22 @@ def test_fused_controller_matches_on_point_targets_and_after_reset() -> None:
     assert np.array_equal(a.activations, b.activations) and np.array_equal(a.problem.P, b.problem.P)
 
 
+def test_fused_controller_matches_on_frames_measured_at_a_point() -> None:
+    """A frame target measured at a body point, with its rotation weight, gives the reference's QP
+    (the measured-point rows are not in the kernel; before the fix the kernel silently used the origin's)."""
+    model = build_model()
+    sim = Simulator(model, 1e-3)
+    frame = make_task('rest_to_open').target(0.0, 1e-3).frame
+    incisor = model.body_points_m[model.point_index('lower_incisor')]
+    plain = FusedController(model, 1e-3).compute(sim.state, StepTarget(frame=frame))
+    for options in ({'frame_point_m': incisor}, {'rotation_weight_m': 0.02}):
+        target = StepTarget(frame=frame, **options)
+        a = TrackingController(model, 1e-3).compute(sim.state, target)
+        b = FusedController(model, 1e-3).compute(sim.state, target)
+        assert np.array_equal(a.activations, b.activations) and np.array_equal(a.problem.P, b.problem.P)
+        assert not np.allclose(plain.problem.P, b.problem.P)  # the option changes the problem
+
+
 @pytest.mark.parametrize('task_name', TASKS)
 def test_fused_simulator_step_equals_the_reference_from_any_state(task_name: str) -> None:
     run = Run(make_task(task_name), RunConfig())
