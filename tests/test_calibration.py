@@ -34,7 +34,8 @@ def test_fit_recovers_the_scar_that_generated_the_observations() -> None:
     truth = {'scar_stiffness_N_per_m': 100.0, 'scar_pre_stretch_m': 0.005}
     predict = HingePrediction(ModelConfig(), RUN)
     observed = predict(truth).rows(REPORTED)
-    objective = Objective((Parameter('scar_stiffness_N_per_m', 20.0, 400.0), Parameter('scar_pre_stretch_m', 0.0, 0.02)),
+    objective = Objective((Parameter('scar_stiffness_N_per_m', 20.0, 400.0),
+                           Parameter('scar_pre_stretch_m', 0.0, 0.02)),
                           observed, predict)
     assert objective([truth['scar_stiffness_N_per_m'], truth['scar_pre_stretch_m']]) == pytest.approx(0.0, abs=1e-9)
     result = fit(objective, seed=3, max_generations=5, population=5, polish_evaluations=40, profile_delta_pp=0.5)
@@ -96,7 +97,8 @@ def test_a_refused_value_scores_as_failed_and_is_reported() -> None:
 
 def test_calibrated_patient_round_trips_through_yaml_with_identical_runs() -> None:
     patient = apply_parameters(ModelConfig(rest_posture='data'),
-                               {'scar_stiffness_N_per_m': 90.0, 'scar_pre_stretch_m': 0.004, 'scar_jaw_point_m[0]': 0.03})
+                               {'scar_stiffness_N_per_m': 90.0, 'scar_pre_stretch_m': 0.004,
+                                'scar_jaw_point_m[0]': 0.03})
     text = patient_yaml(patient, 'paper_calibrated\ntest')
     assert text.startswith('# paper_calibrated\n# test\n')
     loaded = dataclass_from_mapping(RunConfig, yaml.safe_load(text))

@@ -138,11 +138,11 @@ def test_an_accepted_pose_is_bit_equal_to_the_plain_decoders(q: list[float], p: 
 @given(data=MESSAGES, values=st.lists(FLOATS, min_size=13, max_size=13))
 def test_check_state_rejects_what_does_not_decode_or_is_not_finite(data: bytes, values: list[float]) -> None:
     from jaw_sim.state import JawState
-    from jaw_tasks.wire.validation import MessageRejected, check_state
+    from jaw_tasks.wire.validation import MessageRejectedError, check_state
     for raw in (data, m._odometry_layout().pack(9_000_000, values[:7], values[7:])):
         try:
             _, state = check_state(raw, np.zeros(3))
-        except MessageRejected as err:
+        except MessageRejectedError as err:
             assert err.topic == m.STATE and err.reason
         else:
             assert isinstance(state, JawState) and np.isfinite(state.R).all() and np.isfinite(state.com_m).all()

@@ -57,7 +57,7 @@ def test_c3d_refuses_unknown_or_missing_units(tmp_path):
     with pytest.raises(TrackingFileError, match="unknown length unit 'in'"):
         read_c3d(tmp_path / 'inch.c3d')
     (tmp_path / 'junk.c3d').write_bytes(b'\x02\x50' + b'\x00' * 100)
-    with pytest.raises(TrackingFileError, match='junk.c3d'):
+    with pytest.raises(TrackingFileError, match=r'junk\.c3d'):
         read_c3d(tmp_path / 'junk.c3d')
 
 

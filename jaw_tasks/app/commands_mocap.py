@@ -57,8 +57,8 @@ def add_export(sub: argparse._SubParsersAction) -> None:
 
 def stream_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab stream``."""
-    from jaw_tasks.app.commands_run import load_run_config
-    from jaw_tasks.ros.stream_graph import run_stream_graph
+    from jaw_tasks.app.commands_run import load_run_config  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.ros.stream_graph import run_stream_graph  # noqa: PLC0415 - rclpy only when needed
 
     out = args.out or Path('out') / f'stream-{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}'
     options = {'format': args.format, 'length_unit': args.length_unit, 'angle_unit': args.angle_unit,
@@ -86,13 +86,13 @@ def stream_command(args: argparse.Namespace) -> int:
 
 def export_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab export``."""
-    import numpy as np
+    import numpy as np  # noqa: PLC0415 - loaded when run
 
-    from jaw_sim.model import build_model
-    from jaw_tasks.bag.reader import read_bag
-    from jaw_tasks.io.export import recording_from_poses
-    from jaw_tasks.io.formats import write_tracking
-    from jaw_tasks.wire.messages import STATE, quaternion_xyzw, state_from_cdr
+    from jaw_sim.model import build_model  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.bag.reader import read_bag  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.io.export import recording_from_poses  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.io.formats import write_tracking  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.wire.messages import STATE, quaternion_xyzw, state_from_cdr  # noqa: PLC0415 - loaded when run
 
     path = args.c3d or args.trc or args.csv
     fmt = 'c3d' if args.c3d else 'trc' if args.trc else 'csv'

@@ -30,9 +30,7 @@ def validate_command(args: argparse.Namespace) -> int:
     if out.exists() and any(out.iterdir()):  # before the heavy imports (write_validation_report checks again)
         print(f'error: {out}: output folder is not empty; choose a new or empty one', file=sys.stderr)
         return 2
-    from jaw_tasks.validation.report import (
-        write_validation_report,  # matplotlib and the runs: only when run
-    )
+    from jaw_tasks.validation.report import write_validation_report  # noqa: PLC0415 - matplotlib and the runs: when run
 
     try:
         result = write_validation_report(out, progress=lambda line: print(line, flush=True),

@@ -336,8 +336,10 @@ def leave_one_column_out(objective: Objective, *, seed: int, map_fn: MapFn = map
 
 
 def patient_yaml(model: ModelConfig, header: str = '') -> str:
-    """A run-configuration YAML (``jaw-lab run --config``) holding a patient: every field of ``model``
-    that differs from the default, under ``model:``; ``header`` becomes leading comment lines.
+    """A run-configuration YAML (``jaw-lab run --config``) holding a patient.
+
+    Every field of ``model`` that differs from the default, under ``model:``; ``header`` becomes
+    leading comment lines.
     """
     default = ModelConfig()
     fields = {f.name: getattr(model, f.name) for f in dataclasses.fields(ModelConfig)

@@ -98,7 +98,8 @@ def load_hinge_observations(path: str | Path = PAPER_TABLE2) -> HingeColumns:
     if 'force_N' in data:
         forces = _table(data['force_N'], f'{where}: force_N', 0.0, None)
         if set(forces) != set(names):
-            raise TaskError(f'{where}: force_N must name the muscles of activation_pct {list(names)}, got {list(forces)}')
+            raise TaskError(f'{where}: force_N must name the muscles of activation_pct {list(names)}, '
+                            f'got {list(forces)}')
         force = np.array([forces[n] for n in names])
     return HingeColumns(names, np.array([activation[n] for n in names]) / 100.0, force, str(data.get('source', '')))
 
@@ -113,7 +114,8 @@ def _table(rows: Any, where: str, lo: float, hi: float | None) -> dict[str, list
         except (TypeError, ValueError):
             raise TaskError(f'{where}.{name}: must be five numbers, got {values!r}') from None
         if len(row) != len(COLUMNS) or not all(np.isfinite(row)):
-            raise TaskError(f'{where}.{name}: must be {len(COLUMNS)} finite numbers ({", ".join(COLUMNS)}), got {values!r}')
+            raise TaskError(f'{where}.{name}: must be {len(COLUMNS)} finite numbers ({", ".join(COLUMNS)}), '
+                            f'got {values!r}')
         bad = [v for v in row if v < lo or (hi is not None and v > hi)]
         if bad:
             allowed = f'[{lo:g}, {hi:g}]' if hi is not None else f'[{lo:g}, inf)'

@@ -71,7 +71,7 @@ class StreamTask:
 
     def n_steps(self, h_s: float) -> int:
         """Number of steps of the run at step ``h_s``."""
-        return int(round(self.duration_s / h_s))
+        return round(self.duration_s / h_s)
 
     def target(self, t_s: float, h_s: float, count: bool = True) -> StepTarget:
         """Controller target for the step ``[t_s, t_s + h_s]`` (counts the stream event unless told not to)."""
@@ -151,8 +151,7 @@ def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArr
         state = run.simulator.state
         target, violation, stop = guard.check(state, task.target(state.t_s, h))
         report.held_target_steps = guard.held_steps
-        if stop:
-            assert violation is not None
+        if stop and violation is not None:  # the guard stops only on a violation
             report.error = violation.message()
             break
         holding = violation is not None

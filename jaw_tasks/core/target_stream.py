@@ -194,14 +194,15 @@ class StreamTargeting:
         if self.guard is None:
             return target
         checked, self._violation, stop = self.guard.check(state, target)
-        if stop:
-            assert self._violation is not None
+        if stop and self._violation is not None:  # the guard stops only on a violation
             raise PlausibilityError(self._violation.message())
         return checked
 
     def diagnostics(self) -> tuple[bool, dict[str, str]]:
-        """Whether the latest step's target was not interpolated (a WARN), and the values to report:
-        ``stream_event``, ``sample_age_s`` (step time minus newest stamp) and the counts ``stream.<case>``.
+        """Whether the latest step's target was not interpolated (a WARN), and the values to report.
+
+        The values are ``stream_event``, ``sample_age_s`` (step time minus newest stamp) and the
+        counts ``stream.<case>``.
         """
         values = {'stream_event': self.stream.last_event,
                   'sample_age_s': repr(self.sample_age_s[-1]) if self.sample_age_s else 'nan'}

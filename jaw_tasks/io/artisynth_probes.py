@@ -152,9 +152,11 @@ def read_probe_data(path: str | Path) -> ProbeData:
             raise ProbeFormatError(f'{path}:{n0}: header must be "start stop scale", got {" ".join(head)!r}')
         start, stop, scale = _floats(head, f'{path}:{n0}')
         if interp[0] not in INTERPOLATIONS:
-            raise ProbeFormatError(f'{path}:{n1}: interpolation {interp[0]!r} not supported; one of {INTERPOLATIONS}')
+            raise ProbeFormatError(f'{path}:{n1}: interpolation {interp[0]!r} not supported; '
+                                   f'one of {INTERPOLATIONS}')
         if len(interp) < 2 or not interp[1].isdigit():
-            raise ProbeFormatError(f'{path}:{n1}: expected "<Interpolation> <width> explicit", got {" ".join(interp)!r}')
+            raise ProbeFormatError(f'{path}:{n1}: expected "<Interpolation> <width> explicit", '
+                                   f'got {" ".join(interp)!r}')
         width = int(interp[1])
         if stop > NANOSECOND_THRESHOLD:
             start, stop = start * 1e-9, stop * 1e-9
@@ -259,7 +261,10 @@ def _parse_value(tokens: list[str], i: int, where: str) -> tuple[Any, int]:
 
 
 def _parse_fields(tokens: list[str], i: int, where: str) -> tuple[dict[str, Any], int]:
-    """``[ key=value ... ]`` starting at the ``[`` at ``tokens[i]``; bare ``Class [ ... ]`` entries go to ``children``."""
+    """``[ key=value ... ]`` starting at the ``[`` at ``tokens[i]``.
+
+    Bare ``Class [ ... ]`` entries go to ``children``.
+    """
     fields: dict[str, Any] = {}
     i += 1
     while i < len(tokens) and tokens[i] != ']':

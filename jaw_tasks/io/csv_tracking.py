@@ -115,8 +115,8 @@ def read_csv_tracking(path: str | Path, *, length_unit: str | None = None, angle
         if len(row) != len(header):
             raise TrackingFileError(f'{name}: data row {i + 1} has {len(row)} fields, the header {len(header)} '
                                     f'(truncated or malformed)')
-        for j, text in enumerate(row):
-            text = text.strip()
+        for j, cell in enumerate(row):
+            text = cell.strip()
             try:
                 data[i, j] = float(text) if text else math.nan
             except ValueError:

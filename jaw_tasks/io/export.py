@@ -68,7 +68,7 @@ def recording_from_poses(t_s: Array, quaternion_xyzw: Array, p_m: Array, model: 
     if noise_m > 0:
         markers = markers + rng.normal(scale=noise_m, size=markers.shape)
     if drop_fraction > 0:
-        dropped = rng.choice(n, size=int(round(drop_fraction * n)), replace=False)
+        dropped = rng.choice(n, size=round(drop_fraction * n), replace=False)
         markers[dropped], R[dropped], incisor[dropped] = np.nan, np.nan, np.nan
     return TrackingRecording(times, frame='skull', marker_names=LANDMARKS, markers_m=markers, R=R, p_m=incisor,
                              point='lower_incisor', marker_body_m=body, source=source)

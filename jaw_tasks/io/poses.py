@@ -66,8 +66,7 @@ def recording_poses(recording: TrackingRecording, model: JawModel,
     if recording.frame != 'skull' and registration is None:
         raise TrackingFileError(f'{recording.source}: positions are in frame {recording.frame!r}; give a registration '
                                 f'(tracker to skull) or declare the frame skull')
-    if recording.has_pose:
-        assert recording.R is not None and recording.p_m is not None
+    if recording.R is not None and recording.p_m is not None:  # has_pose: R and p_m come together
         to_skull = registration.tracker_to_skull if registration is not None else RigidTransform.identity()
         R = np.einsum('ij,njk->nik', to_skull.R, recording.R)
         point = model.body_points_m[model.point_index(recording.point)]

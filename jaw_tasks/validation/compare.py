@@ -98,8 +98,8 @@ def agreement(trace: Trace) -> list[Agreement]:
                              best_lag_s(trace.t_s, a, b), float(b.max() - b.min())))
     if trace.vector:
         dist = np.linalg.norm(trace.ours - trace.theirs, axis=1)
-        out.append(Agreement('distance', float(np.sqrt(np.mean(dist ** 2))), float(dist.max()), float('nan'), float('nan'),
-                             float(np.linalg.norm(trace.theirs - trace.theirs[0], axis=1).max())))
+        out.append(Agreement('distance', float(np.sqrt(np.mean(dist ** 2))), float(dist.max()), float('nan'),
+                             float('nan'), float(np.linalg.norm(trace.theirs - trace.theirs[0], axis=1).max())))
     return out
 
 

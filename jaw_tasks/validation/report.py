@@ -201,7 +201,8 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
     inv = next(r for r in runs if r.name == 'inverse')
     pattern = peak_pattern(inv)
     peak = _flat_table('inverse: excitations at peak opening (t = 0.502 s, right side)',
-                       ('muscle', 'jaw_lab', 'ArtiSynth'), [(m, _fmt(a, 3), _fmt(b, 3)) for m, (a, b) in pattern.items()])
+                       ('muscle', 'jaw_lab', 'ArtiSynth'),
+                       [(m, _fmt(a, 3), _fmt(b, 3)) for m, (a, b) in pattern.items()])
     tables.insert(2 if measured else 1, peak)
     md = [f'# {_TITLE}', '', 'Set-ups, sources and thresholds: `docs/validation.md`.', '']
     md += [t.markdown() for t in tables]

@@ -38,7 +38,7 @@ MAX_TARGET_SPEED_M_S = 2.0
 MAX_CONSECUTIVE_BAD_FRAMES = 50
 
 
-class MessageRejected(TaskError):
+class MessageRejectedError(TaskError):
     """A message was refused; ``reason`` says why (the message names the topic and stamp)."""
 
     def __init__(self, topic: str, reason: str, t_ns: int | None = None) -> None:
@@ -56,7 +56,7 @@ class Rejection(NamedTuple):
 
     def __str__(self) -> str:
         """``/jaw/target_pose at t = 0.012000 s: <reason>``."""
-        return str(MessageRejected(self.topic, self.reason, self.t_ns))
+        return str(MessageRejectedError(self.topic, self.reason, self.t_ns))
 
 
 class PoseSample(NamedTuple):
@@ -83,7 +83,7 @@ _FIELDS = ('position.x', 'position.y', 'position.z', 'orientation.x', 'orientati
 
 
 def check_pose_stamped(data: bytes, *, quaternion_tolerance: float = QUATERNION_TOLERANCE) -> PoseSample:
-    """The pose of a raw PoseStamped, or MessageRejected (decodable, frame id, stamp, finite, unit quaternion).
+    """The pose of a raw PoseStamped, or MessageRejectedError (decodable, frame id, stamp, finite, unit quaternion).
 
     Plain-float checks on the decoded tuple: it runs on the controller's critical path (a guarded frame took
     33 µs against 16 µs for :func:`~jaw_tasks.wire.messages.pose_from_cdr` alone, timeit, loaded 2-core machine).
@@ -91,33 +91,33 @@ def check_pose_stamped(data: bytes, *, quaternion_tolerance: float = QUATERNION_
     try:
         t_ns, frame_id, values = pose_values_from_cdr(data)
     except TaskError as err:
-        raise MessageRejected(TARGET_POSE, f'does not decode as geometry_msgs/PoseStamped: {err}') from err
+        raise MessageRejectedError(TARGET_POSE, f'does not decode as geometry_msgs/PoseStamped: {err}') from err
     if t_ns < 0:
-        raise MessageRejected(TARGET_POSE, f'negative stamp {t_ns} ns')
+        raise MessageRejectedError(TARGET_POSE, f'negative stamp {t_ns} ns')
     if frame_id != FRAME_ID:
-        raise MessageRejected(TARGET_POSE, f'frame_id {frame_id!r} is not {FRAME_ID!r}', t_ns)
+        raise MessageRejectedError(TARGET_POSE, f'frame_id {frame_id!r} is not {FRAME_ID!r}', t_ns)
     if not all(map(math.isfinite, values)):
         bad = ', '.join(f'{n} = {v!r}' for n, v in zip(_FIELDS, values) if not math.isfinite(v))
-        raise MessageRejected(TARGET_POSE, f'not finite: {bad}', t_ns)
+        raise MessageRejectedError(TARGET_POSE, f'not finite: {bad}', t_ns)
     norm = math.hypot(*values[3:])  # inf for a huge component: refused below
     if not abs(norm - 1.0) <= quaternion_tolerance:
-        raise MessageRejected(TARGET_POSE, f'quaternion norm {norm:.6g} is not 1 within {quaternion_tolerance:g}',
+        raise MessageRejectedError(TARGET_POSE, f'quaternion norm {norm:.6g} is not 1 within {quaternion_tolerance:g}',
                               t_ns)
     # R from the quaternion as received, as pose_from_cdr does (the kernel normalises): bit-equal to the library loop
     return PoseSample(t_ns, matrix_from_quaternion_xyzw(np.array(values[3:])), np.array(values[:3]))
 
 
 def check_state(data: bytes, com_body_m: Array) -> tuple[int, JawState]:
-    """Stamp (ns) and state of a raw ``/jaw/state``, or MessageRejected (does not decode, or not finite)."""
+    """Stamp (ns) and state of a raw ``/jaw/state``, or MessageRejectedError (does not decode, or not finite)."""
     try:
         t_ns, state = state_from_cdr(data, com_body_m)
     except TaskError as err:
-        raise MessageRejected(STATE, f'does not decode as nav_msgs/Odometry: {err}') from err
+        raise MessageRejectedError(STATE, f'does not decode as nav_msgs/Odometry: {err}') from err
     parts = {'pose': np.concatenate([state.R.ravel(), state.com_m]), 'twist': np.concatenate(
         [state.v_m_s, state.omega_rad_s])}
     bad = [name for name, values in parts.items() if not np.isfinite(values).all()]
     if bad or t_ns < 0:
-        raise MessageRejected(STATE, f'not finite: {" and ".join(bad)}' if bad else f'negative stamp {t_ns} ns')
+        raise MessageRejectedError(STATE, f'not finite: {" and ".join(bad)}' if bad else f'negative stamp {t_ns} ns')
     return t_ns, state
 
 
@@ -153,7 +153,7 @@ class TargetPoseGuard:
         try:
             pose = check_pose_stamped(data, quaternion_tolerance=self.quaternion_tolerance)
             self._check_against_last(pose)
-        except MessageRejected as err:
+        except MessageRejectedError as err:
             return self._reject(Rejection(TARGET_POSE, err.t_ns, err.reason))
         self.last, self.consecutive = pose, 0
         return Checked(pose, None)
@@ -163,12 +163,12 @@ class TargetPoseGuard:
         if last is None:
             return
         if pose.t_ns <= last.t_ns:
-            raise MessageRejected(TARGET_POSE, f'stamp does not increase (previous target at '
+            raise MessageRejectedError(TARGET_POSE, f'stamp does not increase (previous target at '
                                   f't = {last.t_ns * 1e-9:.6f} s)', pose.t_ns)
         dt_s = (pose.t_ns - last.t_ns) * 1e-9
         moved_m = math.dist(pose.p_m.tolist(), last.p_m.tolist())  # on lists: 20x faster than on arrays
         if moved_m > self.max_speed_m_s * dt_s:
-            raise MessageRejected(TARGET_POSE, f'moved {moved_m:.4g} m in {dt_s:.4g} s from the previous target '
+            raise MessageRejectedError(TARGET_POSE, f'moved {moved_m:.4g} m in {dt_s:.4g} s from the previous target '
                                   f'(limit {self.max_speed_m_s:g} m/s)', pose.t_ns)
 
     def _reject(self, rejection: Rejection) -> Checked:

@@ -51,7 +51,7 @@ from jaw_tasks.ros.stream_parameters import declare_stream_targeting
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import controller_diagnostics_cdr
 from jaw_tasks.wire.validation import (
-    MessageRejected,
+    MessageRejectedError,
     TargetPoseGuard,
     check_state,
 )
@@ -109,7 +109,7 @@ class InverseControllerNode(GraphNodeBase):
         """Keep the state; answer it when the targets are there (a bad state is rejected with a warning)."""
         try:
             self._state = check_state(data, self.model.com_body_m)
-        except MessageRejected as err:
+        except MessageRejectedError as err:
             self.get_logger().warning(f'rejected {err}')
             return
         self._answer()

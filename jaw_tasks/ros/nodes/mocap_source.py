@@ -170,11 +170,9 @@ class MocapSourceNode(Node):
             if self.source.recording.marker_names and not self.source.recording.has_pose:
                 self._publish_diagnostics(OK, 'fitted', t_ns, {'fit_residual_m': repr(residual)})
         if self.source.done:
-            self._publish_summary()
+            self._publish_summary(self.source)
 
-    def _publish_summary(self) -> None:
-        s = self.source
-        assert s is not None
+    def _publish_summary(self, s: RecordedSource) -> None:
         values = {'samples': len(s.stamps_ns), 'sent': s.sent, 'dropouts': s.dropouts,
                   'rate_hz': repr(s.recording.rate_hz), 'mean_fit_residual_m': repr(s.mean_residual_m)}
         level = WARN if s.dropouts else OK
