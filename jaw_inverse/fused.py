@@ -21,6 +21,7 @@ Measured (``bench/bench_step.py``, medians in the closed loop, shared and loaded
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numba
 import numpy as np
@@ -41,10 +42,12 @@ from jaw_sim.kernels import linear_response, prepare_step
 from jaw_sim.state import JawState
 
 _jit = numba.njit(cache=True, nogil=True, error_model='numpy')
+# Kernels (@_jit) are typed by numba from their arguments at compile time, as in jaw_sim.kernels: their
+# signatures carry `type: ignore[no-untyped-def]`; the classes below carry the annotated API.
 
 
 @_jit
-def problem_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,
+def problem_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,  # type: ignore[no-untyped-def]
                    activation_map, offsets, active, com_body, R_t, p_t, v_t, omega_t, chase_time, frame_scale,
                    has_frame, force_rows, xi, impulse_scale, w_motion, w_force, normalize, l2, l1, w_damping,
                    previous):
@@ -101,7 +104,7 @@ def problem_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, 
 
 
 @_jit
-def response_kernel(u0, Hu, lam0, Hlam, a, h):
+def response_kernel(u0, Hu, lam0, Hlam, a, h):  # type: ignore[no-untyped-def]
     """Predicted twist ``u0 + Hu a`` (6) and constraint forces ``(lam0 + Hlam a) / h`` (nc, N), packed."""
     nc = lam0.shape[0]
     out = np.empty(6 + nc)
@@ -111,7 +114,7 @@ def response_kernel(u0, Hu, lam0, Hlam, a, h):
 
 
 @_jit
-def control_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,
+def control_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,  # type: ignore[no-untyped-def]
                    activation_map, offsets, active, com_body, R_t, p_t, v_t, omega_t, chase_time, frame_scale,
                    has_frame, force_rows, xi, impulse_scale, w_motion, w_force, normalize, l2, l1, w_damping,
                    previous, lb, ub, x, side, hot, active_tol, max_iter, dual_tol, work, clock):
@@ -173,9 +176,10 @@ class FusedController(TrackingController):
         self._chase_s = self.config.chase_time_s or self.h_s
         self._no_rows = np.zeros(0, dtype=np.intp)
         self._clock = np.zeros(2, dtype=np.int64)
-        self._in_kernel = isinstance(self._solver, ActiveSetSolver)
+        #: The solver when it runs inside :func:`control_kernel` (``solver='active_set'``), else None.
+        self._kernel_solver = self._solver if isinstance(self._solver, ActiveSetSolver) else None
 
-    def _kernel_args(self, state: JawState, target: StepTarget) -> tuple:  # type: ignore[type-arg]
+    def _kernel_args(self, state: JawState, target: StepTarget) -> tuple[Any, ...]:
         """Arguments of :func:`problem_kernel` for one step."""
         cfg = self.config
         frame = target.frame
@@ -194,13 +198,12 @@ class FusedController(TrackingController):
                 rows, xi, self._impulse_scale, cfg.w_motion, cfg.w_force, self._normalize, self._l2,
                 self._l1, cfg.w_damping, self._previous)
 
-    def _solve_in_kernel(self, args: tuple) -> tuple:  # type: ignore[type-arg]
+    def _solve_in_kernel(self, solver: ActiveSetSolver, args: tuple[Any, ...]) -> tuple[Any, ...]:
         """Problem, solution, activations, twist and forces from :func:`control_kernel`.
 
         Starts as :meth:`ActiveSetSolver.solve` would with ``warm_start = self._last_x``: hot
         (keep the working set) if that is the solver's last solution, else warm from it, or cold.
         """
-        solver = self._solver
         n, _, o_q, o_u = self._layout[:4]
         m = self._layout[-1]
         hot = solver._last is not None and self._last_x is solver._last.x
@@ -219,7 +222,7 @@ class FusedController(TrackingController):
                                            out[m + n:m + 2 * n], solver.name, {'backend_status': code}))
         return problem, solution, out[m + 2 * n:m + 3 * n], out[m + 3 * n:m + 3 * n + 6], out[m + 3 * n + 6:-3], out
 
-    def _solve_by_backend(self, args: tuple) -> tuple:  # type: ignore[type-arg]
+    def _solve_by_backend(self, args: tuple[Any, ...]) -> tuple[Any, ...]:
         """:func:`problem_kernel`, the backend's solve, then :func:`response_kernel`."""
         n, nc, o_q, o_u, o_hu, o_lam, o_hlam, _ = self._layout
         out = problem_kernel(*args)
@@ -239,8 +242,9 @@ class FusedController(TrackingController):
         check_target(target, self.model.constraint_names, max_displacement_m=cfg.max_target_displacement_m,
                      max_force_N=cfg.max_target_force_N, reference_point_m=self._incisor_b)
         args = self._kernel_args(state, target)
+        kernel_solver = self._kernel_solver
         problem, solution, activations, twist, forces, out = (
-            self._solve_in_kernel(args) if self._in_kernel else self._solve_by_backend(args))
+            self._solve_by_backend(args) if kernel_solver is None else self._solve_in_kernel(kernel_solver, args))
         held = not solution.found
         if held:
             if cfg.failure_policy == 'raise':

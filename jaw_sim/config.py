@@ -105,7 +105,7 @@ def field_descriptions(cls: type) -> dict[str, str]:
         elif line.strip():
             current.append(line.strip())
     out = {}
-    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+    for f in dataclasses.fields(cls):
         text = ' '.join(entries.get(f.name, ()))
         if not text:
             raise ConfigError(f'{cls.__name__}.{f.name}: no description in the Parameters section of its docstring')

@@ -14,23 +14,27 @@ Measured (``bench/bench_step.py``, medians in the closed loop, shared and loaded
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numba
 import numpy as np
 
 from jaw_sim.errors import SimulationError
 from jaw_sim.kernels import integrate, prepare_step, solve_kkt_split
-from jaw_sim.simulator import ACTIVATION_TOLERANCE, Simulator, StepRecord
+from jaw_sim.loads import PointLoad
+from jaw_sim.simulator import ACTIVATION_TOLERANCE, Array, Simulator, StepRecord
 from jaw_sim.state import JawState
 
 _jit = numba.njit(cache=True, nogil=True, error_model='numpy')
+# Kernels (@_jit) are typed by numba from their arguments at compile time, as in jaw_sim.kernels: their
+# signatures carry `type: ignore[no-untyped-def]`; the classes below carry the annotated API.
 
 #: Status codes of :func:`step_kernel` (last entry of its output).
 STEP_OK, STEP_BAD_ACTIVATION, STEP_UNSETTLED, STEP_NON_FINITE = 0, 1, 2, 3
 
 
 @_jit
-def step_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,
+def step_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,  # type: ignore[no-untyped-def]
                 activation_map, offsets, a, active, unilateral, lo, hi):
     """One semi-implicit step; returns one packed array.
 
@@ -132,8 +136,13 @@ class FusedSimulator(Simulator):
         super().warm_up()
         FusedSimulator(self.model, self.h_s, self._state).step(np.zeros(self.model.n_activations))
 
-    def step(self, activations):  # type: ignore[no-untyped-def]
-        """Advance one step; see :meth:`jaw_sim.simulator.Simulator.step` (same record, same errors)."""
+    def step(self, activations: Array, loads: Sequence[PointLoad] = ()) -> StepRecord:
+        """Advance one step; see :meth:`jaw_sim.simulator.Simulator.step` (same record, same errors).
+
+        The kernel has no external-load term: a step with ``loads`` is the reference's step.
+        """
+        if loads:
+            return super().step(activations, loads)
         a = np.asarray(activations, dtype=float)
         n = self.model.n_activations
         if a.shape != (n,):

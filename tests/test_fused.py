@@ -20,6 +20,7 @@ from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import PointTarget, StepTarget
 from jaw_sim.errors import SimulationError
 from jaw_sim.fused import FusedSimulator
+from jaw_sim.loads import PointLoad
 from jaw_sim.model import build_model
 from jaw_sim.simulator import Simulator
 from jaw_tasks.core.loop import Run, RunConfig, run_task
@@ -83,6 +84,25 @@ def test_fused_simulator_step_equals_the_reference_from_any_state(task_name: str
         for mine, theirs in zip(fused.state, run.simulator.state):
             assert np.array_equal(mine, theirs)
         assert np.array_equal(fused._active, run.simulator._active)
+
+
+def test_fused_simulator_steps_with_external_loads_as_the_reference() -> None:
+    """A step with loads (no load term in the kernel) is the reference's step; the load moves the jaw."""
+    model = build_model()
+    a = np.full(model.n_activations, 0.05)
+    loads = [PointLoad(np.array([0.0, -0.048, 0.042]), np.array([0.3, -1.0, 4.0]))]
+    reference, fused, unloaded = Simulator(model, 1e-3), FusedSimulator(model, 1e-3), FusedSimulator(model, 1e-3)
+    for _ in range(20):
+        reference.step(a, loads)
+        fused.step(a, loads)
+        unloaded.step(a)
+    for mine, theirs in zip(fused.state, reference.state):
+        assert np.array_equal(mine, theirs)
+    assert np.linalg.norm(fused.state.com_m - unloaded.state.com_m) > 1e-9
+    assert np.array_equal(fused._active, reference._active)
+    fused.step(a)  # and back on the kernel path
+    reference.step(a)
+    assert np.allclose(fused.state.com_m, reference.state.com_m, rtol=0.0, atol=1e-15)
 
 
 def test_fused_simulator_refuses_what_the_reference_refuses() -> None:

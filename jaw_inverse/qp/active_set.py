@@ -33,6 +33,8 @@ from jaw_inverse.errors import SettingError
 from jaw_inverse.qp.problem import Array, BoxQP, BoxQPSolver, Solution, check_settings
 
 _jit = numba.njit(cache=True, nogil=True, error_model='numpy')
+# Kernels (@_jit) are typed by numba from their arguments at compile time, as in jaw_sim.kernels: their
+# signatures carry `type: ignore[no-untyped-def]`; the classes below carry the annotated API.
 
 #: Kernel status codes and their :data:`~jaw_inverse.qp.problem.STATUSES` names.
 OPTIMAL, MAX_ITER, NON_CONVEX = 1, -4, -5
@@ -49,14 +51,14 @@ def _clock_gettime(typingctx, clock_id, buffer):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def monotonic_s(buffer):
+def monotonic_s(buffer):  # type: ignore[no-untyped-def]
     """``time.monotonic()`` inside a kernel (CLOCK_MONOTONIC, s); ``buffer``: int64 scratch of length 2."""
     _clock_gettime(np.int32(1), buffer.ctypes.data)
     return buffer[0] + 1e-9 * buffer[1]
 
 
 @_jit
-def start_working_set(x, lb, ub, active_tol, side):
+def start_working_set(x, lb, ub, active_tol, side):  # type: ignore[no-untyped-def]
     """Working set of a warm start: ``side`` = -1 / +1 where ``x`` is within ``active_tol (ub - lb)`` of lb / ub.
 
     ``x`` is moved onto those bounds and clipped into the box (the method needs a feasible start).
@@ -72,7 +74,7 @@ def start_working_set(x, lb, ub, active_tol, side):
 
 
 @_jit
-def solve_box_qp(P, q, lb, ub, x, side, z, max_iter, dual_tol, work):
+def solve_box_qp(P, q, lb, ub, x, side, z, max_iter, dual_tol, work):  # type: ignore[no-untyped-def]
     """Minimise ``x'Px/2 + q'x`` on ``lb <= x <= ub`` from the feasible ``x`` and working set ``side``.
 
     ``x`` and ``side`` (-1 at lb, +1 at ub, 0 free; int) are updated in place and ``z`` receives
@@ -170,7 +172,7 @@ def solve_box_qp(P, q, lb, ub, x, side, z, max_iter, dual_tol, work):
 
 
 @_jit
-def _multipliers(P, q, x, side, z):
+def _multipliers(P, q, x, side, z):  # type: ignore[no-untyped-def]
     """``z = -(P x + q)`` on the working set, 0 on the free variables."""
     n = q.shape[0]
     for i in range(n):
@@ -184,7 +186,7 @@ def _multipliers(P, q, x, side, z):
 
 
 @_jit
-def solve_from(P, q, lb, ub, x, side, z, hot, active_tol, max_iter, dual_tol, work):
+def solve_from(P, q, lb, ub, x, side, z, hot, active_tol, max_iter, dual_tol, work):  # type: ignore[no-untyped-def]
     """:func:`solve_box_qp` after :func:`start_working_set` unless ``hot`` (keep ``side``, clip ``x``)."""
     if hot:
         for i in range(q.shape[0]):

@@ -191,7 +191,8 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
             options = task_options(name, duration_s)
             announce(f'{name}: capacity search (library loop)')
             capacity = find_capacity(name, config, criteria, progress=lambda t: progress(
-                f'    {t.bite_force_N:7.1f} N: {"held" if t.held else "not held (" + t.reason + ")"}'), **options)
+                f'    {t.bite_force_N:7.1f} N: {"held" if t.held else "not held (" + t.reason + ")"}'), at=None,
+                **options)
             capacities.append(capacity)
             progress(f'    capacity {capacity.capacity_N:.1f} N ({len(capacity.trials)} trials)')
             if capacity.capacity_N > 0:

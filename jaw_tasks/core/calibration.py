@@ -155,7 +155,7 @@ class Objective:
     predict: HingePrediction
     columns: tuple[str, ...] = COLUMNS
 
-    def values(self, x: Sequence[float]) -> dict[str, float]:
+    def values(self, x: Sequence[float] | np.ndarray) -> dict[str, float]:
         """The vector ``x`` as ``{parameter name: value}``."""
         return {p.name: float(v) for p, v in zip(self.parameters, x)}
 
@@ -216,9 +216,10 @@ class _Counted:
 
     def __init__(self, objective: Objective, map_fn: MapFn) -> None:
         self.objective, self.map_fn = objective, map_fn
-        self.evaluations, self.failures = 0, []
+        self.evaluations = 0
+        self.failures: list[str] = []
 
-    def many(self, xs: Sequence[Sequence[float]]) -> list[float]:
+    def many(self, xs: Sequence[Sequence[float] | np.ndarray]) -> list[float]:
         results = list(self.map_fn(self.objective.evaluate, [list(map(float, x)) for x in xs]))
         self.evaluations += len(results)
         self.failures += [f'{self.objective.values(x)}: {msg}' for x, (_, msg) in zip(xs, results) if msg]

@@ -151,6 +151,8 @@ def _run_until_broken(task: Task, config: RunConfig, criteria: CapacityCriteria)
     hold_from_s = task.force_ramp_s - 0.5 * config.h_s
     for _ in range(task.n_steps(config.h_s)):
         frame = run.target().frame  # the target the step uses (a function of the simulator's time)
+        if frame is None:
+            raise TaskError(f'{task.name}: a clench needs a frame target; none at t = {run.simulator.state.t_s:.3f} s')
         record, control = run.step()
         if record.t_s >= hold_from_s:
             force_error = abs(float(record.constraint_force_N[k]) - task.bite_force_N) / task.bite_force_N

@@ -1,4 +1,4 @@
-"""Plausibility monitor: is the fragment (or its target) where a jaw can be, moving as a jaw can move.
+"""Plausibility monitor: the fragment (or its target) must be where a jaw can be, moving as a jaw can move.
 
 Every QP of a spin-out can report "optimal": the QP only sees one step. The monitor checks, per
 step, what the QP cannot: joint-space limits of the target and of the state (rotation from the

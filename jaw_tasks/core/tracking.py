@@ -188,7 +188,7 @@ def fit_poses(marker_names: Sequence[str], markers_m: Array, registration: Regis
     cluster = registration.tracker_to_skull.apply(np.asarray(markers_m, dtype=float)[:, columns])
     n = len(cluster)
     R, p, residual = np.full((n, 3, 3), np.nan), np.full((n, 3), np.nan), np.full(n, np.nan)
-    seen = np.isfinite(cluster).all(axis=2)
+    seen = np.asarray(np.isfinite(cluster).all(axis=2), dtype=bool)
     for i in range(n):
         if seen[i].sum() < MIN_MARKERS:
             continue
