@@ -21,7 +21,21 @@ mocap_source:
       fragment_mass: paper_126g
       scar: recommended
       joint: bilateral
-      bite_planes: ''
+      bite_planes: ''                # comma-separated, e.g. 'RBITE' (clench tasks)
       rmy: both_parts
       gravity: true
       muscle_damping_Ns_per_m: 1.0
+      scar_stiffness_N_per_m: ''       # per spring and axis, N/m ('' = the scar set's)
+      scar_damping_Ns_per_m: ''        # N s/m ('' = the scar set's)
+      scar_pre_stretch_m: ''           # m, scar: recommended only ('' = the set's 10 mm)
+      scar_jaw_point_m: ''             # 'x,y,z' m, scar: recommended only ('' = the cut-face centroid)
+      bite_plane_offset_m: 0.0         # bite plane moved down along its normal (bolus), m
+      tmj_surface: curvilinear         # curvilinear (paper) | planar (40 deg, intact JawDemo)
+      posterior_wall: as_joint         # as_joint | unilateral (JawDemo)
+      bite_planes_unilateral: false    # one-sided bite planes (ArtiSynth) instead of bilateral (paper)
+      lateral_walls: ''                # comma-separated, e.g. 'RLTRL,LLTRL' (intact model)
+      lateral_wall_clearance_m: 0.0    # m before a condyle meets its lateral wall
+      frame_damping_Ns_per_m: ''       # N s/m ('' = the data's 20)
+      frame_damping_Nms_per_rad: ''    # N m s/rad ('' = the data's 2e-4)
+      contact_compliance_per_kg: 0.0   # 1/kg; > 0: compliant contact solve for redundant contacts
+      rest_posture: equilibrium        # equilibrium (of this model) | data (the data's REST pose, observed)

@@ -86,7 +86,8 @@ def cli_mentions() -> list[tuple[str, str, list[str]]]:
     found = []
     for page in PAGES:
         for snippet in code_snippets(page):
-            for m in re.finditer(r'(?:jaw-lab|\./run\.sh) +([a-z_-]+)([^#]*)', snippet):
+            # jaw-lab's own option (--debug) may come first; a command's options end at && ; | or #
+            for m in re.finditer(r'(?:jaw-lab|\./run\.sh)(?: +--debug)? +([a-z][a-z_-]*)([^#&;|]*)', snippet):
                 found.append((page.name, m.group(1), re.findall(r'(?<![\w-])--[\w-]+', m.group(2))))
     return found
 

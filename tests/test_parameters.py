@@ -21,6 +21,7 @@ from jaw_tasks.ros.node_settings import (
     RecorderSettings,
     SimulatorSettings,
     StreamerSettings,
+    StreamSettings,
     TaskOptions,
 )
 
@@ -29,7 +30,8 @@ ROS_BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 #: Node -> the (prefix, dataclass) pairs it declares.
 NODE_SETTINGS = {
     'simulator': (('', SimulatorSettings), ('model', ModelConfig)),
-    'inverse_controller': (('', ControllerSettings), ('model', ModelConfig), ('controller', ControllerConfig)),
+    'inverse_controller': (('', ControllerSettings), ('model', ModelConfig), ('controller', ControllerConfig),
+                           ('stream', StreamSettings)),
     'task_streamer': (('', StreamerSettings), ('task_options', TaskOptions), ('model', ModelConfig)),
     'recorder': (('', RecorderSettings),),
 }

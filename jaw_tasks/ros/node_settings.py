@@ -11,8 +11,12 @@ from dataclasses import dataclass
 
 from jaw_tasks.core.postures import POSTURES
 from jaw_tasks.core.tasks import TASKS
+from jaw_tasks.io.recording import POSE_POINTS
 from jaw_tasks.ros.parameters import setting
 from jaw_tasks.wire.validation import MAX_CONSECUTIVE_BAD_FRAMES
+
+#: What the plausibility monitor of a sampled stream does on an implausible target.
+MONITOR_ACTIONS = ('stop', 'hold', 'off')
 
 __all__ = ['PACES', 'ControllerSettings', 'RecorderSettings', 'SimulatorSettings', 'StreamerSettings',
            'TaskOptions']
@@ -81,11 +85,41 @@ class ControllerSettings:
     max_bad_target_frames : int
         Bad /jaw/target_pose frames in a row a run survives (each is rejected with a warning and
         counted, the previous target held); one more ends the run.
+    target_stream : bool
+        /jaw/target_pose is a sampled stream at its own rate (motion capture): interpolated per step
+        on SE(3), as ``stream.*`` says (:class:`StreamSettings`).
     """
 
     h_s: float = setting(1e-3, float_range=H_RANGE_S)
     lock_step: bool = setting(True)
     max_bad_target_frames: int = setting(MAX_CONSECUTIVE_BAD_FRAMES, int_range=(0, 1_000_000))
+    target_stream: bool = setting(False)
+
+
+@dataclass(frozen=True)
+class StreamSettings:
+    """How the controller reads a sampled target stream (``stream.*``, with ``target_stream: true``).
+
+    Parameters
+    ----------
+    horizon_s : float
+        Longest extrapolation past the newest sample, s; past it the target is held.
+    delay_s : float
+        Read the stream this much in the past, s.
+    point : str
+        Body point interpolated between samples, at which the frame target's translation is measured.
+    rotation_weight_m : float
+        Rotation against translation, m/rad (0: the preset's ratio).
+    monitor : str
+        Plausibility monitor (jaw_tasks.core.plausibility, default limits): 'stop' (ERROR, the
+        controller stops), 'hold' (keep the last plausible target) or 'off'.
+    """
+
+    horizon_s: float = setting(0.03, float_range=(0.0, 1.0))
+    delay_s: float = setting(0.0, float_range=(0.0, 1.0))
+    point: str = setting('lower_incisor', choices=POSE_POINTS)
+    rotation_weight_m: float = setting(0.0, float_range=(0.0, 10.0))
+    monitor: str = setting('stop', choices=MONITOR_ACTIONS)
 
 
 @dataclass(frozen=True)

@@ -72,7 +72,7 @@ class InverseControllerNode(GraphNodeBase):
         self.controller = FusedController(self.model, self.h_s, config)
         self.controller.warm_up()  # compile before the graph starts: the first answer is then on time
         #: ``target_stream``: targets interpolated from a sampled stream (motion capture) at its own rate.
-        self.stream = declare_stream_targeting(self, self.model, self.h_s, self.lock_step)
+        self.stream = declare_stream_targeting(self, self.model, self.h_s, self.lock_step, s.target_stream)
         #: Lock-step: wait for a force target each step (the model has a bite plane to apply it to).
         self.awaits_force_targets = any(name in BITE_PLANES for name in self.model.constraint_names)
         self.targets = StampedTargets(self.h_s, lock_step=self.lock_step, awaits_forces=self.awaits_force_targets)
