@@ -16,7 +16,7 @@ model:                          # the simulated patient
   scar_jaw_point_m: []          # [x, y, z] m, scar: recommended only ([]: the cut-face centroid)
   bite_plane_offset_m: 0.0      # bite plane moved down along its normal (a bolus), m, [0, 0.03]
   tmj_surface: curvilinear      # curvilinear (paper) | planar (40 deg, intact JawDemo)
-  posterior_wall: as_joint      # as_joint | unilateral (JawDemo)
+  posterior_wall: as_joint      # as_joint | unilateral (JawDemo) | absent
   bite_planes_unilateral: false # one-sided bite planes (ArtiSynth) instead of bilateral (paper)
   lateral_walls: []             # intact model: RLTRL, LLTRL
   lateral_wall_clearance_m: 0.0 # m, [0, 0.005]

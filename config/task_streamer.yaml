@@ -27,7 +27,7 @@ task_streamer:
       scar_jaw_point_m: ''
       bite_plane_offset_m: 0.0
       tmj_surface: curvilinear         # curvilinear (paper) | planar (40 deg, intact JawDemo)
-      posterior_wall: as_joint         # as_joint | unilateral (JawDemo)
+      posterior_wall: as_joint         # as_joint | unilateral (JawDemo) | absent
       bite_planes_unilateral: false    # one-sided bite planes (ArtiSynth) instead of bilateral (paper)
       lateral_walls: ''                # comma-separated, e.g. 'RLTRL,LLTRL' (intact model)
       lateral_wall_clearance_m: 0.0    # m before a condyle meets its lateral wall

@@ -156,3 +156,28 @@ def test_prescribed_line_ends_move_the_muscle_geometry():
     assert ev.length_m[gh] != pytest.approx(np.linalg.norm(model.line_fixed_point_m[gh] - jaw_point), rel=1e-6)
     with pytest.raises(ValueError, match='line fixed points'):
         sim.set_line_fixed_points(moved[:3])
+
+
+def test_absent_posterior_wall_removes_the_walls_and_frees_the_condyle() -> None:
+    """``posterior_wall: absent`` (a data README unknown for clenches): no RPOST/LPOST rows; pushed
+    backwards at the incisor, the condyle leaves the wall's plane (measured 3.7 mm in 0.2 s), which
+    with the (bilateral) wall it cannot."""
+    for variant in ('hemi', 'intact'):
+        names = build_model(ModelConfig(variant=variant, posterior_wall='absent')).constraint_names
+        assert not {'RPOST', 'LPOST'} & set(names), names
+    reference = build_model(ModelConfig())
+    wall = reference.constraints[reference.constraint_names.index('RPOST')]
+    normal = wall.normals[0] / np.linalg.norm(wall.normals[0])  # into the allowed side
+    crossing = {}
+    for option in ('as_joint', 'absent'):
+        model = build_model(ModelConfig(posterior_wall=option))
+        sim = Simulator(model, 1e-3)
+        incisor = model.body_points_m[model.point_index('lower_incisor')]
+        condyle = model.body_points_m[wall.point_index]
+        push = PointLoad(incisor, np.array([0.0, 5.0, 0.0]))  # 5 N towards posterior (+y)
+        for _ in range(200):
+            sim.step(np.zeros(model.n_activations), (push,))
+        moved = sim.state.R @ condyle + sim.state.body_origin_m(model.com_body_m) - condyle
+        crossing[option] = abs(float(moved @ normal))  # distance from the wall's plane
+    assert crossing['as_joint'] < 1e-6, crossing  # the wall holds (drift level)
+    assert crossing['absent'] > 1e-3, crossing  # without it the condyle moves more than 1 mm off the plane
