@@ -113,9 +113,12 @@ def test_every_cli_command_and_option_mentioned_exists() -> None:
 
 @cache
 def top_level_names(module_file: Path) -> frozenset[str]:
+    """Names a module defines at its top level, or re-exports in its ``__all__``."""
     tree = ast.parse(module_file.read_text(encoding='utf-8'))
     names = set()
     for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == '__all__' for t in node.targets):
+            names.update(ast.literal_eval(node.value))
         if isinstance(node, (ast.FunctionDef, ast.ClassDef, ast.AsyncFunctionDef)):
             names.add(node.name)
         elif isinstance(node, (ast.Assign, ast.AnnAssign)):

@@ -14,6 +14,7 @@ import pytest
 import yaml
 
 from jaw_sim.errors import ConfigError
+from jaw_sim.model import build_model
 from jaw_tasks.study.kinds import expand_study
 from jaw_tasks.study.runner import run_study
 from jaw_tasks.study.spec import load_study
@@ -403,3 +404,21 @@ def test_sensitivity_effects_are_the_outputs_range_over_each_sweep(tmp_path):
     assert stretch['range'].iloc[0] == pytest.approx(max(values) - min(values), abs=1e-12)
     write_study_report(out)
     assert (out / 'tornado.png').stat().st_size > 10_000
+
+
+def test_shipped_studies_expand_as_documented() -> None:
+    """config/studies: the bite-force map is a grid of at least 5 openings x 7 deviations (plus the paper's
+    postures); the sensitivity study sweeps every unknown of docs/studies.md once, posterior wall included."""
+    root = Path(__file__).resolve().parents[1] / 'config' / 'studies'
+    bfm = load_study(root / 'bite_force_map.yaml')
+    grid = {(r.task.posture['opening_mm'], r.task.posture['deviation_mm']) for r in bfm.runs if r.task.posture}
+    assert len({o for o, _ in grid}) >= 5 and len({d for _, d in grid}) >= 7
+    assert all(r.task.capacity for r in bfm.runs)
+    sens = load_study(root / 'sensitivity.yaml')
+    swept = {key for r in sens.runs for key in r.overrides}
+    assert {'model.scar_stiffness_N_per_m', 'model.scar_pre_stretch_m', 'model.scar_damping_Ns_per_m',
+            'model.scar_jaw_point_m', 'model.scar', 'model.fragment_mass', 'model.rmy', 'model.joint',
+            'model.posterior_wall'} <= swept
+    absent = [r for r in sens.runs if r.overrides.get('model.posterior_wall') == 'absent']
+    assert len(absent) == 4
+    assert 'RPOST' not in build_model(absent[0].run_config().model).constraint_names

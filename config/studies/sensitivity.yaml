@@ -8,8 +8,8 @@
 #   scar model: the repository's three 800 N/m springs anchored at IP (README 3.5);
 #   fragment mass: the paper's 126 g vs the repository as coded (200 g) and the intact density (119 g);
 #   RMY: both mylohyoid parts (baseline) vs the anterior part only (README 3.3, equally consistent);
-#   joint: the paper's bilateral TMJ + posterior wall vs unilateral (as the repository codes them), which
-#          also answers whether the posterior wall must pull during the clenches.
+#   joint: the paper's bilateral TMJ + posterior wall vs unilateral (as the repository codes them);
+#   posterior wall: present (the paper) vs absent (README 11: whether the wall acts during clenching).
 study: sensitivity
 kind: sensitivity
 seed: 0
@@ -23,6 +23,7 @@ parameters:
   model.fragment_mass: {values: [repo_as_coded_200g, intact_density_119g]}
   model.rmy: {values: [anterior_only]}
   model.joint: {values: [unilateral]}
+  model.posterior_wall: {values: [absent]}
 tasks:
   - rest_to_open
   - {task: clench_ip, capacity: true}

@@ -19,7 +19,6 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -40,9 +39,8 @@ from jaw_tasks.core.timeseries import TimeSeries
 from jaw_tasks.ros.env import (
     StopSignal,
     apply_loopback_defaults,
-    make_executor,
-    spin_until,
 )
+from jaw_tasks.ros.in_process import run_in_process
 from jaw_tasks.ros.parameters import parameter_overrides
 from jaw_tasks.ros.placement import CRITICAL_PAIR, batch_dds_threads, cpu_plan
 from jaw_tasks.wire import messages as m
@@ -256,66 +254,15 @@ def _simulator_report(contents: BagContents) -> tuple[int, float]:
 def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,
                     timeout_s: float | None) -> tuple[dict[str, int], list[str], bool, bool]:
     apply_loopback_defaults()
-    import rclpy  # noqa: PLC0415 - after the environment is set
-    from rclpy.context import Context  # noqa: PLC0415
-    from rclpy.parameter import Parameter  # noqa: PLC0415
-    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
-
-    from jaw_tasks.ros.nodes.controller import InverseControllerNode  # noqa: PLC0415
+    from jaw_tasks.ros.nodes.controller import InverseControllerNode  # noqa: PLC0415 - rclpy after the env
     from jaw_tasks.ros.nodes.recorder import RecorderNode  # noqa: PLC0415
     from jaw_tasks.ros.nodes.simulator import SimulatorNode  # noqa: PLC0415
     from jaw_tasks.ros.nodes.streamer import TaskStreamerNode  # noqa: PLC0415
 
     classes = {'recorder': RecorderNode, 'inverse_controller': InverseControllerNode,
                'task_streamer': TaskStreamerNode, 'simulator': SimulatorNode}
-    context = Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    nodes: dict[str, Any] = {}
-    try:
-        with StopSignal() if threading.current_thread() is threading.main_thread() else _NoSignal() as stop:
-            executor = make_executor(context=context)
-            for name, cls in classes.items():
-                overrides = [Parameter(k, value=v) for k, v in params[name].items()]
-                nodes[name] = cls(context=context, parameter_overrides=overrides)
-                executor.add_node(nodes[name])
-            sim = nodes['simulator']
-
-            def failed() -> bool:
-                return any(n.error for n in nodes.values())
-            spin_until(executor, lambda: sim.done or failed(), stop, timeout_s)
-            if sim.done and not failed():  # real time: the wall-paced streamer may be a step behind
-                spin_until(executor, lambda: nodes['task_streamer'].done or failed(), stop, STREAMER_GRACE_S)
-            interrupted = stop.requested
-            for name in ('simulator', 'task_streamer', 'inverse_controller'):
-                executor.remove_node(nodes[name])  # nothing new is published while the recorder drains
-                nodes[name].finish()
-            nodes['recorder'].finish()
-            published: dict[str, int] = {}
-            for node in nodes.values():
-                for topic, count in getattr(node, 'published', {}).items():
-                    published[topic] = published.get(topic, 0) + count
-            errors = [f'{n}: {node.error}' for n, node in nodes.items() if node.error]
-            if not sim.done and not interrupted and not errors:
-                errors.append(f'simulator: timeout after {timeout_s} s at step {sim.steps}')
-            for node in nodes.values():
-                node.destroy_node()
-            executor.shutdown()
-            stopped_late = stop.requested and not interrupted
-    finally:
-        rclpy.try_shutdown(context=context)
-    return published, errors, interrupted, stopped_late
-
-
-class _NoSignal:
-    """Stand-in for :class:`StopSignal` off the main thread (signals cannot be handled there)."""
-
-    requested = False
-
-    def __enter__(self) -> _NoSignal:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        return None
+    run = run_in_process(classes, params, timeout_s, source='task_streamer', source_grace_s=STREAMER_GRACE_S)
+    return run.published, run.errors, run.interrupted, run.stopped_late
 
 
 def node_environment() -> dict[str, str]:

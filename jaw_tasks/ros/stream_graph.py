@@ -9,7 +9,6 @@ paced on ``/clock``, the run is deterministic; real time: the source on the wall
 from __future__ import annotations
 
 import math
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,14 +21,9 @@ from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.io.source import RecordedSource
 from jaw_tasks.ros.env import (
-    StopSignal,
     apply_loopback_defaults,
-    make_executor,
-    spin_until,
 )
-from jaw_tasks.ros.graph import (
-    _NoSignal,  # the graph's stand-in for StopSignal off the main thread
-)
+from jaw_tasks.ros.in_process import InProcessRun, run_in_process
 from jaw_tasks.ros.parameters import parameter_overrides
 from jaw_tasks.wire import messages as m
 
@@ -149,7 +143,8 @@ def _finish(params: dict[str, dict[str, Any]], timeout_s: float, bag_path: Path,
             point: str) -> StreamGraphRun:
     """Run the nodes, read the bag, and gather the outcome."""
     start = time.monotonic()
-    nodes, errors = _run(params, timeout_s)
+    run = _run(params, timeout_s)
+    nodes, errors = run.nodes, run.errors
     contents = read_bag(bag_path, allow_truncated=True)
     try:
         tracking = stream_tracking(contents, model, point)
@@ -157,10 +152,7 @@ def _finish(params: dict[str, dict[str, Any]], timeout_s: float, bag_path: Path,
         errors.append(str(err))
         tracking = None
     sim, src, ctl = nodes['simulator'], nodes['mocap_source'], nodes['inverse_controller']
-    published: dict[str, int] = {}
-    for node in nodes.values():
-        for topic, count in node.published.items():
-            published[topic] = published.get(topic, 0) + count
+    published = run.published
     source = src.source
     samples, sent, dropouts = ((len(source.stamps_ns), source.sent, source.dropouts) if source is not None
                                else (src.published[m.TARGET_POSE], src.published[m.TARGET_POSE], 0))
@@ -170,46 +162,14 @@ def _finish(params: dict[str, dict[str, Any]], timeout_s: float, bag_path: Path,
                           tuple(getattr(src, 'relayed_ages_s', ())))
 
 
-def _run(params: dict[str, dict[str, Any]], timeout_s: float) -> tuple[dict[str, Any], list[str]]:
-    """The four nodes in one process until the simulator is done; their objects and errors."""
+def _run(params: dict[str, dict[str, Any]], timeout_s: float) -> InProcessRun:
+    """The four nodes in one process until the simulator is done."""
     apply_loopback_defaults()
-    import rclpy  # noqa: PLC0415 - after the environment is set
-    from rclpy.context import Context  # noqa: PLC0415
-    from rclpy.parameter import Parameter  # noqa: PLC0415
-    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
-
-    from jaw_tasks.ros.nodes.controller import InverseControllerNode  # noqa: PLC0415
+    from jaw_tasks.ros.nodes.controller import InverseControllerNode  # noqa: PLC0415 - rclpy after the env
     from jaw_tasks.ros.nodes.mocap_source import MocapSourceNode  # noqa: PLC0415
     from jaw_tasks.ros.nodes.recorder import RecorderNode  # noqa: PLC0415
     from jaw_tasks.ros.nodes.simulator import SimulatorNode  # noqa: PLC0415
 
     classes = {'recorder': RecorderNode, 'inverse_controller': InverseControllerNode,
                'mocap_source': MocapSourceNode, 'simulator': SimulatorNode}
-    context = Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    nodes: dict[str, Any] = {}
-    errors: list[str] = []
-    try:
-        main = threading.current_thread() is threading.main_thread()
-        with StopSignal() if main else _NoSignal() as stop:
-            executor = make_executor(context=context)
-            for name, cls in classes.items():
-                nodes[name] = cls(context=context, parameter_overrides=[Parameter(k, value=v)
-                                                                        for k, v in params[name].items()])
-                executor.add_node(nodes[name])
-            sim = nodes['simulator']
-            spin_until(executor, lambda: sim.done or any(n.error for n in nodes.values()), stop, timeout_s)
-            for name in ('simulator', 'mocap_source', 'inverse_controller'):
-                executor.remove_node(nodes[name])
-                nodes[name].finish()
-            nodes['recorder'].finish()
-            errors = [f'{n}: {node.error}' for n, node in nodes.items() if node.error]
-            if not sim.done and not stop.requested and not errors:
-                errors.append(f'simulator: timeout after {timeout_s} s at step {sim.steps}')
-            for node in nodes.values():
-                node.destroy_node()
-            executor.shutdown()
-    finally:
-        rclpy.try_shutdown(context=context)
-    return nodes, errors
-
+    return run_in_process(classes, params, timeout_s, source='mocap_source')

@@ -27,7 +27,9 @@ simulation started (a tick arrives late, never early): the driver's spacing of s
 exactly (a stamp moved by each arrival's or each tick's delay turns jitter into velocity and
 reorders samples) and its latency reaches the controller as the age of the newest sample. Until
 the simulation has started (its clock at 0, waiting for its first answer) stamps are held at
-``max_clock_extrapolation_s`` at most. It relays until stopped.
+``max_clock_extrapolation_s`` at most, and a sample whose stamp would not be later than the last
+one relayed is dropped (the controller refuses stamps that do not increase). It relays until
+stopped.
 """
 from __future__ import annotations
 
@@ -105,6 +107,7 @@ class MocapSourceNode(Node):
         if input_topic:
             self._to_skull = registration or RigidTransform.identity()
             self._body_in_rigid = transform_from_pose7(list(body_in_rigid))
+            self._last_relayed_ns = -1  # stamps go out increasing (the controller rejects others)
             #: Live: samples relayed and their ages on arrival (system clock minus stamp), s.
             self.relayed_ages_s: list[float] = []
             self.create_subscription(PoseStamped, input_topic, self.on_driver_pose, qos_profile_sensor_data, raw=True)
@@ -136,8 +139,9 @@ class MocapSourceNode(Node):
         age_ns = time.time_ns() - stamp_ns
         tick_ns, offset_ns = self._anchor
         t_ns = stamp_ns - offset_ns if tick_ns > 0 else min(stamp_ns - offset_ns, self.max_ahead_ns)
-        if t_ns < 0 or not np.isfinite(R).all():
-            return
+        if t_ns < 0 or not np.isfinite(R).all() or t_ns <= self._last_relayed_ns:
+            return  # before the start every stamp is clamped to the same time: only the first goes out
+        self._last_relayed_ns = t_ns
         jaw = jaw_pose_from_driver(RigidTransform(R, p), self._to_skull, self._body_in_rigid)
         self._pub.publish(m.pose_cdr(jaw.R, jaw.p_m, t_ns))
         self.published[m.TARGET_POSE] += 1
