@@ -28,6 +28,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_qp import reference_solution
+from bench_sim import timed
 
 from jaw_inverse.fused import control_kernel
 from jaw_inverse.qp.problem import BoxQP
@@ -105,15 +106,8 @@ def time_closed_loop(kernel: str, solver: str, problems: list | None = None) -> 
 
 
 def timed_us(fun, n: int = 2000) -> float:
-    """Median µs of ``fun()`` called ``n`` times in a row (after 100 untimed calls)."""
-    for _ in range(100):
-        fun()
-    samples = np.empty(n)
-    for i in range(n):
-        t0 = time.perf_counter()
-        fun()
-        samples[i] = time.perf_counter() - t0
-    return 1e6 * float(np.median(samples))
+    """Median µs of ``fun()`` called ``n`` times in a row (after untimed warm-up calls)."""
+    return timed(fun, n)[0]
 
 
 def pieces() -> list[tuple[str, float]]:
