@@ -141,3 +141,26 @@ def test_every_declared_parameter_is_described_by_its_dataclass_docstring(tmp_pa
             node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize(('node', 'name', 'value'), [('inverse_controller', 'stream.monitor', 'maybe'),
+                                                     ('inverse_controller', 'stream.point', 'chin'),
+                                                     ('task_streamer', 'pace', 'fast')])
+def test_a_setting_outside_its_choices_is_refused_naming_it(node: str, name: str, value: str) -> None:
+    """A ``setting(choices=...)`` string is checked where every node's settings are read."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from jaw_tasks.ros.nodes.controller import InverseControllerNode
+    from jaw_tasks.ros.nodes.streamer import TaskStreamerNode
+
+    cls = {'inverse_controller': InverseControllerNode, 'task_streamer': TaskStreamerNode}[node]
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.raises(ConfigError, match=rf"^{name}: '{value}' is not allowed; choose one of"):
+            cls(context=context, parameter_overrides=[Parameter(name, value=value)])
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -33,7 +33,7 @@ from rclpy.node import Node
 
 from jaw_inverse.errors import ControllerConfigError
 from jaw_inverse.settings import ControllerConfig
-from jaw_sim.config import dataclass_from_mapping, field_descriptions
+from jaw_sim.config import check_choice, dataclass_from_mapping, field_descriptions
 from jaw_sim.errors import ConfigError
 from jaw_sim.model import ModelConfig
 
@@ -183,7 +183,13 @@ def _name(prefix: str, field: str) -> str:
 
 def config_from_parameters(node: Node, prefix: str, cls: type[T],
                            changed: Mapping[str, Any] | None = None) -> T:
-    """Build ``cls`` from the node's ``<prefix>.*`` parameters, with ``changed`` values overriding."""
+    """Build ``cls`` from the node's ``<prefix>.*`` parameters, with ``changed`` values overriding.
+
+    Raises
+    ------
+    ConfigError or ControllerConfigError
+        A value is refused, a :func:`setting` with ``choices`` included; the message names the parameter.
+    """
     changed = changed or {}
     mapping = {}
     hints = typing.get_type_hints(cls)
@@ -191,6 +197,8 @@ def config_from_parameters(node: Node, prefix: str, cls: type[T],
         name = _name(prefix, f.name)
         value = changed[name] if name in changed else node.get_parameter(name).value
         mapping[f.name] = _from_ros(prefix, f.name, _ros_form(hints[f.name]) if prefix else '', value)
+        if f.metadata.get('choices'):  # a setting(choices=...) string: the library has no check of its own
+            check_choice(name, mapping[f.name], f.metadata['choices'])
     try:
         return dataclass_from_mapping(cls, mapping, prefix)
     except ControllerConfigError as err:

@@ -1,7 +1,6 @@
 """The controller's ``target_stream`` parameters: targets from a sampled pose stream (motion capture)."""
 from __future__ import annotations
 
-from jaw_inverse.errors import ControllerConfigError
 from jaw_sim.model import JawModel
 from jaw_tasks.core.plausibility import (
     PlausibilityLimits,
@@ -10,8 +9,7 @@ from jaw_tasks.core.plausibility import (
 )
 from jaw_tasks.core.postures import posture
 from jaw_tasks.core.target_stream import StreamTargeting, TargetStream
-from jaw_tasks.io.recording import POSE_POINTS
-from jaw_tasks.ros.node_settings import MONITOR_ACTIONS, StreamSettings
+from jaw_tasks.ros.node_settings import StreamSettings
 from jaw_tasks.ros.nodes.base import GraphNodeBase
 
 
@@ -27,14 +25,10 @@ def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, l
 
     Raises
     ------
-    ControllerConfigError
+    ConfigError
         ``stream.monitor`` or ``stream.point`` is not one of its choices.
     """
-    s = node.declare_settings(StreamSettings, 'stream')
-    for name, allowed in (('monitor', MONITOR_ACTIONS), ('point', POSE_POINTS)):
-        if getattr(s, name) not in allowed:
-            raise ControllerConfigError(f'stream.{name}: {getattr(s, name)!r} is not allowed; choose one of '
-                                        f'{list(allowed)}')
+    s = node.declare_settings(StreamSettings, 'stream')  # refuses a monitor or point not among the choices
     if not on:
         return None
     guard = None
