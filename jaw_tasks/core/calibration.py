@@ -202,6 +202,7 @@ class FitResult:
     evaluations: int
     failed_evaluations: list[str]
     profiles: list[Profile]
+    predicted: HingeColumns  # the calibrated patient's columns (not in :meth:`as_dict`)
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data: values, objective, per-column fit, evaluation counts, profiles."""
@@ -277,8 +278,10 @@ def fit(objective: Objective, *, seed: int, map_fn: MapFn = map, max_generations
     if best >= FAILED_OBJECTIVE_PP:
         raise TaskError(f'fit: every evaluation failed; first failure: {counted.failures[:1]}')
     profiles = _profiles(counted, x, best, profile_steps, profile_delta_pp) if len(profile_steps) else []
-    per_column = column_fit(objective.observed, objective.predict(objective.values(x))).as_dict()
-    return FitResult(objective.values(x), best, per_column, counted.evaluations, counted.failures, profiles)
+    predicted = objective.predict(objective.values(x))
+    per_column = column_fit(objective.observed, predicted).as_dict()
+    return FitResult(objective.values(x), best, per_column, counted.evaluations, counted.failures, profiles,
+                     predicted)
 
 
 def _profiles(counted: _Counted, x: np.ndarray, best: float, steps: Sequence[float], delta_pp: float) -> list[Profile]:

@@ -52,6 +52,7 @@ from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.observations import (
     COLUMNS,
     PAPER_TABLE2,
+    HingeColumns,
     column_fit,
     load_hinge_observations,
 )
@@ -202,8 +203,9 @@ def run_fit_study(spec: FitSpec, out_dir: Path, map_fn: Callable[[Callable[[Any]
                  profile_steps=spec.profile_steps, profile_delta_pp=spec.profile_delta_pp)
     log(f'  objective {result.objective_pp:.2f} pp after {result.evaluations} evaluations '
         f'({len(result.failed_evaluations)} failed), {time.perf_counter() - started:.0f} s')
+    uncalibrated = spec.objective.predict({})
     report: dict[str, Any] = {'study': spec.name, 'seed': spec.seed, **result.as_dict(),
-                              'uncalibrated_per_column': _uncalibrated(spec)}
+                              'uncalibrated_per_column': column_fit(spec.objective.observed, uncalibrated).as_dict()}
     if spec.leave_one_out:
         log('  leave-one-column-out fits ...')
         report['leave_one_out'] = leave_one_column_out(
@@ -211,7 +213,7 @@ def run_fit_study(spec: FitSpec, out_dir: Path, map_fn: Callable[[Callable[[Any]
             population=spec.budget['population'], polish_evaluations=spec.budget['polish_evaluations'])
     patient = spec.objective.predict.base
     calibrated = apply_parameters(dataclasses.replace(patient, rest_posture='data'), result.values)
-    report['columns_pct'] = _columns_pct(spec, result.values)
+    report['columns_pct'] = _columns_pct(spec.objective.observed, uncalibrated, result.predicted)
     if spec.predict:
         log('  predicting the clenches, capacities and tracking errors (not fitted) ...')
         run = spec.objective.predict.run
@@ -228,15 +230,11 @@ def run_fit_study(spec: FitSpec, out_dir: Path, map_fn: Callable[[Callable[[Any]
     return result
 
 
-def _columns_pct(spec: FitSpec, values: Mapping[str, float]) -> dict[str, dict[str, list[float]]]:
+def _columns_pct(observed: HingeColumns, uncalibrated: HingeColumns,
+                 calibrated: HingeColumns) -> dict[str, dict[str, list[float]]]:
     """Observed, uncalibrated and calibrated activation (%) of the reported muscles, per column."""
-    observed = spec.objective.observed
-    out = {'observed': {n: (100 * observed.activation[i]).tolist() for i, n in enumerate(observed.names)}}
-    for label, params in (('uncalibrated', {}), ('calibrated', values)):
-        rows = spec.objective.predict(params).rows(observed.names).activation
+    out = {}
+    for label, columns in (('observed', observed), ('uncalibrated', uncalibrated), ('calibrated', calibrated)):
+        rows = columns.rows(observed.names).activation
         out[label] = {n: (100 * rows[i]).tolist() for i, n in enumerate(observed.names)}
     return out
-
-
-def _uncalibrated(spec: FitSpec) -> dict[str, dict[str, float]]:
-    return column_fit(spec.objective.observed, spec.objective.predict({})).as_dict()
