@@ -25,7 +25,6 @@ from __future__ import annotations
 import time
 from typing import Any
 
-import numba
 import numpy as np
 
 from jaw_inverse.controller import ControlResult, TrackingController
@@ -41,14 +40,14 @@ from jaw_inverse.qp.active_set import (
 from jaw_inverse.qp.problem import SYMMETRY_RTOL, BoxQP, Solution
 from jaw_inverse.targets import StepTarget, check_target
 from jaw_sim.kernels import linear_response, prepare_step
+from jaw_sim.so3_kernels import jit
 from jaw_sim.state import JawState
 
-_jit = numba.njit(cache=True, nogil=True, error_model='numpy')
-# Kernels (@_jit) are typed by numba from their arguments at compile time, as in jaw_sim.kernels: their
+# Kernels (@jit) are typed by numba from their arguments at compile time, as in jaw_sim.kernels: their
 # signatures carry `type: ignore[no-untyped-def]`; the classes below carry the annotated API.
 
 
-@_jit
+@jit
 def problem_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,  # type: ignore[no-untyped-def]
                    activation_map, offsets, active, com_body, R_t, p_t, v_t, omega_t, chase_time, frame_scale,
                    has_frame, force_rows, xi, impulse_scale, w_motion, w_force, normalize, l2, l1, w_damping,
@@ -105,7 +104,7 @@ def problem_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, 
     return out
 
 
-@_jit
+@jit
 def response_kernel(u0, Hu, lam0, Hlam, a, h):  # type: ignore[no-untyped-def]
     """Predicted twist ``u0 + Hu a`` (6) and constraint forces ``(lam0 + Hlam a) / h`` (nc, N), packed."""
     nc = lam0.shape[0]
@@ -115,7 +114,7 @@ def response_kernel(u0, Hu, lam0, Hlam, a, h):  # type: ignore[no-untyped-def]
     return out
 
 
-@_jit
+@jit
 def control_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,  # type: ignore[no-untyped-def]
                    activation_map, offsets, active, com_body, R_t, p_t, v_t, omega_t, chase_time, frame_scale,
                    has_frame, force_rows, xi, impulse_scale, w_motion, w_force, normalize, l2, l1, w_damping,

@@ -7,15 +7,12 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-from jaw_sim.kernels import log_so3
-
-_jit = numba.njit(cache=True, nogil=True, error_model='numpy')
+from jaw_sim.so3_kernels import jit, log_so3
 
 
-@_jit
+@jit
 def frame_rows(R, com, com_body, R_t, p_t, v_t, omega_t, chase_time, scale, J, v_star):
     """Scaled rows ``J`` (6 x 6) and desired velocity ``v*`` (6,) of a 6-DOF frame target, into ``J``, ``v_star``.
 
@@ -43,7 +40,7 @@ def frame_rows(R, com, com_body, R_t, p_t, v_t, omega_t, chase_time, scale, J, v
     return math.sqrt(e_p @ e_p), math.sqrt(e_r @ e_r)
 
 
-@_jit
+@jit
 def add_least_squares(P, q, H, b, weight, normalize):
     """``P += w H^T H``, ``q -= w H^T b`` in place; with ``normalize`` H and b are divided by ||H||_F."""
     if normalize:
@@ -54,7 +51,7 @@ def add_least_squares(P, q, H, b, weight, normalize):
     q -= weight * (H.T @ b)
 
 
-@_jit
+@jit
 def frame_check(R, p, v, omega, reference_point):
     """Measures of a frame target that its checks compare with their limits.
 
@@ -81,7 +78,7 @@ def frame_check(R, p, v, omega, reference_point):
     return finite, orthonormality, det, math.sqrt(moved)
 
 
-@_jit
+@jit
 def box_qp_valid(P, q, lb, ub, symmetry_rtol):
     """True iff every entry is finite, ``max |P - P^T| <= rtol max |P|`` and ``lb <= ub``.
 

@@ -16,24 +16,23 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import numba
 import numpy as np
 
 from jaw_sim.errors import SimulationError
 from jaw_sim.kernels import integrate, prepare_step, solve_kkt_split
 from jaw_sim.loads import PointLoad
 from jaw_sim.simulator import ACTIVATION_TOLERANCE, Array, Simulator, StepRecord
+from jaw_sim.so3_kernels import jit
 from jaw_sim.state import JawState
 
-_jit = numba.njit(cache=True, nogil=True, error_model='numpy')
-# Kernels (@_jit) are typed by numba from their arguments at compile time, as in jaw_sim.kernels: their
+# Kernels (@jit) are typed by numba from their arguments at compile time, as in jaw_sim.kernels: their
 # signatures carry `type: ignore[no-untyped-def]`; the classes below carry the annotated API.
 
 #: Status codes of :func:`step_kernel` (last entry of its output).
 STEP_OK, STEP_BAD_ACTIVATION, STEP_UNSETTLED, STEP_NON_FINITE = 0, 1, 2, 3
 
 
-@_jit
+@jit
 def step_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,  # type: ignore[no-untyped-def]
                 activation_map, offsets, a, active, unilateral, lo, hi):
     """One semi-implicit step; returns one packed array.

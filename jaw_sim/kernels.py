@@ -10,56 +10,24 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-_jit = numba.njit(cache=True, nogil=True, error_model='numpy')
-#: For the 3x3 helpers: inlined at their call sites (numba IR). Measured: prepare_step ~11 -> ~8 µs,
-#: same results bit for bit, ~1.5 s more to compile (inlining its larger parts as well: ~6.5 µs, +10 s).
-_jit_inline = numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
+from jaw_sim.so3_kernels import cross_to, jit, mm_to, skew_to
 
 
-@_jit_inline
-def _skew_to(w, out):
-    out[0, 0] = 0.0
-    out[0, 1] = -w[2]
-    out[0, 2] = w[1]
-    out[1, 0] = w[2]
-    out[1, 1] = 0.0
-    out[1, 2] = -w[0]
-    out[2, 0] = -w[1]
-    out[2, 1] = w[0]
-    out[2, 2] = 0.0
-
-
-@_jit_inline
-def _mm_to(a, b, out):
-    """``out = a @ b`` for 3x3 matrices, without allocating."""
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
-
-
-@_jit_inline
-def _cross_to(a, b, out):
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-
-
-@_jit
+@jit
 def _add_point_jacobians(K, D, rho, f, xp, xv, wx, work):
     """Add ``J^T (Xp J + Xv Kv) + [[0,0],[0,[f]x[rho]x]]`` to K and ``J^T Xv J`` to D.
 
     ``work`` is scratch space of shape (>= 6, 3, 3).
     """
     s, ws, y_rot, z_rot, tmp, fx = work[0], work[1], work[2], work[3], work[4], work[5]
-    _skew_to(rho, s)
-    _mm_to(wx, s, ws)
-    _mm_to(xp, s, y_rot)
-    _mm_to(xv, ws, tmp)
-    _mm_to(xv, s, z_rot)
-    _skew_to(f, fx)
+    skew_to(rho, s)
+    mm_to(wx, s, ws)
+    mm_to(xp, s, y_rot)
+    mm_to(xv, ws, tmp)
+    mm_to(xv, s, z_rot)
+    skew_to(f, fx)
     for i in range(3):
         for j in range(3):
             y_rot[i, j] = -(y_rot[i, j] + tmp[i, j])
@@ -83,7 +51,7 @@ def _add_point_jacobians(K, D, rho, f, xp, xv, wx, work):
             D[i + 3, j + 3] += szr
 
 
-@_jit
+@jit
 def evaluate_forces(R, com, v, w, points_b, lines, scars, body, line_out, scar_force, wrench, inertia, K, D):
     """Passive wrench, line geometry and tensions, K = df_p/dx and D = df_p/du, into the outputs.
 
@@ -108,7 +76,7 @@ def evaluate_forces(R, com, v, w, points_b, lines, scars, body, line_out, scar_f
         vel[k, 2] = v[2] + w[0] * rho[k, 1] - w[1] * rho[k, 0]
     inertia_b = body[:9].reshape(3, 3)
     frame_dt, frame_dr = body[9], body[10]
-    _mm_to(R, inertia_b, work[0])
+    mm_to(R, inertia_b, work[0])
     for i in range(3):
         for j in range(3):
             inertia[i, j] = work[0, i, 0] * R[j, 0] + work[0, i, 1] * R[j, 1] + work[0, i, 2] * R[j, 2]
@@ -116,9 +84,9 @@ def evaluate_forces(R, com, v, w, points_b, lines, scars, body, line_out, scar_f
     for i in range(3):
         ang_mom[i] = inertia[i, 0] * w[0] + inertia[i, 1] * w[1] + inertia[i, 2] * w[2]
     wx = np.zeros((3, 3))
-    _skew_to(w, wx)
+    skew_to(w, wx)
     gyro = np.zeros(3)
-    _cross_to(w, ang_mom, gyro)
+    cross_to(w, ang_mom, gyro)
     for i in range(3):
         wrench[i] = body[11 + i]
         wrench[3 + i] = -frame_dr * w[i] - gyro[i]
@@ -146,7 +114,7 @@ def evaluate_forces(R, com, v, w, points_b, lines, scars, body, line_out, scar_f
         tension = fmax * frac * fp + damp * ri
         for j in range(3):
             f[j] = tension * e[j]
-        _cross_to(rho[i], e, m)
+        cross_to(rho[i], e, m)
         for j in range(3):
             wrench[j] += f[j]
             wrench[j + 3] += tension * m[j]
@@ -169,7 +137,7 @@ def evaluate_forces(R, com, v, w, points_b, lines, scars, body, line_out, scar_f
             f[a] = k_s * (scars[j, a] - (com[a] + rho[nl + j, a])) - d_s * vel[nl + j, a]
             scar_force[j, a] = f[a]
             wrench[a] += f[a]
-        _cross_to(rho[nl + j], f, m)
+        cross_to(rho[nl + j], f, m)
         for a in range(3):
             wrench[3 + a] += m[a]
         xp[:, :] = 0.0
@@ -183,7 +151,7 @@ def evaluate_forces(R, com, v, w, points_b, lines, scars, body, line_out, scar_f
     for a in range(3):
         f[a] = -frame_dt * vel[o, a]
         wrench[a] += f[a]
-    _cross_to(rho[o], f, m)
+    cross_to(rho[o], f, m)
     for a in range(3):
         wrench[3 + a] += m[a]
     xp[:, :] = 0.0
@@ -192,9 +160,9 @@ def evaluate_forces(R, com, v, w, points_b, lines, scars, body, line_out, scar_f
         xv[a, a] = -frame_dt
     _add_point_jacobians(K, D, rho[o], f, xp, xv, wx, work)
     lx, wi, gyro = work[0], work[1], work[2]
-    _skew_to(ang_mom, lx)
-    _mm_to(wx, inertia, wi)
-    _mm_to(wi, wx, gyro)
+    skew_to(ang_mom, lx)
+    mm_to(wx, inertia, wi)
+    mm_to(wi, wx, gyro)
     for i in range(3):
         for j in range(3):
             wl = wx[i, 0] * lx[0, j] + wx[i, 1] * lx[1, j] + wx[i, 2] * lx[2, j]
@@ -202,7 +170,7 @@ def evaluate_forces(R, com, v, w, points_b, lines, scars, body, line_out, scar_f
             D[i + 3, j + 3] += lx[i, j] - wi[i, j] - (frame_dr if i == j else 0.0)
 
 
-@_jit
+@jit
 def evaluate_constraints(R, com, w, h, points_b, segs, seg_offset, G, g, violation, segments):
     """Rows ``G``, right-hand side ``g``, violation and active segment of each constraint, into the outputs.
 
@@ -235,17 +203,17 @@ def evaluate_constraints(R, com, w, h, points_b, segs, seg_offset, G, g, violati
                 best, best_dist = k, dist
         n = segs[best, 6:9]
         violation[c] = n[0] * (p[0] - segs[best, 0]) + n[1] * (p[1] - segs[best, 1]) + n[2] * (p[2] - segs[best, 2])
-        _cross_to(rho, n, m)
+        cross_to(rho, n, m)
         for j in range(3):
             G[c, j] = n[j]
             G[c, j + 3] = m[j]
-        _cross_to(w, rho, wr)
-        _cross_to(w, wr, centripetal)
+        cross_to(w, rho, wr)
+        cross_to(w, wr, centripetal)
         g[c] = -violation[c] / h - 0.5 * h * (n[0] * centripetal[0] + n[1] * centripetal[1] + n[2] * centripetal[2])
         segments[c] = best - first
 
 
-@_jit
+@jit
 def prepare_step(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset,
                  landmarks_b, activation_map, offsets):
     """Everything one step needs at a state, packed in one array (layout: ``offsets``).
@@ -302,14 +270,14 @@ def prepare_step(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, se
     return out
 
 
-@_jit
+@jit
 def integrate(R, com, u, h):
     """Pose update on SE(3): ``c + h v`` and ``exp(h [w]x) R`` (Rodrigues), packed as (R (9), c (3))."""
     out = np.zeros(12)
     phi = h * u[3:]
     theta2 = phi @ phi
     k = np.zeros((3, 3))
-    _skew_to(phi, k)
+    skew_to(phi, k)
     k2 = k @ k
     if theta2 < 1e-16:
         a, b = 1.0, 0.5
@@ -322,7 +290,7 @@ def integrate(R, com, u, h):
     return out
 
 
-@_jit
+@jit
 def solve_kkt(M_hat, G, rhs_free, g, impulses, free, active):
     """Solve ``[[M^, -G^T], [G, 0]] [u; lam] = [rhs_free free + impulses; g free]`` (k columns).
 
@@ -344,7 +312,7 @@ def solve_kkt(M_hat, G, rhs_free, g, impulses, free, active):
     return np.linalg.solve(kkt, rhs)
 
 
-@_jit
+@jit
 def solve_kkt_split(M_hat, G, rhs_free, g, impulses, free, active):
     """:func:`solve_kkt`, split into the velocities (6, k) and the impulses of every constraint (nc, k).
 
@@ -361,7 +329,7 @@ def solve_kkt_split(M_hat, G, rhs_free, g, impulses, free, active):
     return solution[:6], lam
 
 
-@_jit
+@jit
 def linear_response(M_hat, G, rhs_free, g, A, h, active):
     """:func:`solve_kkt_split` for the free term (column 0) and each unit activation (impulse ``h A``)."""
     k = A.shape[1] + 1
@@ -372,86 +340,10 @@ def linear_response(M_hat, G, rhs_free, g, A, h, active):
     return solve_kkt_split(M_hat, G, rhs_free, g, impulses, free, active)
 
 
-@_jit
+@jit
 def all_within(a, lo, hi):
     """True iff ``lo <= a[i] <= hi`` for every entry (NaN is not)."""
     for x in a:
         if not (x >= lo and x <= hi):
             return False
     return True
-
-
-@_jit
-def exp_so3(w):
-    """Rotation matrix of the rotation vector ``w`` (rad), Rodrigues' formula."""
-    theta2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-    k = np.zeros((3, 3))
-    _skew_to(w, k)
-    if theta2 < 1e-16:
-        a, b = 1.0, 0.5
-    else:
-        theta = math.sqrt(theta2)
-        a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / theta2
-    return np.eye(3) + a * k + b * (k @ k)
-
-
-@_jit
-def log_so3(r):
-    """Rotation vector (rad) of the rotation matrix ``r``, accurate near 0 and near pi."""
-    vee = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    c = min(max(0.5 * (r[0, 0] + r[1, 1] + r[2, 2] - 1.0), -1.0), 1.0)
-    theta = math.acos(c)
-    if theta < 1e-6:
-        return 0.5 * (1.0 + theta * theta / 6.0) * vee
-    if math.pi - theta > 1e-4:
-        return (0.5 * theta / math.sin(theta)) * vee
-    # Near pi: axis from the symmetric part, (R + R^T) / 2 - c I = (1 - c) u u^T; sign from the skew part.
-    k = 0
-    for i in range(1, 3):
-        if r[i, i] > r[k, k]:
-            k = i
-    u = np.zeros(3)
-    for i in range(3):
-        u[i] = 0.5 * (r[i, k] + r[k, i]) - (c if i == k else 0.0)
-    u /= math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
-    if u[0] * vee[0] + u[1] * vee[1] + u[2] * vee[2] < 0.0:
-        u = -u
-    return theta * u
-
-
-@_jit
-def quaternion_from_matrix(r):
-    """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (Shepperd's method)."""
-    tr = r[0, 0] + r[1, 1] + r[2, 2]
-    q = np.empty(4)
-    if tr >= max(r[0, 0], r[1, 1], r[2, 2]):
-        s = 2.0 * math.sqrt(1.0 + tr)
-        q[3], q[0], q[1], q[2] = 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s
-    elif r[0, 0] >= r[1, 1] and r[0, 0] >= r[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
-        q[3], q[0], q[1], q[2] = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s
-    elif r[1, 1] >= r[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
-        q[3], q[0], q[1], q[2] = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s
-    else:
-        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
-        q[3], q[0], q[1], q[2] = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s
-    q /= math.sqrt(q @ q)
-    if q[3] < 0.0:
-        q = -q
-    return q
-
-
-@_jit
-def matrix_from_quaternion(q):
-    """Rotation matrix of a quaternion (x, y, z, w); normalised first."""
-    x, y, z, w = q / math.sqrt(q @ q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-@_jit
-def through_quaternion(r):
-    """``matrix_from_quaternion(quaternion_from_matrix(r))`` in one call."""
-    return matrix_from_quaternion(quaternion_from_matrix(r))

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from jaw_sim import kernels
+from jaw_sim import so3_kernels
 
 Array = NDArray[np.float64]
 
@@ -21,22 +21,22 @@ def skew(w: Array) -> Array:
 
 def exp_so3(w: Array) -> Array:
     """Rotation matrix of the rotation vector ``w`` (rad), Rodrigues' formula."""
-    return kernels.exp_so3(np.asarray(w, dtype=float))
+    return so3_kernels.exp_so3(np.asarray(w, dtype=float))
 
 
 def log_so3(r: Array) -> Array:
     """Rotation vector (rad) of the rotation matrix ``r``; accurate near 0 and near pi."""
-    return kernels.log_so3(np.ascontiguousarray(r, dtype=float))
+    return so3_kernels.log_so3(np.ascontiguousarray(r, dtype=float))
 
 
 def quaternion_xyzw(r: Array) -> Array:
     """Unit quaternion (x, y, z, w) of a rotation matrix, w >= 0."""
-    return kernels.quaternion_from_matrix(np.ascontiguousarray(r, dtype=float))
+    return so3_kernels.quaternion_from_matrix(np.ascontiguousarray(r, dtype=float))
 
 
 def matrix_from_quaternion_xyzw(q: Array) -> Array:
     """Rotation matrix of a quaternion (x, y, z, w); the quaternion need not be normalised."""
-    return kernels.matrix_from_quaternion(np.asarray(q, dtype=float))
+    return so3_kernels.matrix_from_quaternion(np.asarray(q, dtype=float))
 
 
 def through_quaternion(r: Array) -> Array:
@@ -46,4 +46,4 @@ def through_quaternion(r: Array) -> Array:
     enough to amplify that to ~5e-8 in activations over 100 steps, so the library runner passes
     the controller's inputs through the same rounding as the ROS graph does.
     """
-    return kernels.through_quaternion(np.ascontiguousarray(r, dtype=float))
+    return so3_kernels.through_quaternion(np.ascontiguousarray(r, dtype=float))

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from jaw_sim.errors import ConfigError, SimulationError
-from jaw_sim.kernels import exp_so3
 from jaw_sim.loads import PointLoad, load_wrench
 from jaw_sim.model import ModelConfig, build_model
 from jaw_sim.simulator import Simulator
+from jaw_sim.so3_kernels import exp_so3
 from jaw_sim.state import JawState
 
 #: JawDemo (artisynth_models dynjaw): planar 40 deg bilateral TMJs, one-sided posterior walls,

@@ -22,7 +22,6 @@ import math
 import time
 from typing import Any, ClassVar
 
-import numba
 import numpy as np
 from llvmlite import ir
 from numba import types
@@ -31,9 +30,9 @@ from numba.extending import intrinsic
 
 from jaw_inverse.errors import SettingError
 from jaw_inverse.qp.problem import Array, BoxQP, BoxQPSolver, Solution, check_settings
+from jaw_sim.so3_kernels import jit
 
-_jit = numba.njit(cache=True, nogil=True, error_model='numpy')
-# Kernels (@_jit) are typed by numba from their arguments at compile time, as in jaw_sim.kernels: their
+# Kernels (@jit) are typed by numba from their arguments at compile time, as in jaw_sim.kernels: their
 # signatures carry `type: ignore[no-untyped-def]`; the classes below carry the annotated API.
 
 #: Kernel status codes and their :data:`~jaw_inverse.qp.problem.STATUSES` names.
@@ -50,14 +49,14 @@ def _clock_gettime(typingctx, clock_id, buffer):  # type: ignore[no-untyped-def]
     return types.int32(types.int32, types.voidptr), codegen
 
 
-@_jit
+@jit
 def monotonic_s(buffer):  # type: ignore[no-untyped-def]
     """``time.monotonic()`` inside a kernel (CLOCK_MONOTONIC, s); ``buffer``: int64 scratch of length 2."""
     _clock_gettime(np.int32(1), buffer.ctypes.data)
     return buffer[0] + 1e-9 * buffer[1]
 
 
-@_jit
+@jit
 def start_working_set(x, lb, ub, active_tol, side):  # type: ignore[no-untyped-def]
     """Working set of a warm start: ``side`` = -1 / +1 where ``x`` is within ``active_tol (ub - lb)`` of lb / ub.
 
@@ -73,7 +72,7 @@ def start_working_set(x, lb, ub, active_tol, side):  # type: ignore[no-untyped-d
             side[i] = 0
 
 
-@_jit
+@jit
 def solve_box_qp(P, q, lb, ub, x, side, z, max_iter, dual_tol, work):  # type: ignore[no-untyped-def]
     """Minimise ``x'Px/2 + q'x`` on ``lb <= x <= ub`` from the feasible ``x`` and working set ``side``.
 
@@ -171,7 +170,7 @@ def solve_box_qp(P, q, lb, ub, x, side, z, max_iter, dual_tol, work):  # type: i
     return MAX_ITER, max_iter
 
 
-@_jit
+@jit
 def _multipliers(P, q, x, side, z):  # type: ignore[no-untyped-def]
     """``z = -(P x + q)`` on the working set, 0 on the free variables."""
     n = q.shape[0]
@@ -185,7 +184,7 @@ def _multipliers(P, q, x, side, z):  # type: ignore[no-untyped-def]
             z[i] = -acc
 
 
-@_jit
+@jit
 def solve_from(P, q, lb, ub, x, side, z, hot, active_tol, max_iter, dual_tol, work):  # type: ignore[no-untyped-def]
     """:func:`solve_box_qp` after :func:`start_working_set` unless ``hot`` (keep ``side``, clip ``x``)."""
     if hot:
