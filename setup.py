@@ -6,7 +6,7 @@ from setuptools import find_packages, setup
 PACKAGE = 'jaw_lab'
 
 # Compatible ranges (the API the code uses); requirements.txt pins the tested versions, and
-# tests/test_packaging.py checks each pin lies in its range and each third-party import is declared.
+# tests/project/test_packaging.py checks each pin lies in its range and each third-party import is declared.
 INSTALL_REQUIRES = [
     'setuptools',
     'numpy>=2.2,<3',

@@ -10,7 +10,7 @@ between. The QP is then solved by the configured backend exactly as the referenc
 (``solver='active_set'``, :mod:`jaw_inverse.qp.active_set`, is the compiled one), and the
 predicted twist and forces come from the same kernel call's second half (:func:`response_kernel`).
 Same pieces, same order: the problems and activations agree with the reference to rounding
-(``tests/test_fused.py``).
+(``tests/jaw_inverse/test_fused.py``).
 
 Point targets and frame targets measured at a stated point or with their own rotation weight
 (``StepTarget.frame_point_m``, ``rotation_weight_m``: motion capture) take the reference path
@@ -164,7 +164,7 @@ class FusedController(TrackingController):
     with another backend the QP is built in one call (:func:`problem_kernel`) and solved by that
     backend as the reference does. Parameters are those of
     :class:`~jaw_inverse.controller.TrackingController`; the results are the reference's bit for bit
-    (``tests/test_fused.py``).
+    (``tests/jaw_inverse/test_fused.py``).
     """
 
     def __init__(self, *args, **kwargs) -> None:  # type: ignore[no-untyped-def]

@@ -31,7 +31,7 @@ the whole current violation and the second-order curvature drift of the pose upd
 so the linearised violation after the step, ``C + h G u + h^2/2 n.(w x (w x rho))``, is zero; the
 remaining error is third order in h per step and is corrected again at the next step, so the
 violation stays bounded (measured ~2e-9 m over 1 s of free motion at h = 1 ms, ~2e-6 m while
-spinning at 40 rad/s; tests/test_sim.py).
+spinning at 40 rad/s; tests/jaw_sim/test_simulator.py).
 """
 from __future__ import annotations
 

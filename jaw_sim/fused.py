@@ -6,7 +6,7 @@ makes one call into :func:`step_kernel` instead of a chain of Python calls betwe
 It computes the same arithmetic as the reference :class:`~jaw_sim.simulator.Simulator` with the
 same compiled pieces (:func:`~jaw_sim.kernels.prepare_step`, :func:`~jaw_sim.kernels.solve_kkt_split`,
 :func:`~jaw_sim.kernels.integrate`), so its records agree with the reference to rounding (tests:
-``tests/test_fused.py``). Everything else (``linearize``, ``evaluate``, ``reset``) is the reference.
+``tests/jaw_inverse/test_fused.py``). Everything else (``linearize``, ``evaluate``, ``reset``) is the reference.
 
 Measured (``bench/bench_step.py``, medians in the closed loop, shared and loaded machine): ``step``
 68 -> 43 µs (the reference against this class, same run); the kernel alone 11 µs.

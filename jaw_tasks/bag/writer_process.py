@@ -30,6 +30,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -172,7 +173,7 @@ class BagWriterProcess:
         """Queue one serialized message (see :meth:`BagWriter.write`); send the batch if it is full or due."""
         self.write_many([(topic, data, log_time_ns, publish_time_ns)])
 
-    def write_many(self, messages: list[tuple[str, bytes, int, int | None]]) -> None:
+    def write_many(self, messages: Sequence[tuple[str, bytes, int, int | None]]) -> None:
         """Queue ``(topic, data, log_time_ns, publish_time_ns)`` messages as one operation (see :meth:`write`).
 
         The child checks and writes them in order. Cheaper per message than :meth:`write`: the

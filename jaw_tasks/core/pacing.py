@@ -4,7 +4,7 @@
 when a state went out (:meth:`~StepPacer.state_sent`), when activations arrived
 (:meth:`~StepPacer.on_answer`) and when its wall-clock timer ticked (:meth:`~StepPacer.on_tick`),
 always with the wall time ``now_s`` (monotonic, s), and it answers whether to step now. Driven by
-explicit times, it is tested without sleeping (``tests/test_pacing.py``).
+explicit times, it is tested without sleeping (``tests/jaw_tasks/core/test_pacing.py``).
 
 Lock-step: the state at ``t_i`` is stepped as soon as the activations stamped ``t_i`` arrive;
 any other answer is ignored; no answer within ``timeout_s`` of the state going out is overdue.

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,7 +57,7 @@ class PlausibilityLimits:
     max_incisor_speed_m_s: float = 1.0
     max_angular_speed_rad_s: float = 15.0
     max_tracking_error_m: float = 0.01
-    action: Literal['stop', 'hold'] = 'stop'
+    action: str = 'stop'
 
     def __post_init__(self) -> None:
         for name in ('max_rotation_rad', 'max_condyle_shift_m', 'max_incisor_speed_m_s', 'max_angular_speed_rad_s',

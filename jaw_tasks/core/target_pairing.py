@@ -4,7 +4,7 @@ A target stream (the task streamer, or motion capture) publishes pose samples an
 with a bite plane, constraint-force targets, each stamped with the sim time it is for. The
 controller node puts what arrives into :class:`StampedTargets` and asks it for the
 :class:`~jaw_inverse.targets.StepTarget` of each state; no ROS is involved, so the pairing is tested
-with explicit stamps (``tests/test_target_pairing.py``).
+with explicit stamps (``tests/jaw_tasks/core/test_target_pairing.py``).
 
 Lock-step: the state at ``t_i`` is answered once the pose samples stamped ``t_i`` and ``t_{i+1}``
 (the next stamp held) are there and, when force targets are awaited, the force target stamped

@@ -166,11 +166,11 @@ def read_csv_tracking(path: str | Path, *, length_unit: str | None = None, angle
             raw = rotvec
         else:
             raw = data[:, quaternion]  # type: ignore[index]
-            valid = np.isfinite(raw).all(axis=1)
+            valid = np.asarray(np.isfinite(raw).all(axis=1))
             norms = np.linalg.norm(np.where(valid[:, None], raw, 1.0), axis=1)
             if (norms[valid] < 1e-6).any():
-                row = int(np.argmax(valid & (norms < 1e-6))) + 1
-                raise TrackingFileError(f'{name}: zero quaternion at data row {row}')
+                zero_row = int(np.argmax(valid & (norms < 1e-6))) + 1
+                raise TrackingFileError(f'{name}: zero quaternion at data row {zero_row}')
         R = np.full((len(rows), 3, 3), np.nan)
         if valid.any():
             rot = Rotation.from_rotvec(raw[valid]) if rotvec is not None else Rotation.from_quat(raw[valid])

@@ -42,7 +42,7 @@ def read_tracking(path: str | Path, fmt: str = 'auto', *, length_unit: str | Non
         raise TrackingFileError(f'{Path(path).name}: option(s) {unused} do not apply to {name} files '
                                 f'(they take {list(allowed)})')
     reader = {'c3d': read_c3d, 'trc': read_trc, 'csv': read_csv_tracking}[name]
-    return reader(path, **given)  # type: ignore[operator]
+    return reader(path, **given)
 
 
 def write_tracking(recording: TrackingRecording, path: str | Path, fmt: str = 'auto', *,
@@ -50,4 +50,4 @@ def write_tracking(recording: TrackingRecording, path: str | Path, fmt: str = 'a
     """Write ``recording`` as a tracking file of format ``fmt`` (default: by suffix)."""
     name = format_of(path, fmt)
     writer = {'c3d': write_c3d, 'trc': write_trc, 'csv': write_csv_tracking}[name]
-    writer(recording, path, length_unit=length_unit)  # type: ignore[operator]
+    writer(recording, path, length_unit=length_unit)

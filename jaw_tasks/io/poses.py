@@ -40,7 +40,7 @@ class RecordedPoses(NamedTuple):
     @property
     def dropout(self) -> NDArray[np.bool_]:
         """Samples without a pose."""
-        return ~(np.isfinite(self.R).all(axis=(1, 2)) & np.isfinite(self.p_m).all(axis=1))
+        return np.asarray(~(np.isfinite(self.R).all(axis=(1, 2)) & np.isfinite(self.p_m).all(axis=1)), dtype=np.bool_)
 
 
 def recording_poses(recording: TrackingRecording, model: JawModel,

@@ -142,7 +142,7 @@ class TrackingRecording:
         """Per sample: the pose is measured (no NaN)."""
         if self.R is None or self.p_m is None:
             raise TrackingFileError(f'{self.source}: the recording has no poses (markers only)')
-        return np.isfinite(self.R).all(axis=(1, 2)) & np.isfinite(self.p_m).all(axis=1)
+        return np.asarray(np.isfinite(self.R).all(axis=(1, 2)) & np.isfinite(self.p_m).all(axis=1), dtype=np.bool_)
 
     def marker(self, name: str) -> Array:
         """Positions of marker ``name`` (n, 3), m."""

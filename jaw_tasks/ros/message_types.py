@@ -26,7 +26,7 @@ def message_class(type_name: str) -> type[Any]:
         msg = f'message type {type_name!r} is not of the form pkg/msg/Type'
         raise BagError(msg)
     try:
-        return getattr(importlib.import_module(f'{parts[0]}.msg'), parts[2])  # type: ignore[no-any-return]
+        return getattr(importlib.import_module(f'{parts[0]}.msg'), parts[2])
     except (ImportError, AttributeError) as err:
         msg = f'message type {type_name!r} cannot be imported: {err}'
         raise BagError(msg) from err

@@ -40,7 +40,7 @@ from jaw_sim.model import ModelConfig
 T = TypeVar('T')
 
 #: Ranges of the library dataclasses' numeric fields, as their ``__post_init__`` checks them
-#: (``tests/test_parameters.py`` checks that the library refuses just outside and accepts the bounds).
+#: (``tests/jaw_tasks/ros/test_parameters.py`` checks that the library refuses just outside and accepts the bounds).
 LIBRARY_RANGES: dict[type, dict[str, tuple[float, float]]] = {
     ModelConfig: {'muscle_damping_Ns_per_m': (0.0, math.inf)},
     ControllerConfig: {name: (0.0, math.inf) for name in (

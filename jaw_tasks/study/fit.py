@@ -57,6 +57,7 @@ from jaw_tasks.core.observations import (
     load_hinge_observations,
 )
 from jaw_tasks.study.predictions import predict_paper_outputs
+from jaw_tasks.study.spec import check_keys
 
 KEYS = ('study', 'kind', 'seed', 'h_s', 'patient', 'observations', 'parameters', 'columns', 'budget', 'profile',
         'leave_one_out', 'predict', 'result')
@@ -95,9 +96,7 @@ def load_fit_spec(path: Path | str) -> FitSpec:
 
 def fit_spec(spec: Mapping[str, Any], where: str = 'study') -> FitSpec:
     """Validate a fit study given as a mapping (``where`` names it in errors)."""
-    unknown = sorted(set(spec) - set(KEYS))
-    if unknown:
-        raise ConfigError(f'{where}: unknown key {unknown[0]!r}; a fit study takes {list(KEYS)}')
+    check_keys(where, spec, KEYS)
     for key in ('study', 'parameters'):
         if key not in spec:
             raise ConfigError(f'{where}.{key}: missing (a fit study needs study, kind: fit and parameters)')
@@ -116,7 +115,7 @@ def fit_spec(spec: Mapping[str, Any], where: str = 'study') -> FitSpec:
         raise ConfigError(f'{where}.columns: name at least one of {list(COLUMNS)}')
     budget = _budget(where, spec.get('budget') or {})
     profile = spec.get('profile') or {}
-    _only(f'{where}.profile', profile, ('steps', 'delta_pp'))
+    check_keys(f'{where}.profile', profile, ('steps', 'delta_pp'))
     steps = tuple(float(s) for s in profile.get('steps', PROFILE_STEPS))
     for i, s in enumerate(steps):
         check_range(f'{where}.profile.steps[{i}]', s, 0.0, 1.0, lo_open=True)
@@ -129,14 +128,6 @@ def fit_spec(spec: Mapping[str, Any], where: str = 'study') -> FitSpec:
     objective = Objective(parameters, observed, HingePrediction(run.model, run), columns)
     return FitSpec(str(spec['study']), seed, objective, budget, steps, delta, flags['leave_one_out'],
                    flags['predict'], str(spec.get('result', 'calibrated')), dict(spec))
-
-
-def _only(where: str, mapping: Mapping[str, Any], allowed: Iterable[str]) -> None:
-    if not isinstance(mapping, Mapping):
-        raise ConfigError(f'{where}: a mapping, got {mapping!r}')
-    unknown = sorted(set(mapping) - set(allowed))
-    if unknown:
-        raise ConfigError(f'{where}: unknown key {unknown[0]!r}; allowed: {list(allowed)}')
 
 
 def _observations_path(where: str, value: Any) -> Path:
@@ -165,7 +156,7 @@ def _parameters(where: str, entries: Any) -> tuple[Parameter, ...]:
 
 
 def _budget(where: str, budget: Mapping[str, Any]) -> dict[str, int]:
-    _only(f'{where}.budget', budget, BUDGET_KEYS)
+    check_keys(f'{where}.budget', budget, tuple(BUDGET_KEYS))
     defaults = {'generations': 15, 'population': 6, 'polish_evaluations': 60}
     out = {}
     for key, (lo, hi) in BUDGET_KEYS.items():

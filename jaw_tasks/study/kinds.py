@@ -25,7 +25,7 @@ from jaw_tasks.study.spec import (
     RunSpec,
     Study,
     TaskSpec,
-    _only,
+    check_keys,
     expand_fields,
     flatten,
     grid_values,
@@ -52,7 +52,7 @@ def _patients(where: str, entries: Any, rng: np.random.Generator) -> list[tuple[
         if not isinstance(entry, Mapping) or not isinstance(entry.get('name'), str):
             raise ConfigError(f'{at}.name: every patient needs a name (a string), got {entry!r}')
         at = f'{where}[{i}] ({entry["name"]})'
-        _only(at, entry, PATIENT_KEYS)
+        check_keys(at, entry, PATIENT_KEYS)
         if entry['name'] in names:
             raise ConfigError(f'{at}.name: {entry["name"]!r} is used twice')
         names.add(entry['name'])
@@ -84,7 +84,7 @@ def _controllers(where: str, entries: Any) -> list[tuple[str, dict[str, Any]]]:
         at = f'{where}[{i}]'
         if not isinstance(entry, Mapping) or not isinstance(entry.get('name'), str):
             raise ConfigError(f'{at}.name: every controller setting needs a name (a string), got {entry!r}')
-        _only(at, entry, ('name', 'settings'))
+        check_keys(at, entry, ('name', 'settings'))
         settings = entry.get('settings') or {}
         if not isinstance(settings, Mapping):
             raise ConfigError(f'{at}.settings: expected a mapping of ControllerConfig fields, got {settings!r}')
@@ -137,7 +137,7 @@ def _map_tasks(where: str, grid: Any) -> list[TaskSpec]:
 
     if not isinstance(grid, Mapping):
         raise ConfigError(f'{where}.grid: expected a mapping with opening_mm and deviation_mm')
-    _only(f'{where}.grid', grid, ('opening_mm', 'deviation_mm'), required=True)
+    check_keys(f'{where}.grid', grid, ('opening_mm', 'deviation_mm'), required=True)
     axes = {}
     for key, rng in (('opening_mm', OPENING_RANGE_MM), ('deviation_mm', DEVIATION_RANGE_MM)):
         node = grid[key]
@@ -152,7 +152,7 @@ def _map_tasks(where: str, grid: Any) -> list[TaskSpec]:
 def expand_study(spec: Mapping[str, Any], where: str = 'study') -> Study:
     """Validate a parsed study mapping and expand it into its runs (see :mod:`jaw_tasks.study.spec`)."""
     kind = check_choice(f'{where}: kind', spec.get('kind', 'runs'), KINDS)
-    _only(where, spec, COMMON_KEYS + KIND_KEYS[kind])
+    check_keys(where, spec, COMMON_KEYS + KIND_KEYS[kind])
     missing = [k for k in ('study',) + KIND_KEYS[kind] if k not in spec]
     if missing:
         raise ConfigError(f'{where}.{missing[0]}: missing (a {kind} study needs {["study", *KIND_KEYS[kind]]})')
@@ -176,7 +176,7 @@ def expand_study(spec: Mapping[str, Any], where: str = 'study') -> Study:
     n = len(patients) * len(controllers) * len(tasks)
     if n > MAX_RUNS:
         raise ConfigError(f'{where}: expands to {n} runs, more than {MAX_RUNS}; check the grids')
-    runs = []
+    runs: list[RunSpec] = []
     for patient, overrides in patients:
         noise = check_range(f'{where}: patient {patient!r}.target_noise_m', overrides.get('target_noise_m', 0.0), 0.0,
                             MAX_TARGET_NOISE_M)

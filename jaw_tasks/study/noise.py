@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from jaw_inverse.targets import StepTarget
+from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.tasks import Task
 
 #: Largest target noise a study accepts (standard deviation per axis), m.
@@ -29,6 +30,8 @@ class NoisyTask(Task):
     def target(self, t_s: float, h_s: float) -> StepTarget:
         """The task's target for the step from ``t_s`` with this step's noise added to its position."""
         base = super().target(t_s, h_s)
+        if base.frame is None:
+            raise TaskError(f'target_noise_m: task {self.name!r} has no jaw-frame target at t = {t_s} s for the noise')
         step = round(t_s / h_s)
         noise = np.random.default_rng([self.noise_seed, step]).normal(0.0, self.target_noise_m, 3)
         frame = base.frame._replace(p_m=base.frame.p_m + noise)

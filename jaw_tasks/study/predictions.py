@@ -10,7 +10,7 @@ Nothing here is tuned: a calibration fits the hinge columns only, and these are 
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 from typing import Any
 
 from jaw_inverse.errors import InverseError
@@ -56,7 +56,7 @@ def run_prediction_job(job: tuple[str, str, RunConfig]) -> dict[str, Any]:
 
 
 def predict_paper_outputs(patients: dict[str, RunConfig],
-                          map_fn: Callable[[Callable[[Any], Any], Iterable[Any]], Sequence[Any]] = map,
+                          map_fn: Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]] = map,
                           ) -> dict[str, dict[str, dict[str, Any]]]:
     """Predictions of several patients: ``{patient: {'run:<task>' | 'capacity:<task>': result}}``."""
     jobs = [(label, job) for label, config in patients.items() for job in prediction_jobs(config)]

@@ -106,16 +106,16 @@ def is_sweep(node: Any) -> bool:
 def grid_values(where: str, node: Mapping[str, Any]) -> list[Any]:
     """The values of a grid sweep (``values`` or ``range``); raises ConfigError naming ``where``."""
     if 'values' in node:
-        _only(where, node, ('values',))
+        check_keys(where, node, ('values',))
         values = node['values']
         if not isinstance(values, list) or not values:
             raise ConfigError(f'{where}.values: expected a non-empty list, got {values!r}')
         return list(values)
-    _only(where, node, ('range',))
+    check_keys(where, node, ('range',))
     rng = node['range']
     if not isinstance(rng, Mapping):
         raise ConfigError(f'{where}.range: expected a mapping {{start, stop, num}}, got {rng!r}')
-    _only(f'{where}.range', rng, ('start', 'stop', 'num'), required=True)
+    check_keys(f'{where}.range', rng, ('start', 'stop', 'num'), required=True)
     start = check_range(f'{where}.range.start', rng['start'])
     stop = check_range(f'{where}.range.stop', rng['stop'])
     num = rng['num']
@@ -128,7 +128,7 @@ def draw(where: str, node: Mapping[str, Any], rng: np.random.Generator, n: int) 
     """``n`` random values of a ``distribution`` sweep from ``rng``."""
     kind = check_choice(f'{where}.distribution', node['distribution'], tuple(DISTRIBUTIONS))
     a_name, b_name = DISTRIBUTIONS[kind]
-    _only(where, node, ('distribution', a_name, b_name), required=True)
+    check_keys(where, node, ('distribution', a_name, b_name), required=True)
     a = check_range(f'{where}.{a_name}', node[a_name])
     b = check_range(f'{where}.{b_name}', node[b_name], 0.0 if kind != 'uniform' else a)
     values = {'uniform': lambda: rng.uniform(a, b, n), 'normal': lambda: rng.normal(a, b, n),
@@ -136,7 +136,16 @@ def draw(where: str, node: Mapping[str, Any], rng: np.random.Generator, n: int) 
     return [float(v) for v in values]
 
 
-def _only(where: str, node: Mapping[str, Any], allowed: tuple[str, ...], required: bool = False) -> None:
+def check_keys(where: str, node: Mapping[str, Any], allowed: tuple[str, ...], required: bool = False) -> None:
+    """Refuse a ``node`` that is not a mapping, has a key outside ``allowed`` or (``required``) lacks one.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key (``where.key``) and the allowed keys.
+    """
+    if not isinstance(node, Mapping):
+        raise ConfigError(f'{where}: expected a mapping with keys {sorted(allowed)}, got {node!r}')
     unknown = sorted(set(node) - set(allowed))
     if unknown:
         raise ConfigError(f'{where}.{unknown[0]}: unknown key; allowed keys are {sorted(allowed)}')
@@ -175,7 +184,9 @@ def expand_fields(where: str, flat: Mapping[str, Any], rng: np.random.Generator 
     randoms = {k: v for k, v in flat.items() if is_sweep(v) and 'distribution' in v}
     if randoms and samples < 1:
         raise ConfigError(f'{where}.samples: random fields {sorted(randoms)} need samples >= 1, got {samples!r}')
-    drawn = {k: draw(f'{where}.{k}', v, rng, samples) for k, v in randoms.items()} if randoms else {}
+    if randoms and rng is None:
+        raise ConfigError(f'{where}: random fields {sorted(randoms)} need a seed (seed: <int>)')
+    drawn = {k: draw(f'{where}.{k}', v, rng, samples) for k, v in randoms.items()} if randoms and rng else {}
     draws = [{k: drawn[k][i] for k in randoms} for i in range(samples)] if randoms else [{}]
     out = []
     for combo in itertools.product(*grids.values()):
@@ -192,7 +203,7 @@ def parse_task(where: str, entry: Any) -> list[TaskSpec]:
         raise ConfigError(f'{where}: expected a task name or a mapping with key task, got {entry!r}')
     name = check_choice(f'{where}.task', entry['task'], sorted(TASKS))
     family = 'clench' if name.startswith('clench') else 'movement'
-    _only(where, entry, ('task', 'capacity') + TASK_OPTIONS[family])
+    check_keys(where, entry, ('task', 'capacity') + TASK_OPTIONS[family])
     capacity = entry.get('capacity', False)
     if not isinstance(capacity, bool):
         raise ConfigError(f'{where}.capacity: expected true or false, got {capacity!r}')
@@ -211,7 +222,7 @@ def parse_task(where: str, entry: Any) -> list[TaskSpec]:
 def run_hash(config: Mapping[str, Any], task: TaskSpec, labels: tuple[str, ...],
              noise: tuple[float, int] = (0.0, 0)) -> str:
     """Content hash (SHA-256, 16 hex digits) of a run's full configuration, task, labels and target noise."""
-    content = {'config': config, 'task': asdict(task), 'labels': labels}
+    content: dict[str, Any] = {'config': config, 'task': asdict(task), 'labels': labels}
     if noise[0]:
         content['target_noise'] = list(noise)
     payload = json.dumps(content, sort_keys=True, default=list)

@@ -15,7 +15,7 @@ Results are cached for the life of the process.
 
 rosbags' ``Typestore.generate_msgdef`` (0.11.9) is not used: its text describes the same fields
 but is not what rosbag2 writes (no comments, blank lines or default values, names qualified,
-dependencies in another order; 19-47 % of the length), measured in tests/test_msgdefs.py.
+dependencies in another order; 19-47 % of the length), measured in tests/jaw_tasks/wire/test_msgdefs.py.
 """
 
 from __future__ import annotations

@@ -64,7 +64,6 @@ class RecorderNode(GraphNodeBase):
         self.received: dict[str, int] = {}
         self._types: dict[str, str] = {}
         self._channels: set[str] = set()
-        self._clock = self.get_clock()
         for topic, type_name in m.GRAPH_TOPICS.items():
             self._subscribe(topic, type_name, subscriber_qos(self.lock_step, RECORDER_DEPTH))
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -102,7 +101,7 @@ class RecorderNode(GraphNodeBase):
                     self._add_channel(topic)
                 stamp = m.cdr_stamp_ns(types[topic], data)
                 if stamp is None:
-                    stamp = now_ns = self._clock.now().nanoseconds if now_ns is None else now_ns
+                    stamp = now_ns = self.get_clock().now().nanoseconds if now_ns is None else now_ns
                 messages.append((topic, data, received_ns, stamp))
                 received[topic] += 1
             self.writer.write_many(messages)

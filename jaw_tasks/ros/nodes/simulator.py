@@ -45,7 +45,7 @@ class SimulatorNode(GraphNodeBase):
     """The patient: a :class:`jaw_sim.fused.FusedSimulator` behind ROS topics (see the module doc)."""
 
     def __init__(self, **kwargs: object) -> None:
-        super().__init__('simulator', **kwargs)  # type: ignore[arg-type]
+        super().__init__('simulator', **kwargs)
         self.settings = s = self.declare_settings(SimulatorSettings)
         self.h_s, self.lock_step, self.min_subscribers = s.h_s, s.lock_step, s.min_subscribers
         self._clock_every = max(1, round(s.clock_period_s / s.h_s))
