@@ -42,8 +42,11 @@ def test_ruff_config_rejects_a_known_violation(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_mypy_passes_on_the_typed_packages(tmp_path: Path) -> None:
-    files = tomllib.loads((ROOT / 'pyproject.toml').read_text())['tool']['mypy']['files']
-    assert {'jaw_sim', 'jaw_inverse', 'jaw_tasks/core'} <= set(files)
+    config = tomllib.loads((ROOT / 'pyproject.toml').read_text())['tool']['mypy']
+    files = config['files']
+    assert set(files) == {'jaw_sim', 'jaw_inverse', 'jaw_tasks'}  # every package, every layer
+    silenced = [o['module'] for o in config.get('overrides', []) if o.get('follow_imports') == 'silent']
+    assert not silenced, f'layers whose errors mypy does not report: {silenced}'
     done = _run('mypy', '--cache-dir', str(tmp_path / 'cache'))
     assert done.returncode == 0, done.stdout + done.stderr
     assert f'in {len(list(_python_files(files)))} source files' in done.stdout, done.stdout
