@@ -12,11 +12,15 @@ before its start time and holds its value after its stop time. The recorded bolu
 plane normal (opening); the recorded ``rightbolus`` force follows from ArtiSynth's own recorded pose
 at the x < 0 molar (``rbite``, FoodBolus law 3.5 N/mm x (10 mm - distance to RBITE): RMS 0.96 N, at
 +x 2.41 N), as ours. ``leftchew`` is run with the muscle sides mirrored (see :func:`leftchew`).
+
+How ArtiSynth's muscles were driven beyond what the probes say (:class:`RecordedDrive`), measured on its
+own recorded pose and forces (:mod:`jaw_tasks.validation.recorded_drive`): a closer tone of 0.001 and
+lateral pterygoids weaker per unit excitation than ``JawModel.java`` (inferior x 0.745, superior x 0.59).
 """
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -43,6 +47,47 @@ H_S = 5e-4
 MYLOHYOID_EXCITERS = {'rmy': ('RMY', 'ram'), 'lmy': ('LMY', 'lam')}
 #: Muscle forces below this reference range (N) are left out of the mean correlation.
 FORCE_RANGE_N = 1.0
+#: The closers of ``JawModel.java`` (its ``closerMuscleList.txt``), without the side letter.
+CLOSERS = ('at', 'mt', 'pt', 'sm', 'dm', 'mp')
+
+
+@dataclass(frozen=True)
+class RecordedDrive:
+    """How the recorded JawLarynxDemo runs drove the muscles, beyond their input probes.
+
+    ``closer_tone``: an excitation added to every closer line (:data:`CLOSERS`, both sides) all run
+    long (ArtiSynth's net excitations are recorded with 2 decimals, so 0.001 is invisible in them).
+    ``force_scale``: muscle (without the side letter) -> factor on its maximum force.
+    Both are measured on ArtiSynth's own record, independent of our dynamics
+    (:mod:`jaw_tasks.validation.recorded_drive`).
+    """
+
+    closer_tone: float = 0.0
+    force_scale: dict[str, float] = field(default_factory=dict)
+
+
+#: As the input probes say: no tone, ``JawModel.java``'s maximum forces.
+AS_PROBED = RecordedDrive()
+#: As ArtiSynth's recorded forces say (``hingeopenchew`` closers: tone 0.00100; ``leftchew`` lateral
+#: pterygoids: force per excitation 0.740-0.746 and 0.590-0.592 of ``JawModel.java``'s 66.9 N and 28.7 N).
+AS_RECORDED = RecordedDrive(closer_tone=1e-3, force_scale={'ip': 0.745, 'sp': 0.59})
+
+
+def driven_model(config: ModelConfig, drive: RecordedDrive) -> JawModel:
+    """The model of ``config`` with the maximum forces of ``drive.force_scale`` scaled."""
+    model = build_model(config)
+    scale = np.array([drive.force_scale.get(name[1:], 1.0) for name in model.line_names])
+    return replace(model, muscle_law=replace(model.muscle_law, max_force_N=model.muscle_law.max_force_N * scale))
+
+
+def closer_tone(model: JawModel, tone: float) -> np.ndarray:
+    """Activation vector with ``tone`` on every activation that drives closers only (0 elsewhere)."""
+    out = np.zeros(model.n_activations)
+    for j in range(model.n_activations):
+        lines = [model.line_names[i] for i in np.flatnonzero(model.activation_map[:, j])]
+        if lines and all(line[1:] in CLOSERS for line in lines):
+            out[j] = tone
+    return out
 
 
 def mirror_name(name: str) -> str:
@@ -82,8 +127,12 @@ def probe_values(probe: ProbeData, times_s: np.ndarray) -> np.ndarray:
 
 
 def activation_function(model: JawModel, inputs: dict[str, ProbeData], duration_s: float,
-                        h_s: float) -> Callable[[float], np.ndarray]:
-    """``a(t)`` at the step end times ``k h`` over ``model.activation_names`` from excitation probes."""
+                        h_s: float, baseline: np.ndarray | None = None) -> Callable[[float], np.ndarray]:
+    """``a(t)`` at the step end times ``k h`` over ``model.activation_names`` from excitation probes.
+
+    ``baseline`` (per activation) is added to the inputs before clipping to [0, 1] (ArtiSynth sums
+    the excitation sources of a muscle).
+    """
     columns = {}
     for line, probe in inputs.items():
         if line in model.activation_names and line not in model.line_names:
@@ -98,7 +147,10 @@ def activation_function(model: JawModel, inputs: dict[str, ProbeData], duration_
     steps = np.arange(1, round(duration_s / h_s) + 1) * h_s
     table = np.zeros((len(steps), model.n_activations))
     for j, probe in columns.items():
-        table[:, j] = np.clip(probe_values(probe, steps), 0.0, 1.0)
+        table[:, j] = probe_values(probe, steps)
+    if baseline is not None:
+        table += baseline
+    np.clip(table, 0.0, 1.0, out=table)
 
     def activations(t_s: float) -> np.ndarray:
         return table[min(round(t_s / h_s), len(steps)) - 1]
@@ -138,7 +190,8 @@ def recorded_hyoid(folder: str, model: JawModel) -> Callable[[float], np.ndarray
 
 def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | None = None,
                 h_s: float = H_S, progress: Callable[[float], None] | None = None,
-                rmy_parts: str = 'both', muscle_sides: str = 'as_named', hyoid: str = 'fixed') -> RunResult:
+                rmy_parts: str = 'both', muscle_sides: str = 'as_named', hyoid: str = 'fixed',
+                drive: RecordedDrive = AS_RECORDED) -> RunResult:
     """Reproduce a recorded-excitation run: incisor, both TMJ points and the muscle forces.
 
     ``rmy_parts``: ``'both'`` (ArtiSynth's ``my`` group) or ``'anterior'`` (anterior parts only).
@@ -148,7 +201,8 @@ def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, du
     had its ``r``-named muscles on the +x side (:mod:`jaw_tasks.validation.muscle_sides`).
     ``hyoid='recorded'`` moves the hyoid ends of the
     suprahyoid lines along ArtiSynth's recorded hyoid displacement (translation only: its rotation
-    was not recorded), which measures what our fixed hyoid costs.
+    was not recorded), which measures what our fixed hyoid costs. ``drive``: the tone and force
+    scales of the recorded run (:data:`AS_RECORDED`) or none (:data:`AS_PROBED`).
     """
     if hyoid not in ('fixed', 'recorded'):
         raise ValueError(f"hyoid: {hyoid!r} is not allowed; choose 'fixed' or 'recorded'")
@@ -157,7 +211,7 @@ def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, du
     if rmy_parts not in ('both', 'anterior'):
         raise ValueError(f"rmy_parts: {rmy_parts!r} is not allowed; choose 'both' or 'anterior'")
     config = replace(config, rmy='both_parts' if rmy_parts == 'both' else 'separate_parts')
-    model = build_model(config)
+    model = driven_model(config, drive)
     inputs, ignored = excitation_inputs(folder, art, model)
     mirrored = muscle_sides == 'mirrored'
     if mirrored:
@@ -167,7 +221,8 @@ def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, du
     duration = float(incisor_ref.times_s[-1]) if duration_s is None else duration_s
     names = ('lower_incisor', 'right_condyle', 'left_condyle')
     points = model.body_points_m[[model.point_index(n) for n in names]]
-    run = run_forward(model, duration, h_s, points, activations=activation_function(model, inputs, duration, h_s),
+    activations = activation_function(model, inputs, duration, h_s, closer_tone(model, drive.closer_tone))
+    run = run_forward(model, duration, h_s, points, activations=activations,
                       loads=bolus_loads(folder, model, duration, h_s), progress=progress,
                       line_fixed_points=None if hyoid == 'fixed' else recorded_hyoid(folder, model))
     traces = []
@@ -190,7 +245,9 @@ def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, du
     notes = (f'excitation inputs: {", ".join(sorted(inputs))}'
              + (" (ArtiSynth's left/right names mirrored: its r muscles on our +x side)" if mirrored else ''),
              f'not represented (hyoid fixed here): {"; ".join(ignored) or "none"}',
-             f"ArtiSynth's hyoid moved up to {np.linalg.norm(hyoid_mm, axis=1).max():.1f} mm (fixed in ours)")
+             f"ArtiSynth's hyoid moved up to {np.linalg.norm(hyoid_mm, axis=1).max():.1f} mm (fixed in ours)",
+             f'closer tone {drive.closer_tone:g}; maximum force scaled: '
+             + (', '.join(f'{k} x {v:g}' for k, v in sorted(drive.force_scale.items())) or 'none'))
     return RunResult(folder, 'JawLarynxDemo (our hyoid fixed)', tuple(traces), notes)
 
 
