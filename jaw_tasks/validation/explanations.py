@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from jaw_tasks.io.artisynth_probes import ProbeData, read_probe_data
-from jaw_tasks.validation import muscle_sides, runs_forward, statics
+from jaw_tasks.validation import muscle_sides, recorded_drive, runs_forward, statics
 from jaw_tasks.validation.compare import (
     Trace,
     agreement,
@@ -78,6 +78,21 @@ def _x_correlation(run: RunResult) -> float:
 
 def _forces_r(run: RunResult) -> float:
     return mean_correlation(run.traces[-1], runs_forward.FORCE_RANGE_N)
+
+
+#: ``hingeopenchew``'s left muscles whose recorded force is 0 N for the whole run, removed (a hypothesis test).
+_HINGE_ZERO_FORCE_REMOVED = runs_forward.RecordedDrive(
+    runs_forward.AS_RECORDED.closer_tone,
+    {**runs_forward.AS_RECORDED.force_scale, **dict.fromkeys(('lip', 'lsp', 'lat', 'lmt', 'lpt', 'ldm', 'lmp'), 0.0)})
+
+
+def _tone_fit(folder: str, art: str, muscle: str) -> recorded_drive.LineFit:
+    return recorded_drive.excitation_offset(folder, art, (muscle,), (0.03, 0.45))[0]
+
+
+def _gain_fit(muscle: str) -> recorded_drive.LineFit:
+    return recorded_drive.active_gain('leftchew', 'leftchew.art', (muscle,), mirrored=True,
+                                      tone=runs_forward.AS_RECORDED.closer_tone)[0]
 
 
 def _lateral_rms(run: RunResult) -> float:
@@ -149,14 +164,33 @@ EXPLANATIONS: tuple[Explanation, ...] = (
                                              np.zeros(3)),
                 summary="an older model: released at IP its incisor moves 2.37 mm in 10 ms (JawDemo's 0.58 mm, "
                         'ours 0.58) and rests 8 mm further forward; its parameters are not in the repository'),
-    Explanation('hingeopenchew', 'incisor RMS mm', 'my exciter drives the anterior mylohyoid only',
+    Explanation('hingeopenchew', 'incisor RMS mm', 'driven as the input probes alone say (no closer tone)',
                 lambda run: distance_rms(runs_forward.forward_run(
-                    'hingeopenchew', '1hingeopenchew.art', JAW_LARYNX_DEMO, rmy_parts='anterior').traces[0]),
-                summary="ArtiSynth's dynamic hyoid moves up to 8 mm, ours is fixed: moving it along the recorded "
-                        'path gives 1.84 mm; driving the anterior mylohyoid only, 1.50 mm; lateral walls needed'),
+                    'hingeopenchew', '1hingeopenchew.art', JAW_LARYNX_DEMO, drive=runs_forward.AS_PROBED).traces[0]),
+                summary="ArtiSynth's recorded closer forces need a tone of 0.001 on top of the probes "
+                        '(rat rmt rpt rdm fitted e = 0.00099-0.00101 on its own pose; invisible in its 2-decimal '
+                        'excitation record): without it 2.34 mm. Its dynamic hyoid moves up to 8 mm, ours is '
+                        'fixed: moving it along the recorded path leaves 1.18 mm; lateral walls needed. Its record '
+                        'has 0 N all run for seven left muscles (lip lsp lat lmt lpt ldm lmp) although its left '
+                        'condyle moves < 0.9 mm: removed in ours the jaw leaves its left joint, so those zeros '
+                        'are not forces that acted'),
+    Explanation('hingeopenchew', "rat (no input): excitation that fits ArtiSynth's recorded force on its own pose",
+                'used (AS_RECORDED closer tone)', lambda run: runs_forward.AS_RECORDED.closer_tone,
+                'fitted, 0.03-0.45 s', lambda run: _tone_fit('hingeopenchew', '1hingeopenchew.art', 'rat').value),
+    Explanation('hingeopenchew', "rat: recorded force vs our law on ArtiSynth's pose, RMS N", 'with the fitted tone',
+                lambda run: _tone_fit('hingeopenchew', '1hingeopenchew.art', 'rat').rms_after_N, 'inputs only',
+                lambda run: _tone_fit('hingeopenchew', '1hingeopenchew.art', 'rat').rms_before_N),
     Explanation('hingeopenchew', 'incisor RMS mm', "hyoid moved along ArtiSynth's recorded path (translation)",
                 lambda run: distance_rms(runs_forward.forward_run(
                     'hingeopenchew', '1hingeopenchew.art', JAW_LARYNX_DEMO, hyoid='recorded').traces[0])),
+    Explanation('hingeopenchew', 'incisor RMS mm', 'left muscles whose recorded force is 0 all run removed '
+                                                   '(lip lsp lat lmt lpt ldm lmp)',
+                lambda run: distance_rms(runs_forward.forward_run(
+                    'hingeopenchew', '1hingeopenchew.art', JAW_LARYNX_DEMO,
+                    drive=_HINGE_ZERO_FORCE_REMOVED).traces[0])),
+    Explanation('hingeopenchew', 'incisor RMS mm', 'my exciter drives the anterior mylohyoid only',
+                lambda run: distance_rms(runs_forward.forward_run(
+                    'hingeopenchew', '1hingeopenchew.art', JAW_LARYNX_DEMO, rmy_parts='anterior').traces[0])),
     Explanation('hingeopenchew', 'incisor RMS mm', 'without the lateral walls',
                 lambda run: distance_rms(runs_forward.hingeopenchew(
                     with_changes(JAW_LARYNX_DEMO, lateral_walls=())).traces[0])),
@@ -164,8 +198,24 @@ EXPLANATIONS: tuple[Explanation, ...] = (
                 _leftchew_as_named(lambda run: distance_rms(run.traces[0])),
                 summary='the recorded run behaves as if its r-named muscles were on the +x side: its passive '
                         'forces on its own recorded pose fit our mirrored lines (0.12 vs 0.28 N), and so does '
-                        'its lateral excursion; driven as named, x runs the other way (x correlation -0.96); '
-                        'the fixed hyoid costs 0.9 mm of the vertical error'),
+                        'its lateral excursion; driven as named, x runs the other way (x correlation -0.96). '
+                        "ArtiSynth's recorded forces also say how it drove them: the closer tone 0.001 and lateral "
+                        'pterygoids giving 0.745 (inferior) and 0.59 (superior) of our force per excitation; '
+                        'without them 4.65 mm. The fixed hyoid costs 0.7 mm of the vertical error'),
+    Explanation('leftchew', 'incisor RMS mm', 'driven as the input probes alone say (no tone, JawModel.java forces)',
+                lambda run: distance_rms(runs_forward.leftchew(drive=runs_forward.AS_PROBED).traces[0])),
+    Explanation('leftchew', "inferior lateral pterygoid (rip): recorded / our active force on ArtiSynth's pose",
+                'used (AS_RECORDED force scale)', lambda run: runs_forward.AS_RECORDED.force_scale['ip'],
+                'fitted', lambda run: _gain_fit('rip').value),
+    Explanation('leftchew', "inferior lateral pterygoid (rip): recorded force vs our law on ArtiSynth's pose, RMS N",
+                'with the fitted gain', lambda run: _gain_fit('rip').rms_after_N, 'JawModel.java force',
+                lambda run: _gain_fit('rip').rms_before_N),
+    Explanation('leftchew', "superior lateral pterygoid (rsp): recorded / our active force on ArtiSynth's pose",
+                'used (AS_RECORDED force scale)', lambda run: runs_forward.AS_RECORDED.force_scale['sp'],
+                'fitted', lambda run: _gain_fit('rsp').value),
+    Explanation('leftchew', "superior lateral pterygoid (rsp): recorded force vs our law on ArtiSynth's pose, RMS N",
+                'with the fitted gain', lambda run: _gain_fit('rsp').rms_after_N, 'JawModel.java force',
+                lambda run: _gain_fit('rsp').rms_before_N),
     Explanation('leftchew', "passive closer forces (rmt rpt rdm lmt lpt, 0.3-0.55 s) vs our law on ArtiSynth's "
                             'recorded pose, RMS N', 'our line on the other side (mirrored)',
                 lambda run: muscle_sides.side_test('leftchew', 'leftchew.art').rms_mirrored_N, 'as named',

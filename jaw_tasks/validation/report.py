@@ -92,6 +92,11 @@ def _fmt(x: float, digits: int = 2) -> str:
     return '–' if not np.isfinite(x) else f'{x:.{digits}f}'
 
 
+def _fmt_small(x: float) -> str:
+    """Two decimals, or three significant digits below 0.01 (a fitted excitation of 0.001)."""
+    return f'{x:.3g}' if np.isfinite(x) and 0 < abs(x) < 0.01 else _fmt(x)
+
+
 def _flat_table(title: str, columns: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> Table:
     """A one-level :class:`Table` (each column its own group)."""
     return Table(title, tuple((c, 1) for c in columns[1:]), (columns[0],) + ('',) * (len(columns) - 1), tuple(rows))
@@ -132,7 +137,7 @@ def summary_table(runs: tuple[RunResult, ...], notes: dict[str, str]) -> Table:
 
 def explanation_table(measured: tuple[tuple[Explanation, float, float], ...]) -> Table:
     """Each measured explanation: run, change, metric before and after."""
-    rows = tuple((e.run, e.metric, e.a_label, _fmt(a), e.b_label, _fmt(b)) for e, a, b in measured)
+    rows = tuple((e.run, e.metric, e.a_label, _fmt_small(a), e.b_label, _fmt_small(b)) for e, a, b in measured)
     return _flat_table('Measured explanations of the gaps', ('run', 'metric', 'case A', 'A', 'case B', 'B'), rows)
 
 

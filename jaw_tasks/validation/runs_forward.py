@@ -57,7 +57,8 @@ class RecordedDrive:
 
     ``closer_tone``: an excitation added to every closer line (:data:`CLOSERS`, both sides) all run
     long (ArtiSynth's net excitations are recorded with 2 decimals, so 0.001 is invisible in them).
-    ``force_scale``: muscle (without the side letter) -> factor on its maximum force.
+    ``force_scale``: muscle line (``'lat'``) or muscle without the side letter (``'ip'``) -> factor on its
+    maximum force (the line's own entry wins).
     Both are measured on ArtiSynth's own record, independent of our dynamics
     (:mod:`jaw_tasks.validation.recorded_drive`).
     """
@@ -76,7 +77,7 @@ AS_RECORDED = RecordedDrive(closer_tone=1e-3, force_scale={'ip': 0.745, 'sp': 0.
 def driven_model(config: ModelConfig, drive: RecordedDrive) -> JawModel:
     """The model of ``config`` with the maximum forces of ``drive.force_scale`` scaled."""
     model = build_model(config)
-    scale = np.array([drive.force_scale.get(name[1:], 1.0) for name in model.line_names])
+    scale = np.array([drive.force_scale.get(name, drive.force_scale.get(name[1:], 1.0)) for name in model.line_names])
     return replace(model, muscle_law=replace(model.muscle_law, max_force_N=model.muscle_law.max_force_N * scale))
 
 
@@ -252,13 +253,14 @@ def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, du
 
 
 def hingeopenchew(config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | None = None,
-                  progress: Callable[[float], None] | None = None) -> RunResult:
+                  progress: Callable[[float], None] | None = None, drive: RecordedDrive = AS_RECORDED) -> RunResult:
     """``hingeopenchew``: hinge opening and chewing closure of the intact jaw (right bolus)."""
-    return forward_run('hingeopenchew', '1hingeopenchew.art', config, duration_s, progress=progress)
+    return forward_run('hingeopenchew', '1hingeopenchew.art', config, duration_s, progress=progress, drive=drive)
 
 
 def leftchew(config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | None = None,
-             progress: Callable[[float], None] | None = None, muscle_sides: str = 'mirrored') -> RunResult:
+             progress: Callable[[float], None] | None = None, muscle_sides: str = 'mirrored',
+             drive: RecordedDrive = AS_RECORDED) -> RunResult:
     """``leftchew``: the Hannam et al. (2008) chewing cycle (bolus forces recorded), muscle sides mirrored.
 
     Its input probes are ``rightchew``'s with the left and right file names exchanged, while the
@@ -267,4 +269,5 @@ def leftchew(config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | None = N
     0.28 N as named) and so does its lateral excursion (x correlation 0.99 vs −0.96).
     ``muscle_sides='as_named'`` runs it as named (measured in the report).
     """
-    return forward_run('leftchew', 'leftchew.art', config, duration_s, progress=progress, muscle_sides=muscle_sides)
+    return forward_run('leftchew', 'leftchew.art', config, duration_s, progress=progress, muscle_sides=muscle_sides,
+                       drive=drive)
