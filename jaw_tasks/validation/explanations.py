@@ -8,11 +8,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from jaw_tasks.io.artisynth_probes import ProbeData, read_probe_data
-from jaw_tasks.validation import muscle_sides, recorded_drive, runs_forward, statics
+from jaw_tasks.validation import muscle_sides, recorded_drive, runs_forward, runs_inverse, statics
 from jaw_tasks.validation.compare import (
     Trace,
     agreement,
@@ -86,6 +87,19 @@ _HINGE_ZERO_FORCE_REMOVED = runs_forward.RecordedDrive(
     {**runs_forward.AS_RECORDED.force_scale, **dict.fromkeys(('lip', 'lsp', 'lat', 'lmt', 'lpt', 'ldm', 'lmp'), 0.0)})
 
 
+@lru_cache(maxsize=2)
+def _replay(lateral_pterygoid_scaled: bool = False) -> Trace:
+    drive = runs_forward.RecordedDrive(force_scale=runs_forward.AS_RECORDED.force_scale) \
+        if lateral_pterygoid_scaled else runs_forward.AS_PROBED
+    return runs_inverse.replay(drive=drive)
+
+
+def _replay_split(which: str, index: int, t_s: float = 0.5) -> float:
+    trace = _replay()
+    i = int(np.argmin(np.abs(trace.t_s - t_s)))
+    return hinge_and_slide((trace.ours if which == 'ours' else trace.theirs)[i, 1:])[index]
+
+
 def _tone_fit(folder: str, art: str, muscle: str) -> recorded_drive.LineFit:
     return recorded_drive.excitation_offset(folder, art, (muscle,), (0.03, 0.45))[0]
 
@@ -131,13 +145,7 @@ EXPLANATIONS: tuple[Explanation, ...] = (
                 summary="tracking agrees to 0.03 mm; ArtiSynth's lp exciter drives both lateral pterygoid parts, "
                         'our per-muscle QP uses the inferior part alone: summed, the patterns agree'),
     Explanation('incisorForce', 'incisor RMS mm', 'first 0.1 s only (load < 0.12 N, gravity release)',
-                lambda run: _window_rms(run, 0.1),
-                summary='release under gravity agrees to 0.15 mm; the gap grows with the load: at 5 s our jaw '
-                        'has rotated 3.1 deg more and its condyles slid 1.4 mm less along the 40 deg plane. At '
-                        "ArtiSynth's own configurations our model is not in static balance (0.62 N backward, "
-                        '0.029 N m opening at 3 s; 0.04 N at ours): the difference is in the static forces, not '
-                        'the dynamics; damping, walls, TMJ angle, uniform passive scaling do not explain it; '
-                        'cause not found'),
+                lambda run: _window_rms(run, 0.1)),
     Explanation('incisorForce', 'y range, ours / ArtiSynth', 'ours', _y_range_ratio, 'ArtiSynth', lambda run: 1.0),
     Explanation('incisorForce', 'condylar slide along the 40 deg plane at 5 s, mm (from the incisor path)', 'ours',
                 lambda run: _split_at(run, 5.0, 'ours', 1), 'ArtiSynth', lambda run: _split_at(run, 5.0, 'theirs', 1)),
@@ -149,6 +157,23 @@ EXPLANATIONS: tuple[Explanation, ...] = (
     Explanation('incisorForce', 'opening moment our model leaves unbalanced at 3 s, N m (quasi-static)',
                 "at ArtiSynth's recorded configuration", lambda run: statics.static_residual(3.0).total[0],
                 'at our own configuration', lambda run: _our_residual(run, 3.0, 0)),
+    Explanation('incisorForce', "ArtiSynth's inverse excitations replayed open-loop on our JawDemo model (no load): "
+                                'condylar slide at peak opening (0.5 s), mm', 'ours',
+                lambda run: _replay_split('ours', 1), 'ArtiSynth', lambda run: _replay_split('theirs', 1),
+                summary='release under gravity agrees to 0.15 mm; the gap grows with the load: at 5 s our jaw '
+                        'has rotated 3.1 deg more and its condyles slid 1.4 mm less along the 40 deg plane. At '
+                        "ArtiSynth's own configurations our model is not in static balance (0.62 N backward, "
+                        '0.029 N m opening at 3 s; 0.04 N at ours): the difference is in the static forces, not '
+                        "the dynamics. ArtiSynth's other JawDemo record (inverse) shows the same split with no "
+                        'load at all (its excitations replayed on ours: 1.0 deg more rotation, 0.74 mm less slide '
+                        'at peak opening), so the load is not the cause; damping, walls, TMJ angle, uniform '
+                        "passive scaling, the JawLarynxDemo runs' drive do not explain it; cause not found"),
+    Explanation('incisorForce', 'the same replay: jaw rotation at peak opening (0.5 s), deg', 'ours',
+                lambda run: _replay_split('ours', 0), 'ArtiSynth', lambda run: _replay_split('theirs', 0)),
+    Explanation('incisorForce', "the same replay: incisor RMS vs ArtiSynth's actual path, mm",
+                "lateral pterygoids x 0.745 / 0.59 (the JawLarynxDemo runs' drive)",
+                lambda run: distance_rms(_replay(True)), "JawModel.java's forces",
+                lambda run: distance_rms(_replay())),
     Explanation('incisorForce', 'incisor RMS mm', 'muscle and frame damping as JawLarynxDemo (1; 20, 2e-4)',
                 lambda run: distance_rms(incisor_force(with_changes(
                     JAW_DEMO, muscle_damping_Ns_per_m=1.0, frame_damping_Ns_per_m=20.0,

@@ -162,8 +162,8 @@ def run_all(progress: Callable[[str], None] = print, explain: bool = True,
             start = time.perf_counter()
             before, after = measure(item, by_name[item.run])
             measured.append((item, before, after))
-            progress(f'[explain {k + 1}/{len(items)}] {item.run}: {item.metric}: {item.a_label} {before:.2f}, '
-                     f'{item.b_label} {after:.2f} ({time.perf_counter() - start:.0f} s)')
+            progress(f'[explain {k + 1}/{len(items)}] {item.run}: {item.metric}: {item.a_label} {_fmt_small(before)}, '
+                     f'{item.b_label} {_fmt_small(after)} ({time.perf_counter() - start:.0f} s)')
     return tuple(runs), tuple(measured)
 
 

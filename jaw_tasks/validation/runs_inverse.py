@@ -13,6 +13,7 @@ regularisation weights, so activation patterns are expected to agree in shape, n
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -22,8 +23,9 @@ from jaw_sim.model import JawModel, ModelConfig, build_model
 from jaw_sim.simulator import Simulator
 from jaw_tasks.io.artisynth_probes import read_probe_data, read_probe_definitions
 from jaw_tasks.validation.compare import Trace
+from jaw_tasks.validation.runs_forward import AS_PROBED, RecordedDrive, driven_model
 from jaw_tasks.validation.runs_passive import RunResult
-from jaw_tasks.validation.setups import JAW_DEMO, MM, on_times, reference_dir
+from jaw_tasks.validation.setups import JAW_DEMO, MM, on_times, reference_dir, run_forward
 
 H_S = 1e-3
 #: ``muscleGroupsInfo.txt`` of the repository: group -> members (muscles or groups), per side.
@@ -94,6 +96,34 @@ def inverse(config: ModelConfig = JAW_DEMO, duration_s: float = 1.0,
                         tuple(model.line_names[i] for i in right)))
     return RunResult('inverse', 'JawDemo, our tracking QP (paper weights)', tuple(traces),
                      ('ArtiSynth excitations mapped to muscles through its exciter groups (muscleGroupsInfo.txt)',))
+
+
+def replay(config: ModelConfig = JAW_DEMO, duration_s: float = 1.0, drive: RecordedDrive = AS_PROBED) -> Trace:
+    """ArtiSynth's computed excitations played open-loop on our JawDemo model: our incisor vs its actual path.
+
+    Each muscle line gets the net excitation of the exciters that reach it (:func:`exciter_matrix`,
+    linear between the 10 ms samples); no controller. A check of the JawDemo model with active muscles
+    and no external load, independent of our QP. ``drive.force_scale`` scales maximum forces (its tone
+    is not used: the replayed excitations are ArtiSynth's net ones).
+    """
+    model = driven_model(replace(config, rmy='separate_parts'), drive)
+    ref_dir = reference_dir() / 'inverse'
+    excit = read_probe_data(ref_dir / 'computed_excitations.txt')
+    exciters = next(p for p in read_probe_definitions(ref_dir / '0probes.art')
+                    if p.attached_file == 'computed_excitations.txt').component_names
+    to_lines = exciter_matrix(exciters, model.line_names)
+    to_activations = model.activation_map.T  # one activation per line (separate_parts)
+
+    def activations(t_s: float) -> np.ndarray:
+        return np.clip(to_activations @ (to_lines @ excit.at(t_s)), 0.0, 1.0)
+    inc = model.body_points_m[model.point_index('lower_incisor')]
+    run = run_forward(model, duration_s, H_S, inc[None, :], activations=activations)
+    actual = read_probe_data(ref_dir / 'source_positions.txt')
+    keep = actual.times_s <= run.t_s[-1] + 1e-9
+    times = actual.times_s[keep]
+    ours = on_times(run.t_s, (run.points_m[:, 0] - inc) / MM, times)
+    return Trace("inverse: ArtiSynth's excitations replayed open-loop (ours vs ArtiSynth's actual incisor)", 'mm',
+                 times, ours, actual.values[keep] - inc / MM, ('x', 'y', 'z'), vector=True)
 
 
 def peak_pattern(result: RunResult, t_s: float = 0.502) -> dict[str, tuple[float, float]]:

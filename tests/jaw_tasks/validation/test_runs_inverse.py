@@ -1,0 +1,23 @@
+"""ArtiSynth's inverse excitations replayed open-loop on our JawDemo model (no controller, no load)."""
+from __future__ import annotations
+
+import numpy as np
+
+from jaw_tasks.validation.compare import agreement, distance_rms
+from jaw_tasks.validation.runs_forward import AS_RECORDED, RecordedDrive
+from jaw_tasks.validation.runs_inverse import replay
+
+
+def test_replayed_excitations_follow_artisynths_incisor_path():
+    trace = replay()
+    assert distance_rms(trace) <= 1.1 * 1.43 + 0.05  # measured 1.43 mm over the 19.3 mm opening and closing
+    y, z = agreement(trace)[1:3]
+    assert z.correlation > 0.99 and y.correlation > 0.9  # measured 0.9986 (z), 0.949 (y: ours slides back more)
+    peak = int(np.argmin(np.abs(trace.t_s - 0.5)))
+    assert abs(trace.ours[peak, 2] - trace.theirs[peak, 2]) < 1.0  # opening at peak: measured 19.98 vs 19.24 mm
+
+
+def test_the_jawlarynxdemo_lateral_pterygoid_scale_does_not_hold_in_jawdemo():
+    """leftchew's weaker lateral pterygoids make the JawDemo replay worse (1.43 -> 1.76 mm): another session."""
+    scaled = replay(drive=RecordedDrive(force_scale=AS_RECORDED.force_scale))
+    assert distance_rms(scaled) > 1.1 * distance_rms(replay())
