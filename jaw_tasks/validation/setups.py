@@ -8,8 +8,10 @@ Read from ``JawModel.java``, ``JawDemo.java`` and ``JawLarynxDemo.java`` (artisy
   and lateral walls, lateral-wall offset set to 0; medial walls disabled; jaw frame damping
   10 N s/m and 100 kg mm^2/s = 1e-4 N m s/rad; muscle damping 0; backward Euler, 1 ms.
 * **JawLarynxDemo** (``hingeopenchew``, ``leftchew``): curvilinear one-sided TMJs (the eminence
-  curve, 20 segments); the same one-sided walls and bite planes, lateral-wall offset 0.1 mm
-  (``JawModel`` default); jaw damping 20 N s/m and 2e-4 N m s/rad; muscle damping 1 N s/m;
+  curve, 20 segments); the same one-sided walls and bite planes, lateral-wall offset 0 (its
+  ``build`` is ``JawDemo.build``, which sets it after ``loadModel``; ``JawModel``'s own default is
+  0.1 mm: measured, 0.1 mm changes the runs by <= 0.01 mm, but the jaw then rests 0.1 mm off the
+  midline, ArtiSynth's 0.01 mm); jaw damping 20 N s/m and 2e-4 N m s/rad; muscle damping 1 N s/m;
   symplectic Euler, 0.1 ms; **dynamic hyoid and larynx**, which our model cannot represent
   (the hyoid is fixed here; the report measures what that costs where it can).
 """
@@ -41,7 +43,7 @@ JAW_DEMO = ModelConfig(
 JAW_LARYNX_DEMO = ModelConfig(
     variant='intact', tmj_surface='curvilinear', joint='unilateral', posterior_wall='unilateral',
     bite_planes=('RBITE', 'LBITE'), bite_planes_unilateral=True, lateral_walls=('RLTRL', 'LLTRL'),
-    lateral_wall_clearance_m=1e-4, frame_damping_Ns_per_m=20.0, frame_damping_Nms_per_rad=2e-4,
+    lateral_wall_clearance_m=0.0, frame_damping_Ns_per_m=20.0, frame_damping_Nms_per_rad=2e-4,
     muscle_damping_Ns_per_m=1.0, contact_compliance_per_kg=CONTACT_COMPLIANCE_PER_KG)
 
 #: Unit conversions at the edge: ArtiSynth files are in mm and mN (kg mm / s^2).

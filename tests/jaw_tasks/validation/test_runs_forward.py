@@ -5,6 +5,8 @@ the probes alone say (``AS_PROBED``, the previous set-up) measured 3.15 and 6.41
 """
 from __future__ import annotations
 
+import numpy as np
+
 from jaw_tasks.validation.compare import agreement, distance_rms, mean_correlation
 from jaw_tasks.validation.runs_forward import hingeopenchew, leftchew
 
@@ -22,3 +24,11 @@ def test_leftchew_opening_with_the_recorded_drive():
     x = agreement(run.traces[0])[0]
     assert x.correlation > 0.95  # measured 0.990: the mirrored sides still hold
     assert mean_correlation(run.traces[-1], 1.0) > 0.97  # muscle forces: measured 0.987
+
+
+def test_hingeopenchew_rests_on_the_midline_as_artisynth():
+    """JawLarynxDemo's lateral walls sit at offset 0 (its build is JawDemo.build): at rest after the closure
+    (0.6-0.75 s) ArtiSynth's incisor is at x = 0.01 mm, ours at 0.00; with JawModel's 0.1 mm clearance at 0.10."""
+    trace = hingeopenchew(duration_s=0.76).traces[0]
+    rest = (trace.t_s > 0.6) & (trace.t_s < 0.75)
+    assert np.sqrt(np.mean((trace.ours[rest, 0] - trace.theirs[rest, 0]) ** 2)) < 0.03  # measured 0.010 (was 0.090)
