@@ -9,7 +9,8 @@ ArtiSynth's recorded tension (``musclesForceNorm.raw``) then tells what the prob
   (least squares on ``Fmax FL(l)``). ``hingeopenchew``, closers without input (rat rmt rpt rdm,
   0.03-0.45 s, jaw opening 14 mm): ``e`` = 0.00099-0.00101, RMS 0.15/0.10/0.12/0.08 N -> 0.02/0.05/0.09/
   0.03 N. The closers carried a tone of 0.001, which the 2-decimal ``musclesExcitation.raw`` cannot show
-  (``JawModel.java`` still has an unused ``myRestTone`` field and the closer list).
+  (``JawModel.java`` still has an unused ``myRestTone`` field and the closer list). ``leftchew``, all 12
+  closers before their inputs start (0.05-0.42 s, mirrored sides): 0.00091-0.00112.
 * :func:`active_gain`: the factor on the active part ``Fmax a FL(l)`` that best explains the record
   over the samples where it exceeds 0.3 N. ``leftchew`` (mirrored sides, with the tone): closers
   0.98-0.99, inferior lateral pterygoid 0.740/0.746, superior 0.590/0.592 (RMS 0.77/0.62 N and

@@ -29,3 +29,11 @@ def test_leftchew_lateral_pterygoids_are_weaker_per_excitation_than_jawmodel_jav
         assert fits[muscle].value == pytest.approx(AS_RECORDED.force_scale[part], abs=0.01), muscle
         assert fits[muscle].rms_after_N < 0.35 * fits[muscle].rms_before_N, muscle  # e.g. rip 0.77 -> 0.14 N
     assert fits['rat'].value == pytest.approx(1.0, abs=0.03) and fits['lmt'].value == pytest.approx(1.0, abs=0.03)
+
+
+def test_leftchew_closers_carry_the_same_tone_before_their_inputs_start():
+    """All 12 closers, 0.05-0.42 s (mirrored sides): e = 0.00091-0.00112, the same 0.001 as hingeopenchew."""
+    closers = tuple(side + m for side in 'rl' for m in ('at', 'mt', 'pt', 'dm', 'sm', 'mp'))
+    fits = excitation_offset('leftchew', 'leftchew.art', closers, (0.05, 0.42), mirrored=True)
+    assert all(abs(f.value - AS_RECORDED.closer_tone) < 1.5e-4 for f in fits), [(f.muscle, f.value) for f in fits]
+    assert all(f.rms_after_N < f.rms_before_N for f in fits)
