@@ -194,7 +194,7 @@ EXPLANATIONS: tuple[Explanation, ...] = (
                     'hingeopenchew', '1hingeopenchew.art', JAW_LARYNX_DEMO, drive=runs_forward.AS_PROBED).traces[0]),
                 summary="ArtiSynth's recorded closer forces need a tone of 0.001 on top of the probes "
                         '(rat rmt rpt rdm fitted e = 0.00099-0.00101 on its own pose; invisible in its 2-decimal '
-                        'excitation record): without it 2.34 mm. Its dynamic hyoid moves up to 8 mm, ours is '
+                        'excitation record): without it 2.37 mm. Its dynamic hyoid moves up to 8 mm, ours is '
                         'fixed: moving it along the recorded path leaves 1.18 mm; lateral walls needed. Its record '
                         'has 0 N all run for seven left muscles (lip lsp lat lmt lpt ldm lmp) although its left '
                         'condyle moves < 0.9 mm: removed in ours the jaw leaves its left joint, so those zeros '
@@ -226,7 +226,7 @@ EXPLANATIONS: tuple[Explanation, ...] = (
                         'its lateral excursion; driven as named, x runs the other way (x correlation -0.96). '
                         "ArtiSynth's recorded forces also say how it drove them: the closer tone 0.001 and lateral "
                         'pterygoids giving 0.745 (inferior) and 0.59 (superior) of our force per excitation; '
-                        'without them 4.65 mm. The fixed hyoid costs 0.7 mm of the vertical error'),
+                        'without them 4.66 mm. The fixed hyoid costs 0.7 mm of the vertical error'),
     Explanation('leftchew', 'incisor RMS mm', 'driven as the input probes alone say (no tone, JawModel.java forces)',
                 lambda run: distance_rms(runs_forward.leftchew(drive=runs_forward.AS_PROBED).traces[0])),
     Explanation('leftchew', "inferior lateral pterygoid (rip): recorded / our active force on ArtiSynth's pose",
