@@ -3,12 +3,14 @@
 mocap_source:
   ros__parameters:
     use_sim_time: true
-    file: ''                         # tracking file to replay (.c3d, .trc, .csv); or input_topic
-    format: auto                     # auto (by suffix), c3d, trc, csv
+    file: ''                         # tracking file to replay (.c3d, .trc, .csv, ArtiSynth .art/.txt); or input_topic
+    format: auto                     # auto (by suffix), c3d, trc, csv, probe
     length_unit: ''                  # if the file does not declare it: m, cm, mm
     angle_unit: ''                   # CSV rotation vectors, if undeclared: rad, deg
     frame: ''                        # frame of the positions if the file does not say ('' = skull)
     point: ''                        # CSV: body point of the pose positions if the file does not say
+    orientation_probe: ''            # ArtiSynth position probe data file: its axis-angle orientation probe
+    probe_rate_hz: 0.0               # ArtiSynth probes: sample rate, Hz (0 = shared linear knots, else 100 Hz)
     tracker_to_skull: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]    # registration [x, y, z, qx, qy, qz, qw]
     body_in_rigid_body: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]  # live: jaw body frame in the driver's rigid body
     input_topic: ''                  # live: a driver's geometry_msgs/PoseStamped topic to relay

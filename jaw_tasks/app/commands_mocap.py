@@ -1,6 +1,8 @@
 """``jaw-lab stream FILE`` (a tracking file drives the graph) and ``jaw-lab export BAG`` (a run as a tracking file).
 
-``stream`` replays a C3D, TRC or CSV file through the graph with ``mocap_source`` (lock-step by
+``stream`` replays a C3D, TRC or CSV file or ArtiSynth probes (a ``.art`` definition of a jaw
+position and an axis-angle orientation probe, or the position probe's data file with
+``--orientation-probe`` and ``--point``) through the graph with ``mocap_source`` (lock-step by
 default, ``--realtime`` on the wall clock), writes the bag in ``--out`` and prints the tracking
 summary: steps, samples sent, dropouts, stream events, late steps, incisor error against the
 stream (interpolated at each step). ``export`` writes a recorded run's jaw pose and landmarks
@@ -23,16 +25,24 @@ POINTS = ('body_origin', 'lower_incisor', 'right_condyle', 'left_condyle')
 
 def add_stream(sub: argparse._SubParsersAction) -> None:
     """Register ``stream``."""
-    p = sub.add_parser('stream', help='drive the graph from a tracking file (C3D, TRC, CSV)',
+    p = sub.add_parser('stream', help='drive the graph from a tracking file (C3D, TRC, CSV, ArtiSynth probes)',
                        description=__doc__.splitlines()[0])
-    p.add_argument('file', type=Path, help='tracking file (.c3d, .trc, .csv)')
+    p.add_argument('file', type=Path, help='tracking file (.c3d, .trc, .csv; ArtiSynth probes .art, .txt)')
     p.add_argument('--out', type=Path, help='output folder (default: out/stream-<UTC date-time>)')
-    p.add_argument('--format', default='auto', choices=('auto', 'c3d', 'trc', 'csv'), help='file format (default: '
-                   'by suffix)')
-    p.add_argument('--length-unit', choices=('m', 'cm', 'mm'), help='length unit, if the file does not declare it')
-    p.add_argument('--angle-unit', choices=('rad', 'deg'), help='CSV rotation-vector unit, if undeclared')
+    p.add_argument('--format', default='auto', choices=('auto', 'c3d', 'trc', 'csv', 'probe'),
+                   help='file format (default: by suffix; .art, .probes, .txt, .raw are ArtiSynth probes)')
+    p.add_argument('--length-unit', choices=('m', 'cm', 'mm'),
+                   help='length unit, if the file does not declare it (ArtiSynth probes: default mm)')
+    p.add_argument('--angle-unit', choices=('rad', 'deg'),
+                   help='CSV rotation-vector unit, if undeclared; ArtiSynth axis-angle angles (default rad)')
     p.add_argument('--frame', help="frame of the positions, if the file does not say (default: 'skull')")
-    p.add_argument('--point', choices=POINTS, help='CSV: body point of the pose positions, if the file does not say')
+    p.add_argument('--point', choices=POINTS, help='CSV, probe data file: body point of the pose positions, if the '
+                   'file does not say (overrides a probe definition\'s)')
+    p.add_argument('--orientation-probe', type=Path, metavar='FILE',
+                   help='ArtiSynth position probe data file: its axis-angle orientation probe (4 values per knot)')
+    p.add_argument('--probe-rate-hz', type=float, metavar='HZ',
+                   help='ArtiSynth probes: sample them at this rate (default: the knots of two linear probes '
+                        'with the same knot times, else 100 Hz)')
     p.add_argument('--track-point', default='lower_incisor', choices=POINTS,
                    help='body point interpolated and tracked by the controller (default: lower_incisor)')
     p.add_argument('--posture', default='REST', help='start posture of the simulated jaw (default: REST)')
@@ -62,7 +72,8 @@ def stream_command(args: argparse.Namespace) -> int:
 
     out = args.out or Path('out') / f'stream-{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}'
     options = {'format': args.format, 'length_unit': args.length_unit, 'angle_unit': args.angle_unit,
-               'frame': args.frame, 'point': args.point}
+               'frame': args.frame, 'point': args.point, 'probe_rate_hz': args.probe_rate_hz,
+               'orientation_probe': str(args.orientation_probe.resolve()) if args.orientation_probe else None}
     try:
         run = run_stream_graph(args.file, out, load_run_config(args.config, args.h_s), realtime=args.realtime,
                                initial_posture=args.posture, point=args.track_point, read_options=options)

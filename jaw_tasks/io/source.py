@@ -36,10 +36,10 @@ class RecordedSource:
     Parameters
     ----------
     path : str or Path
-        The tracking file (C3D, TRC, CSV).
+        The tracking file (C3D, TRC, CSV, ArtiSynth probes).
     model : JawModel
         For the body point of pose positions.
-    fmt, length_unit, angle_unit, frame, point
+    fmt, length_unit, angle_unit, frame, point, orientation_probe, probe_rate_hz
         Read options (:func:`jaw_tasks.io.formats.read_tracking`).
     tracker_to_skull : RigidTransform, optional
         Registration of a tracker-frame file (markers then need body coordinates in the file).
@@ -47,8 +47,10 @@ class RecordedSource:
 
     def __init__(self, path: str | Path, model: JawModel, fmt: str = 'auto', *, length_unit: str | None = None,
                  angle_unit: str | None = None, frame: str | None = None, point: str | None = None,
+                 orientation_probe: str | None = None, probe_rate_hz: float | None = None,
                  tracker_to_skull: RigidTransform | None = None) -> None:
-        recording = read_tracking(path, fmt, length_unit=length_unit, angle_unit=angle_unit, frame=frame, point=point)
+        recording = read_tracking(path, fmt, length_unit=length_unit, angle_unit=angle_unit, frame=frame, point=point,
+                                  orientation_probe=orientation_probe, probe_rate_hz=probe_rate_hz)
         registration = None
         if tracker_to_skull is not None:
             body = recording.marker_body_m

@@ -1,6 +1,6 @@
 """ROS 2 node ``mocap_source``: replays a tracking file on ``/jaw/target_pose`` as the tracker streamed it.
 
-Reads a C3D, TRC or CSV file (:class:`jaw_tasks.io.source.RecordedSource`: units, frame, point and
+Reads a C3D, TRC or CSV file or ArtiSynth probes (:class:`jaw_tasks.io.source.RecordedSource`: units, frame, point and
 the tracker-to-skull registration are parameters) and publishes each sample's body-frame pose in
 the skull frame, stamped with the sample's time (the first sample at 0), at the file's own rate:
 
@@ -67,14 +67,18 @@ class MocapSourceNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('mocap_source', **kwargs)
         d = self.declare_parameter
-        path = d('file', '', descriptor('tracking file (.c3d, .trc, .csv)')).value
-        fmt = d('format', 'auto', descriptor("'auto' (by suffix), 'c3d', 'trc' or 'csv'",
-                                             choices=('auto', 'c3d', 'trc', 'csv'))).value
+        path = d('file', '', descriptor('tracking file (.c3d, .trc, .csv; ArtiSynth probes .art, .txt)')).value
+        fmt = d('format', 'auto', descriptor("'auto' (by suffix), 'c3d', 'trc', 'csv' or 'probe' (ArtiSynth)",
+                                             choices=('auto', 'c3d', 'trc', 'csv', 'probe'))).value
         text = {name: d(name, '', descriptor(doc)).value for name, doc in (
             ('length_unit', "length unit of a file that does not declare it: 'm', 'cm', 'mm' ('' = from the file)"),
             ('angle_unit', "angle unit of rotation-vector columns: 'rad', 'deg' ('' = from the file)"),
             ('frame', "frame of the positions if the file does not say ('' = skull)"),
-            ('point', "body point the pose positions refer to if the file does not say ('' = from the file)"))}
+            ('point', "body point the pose positions refer to if the file does not say ('' = from the file)"),
+            ('orientation_probe', 'ArtiSynth position probe data file: its axis-angle orientation probe file'))}
+        probe_rate_hz = d('probe_rate_hz', 0.0, descriptor(
+            'ArtiSynth probes: sample rate, Hz (0 = the knots of linear probes sharing them, else 100 Hz)',
+            float_range=(0.0, 10000.0))).value
         to_skull = d('tracker_to_skull', _IDENTITY7, descriptor(
             'registration: tracker frame in the skull frame, [x_m, y_m, z_m, qx, qy, qz, qw]')).value
         body_in_rigid = d('body_in_rigid_body', _IDENTITY7, descriptor(
@@ -113,7 +117,7 @@ class MocapSourceNode(Node):
             self.create_subscription(PoseStamped, input_topic, self.on_driver_pose, qos_profile_sensor_data, raw=True)
         else:
             self.source = RecordedSource(path, model, fmt, tracker_to_skull=registration,
-                                         **{k: v or None for k, v in text.items()})
+                                         probe_rate_hz=probe_rate_hz or None, **{k: v or None for k, v in text.items()})
         self.create_subscription(Clock, m.CLOCK, self.on_clock, subscriber_qos(True), raw=True)
         self.create_timer(TICK_S, self.on_tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
 
