@@ -2,6 +2,8 @@
 counts; the closed loop under bursts of late answers; the plausibility monitor."""
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from mocap_streams import incisor_b, tracker_samples, true_pose
@@ -14,6 +16,7 @@ from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.plausibility import PlausibilityLimits
 from jaw_tasks.core.postures import posture
 from jaw_tasks.core.stream_run import StreamTask, burst_pattern, run_stream
+from jaw_tasks.core.summary import summarize
 from jaw_tasks.core.target_stream import TargetStream
 
 H = 1e-3
@@ -93,6 +96,10 @@ def test_67hz_quantised_stream_with_late_bursts_stays_bounded_at_1ms():
     series, report = run_stream(_task(), config, late=LATE, compensate_latency=True)
     assert report.error is None and series.n == 1000 and report.late_steps == LATE.sum() == 210
     assert report.compensated_steps == LATE[:-1].sum()
+    assert np.array_equal(series['late'] > 0, LATE)  # the series marks the injected late steps
+    longest = max(len(list(run)) for late, run in itertools.groupby(LATE) if late)
+    assert summarize(series)['late_steps'] == {'count': 210, 'fraction': 0.21, 'longest_burst': longest}
+    assert 1 < longest <= 32
     assert report.stream_events['interpolated'] == 1000 and not report.monitor_counts
     to_stream, to_truth = _errors(series)
     assert to_stream.max() < 0.5e-3 and to_stream.mean() < 0.05e-3

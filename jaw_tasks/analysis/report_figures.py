@@ -46,10 +46,10 @@ class FigureData:
 
 
 def incisor_curves_mm(series: TimeSeries) -> dict[str, Array]:
-    """Incisor displacement from IP (mm) and velocity (mm/s, central differences), target and actual."""
+    """Incisor displacement from IP (mm) and velocity (mm/s, central differences), target and actual; late steps."""
     ip_m = incisor_body_point_m()
     t = series['t_s']
-    curves = {'t_s': t}
+    curves = {'t_s': t, 'late': (series['late'] > 0).astype(float)}
     for key, column in (('target', 'target_incisor_m'), ('actual', 'incisor_m')):
         position_mm = M_TO_MM * (series[column] - ip_m)
         curves[f'{key}_mm'] = position_mm
@@ -87,6 +87,10 @@ def plot_incisor(series: TimeSeries, out_png: Path, title: str) -> FigureData:
                     label=f'{axis} target')
             ax.plot(curves['t_s'], curves[f'actual_{unit}'][:, k], '-', color=color, lw=1.0,
                     label=f'{axis} actual')
+    if curves['late'].any():  # one shaded band per burst of late steps (previous activations held)
+        for ax in (ax_p, ax_v):
+            ax.fill_between(curves['t_s'], 0, 1, where=curves['late'] > 0, step='post', color='red', alpha=0.2, lw=0,
+                            transform=ax.get_xaxis_transform(), label='late steps' if ax is ax_p else None)
     ax_p.set_ylabel('incisor from IP (mm)')
     ax_v.set_ylabel('incisor velocity (mm/s)')
     ax_v.set_xlabel('time (s)')

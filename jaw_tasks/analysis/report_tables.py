@@ -106,11 +106,17 @@ def bite_table(runs: Sequence[RunReport]) -> Table | None:
                  ('',) + ('N',) * len(clenches), rows)
 
 
+def _late(summary: dict) -> str:
+    late = summary['late_steps']
+    return f'{late["count"]} ({late["longest_burst"]})'
+
+
 def qp_table(runs: Sequence[RunReport]) -> Table:
-    """Steps, non-optimal QP solves, held steps and the median controller step time per run."""
+    """Steps, non-optimal QP solves, held and late steps and the median controller step time per run."""
     rows = (('steps',) + tuple(str(r.summary['n_steps']) for r in runs),
             ('non-optimal QP steps',) + tuple(str(r.summary['qp']['non_optimal_steps']) for r in runs),
             ('held steps',) + tuple(str(r.summary['qp']['held_steps']) for r in runs),
+            ('late steps (longest burst)',) + tuple(_late(r.summary) for r in runs),
             ('median controller step (µs)',) + tuple(
                 _fmt(1e6 * r.summary['qp']['median_compute_time_s'], 0) for r in runs))
     return Table('Tracking QP', tuple((r.label, 1) for r in runs), ('',) + ('',) * len(runs), rows)

@@ -13,6 +13,9 @@ half a step):
   ``stream_event``) has targets at their own rate: ``/jaw/target_pose`` is then interpolated at each
   step on SE(3) about the incisor (:class:`~jaw_tasks.core.target_stream.TargetStream`, the
   controller's default ``stream.point``), as the controller read it;
+* ``late``: 1 at the steps marked on ``/jaw/simulator/late_steps`` (real time: the step applied the
+  previous activations, not the row's; the topic is empty or absent in lock-step and in older
+  bags: 0);
 * at ``t_i + h``: ``/jaw/target_constraint_forces`` (the target for the end of step ``i``). Only a
   run with a bite plane among its constraints has force targets; without one the topic may be
   absent, and the target forces are 0 as in the library's series.
@@ -46,11 +49,13 @@ from jaw_tasks.wire.messages import (
     CONSTRAINT_FORCES,
     DIAGNOSTICS,
     MUSCLES,
+    SIM_LATE_STEPS,
     STATE,
     TARGET_FORCES,
     TARGET_POSE,
     JointStateData,
     joint_state_from_cdr,
+    late_step_from_cdr,
     pose_from_cdr,
     quaternion_xyzw,
     state_from_cdr,
@@ -59,7 +64,7 @@ from jaw_tasks.wire.messages import (
 Array = NDArray[np.float64]
 T = TypeVar('T')
 
-TOPICS = (STATE, MUSCLES, CONSTRAINT_FORCES, TARGET_POSE, TARGET_FORCES, ACTIVATIONS, DIAGNOSTICS)
+TOPICS = (STATE, MUSCLES, CONSTRAINT_FORCES, TARGET_POSE, TARGET_FORCES, ACTIVATIONS, DIAGNOSTICS, SIM_LATE_STEPS)
 """Topics a run's series is rebuilt from (``/clock`` and ``/jaw/markers`` are not needed)."""
 
 #: Numeric time-series columns read from the controller diagnostics' values (same key names).
@@ -185,8 +190,30 @@ def series_from_bag(bag: Path | str | BagContents, model: JawModel | None = None
             path, model, [data for data, _, _ in states], h_ns / 1e9, series)
     for column in DIAGNOSTIC_COLUMNS:
         series.columns[column] = np.array([float(d.values.get(column, 'nan')) for d in diagnostics])
+    series.columns['late'] = _late_steps(contents, rows_ns, h_ns)
     series.qp_status = [d.message for d in diagnostics]
     return series
+
+
+def _late_steps(contents: BagContents, rows_ns: NDArray[np.int64], h_ns: int) -> Array:
+    """Per row: 1.0 if a ``/jaw/simulator/late_steps`` message marks the step, else 0.0.
+
+    A late step whose state the controller never answered has no row (rows are answers); its mark
+    stays in the bag (:func:`late_step_stamps_ns`).
+    """
+    late = np.zeros(len(rows_ns))
+    marks = late_step_stamps_ns(contents)
+    if not len(marks):
+        return late
+    pick, missing = _nearest(rows_ns, marks, h_ns)
+    late[pick[~missing]] = 1.0
+    return late
+
+
+def late_step_stamps_ns(contents: BagContents) -> NDArray[np.int64]:
+    """Start times (ns, sorted) of the late steps marked on ``/jaw/simulator/late_steps`` (none: empty)."""
+    records = contents.records.get(SIM_LATE_STEPS, ())
+    return np.sort(np.array([late_step_from_cdr(r.data) for r in records], dtype=np.int64))
 
 
 def _streamed_targets(contents: BagContents) -> bool:

@@ -73,8 +73,11 @@ class Run:
         """The task's target for the step from the simulator's current time."""
         return self.task.target(self.simulator.state.t_s, self.config.h_s)
 
-    def record(self, record: StepRecord, control: ControlResult, target: StepTarget) -> None:
-        """Append the row of one step (state, target, activations, forces, QP diagnostics)."""
+    def record(self, record: StepRecord, control: ControlResult, target: StepTarget, late: bool = False) -> None:
+        """Append the row of one step (state, target, activations, forces, QP diagnostics).
+
+        ``late``: the step applied the previous answer (an injected late step, :mod:`jaw_tasks.core.stream_run`).
+        """
         frame = target.frame
         if frame is None:
             raise TaskError(f'{self.task.name}: the library loop records frame targets; this task gave none')
@@ -89,7 +92,7 @@ class Run:
             scar_force_N=record.scar_force_N, position_error_m=control.position_error_m,
             orientation_error_rad=control.orientation_error_rad, qp_status=control.solution.status,
             qp_iterations=control.solution.iterations, qp_solve_time_s=control.solution.solve_time_s,
-            compute_time_s=control.compute_time_s, held=float(control.held))
+            compute_time_s=control.compute_time_s, held=float(control.held), late=float(late))
 
     def step(self) -> tuple[StepRecord, ControlResult]:
         """One controller step and one simulator step.

@@ -171,5 +171,5 @@ def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArr
         applied = delivered if late[i] else control.activations
         record = run.simulator.step(applied)
         delivered = control.activations
-        run.record(record, control, target)
+        run.record(record, control, target, late=bool(late[i]))
     return run.builder.build(), report

@@ -5,7 +5,8 @@ library run and to a series rebuilt from a recorded bag. Per activation: activat
 force (N, the summed tension of its muscle lines, e.g. both mylohyoid parts for RMY) at the start
 posture (first step), the peak over the run and the end posture (last step). Mean absolute
 incisor position error per axis (mm). For clenches, the achieved bite force: mean over the hold
-phase (after the force ramp) and at the end.
+phase (after the force ramp) and at the end. Late steps (real time: the previous activations
+held): how many, their fraction and the longest burst of consecutive ones.
 """
 from __future__ import annotations
 
@@ -59,6 +60,9 @@ def summarize(series: TimeSeries, *, bite_constraint: str = 'RBITE',
                'held_steps': int(series['held'].sum()),
                'median_compute_time_s': float(np.median(series['compute_time_s']))},
     }
+    late = series['late'] > 0
+    result['late_steps'] = {'count': int(late.sum()), 'fraction': float(late.mean()),
+                            'longest_burst': longest_run(late)}
     if bite_constraint in series.constraint_names and series['target_force_N'].any():
         k = series.constraint_names.index(bite_constraint)
         hold = series['t_s'] >= (hold_from_s or 0.0)
@@ -67,6 +71,13 @@ def summarize(series: TimeSeries, *, bite_constraint: str = 'RBITE',
                                   'end': float(achieved[-1]),
                                   'hold_max_abs_error': float(np.abs(achieved - target)[hold].max())}
     return result
+
+
+def longest_run(flags: np.ndarray) -> int:
+    """Length of the longest run of consecutive true values in ``flags`` (0 if none)."""
+    edges = np.diff(np.concatenate(([0], np.asarray(flags, dtype=np.int8), [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return int((ends - starts).max()) if len(starts) else 0
 
 
 def _floats(value: Any) -> Any:
@@ -90,4 +101,8 @@ def format_summary(summary: dict[str, Any], title: str = '') -> str:
     qp = summary['qp']
     lines.append(f'QP: {qp["non_optimal_steps"]} non-optimal, {qp["held_steps"]} held steps; '
                  f'median controller step {1e6 * qp["median_compute_time_s"]:.0f} µs')
+    late = summary.get('late_steps')
+    if late and late['count']:
+        lines.append(f'late steps (previous activations held): {late["count"]} ({100 * late["fraction"]:.1f} %), '
+                     f'longest burst {late["longest_burst"]}')
     return '\n'.join(lines)

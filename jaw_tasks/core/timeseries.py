@@ -26,14 +26,15 @@ VECTOR_COLUMNS = {
     'scar_force_N': _XYZ,
 }
 SCALAR_COLUMNS = ('t_s', 'position_error_m', 'orientation_error_rad', 'qp_iterations', 'qp_solve_time_s',
-                  'compute_time_s', 'held')
+                  'compute_time_s', 'held', 'late')
 
 
 @dataclass
 class TimeSeries:
     """Columns of a run (arrays with one row per step) and the names of their components.
 
-    ``columns`` holds :data:`SCALAR_COLUMNS` (N,), :data:`VECTOR_COLUMNS` (N, k), and per-name
+    ``columns`` holds :data:`SCALAR_COLUMNS` (N,; ``late`` is 1 where the step applied the previous
+    step's activations because its answer came too late, real time only), :data:`VECTOR_COLUMNS` (N, k), and per-name
     blocks: ``activation`` (N, n_act), ``muscle_length_m``, ``muscle_tension_N``,
     ``muscle_active_N`` (N, n_lines), ``constraint_force_N``, ``target_force_N`` (N, nc);
     ``qp_status`` is a list of strings.

@@ -57,6 +57,9 @@ class SimulatorSettings:
         /jaw/markers rate in sim time, Hz (0: off).
     marker_fragment_triangles : int
         Triangles of the fragment marker mesh.
+    diagnostics_period_s : float
+        Sim time between the periodic /jaw/simulator/diagnostics (steps, late steps so far, achieved
+        step rate), s (0: only the final one).
     """
 
     h_s: float = setting(1e-3, float_range=H_RANGE_S)
@@ -70,6 +73,7 @@ class SimulatorSettings:
     clock_period_s: float = setting(0.0, float_range=(0.0, 1.0))
     marker_rate_hz: float = setting(30.0, float_range=(0.0, 1000.0))
     marker_fragment_triangles: int = setting(1500, int_range=(4, 100000))
+    diagnostics_period_s: float = setting(1.0, float_range=(0.0, 1e6))
 
 
 @dataclass(frozen=True)

@@ -47,6 +47,8 @@ TARGET_FORCES = '/jaw/target_constraint_forces'
 ACTIVATIONS = '/jaw/activations'
 DIAGNOSTICS = '/jaw/inverse/diagnostics'
 SIM_DIAGNOSTICS = '/jaw/simulator/diagnostics'
+#: One ``std_msgs/Header`` per late step (real time), stamped with the step's start time.
+SIM_LATE_STEPS = '/jaw/simulator/late_steps'
 MARKERS = '/jaw/markers'
 
 #: Every topic of the graph and its type.
@@ -60,6 +62,7 @@ GRAPH_TOPICS: dict[str, str] = {
     ACTIVATIONS: 'sensor_msgs/msg/JointState',
     DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
     SIM_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+    SIM_LATE_STEPS: 'std_msgs/msg/Header',
     MARKERS: 'visualization_msgs/msg/MarkerArray',
 }
 
@@ -72,7 +75,7 @@ def to_ns(t_s: float) -> int:
 
 _LEADING_STAMP = frozenset({'rosgraph_msgs/msg/Clock', 'nav_msgs/msg/Odometry', 'sensor_msgs/msg/JointState',
                             'geometry_msgs/msg/PoseStamped', 'diagnostic_msgs/msg/DiagnosticArray',
-                            'rcl_interfaces/msg/Log', 'rcl_interfaces/msg/ParameterEvent'})
+                            'rcl_interfaces/msg/Log', 'rcl_interfaces/msg/ParameterEvent', 'std_msgs/msg/Header'})
 
 
 def cdr_stamp_ns(type_name: str, data: bytes) -> int | None:
@@ -132,6 +135,14 @@ def _pose_layout() -> FixedLayout:
     t = w.time_slot()
     w.string(FRAME_ID)
     return w.layout(t, [(w.doubles_slot(7, sequence=False), 7)])
+
+
+@lru_cache(maxsize=1)
+def _header_layout() -> FixedLayout:
+    w = CdrWriter()
+    t = w.time_slot()
+    w.string(FRAME_ID)
+    return w.layout(t, [])
 
 
 @lru_cache(maxsize=64)
@@ -201,6 +212,19 @@ def pose_from_cdr(data: bytes) -> tuple[int, Array, Array]:
     """Stamp (ns) and ``(R, p_m)`` of any ``geometry_msgs/PoseStamped`` message."""
     t_ns, _, pose = pose_values_from_cdr(data)
     return (t_ns, *_pose_of(pose))
+
+
+def late_step_cdr(t_ns: int) -> bytes:
+    """``/jaw/simulator/late_steps``: a ``std_msgs/Header`` stamped with the start ``t_ns`` of a late step."""
+    return _header_layout().pack(t_ns)
+
+
+def late_step_from_cdr(data: bytes) -> int:
+    """Stamp (ns) of a ``/jaw/simulator/late_steps`` message (the late step's start time)."""
+    fast = _header_layout().unpack(data)
+    if fast is not None:
+        return int(fast[0])
+    return CdrReader(data).time()
 
 
 def joint_state_cdr(names: Sequence[str], t_ns: int, position: Any, velocity: Any, effort: Any) -> bytes:

@@ -8,6 +8,12 @@ wall clock; a due step waits up to ``realtime_wait_s`` for the answer to its sta
 previous activations and counts a late step (``late_steps``). When to step is decided by
 :class:`jaw_tasks.core.pacing.StepPacer` (the rules are in its module doc).
 
+Each late step is published on ``/jaw/simulator/late_steps`` (a ``std_msgs/Header`` stamped with
+the step's start time ``t_i``), so the bag marks it; an on-time step costs one integer comparison.
+``/jaw/simulator/diagnostics`` goes out every ``diagnostics_period_s`` of sim time (OK, or WARN if
+the period had late steps: steps, late steps so far and in the period, the achieved step rate
+overall and in the period), at the end (``finished``) and on an error.
+
 Every callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
 """
 from __future__ import annotations
@@ -20,6 +26,7 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 
 from jaw_sim.errors import SimulationError
 from jaw_sim.fused import FusedSimulator
@@ -33,7 +40,7 @@ from jaw_tasks.ros.nodes.simulator_markers import SimulatorMarkers
 from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.cdr import CdrError
-from jaw_tasks.wire.diagnostics import ERROR, OK, diagnostics_cdr
+from jaw_tasks.wire.diagnostics import ERROR, OK, WARN, diagnostics_cdr
 
 #: Real time: wall-clock ticks per step (see :class:`jaw_tasks.core.pacing.StepPacer`).
 REALTIME_TICKS_PER_STEP = 4
@@ -49,6 +56,9 @@ class SimulatorNode(GraphNodeBase):
         self.settings = s = self.declare_settings(SimulatorSettings)
         self.h_s, self.lock_step, self.min_subscribers = s.h_s, s.lock_step, s.min_subscribers
         self._clock_every = max(1, round(s.clock_period_s / s.h_s))
+        self._diagnostics_every = max(1, round(s.diagnostics_period_s / s.h_s)) if s.diagnostics_period_s > 0 else 0
+        self._late_published = 0  # late steps published on /jaw/simulator/late_steps
+        self._period_start: tuple[int, int, float] | None = None  # (steps, late steps, wall s) at the period's start
         self.model = build_model(self.declare_settings(ModelConfig, 'model'))
         start = posture(s.initial_posture, self.model.config).state(self.model)
         self.simulator = FusedSimulator(self.model, s.h_s, start)
@@ -58,7 +68,8 @@ class SimulatorNode(GraphNodeBase):
         self.pacer = StepPacer(s.h_s, lock_step=s.lock_step, realtime_wait_s=s.realtime_wait_s,
                                timeout_s=s.activation_timeout_s, now_s=self._created_at)
         for topic, cls in ((m.CLOCK, ClockMsg), (m.STATE, Odometry), (m.MUSCLES, JointState),
-                           (m.CONSTRAINT_FORCES, JointState), (m.SIM_DIAGNOSTICS, DiagnosticArray)):
+                           (m.CONSTRAINT_FORCES, JointState), (m.SIM_DIAGNOSTICS, DiagnosticArray),
+                           (m.SIM_LATE_STEPS, Header)):
             self.add_publisher(topic, cls, PUBLISHER_QOS)
         self._sub = self.create_subscription(JointState, m.ACTIVATIONS, self.on_activations,
                                              subscriber_qos(s.lock_step), raw=True)
@@ -100,9 +111,29 @@ class SimulatorNode(GraphNodeBase):
         self.publish(m.SIM_DIAGNOSTICS, self._diagnostics(ERROR, error))
 
     def _diagnostics(self, level: int, message: str) -> bytes:
+        now = time.monotonic()
+        stepping_s = self.pacer.stepping_s(now)
+        steps0, late0, wall0 = self._period_origin(now)
         values = {'steps': self.steps, 'late_steps': self.late_steps, 'lock_step': self.lock_step,
-                  'stepping_wall_time_s': repr(self.pacer.stepping_s(time.monotonic()))}
+                  'stepping_wall_time_s': repr(stepping_s),
+                  'step_rate_hz': repr((self.steps - 1) / stepping_s if stepping_s > 0 else float('nan')),
+                  'late_steps_in_period': self.late_steps - late0,
+                  'period_step_rate_hz': repr((self.steps - steps0) / (now - wall0) if now > wall0 else float('nan'))}
+        self._period_start = (self.steps, self.late_steps, now)
         return diagnostics_cdr('simulator', level, message, m.to_ns(self.simulator.state.t_s), values)
+
+    def _period_origin(self, now_s: float) -> tuple[int, int, float]:
+        """Steps, late steps and wall time (s) at the start of the diagnostics period (the first step, at first)."""
+        if self._period_start is not None:
+            return self._period_start
+        first = self.pacer.first_step_s
+        return (1, 0, first) if first is not None else (self.steps, 0, now_s)
+
+    def _periodic_diagnostics(self) -> None:
+        """Every ``diagnostics_period_s`` of sim time: the counters so far (WARN if the period had late steps)."""
+        late = self.late_steps - self._period_origin(time.monotonic())[1]
+        self.publish(m.SIM_DIAGNOSTICS, self._diagnostics(
+            WARN if late else OK, f'running: {late} late step(s) in the last period' if late else 'running'))
 
     def _publish_state(self) -> None:
         """Publish /jaw/state and /clock at the current time (the state first: the controller must answer it)."""
@@ -123,12 +154,17 @@ class SimulatorNode(GraphNodeBase):
         if not self.done:
             self._publish_state()
         t_ns = m.to_ns(record.t_s)
+        if self.pacer.late_steps != self._late_published:  # this step held the previous activations
+            self._late_published = self.pacer.late_steps
+            self.publish(m.SIM_LATE_STEPS, m.late_step_cdr(t_ns))
         self.publish(m.MUSCLES, m.muscles_cdr(record, self.model.line_names, t_ns))
         self.publish(m.CONSTRAINT_FORCES, m.constraints_cdr(record, self.model.constraint_names, t_ns))
         if self.markers:
             self.markers.on_step(record, t_ns)
         if self.done:
             self.publish(m.SIM_DIAGNOSTICS, self._diagnostics(OK, 'finished'))
+        elif self._diagnostics_every and self.steps % self._diagnostics_every == 0:
+            self._periodic_diagnostics()
 
     def on_activations(self, data: bytes) -> None:
         """Keep the activations; step if the pacer says so (they answer the current state and it is due)."""

@@ -8,8 +8,8 @@ import pytest
 
 from jaw_sim.model import build_model
 from jaw_sim.rotations import exp_so3, log_so3
-from jaw_tasks.app.cli import main
 from jaw_tasks.analysis.series import series_from_bag
+from jaw_tasks.app.cli import main
 from jaw_tasks.core.postures import posture
 
 RATE_HZ = 100.0
@@ -35,7 +35,8 @@ def write_artisynth_probes(folder: Path, t_s: np.ndarray, R: np.ndarray, p_m: np
     rows_r = '\n'.join(' '.join(repr(float(v)) for v in (t, *a, g)) for t, a, g in zip(t_s, axis, angle))
     (folder / 'jawPosition.txt').write_text(header.format(3) + rows_p + '\n')
     (folder / 'jawAxisangle.txt').write_text(header.format(4) + rows_r + '\n')
-    probes = ''.join(f'  NumericInputProbe\n  [ name="{name}"\n    stopTime={float(t_s[-1])!r}\n    attachedFile="{file}"\n'
+    stop = float(t_s[-1])
+    probes = ''.join(f'  NumericInputProbe\n  [ name="{name}"\n    stopTime={stop!r}\n    attachedFile="{file}"\n'
                      f'    props=\n    [\n      models/jawmodel/rigidBodies/jaw:{prop}\n    ]\n  ]\n'
                      for name, file, prop in (('jaw position', 'jawPosition.txt', 'position'),
                                               ('jaw orientation', 'jawAxisangle.txt', 'orientation')))
