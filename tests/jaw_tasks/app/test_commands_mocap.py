@@ -62,6 +62,17 @@ def test_stream_artisynth_probes_through_the_lock_step_graph(tmp_path: Path, cap
     error_mm = 1e3 * np.linalg.norm(series['incisor_m'] - expected, axis=1)
     moved_mm = 1e3 * np.linalg.norm(probe_incisor[-1] - probe_incisor[0])
     assert moved_mm > 5.0 and error_mm.mean() < 0.1 and error_mm.max() < 0.5, (moved_mm, error_mm.mean())
+    # the position data file with its orientation probe, point and a sample rate (mocap_source's parameters)
+    assert main(['stream', str(tmp_path / 'jawPosition.txt'), '--orientation-probe', str(tmp_path / 'jawAxisangle.txt'),
+                 '--point', 'body_origin', '--probe-rate-hz', '50', '--out', str(tmp_path / 'run50')]) == 0
+    assert 'steps 299, late 0; samples 16: sent 16, dropouts 0' in capfd.readouterr().out
+    at_50 = series_from_bag(tmp_path / 'run50' / 'bag', model)
+    # 50 Hz samples of the probes, then the stream's interpolation; to 1 µm, since the probes interpolate the origin
+    # and the axis-angle linearly where this interpolates the incisor
+    t50 = np.arange(16) / 50.0
+    inc50 = np.stack([np.interp(t50, t, probe_incisor[:, k]) for k in range(3)], axis=1)
+    expected50 = np.stack([np.interp(at_50['t_s'], t50, inc50[:, k]) for k in range(3)], axis=1)
+    np.testing.assert_allclose(at_50['target_incisor_m'], expected50, rtol=0, atol=1e-6)
 
 
 def test_stream_refuses_a_probe_data_file_without_its_point(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
