@@ -4,13 +4,14 @@ Run from the checkout::
 
     python bench/bench_late_steps.py [--repeats 15]
 
-In one rclpy context with a raw subscriber on every topic, spun by an executor in a thread (so each
-publish is delivered and taken, as in the one-process graph), it times per call (median of ``--repeats`` interleaved batches): the simulator's per-step
-``/jaw/state`` (encode + publish: the yardstick), a late-step mark (``late_step_cdr`` + publish on
-``/jaw/simulator/late_steps``, only at a late step), the on-time step's check (one integer
-comparison), and a periodic ``/jaw/simulator/diagnostics`` (encode + publish, once per
-``diagnostics_period_s``). It prints µs per call, the multiple of the yardstick, and the cost per
-step at 1 kHz for 20 % late steps and a 1 s diagnostics period.
+In one rclpy context with a raw subscriber on every topic, spun by an executor in a thread (so
+each publish is delivered and taken, as in the one-process graph), it times per call (median of
+``--repeats`` interleaved batches): the simulator's per-step ``/jaw/state`` (encode + publish: the
+yardstick), a late-step mark (``late_step_cdr`` + publish on ``/jaw/simulator/late_steps``, only at
+a late step), the on-time step's check (one integer comparison), and a periodic
+``/jaw/simulator/diagnostics`` (encode + publish, once per ``diagnostics_period_s``). It prints µs
+per call, the multiple of the yardstick, and the cost per step at 1 kHz for 20 % late steps and a
+1 s diagnostics period. Absolute times move with the machine's load; the multiples are the result.
 """
 from __future__ import annotations
 
@@ -36,7 +37,7 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from std_msgs.msg import Header  # noqa: E402
+from sensor_msgs.msg import TimeReference  # noqa: E402
 
 from jaw_sim.model import build_model  # noqa: E402
 from jaw_tasks.core.postures import posture  # noqa: E402
@@ -65,10 +66,10 @@ def main() -> None:
     try:
         node = Node('bench_late_steps', context=context)
         pubs = {t: node.create_publisher(c, t, PUBLISHER_QOS) for t, c in (
-            (m.STATE, Odometry), (m.SIM_LATE_STEPS, Header), (m.SIM_DIAGNOSTICS, DiagnosticArray))}
+            (m.STATE, Odometry), (m.SIM_LATE_STEPS, TimeReference), (m.SIM_DIAGNOSTICS, DiagnosticArray))}
         reader = Node('bench_reader', context=context)
-        for topic, cls in ((m.STATE, Odometry), (m.SIM_LATE_STEPS, Header), (m.SIM_DIAGNOSTICS, DiagnosticArray)):
-            reader.create_subscription(cls, topic, lambda _: None, subscriber_qos(False, 100000), raw=True)
+        for topic, pub in pubs.items():
+            reader.create_subscription(pub.msg_type, topic, lambda _: None, subscriber_qos(False, 100000), raw=True)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(reader)
         spinner = threading.Thread(target=executor.spin, daemon=True)
@@ -79,7 +80,7 @@ def main() -> None:
                   'step_rate_hz': repr(999.0), 'late_steps_in_period': 200, 'period_step_rate_hz': repr(999.0)}
         cases: dict[str, Callable[[], object]] = {
             '/jaw/state (yardstick)': lambda: pubs[m.STATE].publish(m.odometry_cdr(state, model.com_body_m, 1000)),
-            'late-step mark': lambda: pubs[m.SIM_LATE_STEPS].publish(m.late_step_cdr(1000)),
+            'late-step mark': lambda: pubs[m.SIM_LATE_STEPS].publish(m.late_step_cdr(1000, 0)),
             'on-time check': lambda: counters['late'] != counters['published'],
             'periodic diagnostics': lambda: pubs[m.SIM_DIAGNOSTICS].publish(
                 diagnostics_cdr('simulator', OK, 'running', 1000, values)),

@@ -21,7 +21,7 @@ import yaml
 
 from jaw_inverse.settings import ControllerConfig
 from jaw_sim.rotations import quaternion_xyzw
-from jaw_tasks.analysis.series import late_step_stamps_ns
+from jaw_tasks.analysis.series import late_step_marks
 from jaw_tasks.bag.reader import read_bag
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import RunConfig, run_task
@@ -541,7 +541,7 @@ def test_real_time_streamer_paces_targets_on_the_wall_clock(tmp_path: Path) -> N
     # late and how well it tracks at speed: bench/bench_graph.py (real-time rows).
     assert run.stepping_time_s >= (run.steps - 2) * 0.005, run.stepping_time_s
     assert 0 <= run.late_steps < run.steps
-    assert len(late_step_stamps_ns(contents)) == run.late_steps >= run.series['late'].sum()  # each one marked
+    assert len(late_step_marks(contents)[0]) == run.late_steps >= run.series['late'].sum()  # each one marked
     assert_moves_towards_the_target(run.series['incisor_m'], run.series['target_incisor_m'])
 
 

@@ -199,10 +199,10 @@ def _late_steps(contents: BagContents, rows_ns: NDArray[np.int64], h_ns: int) ->
     """Per row: 1.0 if a ``/jaw/simulator/late_steps`` message marks the step, else 0.0.
 
     A late step whose state the controller never answered has no row (rows are answers); its mark
-    stays in the bag (:func:`late_step_stamps_ns`).
+    stays in the bag (:func:`late_step_marks`).
     """
     late = np.zeros(len(rows_ns))
-    marks = late_step_stamps_ns(contents)
+    marks, _ = late_step_marks(contents)
     if not len(marks):
         return late
     pick, missing = _nearest(rows_ns, marks, h_ns)
@@ -210,10 +210,19 @@ def _late_steps(contents: BagContents, rows_ns: NDArray[np.int64], h_ns: int) ->
     return late
 
 
-def late_step_stamps_ns(contents: BagContents) -> NDArray[np.int64]:
-    """Start times (ns, sorted) of the late steps marked on ``/jaw/simulator/late_steps`` (none: empty)."""
-    records = contents.records.get(SIM_LATE_STEPS, ())
-    return np.sort(np.array([late_step_from_cdr(r.data) for r in records], dtype=np.int64))
+def late_step_marks(contents: BagContents) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The late steps marked on ``/jaw/simulator/late_steps``, in time order (none: empty arrays).
+
+    Returns
+    -------
+    step_ns : (k,) int64
+        Each late step's start time, ns.
+    held_ns : (k,) int64
+        Stamp of the activations it applied instead (the answer to an earlier state), ns.
+    """
+    marks = sorted(late_step_from_cdr(r.data) for r in contents.records.get(SIM_LATE_STEPS, ()))
+    pairs = np.array(marks, dtype=np.int64).reshape(-1, 2)
+    return pairs[:, 0].copy(), pairs[:, 1].copy()
 
 
 def _streamed_targets(contents: BagContents) -> bool:

@@ -25,9 +25,10 @@ import yaml
 
 from jaw_sim.model import BITE_PLANES, ModelConfig, build_model
 from jaw_sim.simulator import Simulator
-from jaw_tasks.analysis.series import series_from_bag
+from jaw_tasks.analysis.series import late_step_marks, series_from_bag
 from jaw_tasks.bag.reader import BagContents, read_bag
 from jaw_tasks.core.errors import BagError, InputError, TaskError
+from jaw_tasks.core.timeseries import TimeSeries
 from jaw_tasks.ros.env import apply_loopback_defaults
 from jaw_tasks.ros.message_types import message_class
 from jaw_tasks.wire.messages import STATE, state_from_cdr
@@ -203,6 +204,31 @@ def _wait_for_matches(publishers: dict[str, Any], count: int, timeout_s: float) 
         time.sleep(0.01)
 
 
+def applied_activations(series: TimeSeries, contents: BagContents) -> np.ndarray:
+    """The activations the simulator applied per row: the row's own, or at a late step the answer it held.
+
+    The late-step marks of the bag (:func:`jaw_tasks.analysis.series.late_step_marks`) name, per
+    late step, the stamp of the answer it applied; that answer is the row with that stamp.
+
+    Raises
+    ------
+    BagError
+        A late step held an answer that is not in the series.
+    """
+    recorded = series['activation']
+    applied = recorded.copy()
+    rows_ns = np.round(series['t_s'] * 1e9).astype(np.int64)
+    row_of = {int(t): i for i, t in enumerate(rows_ns)}
+    for step_ns, held_ns in zip(*late_step_marks(contents)):
+        if int(step_ns) not in row_of:
+            continue  # a step whose state was never answered has no row
+        if int(held_ns) not in row_of:
+            raise BagError(f'{contents.path}: the late step at t = {step_ns / 1e9:.6f} s held the answer stamped '
+                           f'{held_ns / 1e9:.6f} s, which is not in the bag')
+        applied[row_of[int(step_ns)]] = recorded[row_of[int(held_ns)]]
+    return applied
+
+
 def open_loop(bag: Path | str | BagContents, model_config: ModelConfig | None = None) -> OpenLoopResult:
     """Re-simulate the run from its recorded initial state with only its recorded activations.
 
@@ -228,7 +254,9 @@ def open_loop(bag: Path | str | BagContents, model_config: ModelConfig | None = 
 
     Notes
     -----
-    The start is the state the first ``/jaw/state`` message decodes to. A movement replays to
+    The start is the state the first ``/jaw/state`` message decodes to. A late step (the
+    bag's marks, real time) applied the answer it held, and is replayed with it
+    (:func:`applied_activations`). A movement replays to
     round-off whatever the start's rounding (~1e-13 m). A unilateral clench is unstable open loop:
     a 1e-16 change of the start grows about 1000-fold per 50 ms, to millimetres within 0.35 s, so
     it replays only if the simulator started from exactly that decoded state.
@@ -248,6 +276,6 @@ def open_loop(bag: Path | str | BagContents, model_config: ModelConfig | None = 
     h_s = round(float(np.median(np.diff(series['t_s']))) * 1e9) / 1e9
     sim = Simulator(model, h_s, start)
     deviation = np.array([np.linalg.norm(sim.step(a).incisor_m - recorded)
-                          for a, recorded in zip(series['activation'], series['incisor_m'])])
+                          for a, recorded in zip(applied_activations(series, contents), series['incisor_m'])])
     k = int(np.argmax(deviation))
     return OpenLoopResult(float(deviation[k]), float(series['t_s'][k]), series.n)

@@ -47,7 +47,8 @@ TARGET_FORCES = '/jaw/target_constraint_forces'
 ACTIVATIONS = '/jaw/activations'
 DIAGNOSTICS = '/jaw/inverse/diagnostics'
 SIM_DIAGNOSTICS = '/jaw/simulator/diagnostics'
-#: One ``std_msgs/Header`` per late step (real time), stamped with the step's start time.
+#: One ``sensor_msgs/TimeReference`` per late step (real time): header stamp = the step's start time,
+#: ``time_ref`` = the stamp of the activations the step applied instead (the newest answer it had).
 SIM_LATE_STEPS = '/jaw/simulator/late_steps'
 MARKERS = '/jaw/markers'
 
@@ -62,7 +63,7 @@ GRAPH_TOPICS: dict[str, str] = {
     ACTIVATIONS: 'sensor_msgs/msg/JointState',
     DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
     SIM_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
-    SIM_LATE_STEPS: 'std_msgs/msg/Header',
+    SIM_LATE_STEPS: 'sensor_msgs/msg/TimeReference',
     MARKERS: 'visualization_msgs/msg/MarkerArray',
 }
 
@@ -75,7 +76,8 @@ def to_ns(t_s: float) -> int:
 
 _LEADING_STAMP = frozenset({'rosgraph_msgs/msg/Clock', 'nav_msgs/msg/Odometry', 'sensor_msgs/msg/JointState',
                             'geometry_msgs/msg/PoseStamped', 'diagnostic_msgs/msg/DiagnosticArray',
-                            'rcl_interfaces/msg/Log', 'rcl_interfaces/msg/ParameterEvent', 'std_msgs/msg/Header'})
+                            'rcl_interfaces/msg/Log', 'rcl_interfaces/msg/ParameterEvent',
+                            'sensor_msgs/msg/TimeReference'})
 
 
 def cdr_stamp_ns(type_name: str, data: bytes) -> int | None:
@@ -135,14 +137,6 @@ def _pose_layout() -> FixedLayout:
     t = w.time_slot()
     w.string(FRAME_ID)
     return w.layout(t, [(w.doubles_slot(7, sequence=False), 7)])
-
-
-@lru_cache(maxsize=1)
-def _header_layout() -> FixedLayout:
-    w = CdrWriter()
-    t = w.time_slot()
-    w.string(FRAME_ID)
-    return w.layout(t, [])
 
 
 @lru_cache(maxsize=64)
@@ -214,17 +208,26 @@ def pose_from_cdr(data: bytes) -> tuple[int, Array, Array]:
     return (t_ns, *_pose_of(pose))
 
 
-def late_step_cdr(t_ns: int) -> bytes:
-    """``/jaw/simulator/late_steps``: a ``std_msgs/Header`` stamped with the start ``t_ns`` of a late step."""
-    return _header_layout().pack(t_ns)
+#: ``source`` of a late-step mark.
+LATE_STEP_SOURCE = 'held_activations'
 
 
-def late_step_from_cdr(data: bytes) -> int:
-    """Stamp (ns) of a ``/jaw/simulator/late_steps`` message (the late step's start time)."""
-    fast = _header_layout().unpack(data)
-    if fast is not None:
-        return int(fast[0])
-    return CdrReader(data).time()
+def late_step_cdr(t_ns: int, held_ns: int) -> bytes:
+    """``/jaw/simulator/late_steps``: the late step from ``t_ns`` applied the activations stamped ``held_ns``."""
+    w = CdrWriter()
+    w.time(t_ns)
+    w.string(FRAME_ID)
+    w.time(held_ns)
+    w.string(LATE_STEP_SOURCE)
+    return w.bytes()
+
+
+def late_step_from_cdr(data: bytes) -> tuple[int, int]:
+    """``(t_ns, held_ns)`` of a ``/jaw/simulator/late_steps`` message: the step's start, the held answer's stamp."""
+    r = CdrReader(data)
+    t_ns = r.time()
+    r.string()
+    return t_ns, r.time()
 
 
 def joint_state_cdr(names: Sequence[str], t_ns: int, position: Any, velocity: Any, effort: Any) -> bytes:

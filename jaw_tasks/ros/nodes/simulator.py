@@ -8,8 +8,9 @@ wall clock; a due step waits up to ``realtime_wait_s`` for the answer to its sta
 previous activations and counts a late step (``late_steps``). When to step is decided by
 :class:`jaw_tasks.core.pacing.StepPacer` (the rules are in its module doc).
 
-Each late step is published on ``/jaw/simulator/late_steps`` (a ``std_msgs/Header`` stamped with
-the step's start time ``t_i``), so the bag marks it; an on-time step costs one integer comparison.
+Each late step is published on ``/jaw/simulator/late_steps`` (a ``sensor_msgs/TimeReference``: header
+stamp = the step's start time ``t_i``, ``time_ref`` = the stamp of the activations it applied
+instead), so the bag marks it; an on-time step costs one integer comparison.
 ``/jaw/simulator/diagnostics`` goes out every ``diagnostics_period_s`` of sim time (OK, or WARN if
 the period had late steps: steps, late steps so far and in the period, the achieved step rate
 overall and in the period), at the end (``finished``) and on an error.
@@ -25,8 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
+from sensor_msgs.msg import JointState, TimeReference
 
 from jaw_sim.errors import SimulationError
 from jaw_sim.fused import FusedSimulator
@@ -69,11 +69,12 @@ class SimulatorNode(GraphNodeBase):
                                timeout_s=s.activation_timeout_s, now_s=self._created_at)
         for topic, cls in ((m.CLOCK, ClockMsg), (m.STATE, Odometry), (m.MUSCLES, JointState),
                            (m.CONSTRAINT_FORCES, JointState), (m.SIM_DIAGNOSTICS, DiagnosticArray),
-                           (m.SIM_LATE_STEPS, Header)):
+                           (m.SIM_LATE_STEPS, TimeReference)):
             self.add_publisher(topic, cls, PUBLISHER_QOS)
         self._sub = self.create_subscription(JointState, m.ACTIVATIONS, self.on_activations,
                                              subscriber_qos(s.lock_step), raw=True)
         self._activations = np.zeros(self.model.n_activations)
+        self._activations_ns = -1  # stamp of the activations kept (-1: none received)
         self.markers = (SimulatorMarkers(self, self.model, s.marker_rate_hz, s.marker_fragment_triangles, s.lock_step)
                         if s.marker_rate_hz > 0 else None)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -156,7 +157,7 @@ class SimulatorNode(GraphNodeBase):
         t_ns = m.to_ns(record.t_s)
         if self.pacer.late_steps != self._late_published:  # this step held the previous activations
             self._late_published = self.pacer.late_steps
-            self.publish(m.SIM_LATE_STEPS, m.late_step_cdr(t_ns))
+            self.publish(m.SIM_LATE_STEPS, m.late_step_cdr(t_ns, self._activations_ns))
         self.publish(m.MUSCLES, m.muscles_cdr(record, self.model.line_names, t_ns))
         self.publish(m.CONSTRAINT_FORCES, m.constraints_cdr(record, self.model.constraint_names, t_ns))
         if self.markers:
@@ -177,7 +178,7 @@ class SimulatorNode(GraphNodeBase):
             return
         answer = self.pacer.on_answer(time.monotonic(), t_ns == m.to_ns(self.simulator.state.t_s))
         if answer is not Answer.IGNORE:
-            self._activations = a
+            self._activations, self._activations_ns = a, t_ns
         if answer is Answer.STEP:
             self._step()
 

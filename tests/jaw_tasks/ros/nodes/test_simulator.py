@@ -9,11 +9,13 @@ import numpy as np
 import pytest
 
 from jaw_sim.model import build_model
+from jaw_sim.simulator import Simulator
 from jaw_tasks.analysis.report import write_report
-from jaw_tasks.analysis.series import late_step_stamps_ns, series_from_bag
+from jaw_tasks.analysis.series import late_step_marks, series_from_bag
 from jaw_tasks.bag.reader import read_bag
 from jaw_tasks.core.postures import posture
 from jaw_tasks.core.summary import summarize
+from jaw_tasks.ros.replay import open_loop
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import OK, WARN, diagnostics_cdr, diagnostics_from_cdr
 
@@ -45,8 +47,8 @@ def _nodes(lock_step: bool) -> dict[str, type]:
     rest = posture('REST')
 
     class DelayingController(Node):
-        """Answers every state with zero activations (and the REST target and a diagnostics message, as the
-        controller would); a state in DELAYED only when the next state arrives."""
+        """Answers every state with activations 0.02 (k mod 5) for state k (and the REST target and a diagnostics
+        message, as the controller would); a state in DELAYED only when the next state arrives."""
 
         def __init__(self, **kwargs: Any) -> None:
             super().__init__('inverse_controller', **kwargs)
@@ -75,7 +77,8 @@ def _nodes(lock_step: bool) -> dict[str, type]:
         def _answer(self, t_ns: int) -> None:
             self._target.publish(m.pose_cdr(rest.R, rest.p_m, t_ns))
             self._diag.publish(diagnostics_cdr('inverse_controller', OK, 'optimal', t_ns, STAND_IN_QP))
-            self._pub.publish(m.activations_cdr(names, np.zeros(len(names)), t_ns))
+            level = 0.02 * (round(t_ns / H_NS) % 5)  # each answer differs from the previous one
+            self._pub.publish(m.activations_cdr(names, np.full(len(names), level), t_ns))
             for topic in self.published:
                 self.published[topic] += 1
 
@@ -116,9 +119,11 @@ def test_real_time_late_steps_are_marked_per_step_and_counted_periodically(tmp_p
     delayed = set(controller.delayed_ns)
     assert len(delayed) == len(DELAYED)
     contents = read_bag(bag)
-    marks = late_step_stamps_ns(contents)
+    marks, held = late_step_marks(contents)
     assert len(marks) == sim.late_steps == outcome.published[m.SIM_LATE_STEPS] >= len(DELAYED)
     assert delayed <= set(marks.tolist())  # every step without its answer is marked, at its start time
+    assert (held < marks).all()  # it applied an earlier state's answer; in the burst, the one before it
+    assert all(held[marks == t] == t - H_NS for t in (51 * H_NS, 52 * H_NS, 53 * H_NS))
     diagnostics = [diagnostics_from_cdr(r.data) for r in contents.records[m.SIM_DIAGNOSTICS]]
     periodic, final = diagnostics[:-1], diagnostics[-1]
     period_steps = round(PERIOD_S / H_S)
@@ -139,6 +144,11 @@ def test_real_time_late_steps_are_marked_per_step_and_counted_periodically(tmp_p
     assert summary['count'] == sim.late_steps and summary['longest_burst'] >= 4
     write_report([bag], tmp_path / 'report')
     assert f'{sim.late_steps} ({summary["longest_burst"]})' in (tmp_path / 'report' / 'report.md').read_text()
+    # open-loop replay: a late step replays with the previous answer, and that is what the simulator applied
+    assert open_loop(contents).max_deviation_m < 1e-9
+    naive = Simulator(build_model(), H_S, posture('REST').state(build_model()))
+    deviation = [np.linalg.norm(naive.step(a).incisor_m - x) for a, x in zip(series['activation'], series['incisor_m'])]
+    assert max(deviation) > 1e-6  # replaying each row's own answer at the late steps is not the run
 
 
 @pytest.mark.ros
@@ -149,5 +159,5 @@ def test_lock_step_diagnostics_every_period_and_no_late_step(tmp_path: Path) -> 
     assert [(d.values['steps'], d.message, d.level) for d in diagnostics] == [
         *((str(k), 'running', OK) for k in range(20, N_STEPS, 20)), (str(N_STEPS), 'finished', OK)]
     assert [d.t_ns for d in diagnostics] == [k * H_NS for k in range(20, N_STEPS + 1, 20)]
-    assert outcome.published[m.SIM_LATE_STEPS] == 0 and len(late_step_stamps_ns(contents)) == 0
+    assert outcome.published[m.SIM_LATE_STEPS] == 0 and len(late_step_marks(contents)[0]) == 0
     assert series_from_bag(contents, h_s=H_S)['late'].sum() == 0
