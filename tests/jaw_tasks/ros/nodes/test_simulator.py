@@ -122,8 +122,7 @@ def test_real_time_late_steps_are_marked_per_step_and_counted_periodically(tmp_p
     marks, held = late_step_marks(contents)
     assert len(marks) == sim.late_steps == outcome.published[m.SIM_LATE_STEPS] >= len(DELAYED)
     assert delayed <= set(marks.tolist())  # every step without its answer is marked, at its start time
-    assert (held < marks).all()  # it applied an earlier state's answer; in the burst, the one before it
-    assert all(held[marks == t] == t - H_NS for t in (51 * H_NS, 52 * H_NS, 53 * H_NS))
+    assert (held < marks).all()  # it applied an earlier state's answer (which one: the open-loop replay below)
     diagnostics = [diagnostics_from_cdr(r.data) for r in contents.records[m.SIM_DIAGNOSTICS]]
     periodic, final = diagnostics[:-1], diagnostics[-1]
     period_steps = round(PERIOD_S / H_S)
@@ -135,7 +134,8 @@ def test_real_time_late_steps_are_marked_per_step_and_counted_periodically(tmp_p
     assert sum(in_period) == sim.late_steps and np.array_equal(np.cumsum(in_period), late_so_far)
     assert all((d.level == WARN) == (k > 0) for d, k in zip(periodic, in_period))
     for d in diagnostics:  # never faster than the wall clock (a late first step would let the next ones catch up)
-        assert 0.2 / H_S < float(d.values['step_rate_hz']) < 1.15 / H_S, d.values
+        rate, wall = float(d.values['step_rate_hz']), float(d.values['stepping_wall_time_s'])
+        assert rate < 1.15 / H_S and rate == pytest.approx((int(d.values['steps']) - 1) / wall, rel=1e-12), d.values
     # analysis: a late flag per step, the summary and the report
     series = series_from_bag(contents, h_s=H_S)
     flagged = np.round(series['t_s'][series['late'] > 0] * 1e9).astype(np.int64)
@@ -144,7 +144,7 @@ def test_real_time_late_steps_are_marked_per_step_and_counted_periodically(tmp_p
     assert summary['count'] == sim.late_steps and summary['longest_burst'] >= 4
     write_report([bag], tmp_path / 'report')
     assert f'{sim.late_steps} ({summary["longest_burst"]})' in (tmp_path / 'report' / 'report.md').read_text()
-    # open-loop replay: a late step replays with the previous answer, and that is what the simulator applied
+    # open-loop replay: each late step replays with the answer its mark names, and that is what the simulator applied
     assert open_loop(contents).max_deviation_m < 1e-9
     naive = Simulator(build_model(), H_S, posture('REST').state(build_model()))
     deviation = [np.linalg.norm(naive.step(a).incisor_m - x) for a, x in zip(series['activation'], series['incisor_m'])]
