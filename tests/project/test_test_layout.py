@@ -46,7 +46,6 @@ TESTED_ELSEWHERE: dict[str, tuple[str, ...]] = {
     'jaw_tasks/ros/stream_parameters': ('jaw_tasks/ros/test_stream_graph.py',),
     'jaw_tasks/ros/nodes/base': ('jaw_tasks/ros/test_graph.py', 'jaw_tasks/ros/test_graph_processes.py'),
     'jaw_tasks/ros/nodes/controller': ('jaw_tasks/ros/test_graph.py', 'jaw_tasks/ros/test_graph_bad_frames.py'),
-    'jaw_tasks/ros/nodes/simulator': ('jaw_tasks/ros/test_graph.py', 'jaw_tasks/ros/test_graph_real_time.py'),
     'jaw_tasks/ros/nodes/simulator_markers': ('jaw_tasks/bag/test_writer_foxglove.py', 'jaw_tasks/ros/test_markers.py'),
     'jaw_tasks/ros/nodes/streamer': ('jaw_tasks/ros/test_graph.py', 'jaw_tasks/ros/test_graph_real_time.py'),
     'jaw_tasks/ros/nodes/mocap_source': ('jaw_tasks/ros/test_stream_graph.py',),
@@ -56,7 +55,6 @@ TESTED_ELSEWHERE: dict[str, tuple[str, ...]] = {
     'jaw_tasks/study/report': ('jaw_tasks/study/test_runner.py',),
     'jaw_tasks/app/errors': ('jaw_tasks/app/test_cli.py',),
     'jaw_tasks/app/commands_bag': ('jaw_tasks/bag/test_repair.py',),
-    'jaw_tasks/app/commands_mocap': ('jaw_tasks/ros/test_stream_graph.py',),
     'jaw_tasks/app/commands_study': ('jaw_tasks/study/test_runner.py',),
     'jaw_tasks/app/commands_validate': ('jaw_tasks/validation/test_report.py',),
 }

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from jaw_sim.rotations import quaternion_xyzw
+from jaw_tasks.analysis.series import late_step_marks
 from jaw_tasks.bag.reader import read_bag
 from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.tasks import make_task
@@ -96,6 +97,7 @@ def test_real_time_streamer_paces_targets_on_the_wall_clock(tmp_path: Path) -> N
     # late and how well it tracks at speed: bench/bench_graph.py (real-time rows).
     assert run.stepping_time_s >= (run.steps - 2) * 0.005, run.stepping_time_s
     assert 0 <= run.late_steps < run.steps
+    assert len(late_step_marks(contents)[0]) == run.late_steps >= run.series['late'].sum()  # each one marked
     assert_moves_towards_the_target(run.series['incisor_m'], run.series['target_incisor_m'])
 
 
