@@ -6,6 +6,7 @@ Suffixes: ``.c3d``, ``.trc``, ``.csv``; ArtiSynth probes (``probe``, read only):
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from jaw_tasks.io.c3d import read_c3d, write_c3d
 from jaw_tasks.io.csv_tracking import read_csv_tracking, write_csv_tracking
@@ -48,9 +49,9 @@ def read_tracking(path: str | Path, fmt: str = 'auto', *, length_unit: str | Non
     name = format_of(path, fmt)
     if not Path(path).is_file():
         raise TrackingFileError(f'{path}: no such tracking file')
-    given = {k: v for k, v in (('length_unit', length_unit), ('angle_unit', angle_unit), ('frame', frame),
-                               ('point', point), ('orientation_probe', orientation_probe),
-                               ('probe_rate_hz', probe_rate_hz)) if v}
+    options = (('length_unit', length_unit), ('angle_unit', angle_unit), ('frame', frame), ('point', point),
+               ('orientation_probe', orientation_probe), ('probe_rate_hz', probe_rate_hz))
+    given: dict[str, Any] = {k: v for k, v in options if v}
     allowed = {'c3d': ('length_unit', 'frame'), 'trc': ('frame',),
                'csv': ('length_unit', 'angle_unit', 'frame', 'point'),
                'probe': ('length_unit', 'angle_unit', 'frame', 'point', 'orientation_probe', 'probe_rate_hz')}[name]
