@@ -39,6 +39,9 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--config', type=Path, help='YAML run configuration (h_s, model, controller)')
     p.add_argument('--h-s', type=float, help='time step, s')
     p.add_argument('--realtime', action='store_true', help='on the wall clock (default: lock-step on /clock)')
+    p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
+    p.add_argument('--no-pin-cpus', action='store_true', help='with --processes: leave the CPU placement of the '
+                   'node processes to the scheduler (as `jaw-lab run --processes --no-pin-cpus`)')
     p.set_defaults(func=stream_command)
 
 
@@ -65,7 +68,8 @@ def stream_command(args: argparse.Namespace) -> int:
                'frame': args.frame, 'point': args.point}
     try:
         run = run_stream_graph(args.file, out, load_run_config(args.config, args.h_s), realtime=args.realtime,
-                               initial_posture=args.posture, point=args.track_point, read_options=options)
+                               initial_posture=args.posture, point=args.track_point, read_options=options,
+                               processes=args.processes, pin_cpus=not args.no_pin_cpus)
     except (TaskError, JawSimError, InverseError) as err:
         print(f'error: {err}', file=sys.stderr)
         return 2

@@ -175,8 +175,12 @@ def wait_for_acks(publishers: Sequence[Any], timeout_s: float = 2.0) -> bool:
 
 
 def write_report(path: Path, node: GraphNode, status: int) -> None:
-    """Write a node's exit report: ``published`` counts per topic, ``error`` and exit ``status``."""
-    report = {'published': dict(node.published), 'error': node.error, 'status': status}
+    """Write a node's exit report: ``published`` counts per topic, ``error``, exit ``status``, ``summary``.
+
+    ``summary``: what the node's ``summary()`` method returns (plain YAML values), if it has one.
+    """
+    summary = node.summary() if hasattr(node, 'summary') else {}
+    report = {'published': dict(node.published), 'error': node.error, 'status': status, 'summary': summary}
     path.write_text(yaml.safe_dump(report, sort_keys=False), encoding='utf-8')
 
 

@@ -20,10 +20,10 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import yaml
 
@@ -48,7 +48,8 @@ from jaw_tasks.wire.diagnostics import diagnostics_from_cdr
 
 #: Node name -> module whose ``main()`` runs it (``ros2 run jaw_lab <name>`` runs the same).
 NODE_MODULES = {'recorder': 'jaw_tasks.ros.nodes.recorder', 'inverse_controller': 'jaw_tasks.ros.nodes.controller',
-                'task_streamer': 'jaw_tasks.ros.nodes.streamer', 'simulator': 'jaw_tasks.ros.nodes.simulator'}
+                'task_streamer': 'jaw_tasks.ros.nodes.streamer', 'simulator': 'jaw_tasks.ros.nodes.simulator',
+                'mocap_source': 'jaw_tasks.ros.nodes.mocap_source'}
 #: Exit status of a run stopped by SIGINT/SIGTERM.
 EXIT_INTERRUPTED = 130
 #: Lock-step defaults: ``/clock`` every 10 steps; the streamer 20 steps ahead of it (see run_graph).
@@ -212,7 +213,8 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     params_file.write_text(yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}, sort_keys=False))
     start = time.monotonic()
     if processes:
-        published, errors, interrupted, stopped_late = _run_processes(params, params_file, timeout_s, pin_cpus)
+        published, errors, interrupted, stopped_late, _ = run_processes(params, params_file, timeout_s, pin_cpus,
+                                                                         ending=('simulator', 'task_streamer'))
     else:
         published, errors, interrupted, stopped_late = _run_in_process(params, params_file, timeout_s)
     status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
@@ -233,7 +235,7 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     status = status or (1 if errors else 0)
     return GraphRun(bag_path, series, published, {t.name: contents.message_count(t.name) for t in contents.topics},
                     series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start,
-                    *_simulator_report(contents), _rejected_frames(contents))
+                    *simulator_report(contents), _rejected_frames(contents))
 
 
 def _rejected_frames(contents: BagContents) -> int:
@@ -242,7 +244,7 @@ def _rejected_frames(contents: BagContents) -> int:
     return int(diagnostics_from_cdr(records[-1].data).values.get('rejected_frames', 0)) if records else 0
 
 
-def _simulator_report(contents: BagContents) -> tuple[int, float]:
+def simulator_report(contents: BagContents) -> tuple[int, float]:
     """Late steps and stepping wall time (s) in the simulator's last diagnostics message (0, 0.0 if none)."""
     records = contents.records.get(m.SIM_DIAGNOSTICS, ())
     if not records:
@@ -284,28 +286,50 @@ def node_command(name: str, params_file: Path, report_file: Path) -> list[str]:
             '-p', f'report_file:={report_file}']
 
 
-def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout_s: float | None,
-                   pin_cpus: bool = True) -> tuple[dict[str, int], list[str], bool, bool]:
+class ProcessRun(NamedTuple):
+    """What :func:`run_processes` saw.
+
+    As :class:`jaw_tasks.ros.in_process.InProcessRun`, with each node's ``summary`` (from its exit
+    report, :func:`jaw_tasks.ros.env.write_report`) in place of the node objects.
+    """
+
+    published: dict[str, int]
+    errors: list[str]
+    interrupted: bool
+    stopped_late: bool
+    summaries: dict[str, dict[str, Any]]
+
+
+def run_processes(params: Mapping[str, Mapping[str, Any]], params_file: Path, timeout_s: float | None,
+                  pin_cpus: bool = True, *, ending: Sequence[str] = ('simulator',)) -> ProcessRun:
+    """Run the nodes of ``params`` (names of :data:`NODE_MODULES`) as one process each, to the end.
+
+    The run ends when every node of ``ending`` has exited by itself (or a node failed, the timeout,
+    SIGINT/SIGTERM); then the nodes still running get SIGINT in the order: ``ending``, the others,
+    the recorder last (it drains its queues and closes the bag). ``params_file`` holds ``params``
+    (``--params-file``); each node writes its exit report next to it. ``pin_cpus``: see
+    :func:`run_graph`.
+    """
     env = node_environment()
-    reports = {name: params_file.parent / f'{name}.report.yaml' for name in NODE_MODULES}
+    names = list(params)
+    reports = {name: params_file.parent / f'{name}.report.yaml' for name in names}
     for path in reports.values():
         path.unlink(missing_ok=True)
     procs: dict[str, subprocess.Popen[bytes]] = {}
     errors: list[str] = []
     interrupted = False
-    plan = cpu_plan(NODE_MODULES)
+    plan = cpu_plan(names)
     try:
         with StopSignal() as stop:
-            for name, module in NODE_MODULES.items():
+            for name in names:
                 try:
                     procs[name] = subprocess.Popen(node_command(name, params_file, reports[name]), env=env,
                                                    stderr=subprocess.PIPE)
                     if pin_cpus:
                         os.sched_setaffinity(procs[name].pid, plan[name])  # DDS threads, created later, inherit it
                 except OSError as err:
-                    raise GraphError(f'{name}: cannot start {module}: {err}') from err
+                    raise GraphError(f'{name}: cannot start {NODE_MODULES[name]}: {err}') from err
             deadline = None if timeout_s is None else time.monotonic() + timeout_s
-            ending = ('simulator', 'task_streamer')
             batched: set[int] = set()
             while not stop.requested and any(procs[n].poll() is None for n in ending):
                 if pin_cpus:  # DDS creates its threads as the nodes start: look again each round
@@ -318,7 +342,7 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
                     break
                 time.sleep(0.05)
             interrupted = stop.requested
-            for name in ('simulator', 'task_streamer', 'inverse_controller', 'recorder'):
+            for name in (*ending, *(n for n in names if n not in ending and n != 'recorder'), 'recorder'):
                 _stop_process(procs[name])
             stopped_late = stop.requested and not interrupted
     finally:
@@ -327,6 +351,7 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
                 proc.kill()
                 proc.wait()
     published: dict[str, int] = {}
+    summaries: dict[str, dict[str, Any]] = {}
     for name, proc in procs.items():
         stderr = proc.stderr.read().decode(errors='replace') if proc.stderr else ''
         report = yaml.safe_load(reports[name].read_text()) if reports[name].exists() else None
@@ -337,7 +362,8 @@ def _run_processes(params: dict[str, dict[str, Any]], params_file: Path, timeout
             errors.append(f'{name}: {report["error"] or f"exit status {proc.returncode}"}')
         for topic, count in report['published'].items():
             published[topic] = published.get(topic, 0) + count
-    return published, errors, interrupted, stopped_late
+        summaries[name] = report.get('summary') or {}
+    return ProcessRun(published, errors, interrupted, stopped_late, summaries)
 
 
 def _stop_process(proc: subprocess.Popen[bytes], timeout_s: float = 20.0) -> None:

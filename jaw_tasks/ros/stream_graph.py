@@ -1,10 +1,17 @@
 """Run the graph from a tracking file: ``mocap_source`` in place of ``task_streamer``.
 
 :func:`run_stream_graph` starts the simulator, the controller (``target_stream: true``), the recorder
-and a :class:`~jaw_tasks.ros.nodes.mocap_source.MocapSourceNode` in one process (one executor), runs
-until the simulator has covered the recording, and returns the counts and the tracking errors
+and a :class:`~jaw_tasks.ros.nodes.mocap_source.MocapSourceNode` in one process (one executor) or,
+with ``processes``, as one process per node, the way ``ros2 run`` starts them (the launcher and
+the CPU placement of :func:`jaw_tasks.ros.graph.run_processes`); it runs until the simulator has
+covered the recording, and returns the counts and the tracking errors
 (:func:`jaw_tasks.analysis.stream_tracking.stream_tracking`). Lock-step (default): the source is
 paced on ``/clock``, the run is deterministic; real time: the source on the wall clock.
+:func:`run_live_graph` is the real-time graph relaying a live driver.
+
+Both modes read the outcome the same way: steps and late steps from the simulator's last
+diagnostics in the bag, stream events and sample ages from the controller's, the source's counts
+from its ``summary()`` (in process mode from its exit report).
 """
 from __future__ import annotations
 
@@ -14,18 +21,22 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from jaw_sim.model import build_model
 from jaw_tasks.analysis.stream_tracking import StreamTracking, stream_tracking
-from jaw_tasks.bag.reader import read_bag
+from jaw_tasks.bag.reader import BagContents, read_bag
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.io.source import RecordedSource
 from jaw_tasks.ros.env import (
     apply_loopback_defaults,
 )
-from jaw_tasks.ros.in_process import InProcessRun, run_in_process
+from jaw_tasks.ros.graph import ProcessRun, run_processes, simulator_report
+from jaw_tasks.ros.in_process import run_in_process
 from jaw_tasks.ros.parameters import parameter_overrides
 from jaw_tasks.wire import messages as m
+from jaw_tasks.wire.diagnostics import diagnostics_from_cdr
 
 #: /clock every this many steps (lock-step).
 CLOCK_PERIOD_STEPS = 10
@@ -60,7 +71,7 @@ class StreamGraphRun:
 def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfig | None = None, *,
                      realtime: bool = False, initial_posture: str = 'REST', point: str = 'lower_incisor',
                      read_options: dict[str, Any] | None = None, horizon_s: float = 0.03, delay_s: float = 0.0,
-                     timeout_s: float = 120.0) -> StreamGraphRun:
+                     timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True) -> StreamGraphRun:
     """Stream the tracking file ``path`` through the graph; bag in ``out_dir/bag`` (must not exist).
 
     Parameters
@@ -73,6 +84,10 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
         ``format``, ``length_unit``, ``angle_unit``, ``frame``, ``point`` of the file.
     horizon_s, delay_s : float
         The controller's ``stream.horizon_s`` and ``stream.delay_s``.
+    processes : bool
+        One process per node, as ``ros2 run`` starts them (default: one process).
+    pin_cpus : bool
+        Process mode: the CPU placement of :func:`jaw_tasks.ros.graph.run_graph` (``pin_cpus``).
     """
     config = run_config or RunConfig()
     options = {k: v for k, v in (read_options or {}).items() if v}
@@ -102,18 +117,19 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
                       'initial_posture': initial_posture, 'duration_s': n_steps * h, 'min_subscribers': 2,
                       'marker_rate_hz': 0.0, 'clock_period_s': clock_period_s},
     }
-    return _finish(params, timeout_s, bag_path, model, point)
+    return _finish(params, timeout_s, bag_path, model, point, processes, pin_cpus)
 
 
 def run_live_graph(input_topic: str, out_dir: str | Path, duration_s: float, run_config: RunConfig | None = None, *,
                    tracker_to_skull: tuple[float, ...] | None = None,
                    body_in_rigid_body: tuple[float, ...] | None = None, initial_posture: str = 'REST',
                    point: str = 'lower_incisor', horizon_s: float = 0.05, delay_s: float = 0.0,
-                   timeout_s: float = 120.0) -> StreamGraphRun:
+                   timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True) -> StreamGraphRun:
     """The real-time graph tracking a live driver's ``geometry_msgs/PoseStamped`` on ``input_topic``.
 
     ``mocap_source`` relays it (registration ``tracker_to_skull``, ``body_in_rigid_body``: 7 values
     ``[x, y, z, qx, qy, qz, qw]`` each, identity by default) for ``duration_s`` of simulated time.
+    ``processes``, ``pin_cpus``: as :func:`run_stream_graph`.
     """
     config = run_config or RunConfig()
     model = build_model(config.model)
@@ -136,33 +152,52 @@ def run_live_graph(input_topic: str, out_dir: str | Path, duration_s: float, run
                       'initial_posture': initial_posture, 'duration_s': float(duration_s), 'min_subscribers': 2,
                       'marker_rate_hz': 0.0, 'clock_period_s': CLOCK_PERIOD_STEPS * h},
     }
-    return _finish(params, timeout_s, bag_path, model, point)
+    return _finish(params, timeout_s, bag_path, model, point, processes, pin_cpus)
 
 
-def _finish(params: dict[str, dict[str, Any]], timeout_s: float, bag_path: Path, model: Any,
-            point: str) -> StreamGraphRun:
-    """Run the nodes, read the bag, and gather the outcome."""
+def _finish(params: dict[str, dict[str, Any]], timeout_s: float, bag_path: Path, model: Any, point: str,
+            processes: bool, pin_cpus: bool) -> StreamGraphRun:
+    """Run the nodes, read the bag, and gather the outcome (the same way in both modes)."""
     start = time.monotonic()
-    run = _run(params, timeout_s)
-    nodes, errors = run.nodes, run.errors
+    if processes:
+        params_file = bag_path.parent / 'graph_params.yaml'
+        params_file.write_text(yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()},
+                                              sort_keys=False))
+        run = run_processes(params, params_file, timeout_s, pin_cpus, ending=('simulator',))
+    else:
+        run = _run(params, timeout_s)
+    errors = list(run.errors)
     contents = read_bag(bag_path, allow_truncated=True)
     try:
         tracking = stream_tracking(contents, model, point)
     except TaskError as err:
         errors.append(str(err))
         tracking = None
-    sim, src, ctl = nodes['simulator'], nodes['mocap_source'], nodes['inverse_controller']
-    published = run.published
-    source = src.source
-    samples, sent, dropouts = ((len(source.stamps_ns), source.sent, source.dropouts) if source is not None
-                               else (src.published[m.TARGET_POSE], src.published[m.TARGET_POSE], 0))
-    return StreamGraphRun(bag_path, sim.steps, sim.late_steps, samples, sent, dropouts, published,
+    source = run.summaries.get('mocap_source', {})
+    late_steps, _ = simulator_report(contents)
+    steps, counts, ages = _controller_report(contents)
+    return StreamGraphRun(bag_path, steps, late_steps, int(source.get('samples', 0)), int(source.get('sent', 0)),
+                          int(source.get('dropouts', 0)), run.published,
                           {t.name: contents.message_count(t.name) for t in contents.topics}, tuple(errors), tracking,
-                          dict(ctl.stream.stream.counts), tuple(ctl.stream.sample_age_s), time.monotonic() - start,
-                          tuple(getattr(src, 'relayed_ages_s', ())))
+                          counts, ages, time.monotonic() - start, tuple(source.get('relayed_ages_s', ())))
 
 
-def _run(params: dict[str, dict[str, Any]], timeout_s: float) -> InProcessRun:
+def _controller_report(contents: BagContents) -> tuple[int, dict[str, int], tuple[float, ...]]:
+    """Steps, stream events and per-answer sample ages (s) recorded in the bag.
+
+    Steps from the simulator's last diagnostics, stream events from the controller's last answer.
+    """
+    sim = contents.records.get(m.SIM_DIAGNOSTICS, ())
+    steps = (int(diagnostics_from_cdr(sim[-1].data).values['steps']) if sim  # else: one muscle message per step
+             else len(contents.records.get(m.MUSCLES, ())))
+    answers = [diagnostics_from_cdr(r.data).values for r in contents.records.get(m.DIAGNOSTICS, ())]
+    last = next((v for v in reversed(answers) if 'stream_event' in v), {})  # a failed answer carries no counts
+    counts = {k.removeprefix('stream.'): int(v) for k, v in last.items() if k.startswith('stream.')}
+    ages = tuple(float(v['sample_age_s']) for v in answers if v.get('sample_age_s', 'nan') != 'nan')
+    return steps, counts, ages
+
+
+def _run(params: dict[str, dict[str, Any]], timeout_s: float) -> ProcessRun:
     """The four nodes in one process until the simulator is done."""
     apply_loopback_defaults()
     from jaw_tasks.ros.nodes.controller import InverseControllerNode  # noqa: PLC0415 - rclpy after the env
@@ -172,4 +207,6 @@ def _run(params: dict[str, dict[str, Any]], timeout_s: float) -> InProcessRun:
 
     classes = {'recorder': RecorderNode, 'inverse_controller': InverseControllerNode,
                'mocap_source': MocapSourceNode, 'simulator': SimulatorNode}
-    return run_in_process(classes, params, timeout_s, source='mocap_source')
+    run = run_in_process(classes, params, timeout_s, source='mocap_source')
+    return ProcessRun(run.published, run.errors, run.interrupted, run.stopped_late,
+                      {name: node.summary() for name, node in run.nodes.items() if hasattr(node, 'summary')})

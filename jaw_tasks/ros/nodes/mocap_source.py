@@ -188,6 +188,18 @@ class MocapSourceNode(Node):
         self._diag.publish(diagnostics_cdr('mocap_source', level, message, t_ns, values))
         self.published[MOCAP_DIAGNOSTICS] += 1
 
+    def summary(self) -> dict[str, object]:
+        """What the source did (the exit report's ``summary``).
+
+        ``samples`` (in the file; live: relayed), ``sent``, ``dropouts`` and, live, ``relayed_ages_s``
+        (each relayed sample's age on arrival, s).
+        """
+        if self.source is None:
+            relayed = self.published[m.TARGET_POSE]
+            return {'samples': relayed, 'sent': relayed, 'dropouts': 0, 'relayed_ages_s': list(self.relayed_ages_s)}
+        return {'samples': len(self.source.stamps_ns), 'sent': self.source.sent, 'dropouts': self.source.dropouts,
+                'relayed_ages_s': []}
+
     def finish(self) -> None:
         """Wait until subscribers have acknowledged every published sample."""
         wait_for_acks((self._pub, self._diag))
