@@ -13,6 +13,9 @@ inverse_controller:
       point: lower_incisor           # body point interpolated and tracked
       rotation_weight_m: 0.0         # rotation against translation, m/rad (0: the preset's)
       monitor: stop                  # plausibility monitor: stop (ERROR), hold (last plausible target) or off
+      compensate_latency: true       # answer for the step the activations will be applied at (jaw_tasks.core.latency)
+      actuation_delay_steps: 0       # known delay between answer and application, steps
+      step_wait_s: 0.001             # real time: the simulator's realtime_wait_s, s
     model:                           # the controller's own model (jaw_sim.model.ModelConfig)
       variant: hemi
       fragment_mass: paper_126g

@@ -14,6 +14,7 @@ simulator:
     clock_period_s: 0.0              # sim time between /clock messages, s (0: every step; jaw-lab run: 10 steps)
     marker_rate_hz: 30.0             # /jaw/markers rate in sim time, Hz (0: off)
     marker_fragment_triangles: 1500  # fragment mesh size of the markers
+    actuation_delay_steps: 0         # lock-step: apply each answer this many steps later (a known delay)
     model:                           # the simulated patient (jaw_sim.model.ModelConfig)
       variant: hemi
       fragment_mass: paper_126g

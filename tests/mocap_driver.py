@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the checkout: tests/ is a package
 
-from mocap_streams import true_pose
+from tests.mocap_streams import true_pose
 
 
 def _transform(values):

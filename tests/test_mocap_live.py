@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 from jaw_inverse.settings import ControllerConfig
@@ -27,7 +28,10 @@ def _seven(t: RigidTransform) -> list[float]:
     return [*t.p_m.tolist(), *quaternion_xyzw(t.R).tolist()]
 
 
-def test_live_driver_with_jitter_drops_and_latency_is_tracked_in_real_time(tmp_path: Path) -> None:
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize('processes', [False, True], ids=['one_process', 'processes'])
+def test_live_driver_with_jitter_drops_and_latency_is_tracked_in_real_time(tmp_path: Path, processes: bool) -> None:
     """100 Hz, +-2 ms jitter, 5 % dropped, 20 ms latency, tracker frame; h = 10 ms, 1.5 s of sim time;
     extrapolation up to 0.1 s past the newest sample, chase time 30 ms.
 
@@ -47,7 +51,7 @@ def test_live_driver_with_jitter_drops_and_latency_is_tracked_in_real_time(tmp_p
         config = RunConfig(h_s=0.01, controller=ControllerConfig(chase_time_s=0.03))  # chase ~ 3 sample intervals
         run = run_live_graph('/tracker/jaw/pose', tmp_path / 'live', 1.5, config,
                              tracker_to_skull=tuple(_seven(TRACKER_TO_SKULL)),
-                             body_in_rigid_body=tuple(_seven(registration)), horizon_s=0.1)
+                             body_in_rigid_body=tuple(_seven(registration)), horizon_s=0.1, processes=processes)
     finally:
         driver.terminate()
         driver.wait(timeout=10)
@@ -57,6 +61,7 @@ def test_live_driver_with_jitter_drops_and_latency_is_tracked_in_real_time(tmp_p
     assert run.sent > 80
     ages = np.array(run.relayed_ages_s)
     assert 0.019 < np.median(ages) < 0.06  # the driver's 20 ms latency, measured on arrival
+    assert len(run.sample_age_s) == run.steps and 0.02 < np.median(run.sample_age_s) < 0.07  # as the controller saw it
     assert run.stream_events.get('extrapolated', 0) > 0.5 * run.steps  # newest sample always 20-30 ms old
     diagnostics = [diagnostics_from_cdr(r.data) for r in read_bag(run.bag_path).records[m.DIAGNOSTICS]]
     warned = sum(d.level == WARN for d in diagnostics)  # each step not interpolated is a WARN

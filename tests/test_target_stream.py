@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from mocap_streams import incisor_b, tracker_samples, true_pose
 from scipy.spatial.transform import Rotation, Slerp
 
 from jaw_inverse.settings import ControllerConfig
@@ -15,6 +14,7 @@ from jaw_tasks.core.plausibility import PlausibilityLimits
 from jaw_tasks.core.postures import posture
 from jaw_tasks.core.stream_run import StreamTask, burst_pattern, run_stream
 from jaw_tasks.core.target_stream import TargetStream
+from tests.mocap_streams import incisor_b, tracker_samples, true_pose
 
 H = 1e-3
 

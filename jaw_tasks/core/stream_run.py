@@ -5,10 +5,12 @@
 it like :func:`jaw_tasks.core.loop.run_task`, and can replay a pattern of late answers as the
 real-time graph produces them: at a late step the simulator applies the newest answer that has
 arrived, the one to the previous state (:class:`jaw_tasks.ros.nodes.simulator.SimulatorNode`
-keeps the last activations received). With ``compensate_latency`` the controller, seeing that
-the previous step was late, answers for the step at which its activations will be applied: it
-predicts that state with its own model and the activations in effect and tracks that step's target.
-:func:`burst_pattern` makes such patterns.
+keeps the last activations received), or a fixed delay between every answer and its application
+(``delay_steps``, as the simulator node's ``actuation_delay_steps``). With ``compensate_latency``
+the controller answers for the step at which its activations will be applied (after a late step:
+the next one; with a fixed delay: ``delay_steps`` ahead): it predicts that state with its own
+model and the activations in effect (:class:`jaw_tasks.core.latency.LatencyCompensator`) and
+tracks that step's target. :func:`burst_pattern` makes such patterns.
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ from jaw_inverse.errors import InverseError
 from jaw_inverse.targets import StepTarget
 from jaw_sim.config import check_range
 from jaw_sim.model import ModelConfig
-from jaw_sim.simulator import Simulator
+from jaw_tasks.core.latency import ActuationDelay, LatencyCompensator
 from jaw_tasks.core.loop import Run, RunConfig
 from jaw_tasks.core.plausibility import (
     PlausibilityLimits,
@@ -111,7 +113,7 @@ def burst_pattern(n_steps: int, late_fraction: float = 0.2, max_burst: int = 32,
 
 
 def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArray[np.bool_] | None = None,
-               compensate_latency: bool = False,
+               compensate_latency: bool = False, delay_steps: int = 0,
                limits: PlausibilityLimits | None = None) -> tuple[TimeSeries, StreamReport]:
     """Run ``task`` in the library, with late answers at the steps flagged in ``late``.
 
@@ -124,7 +126,9 @@ def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArr
     late : (n_steps,) bool, optional
         Steps whose answer comes too late (see the module docstring).
     compensate_latency : bool
-        After a late step, answer for the next step (see the module docstring).
+        Answer for the step at which the activations will be applied (see the module docstring).
+    delay_steps : int
+        Fixed delay between each answer and its application, steps (0: none; not with ``late``).
     limits : PlausibilityLimits, optional
         Monitor limits (default limits if None); ``action='stop'`` ends the run with ``report.error``.
 
@@ -140,10 +144,13 @@ def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArr
     late = np.zeros(n, dtype=bool) if late is None else np.asarray(late, dtype=bool)
     if late.shape != (n,):
         raise ValueError(f'late: expected shape {(n,)}, got {late.shape}')
+    delay = ActuationDelay(delay_steps, np.zeros(run.model.n_activations))
+    if delay.steps and late.any():
+        raise ValueError('late and delay_steps: give one of them')
     ip = posture('IP')
     monitor = PlausibilityMonitor(run.model, ip.R, ip.p_m, limits)
     guard = TargetGuard(monitor)
-    predictor = Simulator(run.controller.model, h)
+    compensator = LatencyCompensator(run.controller.model, h, fused=run.config.kernel == 'fused')
     com_b = run.model.com_body_m
     report = StreamReport(task.stream.counts, int(late.sum()), 0, monitor.counts)
     delivered = np.zeros(run.model.n_activations)
@@ -156,20 +163,20 @@ def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArr
             break
         holding = violation is not None
         seen = state.as_received(com_b)
+        in_effect = (delay.pending if delay.steps else [delivered] if i > 0 and late[i - 1] else []
+                     ) if compensate_latency else []
         try:
-            if compensate_latency and i > 0 and late[i - 1]:
-                predictor.reset(seen)
-                predictor.step(delivered)
-                ahead = target if holding else task.target(state.t_s + h, h, count=False)
-                control = run.controller.compute(predictor.state.as_received(com_b), ahead)
-                report.compensated_steps += 1
+            if in_effect:
+                ahead = target if holding else task.target(state.t_s + len(in_effect) * h, h, count=False)
+                control = run.controller.compute(compensator.predict(seen, in_effect), ahead)
             else:
                 control = run.controller.compute(seen, target)
         except InverseError as err:  # a refused target or a failed solve ends the run, reported
             report.error = f't = {state.t_s:.3f} s: {err}'
             break
-        applied = delivered if late[i] else control.activations
+        applied = delay.push(control.activations) if delay.steps else delivered if late[i] else control.activations
         record = run.simulator.step(applied)
         delivered = control.activations
         run.record(record, control, target)
+    report.compensated_steps = compensator.compensated_steps
     return run.builder.build(), report

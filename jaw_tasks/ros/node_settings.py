@@ -57,6 +57,9 @@ class SimulatorSettings:
         /jaw/markers rate in sim time, Hz (0: off).
     marker_fragment_triangles : int
         Triangles of the fragment marker mesh.
+    actuation_delay_steps : int
+        Lock-step: apply the answer to the state at t_i at the step from t_(i+d) (a known actuation
+        delay of d steps, deterministic; 0: none); the zero activations before.
     """
 
     h_s: float = setting(1e-3, float_range=H_RANGE_S)
@@ -70,6 +73,7 @@ class SimulatorSettings:
     clock_period_s: float = setting(0.0, float_range=(0.0, 1.0))
     marker_rate_hz: float = setting(30.0, float_range=(0.0, 1000.0))
     marker_fragment_triangles: int = setting(1500, int_range=(4, 100000))
+    actuation_delay_steps: int = setting(0, int_range=(0, 1000))
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,14 @@ class StreamSettings:
     monitor : str
         Plausibility monitor (jaw_tasks.core.plausibility, default limits): 'stop' (ERROR, the
         controller stops), 'hold' (keep the last plausible target) or 'off'.
+    compensate_latency : bool
+        Answer for the step at which the activations will be applied (jaw_tasks.core.latency): the
+        state there predicted with the controller's model, that step's target; the steps ahead are
+        actuation_delay_steps plus, in real time, the lag the previous answer measured.
+    actuation_delay_steps : int
+        Known delay between an answer and its application, steps (the simulator's actuation_delay_steps).
+    step_wait_s : float
+        Real time: how long the simulator waits for a due step's answer (its realtime_wait_s), s.
     """
 
     horizon_s: float = setting(0.03, float_range=(0.0, 1.0))
@@ -120,6 +132,9 @@ class StreamSettings:
     point: str = setting('lower_incisor', choices=POSE_POINTS)
     rotation_weight_m: float = setting(0.0, float_range=(0.0, 10.0))
     monitor: str = setting('stop', choices=MONITOR_ACTIONS)
+    compensate_latency: bool = setting(True)
+    actuation_delay_steps: int = setting(0, int_range=(0, 1000))
+    step_wait_s: float = setting(1e-3, float_range=(0.0, 1.0))
 
 
 @dataclass(frozen=True)

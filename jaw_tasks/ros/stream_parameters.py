@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from jaw_sim.model import JawModel
+from jaw_tasks.core.latency import AnswerAhead
 from jaw_tasks.core.plausibility import (
     PlausibilityLimits,
     PlausibilityMonitor,
@@ -14,8 +15,11 @@ from jaw_tasks.ros.nodes.base import GraphNodeBase
 
 
 def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, lock_step: bool,
-                             on: bool) -> StreamTargeting | None:
+                             on: bool) -> tuple[StreamTargeting | None, AnswerAhead | None]:
     """Declare ``stream.*`` on ``node``; the targeting if ``on`` (the controller's ``target_stream``).
+
+    Also the latency compensation (``stream.compensate_latency``; None if off or not ``on``): which
+    step each answer is for, ``stream.actuation_delay_steps`` plus, in real time, the measured lag.
 
     The parameters are the fields of :class:`~jaw_tasks.ros.node_settings.StreamSettings`.
 
@@ -30,11 +34,13 @@ def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, l
     """
     s = node.declare_settings(StreamSettings, 'stream')  # refuses a monitor or point not among the choices
     if not on:
-        return None
+        return None, None
     guard = None
     if s.monitor != 'off':
         ip = posture('IP')
         guard = TargetGuard(PlausibilityMonitor(model, ip.R, ip.p_m, PlausibilityLimits(action=s.monitor)))
     b = model.body_points_m[model.point_index(s.point)]
+    ahead = (AnswerAhead(model, h_s, delay_steps=s.actuation_delay_steps, measure=not lock_step, wait_s=s.step_wait_s)
+             if s.compensate_latency else None)
     return StreamTargeting(TargetStream(s.horizon_s, s.delay_s, b), h_s, lock_step, b, s.rotation_weight_m or None,
-                           guard)
+                           guard), ahead

@@ -20,11 +20,17 @@ The targets are not dispatched one message at a time: they wait in polled subscr
 costs the controller nothing between states. While a lock-step state waits for targets that have
 not arrived, they are taken again every ``TARGET_RETRY_S`` of wall time.
 
+With ``target_stream``, each answer is for the step at which its activations will be applied
+(``stream.compensate_latency``, :class:`jaw_tasks.core.latency.AnswerAhead`): the state there is
+predicted with the controller's model and that step's target tracked; the answer is still stamped
+with its state's time.
+
 ``controller.*`` parameters can change while running (validated; the QP is rebuilt). Every
 callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
 """
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -72,7 +78,8 @@ class InverseControllerNode(GraphNodeBase):
         self.controller = FusedController(self.model, self.h_s, config)
         self.controller.warm_up()  # compile before the graph starts: the first answer is then on time
         #: ``target_stream``: targets interpolated from a sampled stream (motion capture) at its own rate.
-        self.stream = declare_stream_targeting(self, self.model, self.h_s, self.lock_step, s.target_stream)
+        self.stream, self.ahead = declare_stream_targeting(self, self.model, self.h_s, self.lock_step,
+                                                           s.target_stream)
         #: Lock-step: wait for a force target each step (the model has a bite plane to apply it to).
         self.awaits_force_targets = any(name in BITE_PLANES for name in self.model.constraint_names)
         self.targets = StampedTargets(self.h_s, lock_step=self.lock_step, awaits_forces=self.awaits_force_targets)
@@ -112,6 +119,8 @@ class InverseControllerNode(GraphNodeBase):
         except MessageRejectedError as err:
             self.get_logger().warning(f'rejected {err}')
             return
+        if self.ahead is not None:
+            self.ahead.state_received(self._state[0] * 1e-9, time.monotonic())
         self._answer()
 
     def _take_targets(self) -> None:
@@ -163,7 +172,9 @@ class InverseControllerNode(GraphNodeBase):
             self._retry.cancel()
             return
         t_ns, state = self._state
-        target = self.stream.target(t_ns * 1e-9) if self.stream is not None else self.targets.target_for(t_ns)
+        ahead = self.ahead.steps_ahead() if self.ahead is not None else 0
+        target = (self.stream.target(t_ns * 1e-9 + ahead * self.h_s) if self.stream is not None
+                  else self.targets.target_for(t_ns))
         if target is None:
             if self._retry.is_canceled():
                 self._retry.reset()
@@ -174,7 +185,7 @@ class InverseControllerNode(GraphNodeBase):
         try:
             if self.stream is not None:
                 target = self.stream.guarded(state, target)  # PlausibilityError: the monitor stops the run
-            control = self.controller.compute(state, target)
+            control = self.controller.compute(self.ahead.predict(state, ahead) if ahead else state, target)
         except (InverseError, PlausibilityError) as err:
             self.failed_steps += 1
             self.fail(f't = {state.t_s:.6f} s: {err}')
@@ -185,6 +196,9 @@ class InverseControllerNode(GraphNodeBase):
         self.held_steps += control.held
         self.publish(m.ACTIVATIONS, m.activations_cdr(self.model.activation_names, control.activations, t_ns))
         warn, extra = self.stream.diagnostics() if self.stream is not None else (False, None)
+        if self.ahead is not None and extra is not None:
+            self.ahead.answered(t_ns * 1e-9, control.activations, time.monotonic())
+            extra.update(self.ahead.diagnostics())
         self.publish(m.DIAGNOSTICS, controller_diagnostics_cdr(
             control, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps, constraint_names=names,
             rejected_frames=self.rejected_frames, rejection=self._rejection, extra=extra, warn=warn))

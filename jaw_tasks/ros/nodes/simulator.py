@@ -5,7 +5,9 @@ every ``clock_period_s`` of sim time) at ``t_i``, then steps only when ``/jaw/ac
 ``t_i`` arrives; no answer within ``activation_timeout_s`` (wall clock) is an error (logged,
 ``/jaw/simulator/diagnostics`` ERROR, non-zero exit). Real time (``lock_step: false``): steps on the
 wall clock; a due step waits up to ``realtime_wait_s`` for the answer to its state, then holds the
-previous activations and counts a late step (``late_steps``). When to step is decided by
+previous activations and counts a late step (``late_steps``). ``actuation_delay_steps`` d (lock-step):
+the answer to the state at ``t_i`` is applied at the step from ``t_(i+d)``
+(:class:`jaw_tasks.core.latency.ActuationDelay`), a known delay to test compensation. When to step is decided by
 :class:`jaw_tasks.core.pacing.StepPacer` (the rules are in its module doc).
 
 Every callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
@@ -21,9 +23,10 @@ from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-from jaw_sim.errors import SimulationError
+from jaw_sim.errors import ConfigError, SimulationError
 from jaw_sim.fused import FusedSimulator
 from jaw_sim.model import ModelConfig, build_model
+from jaw_tasks.core.latency import ActuationDelay
 from jaw_tasks.core.pacing import Answer, StepPacer
 from jaw_tasks.core.postures import posture
 from jaw_tasks.ros.env import run_node
@@ -63,6 +66,10 @@ class SimulatorNode(GraphNodeBase):
         self._sub = self.create_subscription(JointState, m.ACTIVATIONS, self.on_activations,
                                              subscriber_qos(s.lock_step), raw=True)
         self._activations = np.zeros(self.model.n_activations)
+        if s.actuation_delay_steps and not s.lock_step:
+            raise ConfigError(f'actuation_delay_steps: {s.actuation_delay_steps} needs lock_step: true (real time '
+                              'has delays of its own)')
+        self._delay = ActuationDelay(s.actuation_delay_steps, self._activations) if s.actuation_delay_steps else None
         self.markers = (SimulatorMarkers(self, self.model, s.marker_rate_hz, s.marker_fragment_triangles, s.lock_step)
                         if s.marker_rate_hz > 0 else None)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -141,7 +148,7 @@ class SimulatorNode(GraphNodeBase):
             return
         answer = self.pacer.on_answer(time.monotonic(), t_ns == m.to_ns(self.simulator.state.t_s))
         if answer is not Answer.IGNORE:
-            self._activations = a
+            self._activations = a if self._delay is None else self._delay.push(a)
         if answer is Answer.STEP:
             self._step()
 
