@@ -49,7 +49,8 @@ class StreamGraphRun:
     ``sample_age_s``: per answered step, the step's time minus the newest sample's stamp (the
     controller's view of the stream's latency; negative in lock-step, where the sample after the
     step is held). ``relayed_ages_s``: live, each driver sample's age on arrival at the relay
-    (its transport latency). ``samples``/``sent`` live: samples relayed.
+    (its transport latency). ``samples``/``sent`` live: samples relayed. ``compensated_steps``:
+    answers given for a later step than their state's (latency compensation).
     """
 
     bag_path: Path
@@ -66,12 +67,14 @@ class StreamGraphRun:
     sample_age_s: tuple[float, ...]
     wall_time_s: float
     relayed_ages_s: tuple[float, ...] = ()
+    compensated_steps: int = 0
 
 
 def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfig | None = None, *,
                      realtime: bool = False, initial_posture: str = 'REST', point: str = 'lower_incisor',
                      read_options: dict[str, Any] | None = None, horizon_s: float = 0.03, delay_s: float = 0.0,
-                     timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True) -> StreamGraphRun:
+                     timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True,
+                     compensate_latency: bool = True, actuation_delay_steps: int = 0) -> StreamGraphRun:
     """Stream the tracking file ``path`` through the graph; bag in ``out_dir/bag`` (must not exist).
 
     Parameters
@@ -88,6 +91,11 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
         One process per node, as ``ros2 run`` starts them (default: one process).
     pin_cpus : bool
         Process mode: the CPU placement of :func:`jaw_tasks.ros.graph.run_graph` (``pin_cpus``).
+    compensate_latency : bool
+        The controller's ``stream.compensate_latency`` (answer for the step the activations are
+        applied at; :mod:`jaw_tasks.core.latency`).
+    actuation_delay_steps : int
+        Lock-step: a known delay between answer and application, steps (simulator and controller).
     """
     config = run_config or RunConfig()
     options = {k: v for k, v in (read_options or {}).items() if v}
@@ -103,19 +111,21 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
     out.mkdir(parents=True, exist_ok=True)
     bag_path = out / 'bag'
     lock = {'lock_step': not realtime}
+    latency = {'stream.compensate_latency': compensate_latency, 'stream.actuation_delay_steps': actuation_delay_steps}
     interval_s = 1.0 / source.recording.rate_hz if source.recording.rate_hz > 0 else h
     params: dict[str, dict[str, Any]] = {
         'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), **lock},
         'inverse_controller': {'use_sim_time': True, 'h_s': h, **lock, 'target_stream': True,
                                'stream.point': point, 'stream.horizon_s': horizon_s, 'stream.delay_s': delay_s,
-                               **parameter_overrides('model', config.controller_model or config.model),
+                               **latency, **parameter_overrides('model', config.controller_model or config.model),
                                **parameter_overrides('controller', config.controller)},
         'mocap_source': {'use_sim_time': True, 'file': str(path), 'pace': 'wall' if realtime else 'clock',
                          'lookahead_s': clock_period_s + 2 * interval_s + h, 'min_subscribers': 2,
                          **{k: v for k, v in options.items()}, **parameter_overrides('model', config.model)},
         'simulator': {'use_sim_time': True, 'h_s': h, **lock, **parameter_overrides('model', config.model),
                       'initial_posture': initial_posture, 'duration_s': n_steps * h, 'min_subscribers': 2,
-                      'marker_rate_hz': 0.0, 'clock_period_s': clock_period_s},
+                      'marker_rate_hz': 0.0, 'clock_period_s': clock_period_s,
+                      'actuation_delay_steps': actuation_delay_steps},
     }
     return _finish(params, timeout_s, bag_path, model, point, processes, pin_cpus)
 
@@ -124,12 +134,13 @@ def run_live_graph(input_topic: str, out_dir: str | Path, duration_s: float, run
                    tracker_to_skull: tuple[float, ...] | None = None,
                    body_in_rigid_body: tuple[float, ...] | None = None, initial_posture: str = 'REST',
                    point: str = 'lower_incisor', horizon_s: float = 0.05, delay_s: float = 0.0,
-                   timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True) -> StreamGraphRun:
+                   timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True,
+                   compensate_latency: bool = True) -> StreamGraphRun:
     """The real-time graph tracking a live driver's ``geometry_msgs/PoseStamped`` on ``input_topic``.
 
     ``mocap_source`` relays it (registration ``tracker_to_skull``, ``body_in_rigid_body``: 7 values
     ``[x, y, z, qx, qy, qz, qw]`` each, identity by default) for ``duration_s`` of simulated time.
-    ``processes``, ``pin_cpus``: as :func:`run_stream_graph`.
+    ``processes``, ``pin_cpus``, ``compensate_latency``: as :func:`run_stream_graph`.
     """
     config = run_config or RunConfig()
     model = build_model(config.model)
@@ -142,6 +153,7 @@ def run_live_graph(input_topic: str, out_dir: str | Path, duration_s: float, run
         'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), 'lock_step': False},
         'inverse_controller': {'use_sim_time': True, 'h_s': h, 'lock_step': False, 'target_stream': True,
                                'stream.point': point, 'stream.horizon_s': horizon_s, 'stream.delay_s': delay_s,
+                               'stream.compensate_latency': compensate_latency,
                                **parameter_overrides('model', config.controller_model or config.model),
                                **parameter_overrides('controller', config.controller)},
         'mocap_source': {'use_sim_time': True, 'input_topic': input_topic,
@@ -175,15 +187,15 @@ def _finish(params: dict[str, dict[str, Any]], timeout_s: float, bag_path: Path,
         tracking = None
     source = run.summaries.get('mocap_source', {})
     late_steps, _ = simulator_report(contents)
-    steps, counts, ages = _controller_report(contents)
+    steps, counts, ages, compensated = _controller_report(contents)
     return StreamGraphRun(bag_path, steps, late_steps, int(source.get('samples', 0)), int(source.get('sent', 0)),
                           int(source.get('dropouts', 0)), run.published,
                           {t.name: contents.message_count(t.name) for t in contents.topics}, tuple(errors), tracking,
-                          counts, ages, time.monotonic() - start, tuple(source.get('relayed_ages_s', ())))
+                          counts, ages, time.monotonic() - start, tuple(source.get('relayed_ages_s', ())), compensated)
 
 
-def _controller_report(contents: BagContents) -> tuple[int, dict[str, int], tuple[float, ...]]:
-    """Steps, stream events and per-answer sample ages (s) recorded in the bag.
+def _controller_report(contents: BagContents) -> tuple[int, dict[str, int], tuple[float, ...], int]:
+    """Steps, stream events, per-answer sample ages (s) and compensated answers recorded in the bag.
 
     Steps from the simulator's last diagnostics, stream events from the controller's last answer.
     """
@@ -194,7 +206,7 @@ def _controller_report(contents: BagContents) -> tuple[int, dict[str, int], tupl
     last = next((v for v in reversed(answers) if 'stream_event' in v), {})  # a failed answer carries no counts
     counts = {k.removeprefix('stream.'): int(v) for k, v in last.items() if k.startswith('stream.')}
     ages = tuple(float(v['sample_age_s']) for v in answers if v.get('sample_age_s', 'nan') != 'nan')
-    return steps, counts, ages
+    return steps, counts, ages, int(last.get('latency.compensated_steps', 0))
 
 
 def _run(params: dict[str, dict[str, Any]], timeout_s: float) -> ProcessRun:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from jaw_sim.model import build_model
@@ -37,3 +38,52 @@ def test_a_lock_step_file_streamed_in_processes_gives_the_bag_of_one_process(tmp
         ones, manys = ([r.data for r in read_bag(run.bag_path).records[topic]] for run in (one, many))
         assert len(ones) == len(manys) >= 489 and ones == manys  # bit-identical
     assert (many.tracking.error_m == one.tracking.error_m).all()
+
+
+def _stream_67hz(path: Path, duration_s: float = 0.3) -> None:
+    """The 67 Hz tracker stream of tests/mocap_streams.py (quantised) as a pose CSV."""
+    from jaw_tasks.io.recording import TrackingRecording
+    from tests.mocap_streams import tracker_samples
+
+    samples = tracker_samples(duration_s)
+    write_tracking(TrackingRecording(np.array([t for t, _, _ in samples]), R=np.array([R for _, R, _ in samples]),
+                                     p_m=np.array([p for _, _, p in samples]), point='body_origin',
+                                     source='mocap67'), path)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_known_actuation_delay_is_compensated_by_the_controller_node_as_in_the_library(tmp_path: Path) -> None:
+    """Lock-step, every answer applied one step later (simulator ``actuation_delay_steps: 1``), chase
+    time h, a 67 Hz stream quantised to 0.01 mm / 0.01 rad: the compensating controller answers each
+    state for the step its activations are applied at, and the graph equals the library loop that
+    does the same (``run_stream(..., delay_steps=1, compensate_latency=True)``) to 1e-9; without
+    compensation the deadbeat loop spins up and the plausibility monitor stops it within 10 steps.
+    Lock-step: no wall-clock assumption (passes on a slower machine)."""
+    from jaw_tasks.analysis.series import series_from_bag
+    from jaw_tasks.core.postures import posture
+    from jaw_tasks.core.stream_run import StreamTask, run_stream
+    from jaw_tasks.core.target_stream import TargetStream
+    from jaw_tasks.io.source import RecordedSource
+
+    model = build_model()
+    _stream_67hz(tmp_path / 'mocap67.csv')
+    run = run_stream_graph(tmp_path / 'mocap67.csv', tmp_path / 'compensated', actuation_delay_steps=1)
+    assert run.errors == () and run.steps > 250 and run.compensated_steps == run.steps
+    assert run.tracking.error_m.mean() < 0.01e-3  # measured 0.0015 mm
+
+    plain = run_stream_graph(tmp_path / 'mocap67.csv', tmp_path / 'plain', actuation_delay_steps=1,
+                             compensate_latency=False)
+    assert any('implausible for a jaw' in e for e in plain.errors) and plain.steps < 10
+    assert plain.compensated_steps == 0
+
+    stream, b = TargetStream(), model.body_points_m[model.point_index('lower_incisor')]
+    stream.point_m = b
+    for t_ns, R, p, _ in RecordedSource(tmp_path / 'mocap67.csv', model).due(10**12):
+        stream.add(t_ns * 1e-9, R, p)
+    library, report = run_stream(StreamTask('mocap67', posture('REST'), stream, run.steps * 1e-3, frame_point_m=b),
+                                 delay_steps=1, compensate_latency=True)
+    assert report.error is None and report.compensated_steps == run.steps == library.n
+    graph = series_from_bag(run.bag_path, model)
+    for column in ('p_m', 'twist', 'incisor_m'):
+        np.testing.assert_allclose(graph[column], library[column], rtol=0, atol=1e-9, err_msg=column)
