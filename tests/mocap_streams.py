@@ -30,14 +30,14 @@ def true_pose(t_s: float, period_s: float = 1.0) -> tuple[np.ndarray, np.ndarray
     return exp_so3(s * w) @ rest.R, rest.p_m + s * (opened.p_m - rest.p_m)
 
 
-def tracker_samples(duration_s: float, quantise: bool = True,
-                    seed: int = 1) -> list[tuple[float, np.ndarray, np.ndarray]]:
-    """Samples ``(t_s, R, p_m)`` at 14-15 ms intervals; quantised as a tracker reports them."""
+def tracker_samples(duration_s: float, quantise: bool = True, seed: int = 1,
+                    period_s: float = 1.0) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """Samples ``(t_s, R, p_m)`` of :func:`true_pose` at 14-15 ms intervals; quantised as a tracker reports them."""
     rng = np.random.default_rng(seed)
     b = incisor_b()
     t, out = 0.0, []
     while t <= duration_s + 0.05:
-        R, p = true_pose(t)
+        R, p = true_pose(t, period_s)
         if quantise:
             R = exp_so3(np.round(log_so3(R) / 0.01) * 0.01)
             p = np.round((R @ b + p) / 1e-5) * 1e-5 - R @ b  # the incisor, 0.01 mm

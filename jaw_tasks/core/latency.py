@@ -40,7 +40,7 @@ __all__ = ['MAX_LAG_STEPS', 'ActuationDelay', 'LatencyCompensator', 'MeasuredLag
 
 #: Largest measured lag compensated, steps: a controller further behind than this is not caught
 #: up by predicting (its prediction error grows with every step), and it is reported as late.
-MAX_LAG_STEPS = 5
+MAX_LAG_STEPS = 2
 
 
 class LatencyCompensator:
@@ -118,13 +118,15 @@ class ActuationDelay:
 class MeasuredLag:
     """Real time: by how many steps an answer comes too late, from wall-clock times (no ROS, testable).
 
-    The simulator publishes the state at ``t_k`` when it takes the step before, on the grid
-    ``start + t_k`` (or later). The least of ``arrival - t_k`` over the states received is
-    ``start`` plus the least transport delay (a state arrives late, never early; the state at 0,
-    sent before the grid starts, is skipped). An answer to ``t_i`` sent at ``now`` comes
-    ``lag = now - least - t_i`` after the grid reached ``t_i``; the step from ``t_i`` is due at
-    ``lag = h`` and waits ``wait_s`` for it, so the answer misses ``floor((lag - wait_s) / h)``
-    steps (0 if on time; at most :data:`MAX_LAG_STEPS`).
+    The simulator (:class:`jaw_tasks.core.pacing.StepPacer`) publishes the state at ``t_k`` when it
+    takes the step before, on the grid ``start + t_k`` or later, never earlier. The least of
+    ``arrival - t_k`` over the states received is ``start`` plus the least transport delay (the
+    state at 0, sent before the grid starts, is skipped). The step from ``t_i`` is due at
+    ``start + t_i + h`` and waits ``wait_s`` for its answer, counted from the due time or from when
+    the state went out if that was later (here: when it arrived, which also covers a simulator
+    that is behind its grid). An answer sent after that deadline missed the step from ``t_i``; it
+    is applied at the next step, or later by a step per ``h`` it was later still:
+    ``1 + floor(over / h)`` steps, at most :data:`MAX_LAG_STEPS`.
 
     Parameters
     ----------
@@ -138,20 +140,23 @@ class MeasuredLag:
         self.h_s = h_s
         self.wait_s = check_range('wait_s', wait_s, 0.0, 1.0)
         self._least_s = math.inf
+        self._arrived_s = math.nan  # wall time the latest state arrived
         #: Steps the latest answer missed (see the class doc); the prediction for the next one.
         self.last_steps = 0
 
     def state_received(self, t_s: float, now_s: float) -> None:
-        """The state at sim time ``t_s`` arrived at wall time ``now_s`` (monotonic, s)."""
+        """The state at sim time ``t_s`` arrived at wall time ``now_s`` (monotonic, s); it is answered next."""
+        self._arrived_s = now_s
         if t_s > 0:
             self._least_s = min(self._least_s, now_s - t_s)
 
     def answered(self, t_s: float, now_s: float) -> int:
-        """The answer to the state at ``t_s`` went out at ``now_s``; returns the steps it missed."""
+        """The answer to the latest state received (at ``t_s``) went out at ``now_s``; returns the steps it missed."""
         if math.isinf(self._least_s):
             return 0
-        lag_s = now_s - self._least_s - t_s
-        self.last_steps = min(max(math.floor((lag_s - self.wait_s) / self.h_s + 1e-9), 0), MAX_LAG_STEPS)
+        deadline_s = max(self._least_s + t_s + self.h_s, self._arrived_s) + self.wait_s
+        over_s = now_s - deadline_s
+        self.last_steps = 0 if over_s <= 0 else min(1 + math.floor(over_s / self.h_s), MAX_LAG_STEPS)
         return self.last_steps
 
 

@@ -35,10 +35,13 @@ def test_measured_lag_reads_the_simulators_wall_clock_grid() -> None:
     lag.state_received(0.0, 9.0)  # the state at 0 goes out before the grid starts: skipped
     for k, late_s in zip(range(1, 6), (4e-4, 5e-5, 2e-4, 1e-4, 3e-4), strict=True):
         lag.state_received(k * H, 10.0 + k * H + late_s)
-    t = 5 * H  # the step from t is due at 10 + t + h (+ 50 us transport); it waits 1 ms for its answer
-    for sent_after_s, missed in ((0.5e-3, 0), (1.9e-3, 0), (2.2e-3, 1), (3.2e-3, 2), (50e-3, MAX_LAG_STEPS)):
+    t = 5 * H  # arrived at 10 + t + 0.3 ms; the step from t is due at 10 + t + h (+ 50 us), waits 1 ms
+    for sent_after_s, missed in ((0.5e-3, 0), (2.0e-3, 0), (2.1e-3, 1), (3.2e-3, 2), (50e-3, MAX_LAG_STEPS)):
         assert lag.answered(t, 10.0 + t + sent_after_s) == missed, sent_after_s
     assert lag.last_steps == MAX_LAG_STEPS
+    # a state that went out 3 ms behind the grid (a simulator running late) waits from its arrival
+    lag.state_received(6 * H, 10.0 + 9e-3 + 5e-5)
+    assert lag.answered(6 * H, 10.0 + 9e-3 + 0.9e-3) == 0 and lag.answered(6 * H, 10.0 + 9e-3 + 1.2e-3) == 1
 
 
 def test_answer_ahead_predicts_with_the_answers_still_in_the_pipe() -> None:
