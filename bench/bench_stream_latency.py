@@ -1,4 +1,4 @@
-"""Real-time latency compensation: a 67 Hz tracker stream through the real-time graph, with and without.
+"""Real-time measured latency compensation: a 67 Hz tracker stream through the real-time graph, with and without.
 
 Run from the checkout (the graph keeps DDS in shared memory itself)::
 
@@ -7,7 +7,7 @@ Run from the checkout (the graph keeps DDS in shared memory itself)::
 The stream is the measured-recording look-alike of ``tests/mocap_streams.py`` (67 Hz, irregular
 14-15 ms intervals, quantised to 0.01 mm / 0.01 rad, REST -> OPEN -> REST over the stream),
 written as a pose CSV and replayed by ``jaw-lab stream --realtime`` (``run_stream_graph``). Each
-round runs every configuration once, compensated and not back to back, so the pair sees the same
+round runs every configuration once, with and without ``measure_latency`` back to back, so the pair sees the same
 load. One line per run: late steps (the simulator held the previous activations), answers the
 controller gave for a later step (``latency.compensated_steps``), the incisor error against the
 stream (interpolated at each step; mean and max), the median age of the newest sample when
@@ -70,7 +70,7 @@ def main() -> None:
                 config = RunConfig(h_s=h_ms * 1e-3, controller=ControllerConfig(chase_time_s=args.chase_ms * 1e-3))
                 for comp in (False, True):
                     run = run_stream_graph(path, Path(tmp) / f'r{r}-h{h_ms}-{comp}', config, realtime=True,
-                                           compensate_latency=comp, processes=args.processes, timeout_s=600)
+                                           measure_latency=comp, processes=args.processes, timeout_s=600)
                     e = run.tracking.error_m * 1e3 if run.tracking is not None else np.array([np.nan])
                     age = 1e3 * statistics.median(run.sample_age_s) if run.sample_age_s else float('nan')
                     outcome = 'ok' if not run.errors else run.errors[0][:90]

@@ -15,6 +15,7 @@ inverse_controller:
       monitor: stop                  # plausibility monitor: stop (ERROR), hold (last plausible target) or off
       compensate_latency: true       # answer for the step the activations will be applied at (jaw_tasks.core.latency)
       actuation_delay_steps: 0       # known delay between answer and application, steps
+      measure_latency: false         # real time: also compensate the lag measured on the wall clock
       step_wait_s: 0.001             # real time: the simulator's realtime_wait_s, s
     model:                           # the controller's own model (jaw_sim.model.ModelConfig)
       variant: hemi

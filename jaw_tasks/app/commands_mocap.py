@@ -39,8 +39,8 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--config', type=Path, help='YAML run configuration (h_s, model, controller)')
     p.add_argument('--h-s', type=float, help='time step, s')
     p.add_argument('--realtime', action='store_true', help='on the wall clock (default: lock-step on /clock)')
-    p.add_argument('--no-latency-compensation', action='store_true', help='the controller answers for the step of '
-                   'its state, not for the step at which its activations will be applied (default: compensated)')
+    p.add_argument('--measure-latency', action='store_true', help='with --realtime: the controller answers for the '
+                   'step at which its activations will be applied, by the lag it measures (experimental; off)')
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
     p.add_argument('--no-pin-cpus', action='store_true', help='with --processes: leave the CPU placement of the '
                    'node processes to the scheduler (as `jaw-lab run --processes --no-pin-cpus`)')
@@ -72,7 +72,7 @@ def stream_command(args: argparse.Namespace) -> int:
         run = run_stream_graph(args.file, out, load_run_config(args.config, args.h_s), realtime=args.realtime,
                                initial_posture=args.posture, point=args.track_point, read_options=options,
                                processes=args.processes, pin_cpus=not args.no_pin_cpus,
-                               compensate_latency=not args.no_latency_compensation)
+                               measure_latency=args.measure_latency)
     except (TaskError, JawSimError, InverseError) as err:
         print(f'error: {err}', file=sys.stderr)
         return 2

@@ -120,9 +120,12 @@ class StreamSettings:
     compensate_latency : bool
         Answer for the step at which the activations will be applied (jaw_tasks.core.latency): the
         state there predicted with the controller's model, that step's target; the steps ahead are
-        actuation_delay_steps plus, in real time, the lag the previous answer measured.
+        actuation_delay_steps plus, with measure_latency, the lag the previous answer measured.
     actuation_delay_steps : int
         Known delay between an answer and its application, steps (the simulator's actuation_delay_steps).
+    measure_latency : bool
+        Real time: also compensate the lag measured on the wall clock (off by default: on this
+        machine it made real-time tracking worse, docs/motion_capture.md).
     step_wait_s : float
         Real time: how long the simulator waits for a due step's answer (its realtime_wait_s), s.
     """
@@ -134,6 +137,7 @@ class StreamSettings:
     monitor: str = setting('stop', choices=MONITOR_ACTIONS)
     compensate_latency: bool = setting(True)
     actuation_delay_steps: int = setting(0, int_range=(0, 1000))
+    measure_latency: bool = setting(False)
     step_wait_s: float = setting(1e-3, float_range=(0.0, 1.0))
 
 

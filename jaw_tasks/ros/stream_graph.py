@@ -74,7 +74,8 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
                      realtime: bool = False, initial_posture: str = 'REST', point: str = 'lower_incisor',
                      read_options: dict[str, Any] | None = None, horizon_s: float = 0.03, delay_s: float = 0.0,
                      timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True,
-                     compensate_latency: bool = True, actuation_delay_steps: int = 0) -> StreamGraphRun:
+                     compensate_latency: bool = True, actuation_delay_steps: int = 0,
+                     measure_latency: bool = False) -> StreamGraphRun:
     """Stream the tracking file ``path`` through the graph; bag in ``out_dir/bag`` (must not exist).
 
     Parameters
@@ -96,6 +97,8 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
         applied at; :mod:`jaw_tasks.core.latency`).
     actuation_delay_steps : int
         Lock-step: a known delay between answer and application, steps (simulator and controller).
+    measure_latency : bool
+        Real time: the controller also compensates the lag it measures (``stream.measure_latency``).
     """
     config = run_config or RunConfig()
     options = {k: v for k, v in (read_options or {}).items() if v}
@@ -111,7 +114,8 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
     out.mkdir(parents=True, exist_ok=True)
     bag_path = out / 'bag'
     lock = {'lock_step': not realtime}
-    latency = {'stream.compensate_latency': compensate_latency, 'stream.actuation_delay_steps': actuation_delay_steps}
+    latency = {'stream.compensate_latency': compensate_latency, 'stream.actuation_delay_steps': actuation_delay_steps,
+               'stream.measure_latency': measure_latency}
     interval_s = 1.0 / source.recording.rate_hz if source.recording.rate_hz > 0 else h
     params: dict[str, dict[str, Any]] = {
         'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), **lock},
@@ -135,12 +139,12 @@ def run_live_graph(input_topic: str, out_dir: str | Path, duration_s: float, run
                    body_in_rigid_body: tuple[float, ...] | None = None, initial_posture: str = 'REST',
                    point: str = 'lower_incisor', horizon_s: float = 0.05, delay_s: float = 0.0,
                    timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True,
-                   compensate_latency: bool = True) -> StreamGraphRun:
+                   measure_latency: bool = False) -> StreamGraphRun:
     """The real-time graph tracking a live driver's ``geometry_msgs/PoseStamped`` on ``input_topic``.
 
     ``mocap_source`` relays it (registration ``tracker_to_skull``, ``body_in_rigid_body``: 7 values
     ``[x, y, z, qx, qy, qz, qw]`` each, identity by default) for ``duration_s`` of simulated time.
-    ``processes``, ``pin_cpus``, ``compensate_latency``: as :func:`run_stream_graph`.
+    ``processes``, ``pin_cpus``, ``measure_latency``: as :func:`run_stream_graph`.
     """
     config = run_config or RunConfig()
     model = build_model(config.model)
@@ -153,7 +157,7 @@ def run_live_graph(input_topic: str, out_dir: str | Path, duration_s: float, run
         'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), 'lock_step': False},
         'inverse_controller': {'use_sim_time': True, 'h_s': h, 'lock_step': False, 'target_stream': True,
                                'stream.point': point, 'stream.horizon_s': horizon_s, 'stream.delay_s': delay_s,
-                               'stream.compensate_latency': compensate_latency,
+                               'stream.measure_latency': measure_latency,
                                **parameter_overrides('model', config.controller_model or config.model),
                                **parameter_overrides('controller', config.controller)},
         'mocap_source': {'use_sim_time': True, 'input_topic': input_topic,

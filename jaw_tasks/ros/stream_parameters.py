@@ -18,8 +18,10 @@ def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, l
                              on: bool) -> tuple[StreamTargeting | None, AnswerAhead | None]:
     """Declare ``stream.*`` on ``node``; the targeting if ``on`` (the controller's ``target_stream``).
 
-    Also the latency compensation (``stream.compensate_latency``; None if off or not ``on``): which
-    step each answer is for, ``stream.actuation_delay_steps`` plus, in real time, the measured lag.
+    Also the latency compensation (``stream.compensate_latency``; None if off, not ``on`` or with
+    nothing to compensate: no known delay, no measured lag): which
+    step each answer is for, ``stream.actuation_delay_steps`` plus, in real time with
+    ``stream.measure_latency``, the measured lag.
 
     The parameters are the fields of :class:`~jaw_tasks.ros.node_settings.StreamSettings`.
 
@@ -40,7 +42,8 @@ def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, l
         ip = posture('IP')
         guard = TargetGuard(PlausibilityMonitor(model, ip.R, ip.p_m, PlausibilityLimits(action=s.monitor)))
     b = model.body_points_m[model.point_index(s.point)]
-    ahead = (AnswerAhead(model, h_s, delay_steps=s.actuation_delay_steps, measure=not lock_step, wait_s=s.step_wait_s)
-             if s.compensate_latency else None)
+    measure = s.measure_latency and not lock_step
+    ahead = (AnswerAhead(model, h_s, delay_steps=s.actuation_delay_steps, measure=measure, wait_s=s.step_wait_s)
+             if s.compensate_latency and (s.actuation_delay_steps or measure) else None)
     return StreamTargeting(TargetStream(s.horizon_s, s.delay_s, b), h_s, lock_step, b, s.rotation_weight_m or None,
                            guard), ahead

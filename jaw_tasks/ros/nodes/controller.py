@@ -21,9 +21,10 @@ costs the controller nothing between states. While a lock-step state waits for t
 not arrived, they are taken again every ``TARGET_RETRY_S`` of wall time.
 
 With ``target_stream``, each answer is for the step at which its activations will be applied
-(``stream.compensate_latency``, :class:`jaw_tasks.core.latency.AnswerAhead`): the state there is
-predicted with the controller's model and that step's target tracked; the answer is still stamped
-with its state's time.
+(``stream.compensate_latency``, :class:`jaw_tasks.core.latency.AnswerAhead`: a known
+``stream.actuation_delay_steps`` and, with ``stream.measure_latency``, the lag measured in real
+time): the state there is predicted with the controller's model and that step's target tracked;
+the answer is still stamped with its state's time.
 
 ``controller.*`` parameters can change while running (validated; the QP is rebuilt). Every
 callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
