@@ -107,7 +107,8 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
                             **{k: v for k, v in options.items() if k != 'format'})
     h = config.h_s
     clock_period_s = CLOCK_PERIOD_STEPS * h
-    n_steps = math.floor(source.last_stamp_ns * 1e-9 / h + 1e-9) - 1  # the last step still has a sample after it
+    # the last step still has a sample after it, also the step a delayed answer is for (lock-step waits for it)
+    n_steps = math.floor(source.last_stamp_ns * 1e-9 / h + 1e-9) - 1 - actuation_delay_steps
     if n_steps < 1:
         raise TaskError(f'{Path(path).name}: lasts {source.last_stamp_ns * 1e-9:.4f} s, less than two steps')
     out = Path(out_dir)

@@ -54,10 +54,10 @@ def _stream_67hz(path: Path, duration_s: float = 0.3) -> None:
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_known_actuation_delay_is_compensated_by_the_controller_node_as_in_the_library(tmp_path: Path) -> None:
-    """Lock-step, every answer applied one step later (simulator ``actuation_delay_steps: 1``), chase
+    """Lock-step, every answer applied two steps later (simulator ``actuation_delay_steps: 2``), chase
     time h, a 67 Hz stream quantised to 0.01 mm / 0.01 rad: the compensating controller answers each
     state for the step its activations are applied at, and the graph equals the library loop that
-    does the same (``run_stream(..., delay_steps=1, compensate_latency=True)``) to 1e-9; without
+    does the same (``run_stream(..., delay_steps=2, compensate_latency=True)``) to 1e-9; without
     compensation the deadbeat loop spins up and the plausibility monitor stops it within 10 steps.
     Lock-step: no wall-clock assumption (passes on a slower machine)."""
     from jaw_tasks.analysis.series import series_from_bag
@@ -68,11 +68,11 @@ def test_a_known_actuation_delay_is_compensated_by_the_controller_node_as_in_the
 
     model = build_model()
     _stream_67hz(tmp_path / 'mocap67.csv')
-    run = run_stream_graph(tmp_path / 'mocap67.csv', tmp_path / 'compensated', actuation_delay_steps=1)
+    run = run_stream_graph(tmp_path / 'mocap67.csv', tmp_path / 'compensated', actuation_delay_steps=2)
     assert run.errors == () and run.steps > 250 and run.compensated_steps == run.steps
-    assert run.tracking.error_m.mean() < 0.01e-3  # measured 0.0015 mm
+    assert run.tracking.error_m.mean() < 0.01e-3  # measured 0.0008 mm (1 s stream), max 0.24 mm (from REST)
 
-    plain = run_stream_graph(tmp_path / 'mocap67.csv', tmp_path / 'plain', actuation_delay_steps=1,
+    plain = run_stream_graph(tmp_path / 'mocap67.csv', tmp_path / 'plain', actuation_delay_steps=2,
                              compensate_latency=False)
     assert any('implausible for a jaw' in e for e in plain.errors) and plain.steps < 10
     assert plain.compensated_steps == 0
@@ -82,7 +82,7 @@ def test_a_known_actuation_delay_is_compensated_by_the_controller_node_as_in_the
     for t_ns, R, p, _ in RecordedSource(tmp_path / 'mocap67.csv', model).due(10**12):
         stream.add(t_ns * 1e-9, R, p)
     library, report = run_stream(StreamTask('mocap67', posture('REST'), stream, run.steps * 1e-3, frame_point_m=b),
-                                 delay_steps=1, compensate_latency=True)
+                                 delay_steps=2, compensate_latency=True)
     assert report.error is None and report.compensated_steps == run.steps == library.n
     graph = series_from_bag(run.bag_path, model)
     for column in ('p_m', 'twist', 'incisor_m'):
