@@ -87,3 +87,23 @@ def test_a_known_actuation_delay_is_compensated_by_the_controller_node_as_in_the
     graph = series_from_bag(run.bag_path, model)
     for column in ('p_m', 'twist', 'incisor_m'):
         np.testing.assert_allclose(graph[column], library[column], rtol=0, atol=1e-9, err_msg=column)
+
+
+@pytest.mark.ros
+def test_the_simulator_refuses_an_actuation_delay_in_real_time() -> None:
+    """Real time has delays of its own; a known delay is a lock-step setting (named in the error)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from jaw_sim.errors import ConfigError
+    from jaw_tasks.ros.nodes.simulator import SimulatorNode
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.raises(ConfigError, match=r'^actuation_delay_steps: 2 needs lock_step: true'):
+            SimulatorNode(context=context, parameter_overrides=[Parameter('lock_step', value=False),
+                                                                Parameter('actuation_delay_steps', value=2)])
+    finally:
+        rclpy.try_shutdown(context=context)
