@@ -186,7 +186,8 @@ class InverseControllerNode(GraphNodeBase):
         try:
             if self.stream is not None:
                 target = self.stream.guarded(state, target)  # PlausibilityError: the monitor stops the run
-            control = self.controller.compute(self.ahead.predict(state, ahead) if ahead else state, target)
+            seen = self.ahead.predict(state, ahead) if ahead and self.ahead is not None else state
+            control = self.controller.compute(seen, target)
         except (InverseError, PlausibilityError) as err:
             self.failed_steps += 1
             self.fail(f't = {state.t_s:.6f} s: {err}')
