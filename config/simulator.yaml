@@ -15,6 +15,7 @@ simulator:
     marker_rate_hz: 30.0             # /jaw/markers rate in sim time, Hz (0: off)
     marker_fragment_triangles: 1500  # fragment mesh size of the markers
     diagnostics_period_s: 1.0        # sim time between periodic /jaw/simulator/diagnostics, s (0: only the final)
+    actuation_delay_steps: 0         # lock-step: apply each answer this many steps later (a known delay)
     model:                           # the simulated patient (jaw_sim.model.ModelConfig)
       variant: hemi
       fragment_mass: paper_126g

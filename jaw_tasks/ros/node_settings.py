@@ -60,6 +60,9 @@ class SimulatorSettings:
     diagnostics_period_s : float
         Sim time between the periodic /jaw/simulator/diagnostics (steps, late steps so far, achieved
         step rate), s (0: only the final one).
+    actuation_delay_steps : int
+        Lock-step: apply the answer to the state at t_i at the step from t_(i+d) (a known actuation
+        delay of d steps, deterministic; 0: none); the zero activations before.
     """
 
     h_s: float = setting(1e-3, float_range=H_RANGE_S)
@@ -74,6 +77,7 @@ class SimulatorSettings:
     marker_rate_hz: float = setting(30.0, float_range=(0.0, 1000.0))
     marker_fragment_triangles: int = setting(1500, int_range=(4, 100000))
     diagnostics_period_s: float = setting(1.0, float_range=(0.0, 1e6))
+    actuation_delay_steps: int = setting(0, int_range=(0, 1000))
 
 
 @dataclass(frozen=True)
@@ -117,6 +121,17 @@ class StreamSettings:
     monitor : str
         Plausibility monitor (jaw_tasks.core.plausibility, default limits): 'stop' (ERROR, the
         controller stops), 'hold' (keep the last plausible target) or 'off'.
+    compensate_latency : bool
+        Answer for the step at which the activations will be applied (jaw_tasks.core.latency): the
+        state there predicted with the controller's model, that step's target; the steps ahead are
+        actuation_delay_steps plus, with measure_latency, the lag the previous answer measured.
+    actuation_delay_steps : int
+        Known delay between an answer and its application, steps (the simulator's actuation_delay_steps).
+    measure_latency : bool
+        Real time: also compensate the lag measured on the wall clock (off by default: on this
+        machine it made real-time tracking worse, docs/motion_capture.md).
+    step_wait_s : float
+        Real time: how long the simulator waits for a due step's answer (its realtime_wait_s), s.
     """
 
     horizon_s: float = setting(0.03, float_range=(0.0, 1.0))
@@ -124,6 +139,10 @@ class StreamSettings:
     point: str = setting('lower_incisor', choices=POSE_POINTS)
     rotation_weight_m: float = setting(0.0, float_range=(0.0, 10.0))
     monitor: str = setting('stop', choices=MONITOR_ACTIONS)
+    compensate_latency: bool = setting(True)
+    actuation_delay_steps: int = setting(0, int_range=(0, 1000))
+    measure_latency: bool = setting(False)
+    step_wait_s: float = setting(1e-3, float_range=(0.0, 1.0))
 
 
 @dataclass(frozen=True)
