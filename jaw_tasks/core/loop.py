@@ -15,9 +15,11 @@ from jaw_inverse.fused import FusedController
 from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import StepTarget
 from jaw_sim.config import check_choice, check_range
+from jaw_sim.errors import ConfigError
 from jaw_sim.fused import FusedSimulator
 from jaw_sim.model import JawModel, ModelConfig, build_model
 from jaw_sim.simulator import Simulator, StepRecord
+from jaw_tasks.core.compiled_loop import run_compiled
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.tasks import Task
 from jaw_tasks.core.timeseries import TimeSeries, TimeSeriesBuilder
@@ -37,9 +39,12 @@ class RunConfig:
         The tracking QP.
     controller_model : ModelConfig, optional
         The controller's own model (defaults to the patient's; differ for mismatch studies).
-    kernel : {'reference', 'fused'}
+    kernel : {'reference', 'fused', 'compiled'}
         'fused': the simulator step and the controller's QP build are one compiled call each
         (:mod:`jaw_sim.fused`, :mod:`jaw_inverse.fused`; same results bit for bit, ~3x faster);
+        'compiled': :func:`run_task` runs every step of the task in one compiled call
+        (:mod:`jaw_tasks.core.compiled_loop`; needs ``controller.solver='active_set'`` and rigid
+        contact; the same rows as 'fused' bit for bit; :meth:`Run.step` takes the fused step);
         'reference': the step-by-step implementation they are tested against.
     """
 
@@ -47,11 +52,19 @@ class RunConfig:
     model: ModelConfig = field(default_factory=ModelConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     controller_model: ModelConfig | None = None
-    kernel: Literal['reference', 'fused'] = 'fused'
+    kernel: Literal['reference', 'fused', 'compiled'] = 'fused'
 
     def __post_init__(self) -> None:
         check_range('h_s', self.h_s, 0.0, 0.01, lo_open=True)
-        check_choice('kernel', self.kernel, ('reference', 'fused'))
+        check_choice('kernel', self.kernel, ('reference', 'fused', 'compiled'))
+        if self.kernel == 'compiled':
+            if self.controller.solver != 'active_set':
+                raise ConfigError(f"kernel: 'compiled' solves the QP in the kernel and needs controller.solver "
+                                  f"'active_set'; got {self.controller.solver!r}")
+            for name, model in (('model', self.model), ('controller_model', self.controller_model)):
+                if model is not None and model.contact_compliance_per_kg > 0.0:
+                    raise ConfigError(f"kernel: 'compiled' has rigid contact only; {name}.contact_compliance_per_kg "
+                                      f"is {model.contact_compliance_per_kg!r} (allowed: 0 with this kernel)")
 
 
 class Run:
@@ -61,7 +74,7 @@ class Run:
         self.task, self.config = task, config
         self.model: JawModel = build_model(task.model_config(config.model))
         controller_model = build_model(task.model_config(config.controller_model or config.model))
-        fused = config.kernel == 'fused'
+        fused = config.kernel != 'reference'
         self.simulator = (FusedSimulator if fused else Simulator)(self.model, config.h_s, task.start.state(self.model))
         self.controller = (FusedController if fused else TrackingController)(controller_model, config.h_s,
                                                                              config.controller)
@@ -115,9 +128,11 @@ def run_task(task: Task, config: RunConfig | None = None,
     config : RunConfig, optional
         Step, models and controller settings.
     progress : callable, optional
-        Called as ``progress(step, n_steps)`` after each step.
+        Called as ``progress(step, n_steps)`` after each step (``kernel='compiled'``: after every 50 steps).
     """
     run = Run(task, config or RunConfig())
+    if run.config.kernel == 'compiled':
+        return run_compiled(run, progress)
     n = task.n_steps(run.config.h_s)
     for i in range(n):
         run.step()
