@@ -8,13 +8,19 @@ rounds so that the machine's speed changes hit every row alike:
 * the closed-loop step (controller ``compute`` + simulator ``step``, the state and target made
   before the clock starts) over REST->OPEN and a clench at DEV15 (500 + 500 steps), median per
   round, for the reference path with daqp, the fused path with daqp and the fused path with the
-  compiled active-set QP (``active_set``);
-* the ratio of each to the yardstick, median over rounds.
+  compiled active-set QP (``active_set``), and the compiled loop (``kernel='compiled'``: every step
+  of a task in one compiled call; per step its in-kernel wall time of the whole step: state as
+  received, target checks, controller, QP, simulator, row);
+* the ratio of each to the yardstick, median over rounds;
+* the whole ``run_task`` per step (target sampling, steps, rows, series) of the fused path and of the
+  compiled loop, and what the compiled loop's run spends outside the kernel (target sampling).
 
-Then where the time of the fused step goes: each piece called alone, warm, on a REST->OPEN
-state (its caches hot, unlike in the loop), as a multiple of the yardstick. Then the QP agreement
+Then where the time of the fused step goes (and, below it, of the compiled loop's step): each piece
+called alone, warm, on a REST->OPEN state (its caches hot, unlike in the loop), as a multiple of the
+yardstick. Then the QP agreement
 on the 1,000 recorded problems (the fused run's): max |x - x_BVLS| of
-daqp and active_set and max |x_daqp - x_active_set|, with iterations and failures.
+daqp and active_set and max |x_daqp - x_active_set|, with iterations and failures; and the compiled
+loop's activations against daqp and BVLS on the compiled loop's own problems.
 """
 from __future__ import annotations
 
@@ -37,7 +43,9 @@ from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import check_target
 from jaw_sim.fused import step_kernel
 from jaw_sim.kernels import integrate, linear_response, prepare_step, solve_kkt_split
-from jaw_tasks.core.loop import Run, RunConfig
+from jaw_sim.so3_kernels import through_quaternion
+from jaw_tasks.core.compiled_loop import CompiledLoop, sample_targets
+from jaw_tasks.core.loop import Run, RunConfig, run_task
 from jaw_tasks.core.tasks import make_task
 
 TASKS = ('rest_to_open', 'clench_dev15')
@@ -105,6 +113,42 @@ def time_closed_loop(kernel: str, solver: str, problems: list | None = None) -> 
     return tuple(1e6 * float(np.median(x)) for x in (loop, compute, qp))  # type: ignore[return-value]
 
 
+COMPILED = 'compiled loop (active_set)'
+
+
+def compiled_run(name: str) -> CompiledLoop:
+    """A compiled loop of task ``name`` run to its end (targets sampled first)."""
+    task = make_task(name)
+    run = Run(task, RunConfig(kernel='compiled', controller=ControllerConfig(solver='active_set')))
+    loop = CompiledLoop(run, task.n_steps(run.config.h_s))
+    loop.advance(loop.n)
+    return loop
+
+
+def time_compiled() -> tuple[float, float, float]:
+    """Median µs of the compiled loop's whole step, of its controller part and of its QP, over both tasks."""
+    loops = [compiled_run(name) for name in TASKS]
+    return tuple(1e6 * float(np.median(np.concatenate([loop.rows[c] for loop in loops])))  # type: ignore[return-value]
+                 for c in ('step_time_s', 'compute_time_s', 'qp_solve_time_s'))
+
+
+def time_run_task(kernel: str) -> tuple[float, float]:
+    """µs per step of a whole ``run_task`` (both tasks), and of sampling the targets alone."""
+    steps, total, sampling = 0, 0.0, 0.0
+    for name in TASKS:
+        task = make_task(name)
+        config = RunConfig(kernel=kernel, controller=ControllerConfig(solver='active_set'))
+        t0 = time.perf_counter()
+        series = run_task(task, config)
+        total += time.perf_counter() - t0
+        steps += series.n
+        run = Run(task, config)
+        t0 = time.perf_counter()
+        sample_targets(run, series.n)
+        sampling += time.perf_counter() - t0
+    return 1e6 * total / steps, 1e6 * sampling / steps
+
+
 def timed_us(fun, n: int = 2000) -> float:
     """Median µs of ``fun()`` called ``n`` times in a row (after untimed warm-up calls)."""
     return timed(fun, n)[0]
@@ -151,6 +195,55 @@ def pieces() -> list[tuple[str, float]]:
     ]
 
 
+def compiled_pieces(step_us: float) -> list[tuple[str, float]]:
+    """The compiled loop's step (median in the loop) against its two compiled calls alone, warm."""
+    task = make_task('rest_to_open')
+    run = Run(task, RunConfig(controller=ControllerConfig(solver='active_set')))
+    for _ in range(250):
+        run.step()
+    ctl, sim = run.controller, run.simulator
+    state, target = sim.state.as_received(run.model.com_body_m), run.target()
+    a, h, solver, s = ctl.previous_activations, run.config.h_s, ctl._solver, sim.state
+    args = ctl._kernel_args(state, target)
+    qp_args = (ctl.lower, ctl.upper, a.copy(), solver._side.copy(), True, solver.active_tol, solver.max_iter,
+               solver.dual_tol, solver._work, np.zeros(2, dtype=np.int64))
+    step_args = (s.R, s.com_m, s.v_m_s, s.omega_rad_s, h, sim.model.mass_kg, *sim.evaluator._static, a, sim._active,
+                 sim.unilateral, -1e-9, 1 + 1e-9)
+    control = timed_us(lambda: control_kernel(*args, *qp_args))
+    step = timed_us(lambda: step_kernel(*step_args))
+    return [
+        ('compiled loop step (in the loop, median)', step_us),
+        ('  control_kernel + step_kernel (alone, warm)', control + step),
+        ('  through_quaternion (as received, alone)', timed_us(lambda: through_quaternion(s.R))),
+        ('  the rest: checks, QP start, row (difference)', step_us - control - step),
+    ]
+
+
+def compiled_agreement() -> None:
+    """The compiled loop's activations against daqp and BVLS on the compiled loop's own problems.
+
+    The problems are the fused (active_set) run's, which is the compiled loop's bit for bit (tested).
+    """
+    print(f'{"compiled loop QPs (its own problems)":40}{"|cl-daqp|":>13}{"|cl-BVLS|":>11}{"|daqp-BVLS|":>13}')
+    for name in TASKS:
+        loop = compiled_run(name)
+        run = Run(make_task(name), RunConfig(controller=ControllerConfig(solver='active_set')))
+        daqp, x_d = make_solver('daqp', 13), None
+        err_cd = err_cb = err_db = 0.0
+        for i in range(loop.n):
+            _, control = run.step()
+            assert np.array_equal(control.activations, loop.rows['activation'][i]), (name, i)
+            ref = reference_solution(control.problem)
+            sd = daqp.solve(control.problem, warm_start=x_d)
+            x_d = sd.x
+            lb, ub, a_c = control.problem.lb, control.problem.ub, loop.rows['activation'][i]
+            err_cd = max(err_cd, float(np.abs(a_c - sd.x.clip(lb, ub)).max()))
+            err_cb = max(err_cb, float(np.abs(a_c - ref.clip(lb, ub)).max()))
+            err_db = max(err_db, float(np.abs(sd.x - ref).max()))
+        label = f'{name} ({loop.n} problems)'
+        print(f'{label:40}{err_cd:>13.1e}{err_cb:>11.1e}{err_db:>13.1e}')
+
+
 def qp_agreement(problems: list) -> None:
     """Print the agreement of daqp, active_set and BVLS on the recorded problems, per task."""
     print(f'{"QP agreement on the recorded problems":40}{"|daqp-BVLS|":>13}{"|as-BVLS|":>11}{"|daqp-as|":>11}'
@@ -182,13 +275,18 @@ def main() -> None:
     data = mujoco.MjData(model)
     for kernel, solver in PATHS.values():  # compile and warm
         time_closed_loop(kernel, solver)
-    yard, rows = [], {label: [] for label in PATHS}
+    time_compiled()
+    yard, rows = [], {label: [] for label in (*PATHS, COMPILED)}
     problems: list = []
+    whole: dict[str, list[tuple[float, float]]] = {'fused': [], 'compiled': []}
     for r in range(ROUNDS):
         yard.append(time_mujoco(model, data))
         for label, (kernel, solver) in PATHS.items():
             rows[label].append(time_closed_loop(kernel, solver, problems if r == 0 and kernel == 'fused'
                                                 and solver == 'daqp' else None))
+        rows[COMPILED].append(time_compiled())
+        for kernel, samples in whole.items():
+            samples.append(time_run_task(kernel))
     ys = float(np.median(yard))
     print(f'MuJoCo yardstick: mj_step, 1 free body + 14 muscles (nu={model.nu}, ntendon={model.ntendon}): '
           f'{ys:.1f} µs median over {ROUNDS} rounds ({min(yard):.1f}..{max(yard):.1f})')
@@ -199,14 +297,25 @@ def main() -> None:
         ratio = float(np.median([s[0] / y for s, y in zip(samples, yard)]))
         print(f'{label:40}{loop:>8.1f}{compute:>9.1f}{qp:>7.1f}{ratio:>10.1f}{"<= 5":>8}')
     ref = float(np.median([s[0] for s in rows['reference (daqp)']]))
-    new = float(np.median([s[0] for s in rows['fused (active_set)']]))
-    print(f'{"=> speed-up fused (active_set) / reference":40}{ref / new:>8.2f}')
+    fused = float(np.median([s[0] for s in rows['fused (active_set)']]))
+    new = float(np.median([s[0] for s in rows[COMPILED]]))
+    print(f'{"=> speed-up fused (active_set) / reference":40}{ref / fused:>8.2f}')
+    print(f'{"=> speed-up compiled loop / fused (as)":40}{fused / new:>8.2f}')
+    print(f'{"=> speed-up compiled loop / reference":40}{ref / new:>8.2f}')
+    print()
+    print(f'{"whole run_task per step (active_set), µs":40}{"run":>8}{"targets":>9}{"x MuJoCo":>10}')
+    for kernel, samples in whole.items():
+        total, sampling = (float(np.median([s[i] for s in samples])) for i in range(2))
+        print(f'{kernel:40}{total:>8.1f}{sampling:>9.1f}{total / ys:>10.1f}')
     print()
     print(f'{"where the fused step goes (alone, warm)":44}{"µs":>8}{"x MuJoCo":>10}')
     for label, us in pieces():
         print(f'{label:44}{us:>8.1f}{us / ys:>10.1f}')
+    for label, us in compiled_pieces(new):
+        print(f'{label:44}{us:>8.1f}{us / ys:>10.1f}')
     print()
     qp_agreement(problems)
+    compiled_agreement()
 
 
 if __name__ == '__main__':

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from jaw_inverse.errors import SolverError
+from jaw_inverse.fused import FusedController
 from jaw_inverse.qp.active_set import STATUS_NAMES, ActiveSetSolver
 from jaw_inverse.qp.problem import BoxQP, Solution
 from jaw_inverse.targets import StepTarget, check_target
@@ -49,7 +50,11 @@ PROGRESS_CHUNK_STEPS = 50
 #: The row columns the kernel writes, in its order (:func:`~jaw_tasks.core.loop_kernel.loop_kernel`).
 KERNEL_COLUMNS = ('t_s', 'quaternion', 'p_m', 'twist', 'incisor_m', 'activation', 'muscle_length_m',
                   'muscle_tension_N', 'muscle_active_N', 'constraint_force_N', 'scar_force_N', 'position_error_m',
-                  'orientation_error_rad', 'qp_code', 'qp_iterations', 'qp_solve_time_s', 'compute_time_s', 'held')
+                  'orientation_error_rad', 'qp_code', 'qp_iterations', 'qp_solve_time_s', 'compute_time_s', 'held',
+                  'step_time_s')
+#: Kernel columns that are not time-series columns: the QP's status code (the series has its name) and
+#: the wall time of each whole step, s (controller, QP, simulator, row; for the benchmark).
+PRIVATE_COLUMNS = ('qp_code', 'step_time_s')
 
 
 class SampledTargets(NamedTuple):
@@ -171,6 +176,8 @@ class CompiledLoop:
         solver = ctl._solver
         if not isinstance(solver, ActiveSetSolver):
             raise InputError(f"kernel='compiled': controller.solver must be 'active_set'; got {solver.name!r}")
+        if not isinstance(ctl, FusedController):
+            raise InputError(f"kernel='compiled' runs a Run set up with kernel='compiled'; got {run.config.kernel!r}")
         self.run, self.n, self.solver = run, n, solver
         cfg = ctl.config
         state = sim.state
@@ -243,7 +250,8 @@ class CompiledLoop:
         """The rows of the steps run so far as a :class:`TimeSeries` (the columns :meth:`Run.record` writes)."""
         m, k = self.run.model, self.done
         series = TimeSeries(m.activation_names, m.line_names, m.constraint_names)
-        columns: dict[str, Any] = {name: self.rows[name][:k] for name in KERNEL_COLUMNS if name != 'qp_code'}
+        columns: dict[str, Any] = {name: self.rows[name][:k] for name in KERNEL_COLUMNS
+                                   if name not in PRIVATE_COLUMNS}
         columns.update({name: value[:k] for name, value in self.targets.columns.items()})
         series.columns = columns
         series.qp_status = [STATUS_NAMES[int(c)] for c in self.rows['qp_code'][:k]]

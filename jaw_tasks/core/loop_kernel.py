@@ -18,8 +18,6 @@ its step and is returned as a status (:data:`LOOP_TARGET` ...), which
 """
 from __future__ import annotations
 
-import numpy as np
-
 from jaw_inverse.fused import control_kernel
 from jaw_inverse.kernels import frame_check
 from jaw_inverse.qp.active_set import OPTIMAL, monotonic_s
@@ -86,7 +84,7 @@ def loop_kernel(start, stop, state, sim, ctl, qp, targets, rows):  # type: ignor
     R_t, p_t, v_t, w_t, force_rows, xi = targets
     (t_s, quaternion, p_m, twist, incisor_m, activation, muscle_length, muscle_tension, muscle_active,
      constraint_force, scar_force, position_error, orientation_error, qp_code, qp_iterations, qp_time,
-     compute_time, held) = rows
+     compute_time, held, step_time) = rows
     points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b, activation_map, offsets = static
     (points_c, lines_c, scars_c, body_c, cons_c, segs_c, seg_offset_c, landmarks_c, activation_map_c,
      offsets_c) = static_c
@@ -165,4 +163,5 @@ def loop_kernel(start, stop, state, sim, ctl, qp, targets, rows):  # type: ignor
         v[:] = step[base:base + 3]
         w[:] = step[base + 3:base + 6]
         t[0] = t[0] + h
+        step_time[i] = monotonic_s(clock) - begin
     return LOOP_DONE, stop, 0
