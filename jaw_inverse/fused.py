@@ -13,9 +13,10 @@ Same pieces, same order: the problems and activations agree with the reference t
 (``tests/test_fused.py``).
 
 Point targets and frame targets measured at a stated point or with their own rotation weight
-(``StepTarget.frame_point_m``, ``rotation_weight_m``: motion capture) take the reference path
+(``StepTarget.frame_point_m``, ``rotation_weight_m``: motion capture) and models with compliant
+contact (``contact_compliance_per_kg > 0``) take the reference path
 (:meth:`TrackingController.compute`); frame and constraint-force targets (every task of
-:mod:`jaw_tasks.core.tasks`) take the fused one.
+:mod:`jaw_tasks.core.tasks`) of rigid-contact models take the fused one.
 
 Measured (``bench/bench_step.py``, medians in the closed loop, shared and loaded machine, one run):
 ``compute`` 136 µs (reference, daqp) -> 96 µs (fused, daqp) -> 72 µs (fused, active_set).
@@ -236,8 +237,10 @@ class FusedController(TrackingController):
 
     def compute(self, state: JawState, target: StepTarget) -> ControlResult:
         """Activations for the step from ``state`` towards ``target``; see :meth:`TrackingController.compute`."""
-        if target.points or target.frame_point_m is not None or target.rotation_weight_m is not None:
-            return super().compute(state, target)  # not in the kernel: point targets, frames measured at a point
+        if (target.points or target.frame_point_m is not None or target.rotation_weight_m is not None
+                or self._predictor._compliance > 0.0):
+            # not in the kernel: point targets, frames measured at a point, compliant contact
+            return super().compute(state, target)
         start = time.perf_counter()
         cfg = self.config
         check_target(target, self.model.constraint_names, max_displacement_m=cfg.max_target_displacement_m,

@@ -138,9 +138,10 @@ class FusedSimulator(Simulator):
     def step(self, activations: Array, loads: Sequence[PointLoad] = ()) -> StepRecord:
         """Advance one step; see :meth:`jaw_sim.simulator.Simulator.step` (same record, same errors).
 
-        The kernel has no external-load term: a step with ``loads`` is the reference's step.
+        The kernel has no external-load term and rigid contact only: a step with ``loads``, or of a
+        model with compliant contact (``contact_compliance_per_kg > 0``), is the reference's step.
         """
-        if loads:
+        if loads or self._compliance > 0.0:
             return super().step(activations, loads)
         a = np.asarray(activations, dtype=float)
         n = self.model.n_activations

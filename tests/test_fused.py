@@ -21,7 +21,7 @@ from jaw_inverse.targets import PointTarget, StepTarget
 from jaw_sim.errors import SimulationError
 from jaw_sim.fused import FusedSimulator
 from jaw_sim.loads import PointLoad
-from jaw_sim.model import build_model
+from jaw_sim.model import ModelConfig, build_model
 from jaw_sim.simulator import Simulator
 from jaw_tasks.core.loop import Run, RunConfig, run_task
 from jaw_tasks.core.tasks import make_task
@@ -119,6 +119,19 @@ def test_fused_simulator_steps_with_external_loads_as_the_reference() -> None:
     fused.step(a)  # and back on the kernel path
     reference.step(a)
     assert np.allclose(fused.state.com_m, reference.state.com_m, rtol=0.0, atol=1e-15)
+
+
+def test_fused_path_with_compliant_contact_is_the_reference() -> None:
+    """Compliant contact is not in the kernels: both fused classes take the reference's step (before the fix they
+    ran rigid contact silently: 2e-3 in activation, 0.17 N in bite force over 0.1 s of the DEV15 clench)."""
+    model_config = ModelConfig(contact_compliance_per_kg=1e-3)
+    task = make_task('clench_dev15', model_config, duration_s=0.1, force_ramp_s=0.05)
+    runs = [run_task(task, RunConfig(kernel=kernel, model=model_config)) for kernel in ('reference', 'fused')]
+    for name, column in runs[0].columns.items():
+        if name not in WALL_CLOCK:
+            assert np.array_equal(runs[1][name], column), name
+    rigid = run_task(task, RunConfig(kernel='fused'))
+    assert np.abs(rigid['constraint_force_N'] - runs[1]['constraint_force_N']).max() > 1e-3
 
 
 def test_fused_simulator_refuses_what_the_reference_refuses() -> None:
