@@ -37,7 +37,10 @@ from jaw_sim.fused import STEP_BAD_ACTIVATION, STEP_UNSETTLED
 from jaw_sim.rotations import quaternion_xyzw
 from jaw_tasks.core.errors import InputError, TaskError
 from jaw_tasks.core.loop_kernel import LOOP_DONE, LOOP_PROBLEM, LOOP_QP_FAILED, LOOP_TARGET, loop_kernel
+from jaw_tasks.core.target_kernel import sample_task_targets
+from jaw_tasks.core.tasks import BITE_CONSTRAINT, Task
 from jaw_tasks.core.timeseries import TimeSeries
+from jaw_tasks.core.trajectories import PoseTrajectory
 
 if TYPE_CHECKING:
     from jaw_tasks.core.loop import Run
@@ -60,10 +63,10 @@ PRIVATE_COLUMNS = ('qp_code', 'step_time_s')
 class SampledTargets(NamedTuple):
     """A task's per-step targets as arrays, and the target columns of its rows.
 
-    ``steps`` are the :class:`StepTarget` objects themselves (for the reference's error messages).
+    ``times`` are the steps' start times, s (``task.target(times[k], h)`` is step k's target).
     """
 
-    steps: list[StepTarget]
+    times: Array
     R: Array
     p_m: Array
     v_m_s: Array
@@ -84,6 +87,10 @@ def sample_targets(run: Run, n: int) -> SampledTargets:
     Times advance as the simulator's do (``t + h`` per step), so every target is the one
     :meth:`Run.step` would ask for. The target columns of the rows (``target_quaternion``,
     ``target_p_m``, ``target_incisor_m``, ``target_force_N``) are computed as :meth:`Run.record` does.
+    A :class:`~jaw_tasks.core.tasks.Task` itself (not a subclass) with a
+    :class:`~jaw_tasks.core.trajectories.PoseTrajectory` is sampled in one compiled call
+    (:func:`~jaw_tasks.core.target_kernel.sample_task_targets`, the same targets bit for bit); any
+    other task by calling its ``target`` per step.
 
     Raises
     ------
@@ -93,22 +100,60 @@ def sample_targets(run: Run, n: int) -> SampledTargets:
     TaskError
         A step without a frame target (the library loop records frame targets).
     TargetError
-        A target field of the wrong shape (the reference's message).
+        A target field of the wrong shape, or a force target on an unknown constraint (the
+        reference's message).
     """
-    h, task = run.config.h_s, run.task
-    names = run.model.constraint_names
+    task = run.task
+    if type(task) is Task and type(task.trajectory) is PoseTrajectory:
+        return _sample_compiled(run, n)
+    return _sample_by_calls(run, n)
+
+
+def _force_columns(run: Run, times: Array, names: tuple[str, ...],
+                   force_N: Array) -> tuple[NDArray[np.intp], Array]:
+    """The controller's rows of the force targets on ``names``, and the rows' ``target_force_N`` column."""
     controller_names = run.controller.model.constraint_names
-    steps: list[StepTarget] = []
-    R, p, v, w = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    if any(name not in controller_names for name in names):
+        _check(run, run.task.target(float(times[0]), run.config.h_s))  # raises: unknown constraint
+    model_names = run.model.constraint_names
+    target_force = np.zeros((force_N.shape[0], len(model_names)))
+    for j, name in enumerate(names):
+        if name in model_names:
+            target_force[:, model_names.index(name)] = force_N[:, j]
+    return np.array([controller_names.index(name) for name in names], dtype=np.intp), target_force
+
+
+def _sample_compiled(run: Run, n: int) -> SampledTargets:
+    """:func:`sample_targets` for a plain :class:`Task` (one compiled call)."""
+    task, h = run.task, run.config.h_s
+    trajectory = task.trajectory
+    times, R, p, v, w = np.empty(n), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    bite_N, quaternion, target_incisor = np.zeros(n), np.empty((n, 4)), np.empty((n, 3))
+    sample_task_targets(run.simulator.state.t_s, h, trajectory.duration_s, trajectory._rotation,  # type: ignore[attr-defined]
+                        np.ascontiguousarray(trajectory.start.R, dtype=float), trajectory.start.p_m,
+                        trajectory.end.p_m, task.force_ramp_s, task.bite_force_N if task.is_clench else 0.0,
+                        np.ascontiguousarray(run._incisor_b, dtype=float), times, R, p, v, w, bite_N, quaternion,
+                        target_incisor)
+    names = (BITE_CONSTRAINT,) if task.is_clench else ()
+    force_N = bite_N[:, None].copy() if task.is_clench else np.zeros((n, 0))
+    rows, target_force = _force_columns(run, times, names, force_N)
+    columns = {'target_quaternion': quaternion, 'target_p_m': p.copy(), 'target_incisor_m': target_incisor,
+               'target_force_N': target_force}
+    return SampledTargets(times, R, p, v, w, rows, force_N, columns)
+
+
+def _sample_by_calls(run: Run, n: int) -> SampledTargets:
+    """:func:`sample_targets` by calling the task's ``target`` per step."""
+    h, task = run.config.h_s, run.task
+    times, R, p, v, w = np.empty(n), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     quaternion, target_incisor = np.empty((n, 4)), np.empty((n, 3))
     forces: list[list[float]] = []
-    target_force = np.zeros((n, len(names)))
-    first = None
+    first: tuple[str, ...] | None = None
     t = run.simulator.state.t_s
     for i in range(n):
+        times[i] = t
         target = task.target(t, h)
         t = t + h
-        steps.append(target)
         if target.points:
             raise _refuse('a point target (StepTarget.points)', i)
         if target.frame_point_m is not None:
@@ -132,16 +177,12 @@ def sample_targets(run: Run, n: int) -> SampledTargets:
         forces.append([float(f) for f in target.constraint_forces_N.values()])
         quaternion[i] = quaternion_xyzw(frame.R)
         target_incisor[i] = frame.R @ run._incisor_b + frame.p_m
-        for name, force in target.constraint_forces_N.items():
-            if name in names:
-                target_force[i, names.index(name)] = force
-    unknown = [name for name in first or () if name not in controller_names]
-    if unknown:
-        _check(run, steps[0])  # raises: unknown constraint
-    rows = np.array([controller_names.index(name) for name in first or ()], dtype=np.intp)
+    names = first or ()
+    force_N = np.array(forces, dtype=float).reshape(n, len(names))
+    rows, target_force = _force_columns(run, times, names, force_N)
     columns = {'target_quaternion': quaternion, 'target_p_m': p.copy(), 'target_incisor_m': target_incisor,
                'target_force_N': target_force}
-    return SampledTargets(steps, R, p, v, w, rows, np.array(forces, dtype=float).reshape(n, len(rows)), columns)
+    return SampledTargets(times, R, p, v, w, rows, force_N, columns)
 
 
 def _check(run: Run, target: StepTarget) -> None:
@@ -225,7 +266,7 @@ class CompiledLoop:
         t_s = float(self.state[4][0])
         ctl = self.run.controller
         if status == LOOP_TARGET:
-            _check(self.run, self.targets.steps[step])
+            _check(self.run, self.run.task.target(float(self.targets.times[step]), self.run.config.h_s))
             raise AssertionError(f'step {step}: the compiled target check refused a target the reference accepts')
         n = ctl.model.n_activations
         problem_data = self.qp[5]
