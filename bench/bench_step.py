@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 import mujoco
+import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -37,6 +38,7 @@ from bench_qp import reference_solution
 from bench_sim import timed
 
 from jaw_inverse.fused import control_kernel
+from jaw_inverse.qp.active_set import monotonic_s, solve_from
 from jaw_inverse.qp.problem import BoxQP
 from jaw_inverse.qp.registry import make_solver
 from jaw_inverse.settings import ControllerConfig
@@ -44,7 +46,7 @@ from jaw_inverse.targets import check_target
 from jaw_sim.fused import step_kernel
 from jaw_sim.kernels import integrate, linear_response, prepare_step, solve_kkt_split
 from jaw_sim.so3_kernels import through_quaternion
-from jaw_tasks.core.compiled_loop import CompiledLoop, sample_targets
+from jaw_tasks.core.compiled_loop import CompiledLoop, _sample_by_calls, sample_targets
 from jaw_tasks.core.loop import Run, RunConfig, run_task
 from jaw_tasks.core.tasks import make_task
 
@@ -133,7 +135,11 @@ def time_compiled() -> tuple[float, float, float]:
 
 
 def time_run_task(kernel: str) -> tuple[float, float]:
-    """µs per step of a whole ``run_task`` (both tasks), and of sampling the targets alone."""
+    """µs per step of a whole ``run_task`` (both tasks), and of the target sampling it includes.
+
+    The fused path calls ``Task.target`` per step (timed alone here by sampling every step that way);
+    the compiled loop samples them in one compiled call (:func:`sample_targets`).
+    """
     steps, total, sampling = 0, 0.0, 0.0
     for name in TASKS:
         task = make_task(name)
@@ -143,8 +149,9 @@ def time_run_task(kernel: str) -> tuple[float, float]:
         total += time.perf_counter() - t0
         steps += series.n
         run = Run(task, config)
+        sample = sample_targets if kernel == 'compiled' else _sample_by_calls
         t0 = time.perf_counter()
-        sample_targets(run, series.n)
+        sample(run, series.n)
         sampling += time.perf_counter() - t0
     return 1e6 * total / steps, 1e6 * sampling / steps
 
@@ -195,8 +202,29 @@ def pieces() -> list[tuple[str, float]]:
     ]
 
 
-def compiled_pieces(step_us: float) -> list[tuple[str, float]]:
-    """The compiled loop's step (median in the loop) against its two compiled calls alone, warm."""
+@numba.njit
+def _repeat(kernel, samples, args, clock):  # type: ignore[no-untyped-def]
+    """``kernel(*args)`` once per entry of ``samples``, each call's time (s) into it; from compiled code."""
+    for i in range(samples.shape[0]):
+        start = monotonic_s(clock)
+        kernel(*args)
+        samples[i] = monotonic_s(clock) - start
+
+
+def in_kernel_us(kernel, *args, n: int = 2000) -> float:  # type: ignore[no-untyped-def]
+    """Median µs of one call of ``kernel`` from compiled code, as the compiled loop calls it.
+
+    Medians of single calls, not means of a loop: on a loaded machine a mean includes the times the
+    process waits for a CPU (load 16 on 2 CPUs: 2x the median).
+    """
+    clock, samples = np.zeros(2, dtype=np.int64), np.empty(n)
+    _repeat(kernel, samples[:10], args, clock)
+    _repeat(kernel, samples, args, clock)
+    return 1e6 * float(np.median(samples))
+
+
+def compiled_pieces(step_us: float, compute_us: float, qp_us: float) -> list[tuple[str, float]]:
+    """Where the compiled loop's step goes: its medians in the loop, and each piece called from compiled code."""
     task = make_task('rest_to_open')
     run = Run(task, RunConfig(controller=ControllerConfig(solver='active_set')))
     for _ in range(250):
@@ -207,15 +235,35 @@ def compiled_pieces(step_us: float) -> list[tuple[str, float]]:
     args = ctl._kernel_args(state, target)
     qp_args = (ctl.lower, ctl.upper, a.copy(), solver._side.copy(), True, solver.active_tol, solver.max_iter,
                solver.dual_tol, solver._work, np.zeros(2, dtype=np.int64))
-    step_args = (s.R, s.com_m, s.v_m_s, s.omega_rad_s, h, sim.model.mass_kg, *sim.evaluator._static, a, sim._active,
+    out = control_kernel(*args, *qp_args)
+    P, q = out[:169].reshape(13, 13).copy(), out[169:182].copy()
+    static = sim.evaluator._static
+    step_args = (s.R, s.com_m, s.v_m_s, s.omega_rad_s, h, sim.model.mass_kg, *static, a, sim._active,
                  sim.unilateral, -1e-9, 1 + 1e-9)
-    control = timed_us(lambda: control_kernel(*args, *qp_args))
-    step = timed_us(lambda: step_kernel(*step_args))
+    ev = sim.evaluate()
+    active = ~sim.unilateral
+    impulse, free = (h * (ev.A @ a))[:, None], np.ones(1)
+    control = in_kernel_us(control_kernel, *args, *qp_args)
+    step = in_kernel_us(step_kernel, *step_args)
     return [
-        ('compiled loop step (in the loop, median)', step_us),
-        ('  control_kernel + step_kernel (alone, warm)', control + step),
-        ('  through_quaternion (as received, alone)', timed_us(lambda: through_quaternion(s.R))),
+        ('compiled loop step (median in the loop)', step_us),
+        ('  controller part (as received .. response)', compute_us),
+        ('    control_kernel (from compiled code)', control),
+        ('      prepare_step (evaluation)', in_kernel_us(prepare_step, *args[:16])),
+        ('      linear_response (KKT, 14 rhs, LAPACK)', in_kernel_us(
+            linear_response, ev.M_hat, ev.G, ev.rhs_free, ev.g, ev.A, h, active)),
+        ('      box QP, hot start (median in the loop)', qp_us),
+        ('    through_quaternion (as received)', in_kernel_us(through_quaternion, s.R)),
+        ('  simulator part + row (difference)', step_us - compute_us),
+        ('    step_kernel (from compiled code)', step),
+        ('      prepare_step (evaluation)', in_kernel_us(prepare_step, *step_args[:16])),
+        ('      KKT solve, 1 rhs (LAPACK)', in_kernel_us(
+            solve_kkt_split, ev.M_hat, ev.G, ev.rhs_free, ev.g, impulse, free, active)),
+        ('      integrate (SE(3))', in_kernel_us(integrate, s.R, s.com_m, s.twist, h)),
         ('  the rest: checks, QP start, row (difference)', step_us - control - step),
+        ('  (QP alone, hot, from compiled code)', in_kernel_us(
+            solve_from, P, q, ctl.lower, ctl.upper, a.copy(), solver._side.copy(), np.zeros(13), True,
+            solver.active_tol, solver.max_iter, solver.dual_tol, solver._work)),
     ]
 
 
@@ -311,7 +359,10 @@ def main() -> None:
     print(f'{"where the fused step goes (alone, warm)":44}{"µs":>8}{"x MuJoCo":>10}')
     for label, us in pieces():
         print(f'{label:44}{us:>8.1f}{us / ys:>10.1f}')
-    for label, us in compiled_pieces(new):
+    print()
+    print(f'{"where the compiled loop step goes":44}{"µs":>8}{"x MuJoCo":>10}')
+    compute_new, qp_new = (float(np.median([s[i] for s in rows[COMPILED]])) for i in (1, 2))
+    for label, us in compiled_pieces(new, compute_new, qp_new):
         print(f'{label:44}{us:>8.1f}{us / ys:>10.1f}')
     print()
     qp_agreement(problems)

@@ -39,4 +39,5 @@ controller:                     # the tracking QP (paper Eq. 11)
   max_target_displacement_m: 0.05
   max_target_force_N: 1000.0
 controller_model: null          # null: same as model; a model mapping for mismatch studies
-kernel: fused                   # fused (one compiled call per step) | reference (step by step; bit-identical)
+kernel: fused                   # fused (one compiled call per step) | compiled (the whole run in one call;
+                                # solver active_set) | reference (step by step); same solver: same bits
