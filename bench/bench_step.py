@@ -12,8 +12,8 @@ rounds so that the machine's speed changes hit every row alike:
   of a task in one compiled call; per step its in-kernel wall time of the whole step: state as
   received, target checks, controller, QP, simulator, row);
 * the ratio of each to the yardstick, median over rounds;
-* the whole ``run_task`` per step (target sampling, steps, rows, series) of the fused path and of the
-  compiled loop, and what the compiled loop's run spends outside the kernel (target sampling).
+* the whole ``run_task`` per step in thread CPU time (set-up, target sampling, steps, rows, series) of
+  the fused path and of the compiled loop, and the target sampling it includes.
 
 Then where the time of the fused step goes (and, below it, of the compiled loop's step): each piece
 called alone, warm, on a REST->OPEN state (its caches hot, unlike in the loop), as a multiple of the
@@ -135,24 +135,26 @@ def time_compiled() -> tuple[float, float, float]:
 
 
 def time_run_task(kernel: str) -> tuple[float, float]:
-    """µs per step of a whole ``run_task`` (both tasks), and of the target sampling it includes.
+    """CPU µs per step of a whole ``run_task`` (both tasks), and of the target sampling it includes.
 
-    The fused path calls ``Task.target`` per step (timed alone here by sampling every step that way);
-    the compiled loop samples them in one compiled call (:func:`sample_targets`).
+    Thread CPU time, not wall time: a whole run (15-500 ms) on a machine loaded 8x over waits for a
+    CPU for a large and varying part of its wall time. The fused path calls ``Task.target`` per step
+    (timed alone here by sampling every step that way); the compiled loop samples them in one
+    compiled call (:func:`sample_targets`).
     """
     steps, total, sampling = 0, 0.0, 0.0
     for name in TASKS:
         task = make_task(name)
         config = RunConfig(kernel=kernel, controller=ControllerConfig(solver='active_set'))
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         series = run_task(task, config)
-        total += time.perf_counter() - t0
+        total += time.thread_time() - t0
         steps += series.n
         run = Run(task, config)
         sample = sample_targets if kernel == 'compiled' else _sample_by_calls
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         sample(run, series.n)
-        sampling += time.perf_counter() - t0
+        sampling += time.thread_time() - t0
     return 1e6 * total / steps, 1e6 * sampling / steps
 
 
@@ -351,10 +353,12 @@ def main() -> None:
     print(f'{"=> speed-up compiled loop / fused (as)":40}{fused / new:>8.2f}')
     print(f'{"=> speed-up compiled loop / reference":40}{ref / new:>8.2f}')
     print()
-    print(f'{"whole run_task per step (active_set), µs":40}{"run":>8}{"targets":>9}{"x MuJoCo":>10}')
+    print(f'{"whole run_task per step (active_set), CPU µs":44}{"run":>8}{"targets":>9}{"x MuJoCo":>10}')
     for kernel, samples in whole.items():
         total, sampling = (float(np.median([s[i] for s in samples])) for i in range(2))
-        print(f'{kernel:40}{total:>8.1f}{sampling:>9.1f}{total / ys:>10.1f}')
+        print(f'{kernel:44}{total:>8.1f}{sampling:>9.1f}{total / ys:>10.1f}')
+    totals = {kernel: float(np.median([s[0] for s in samples])) for kernel, samples in whole.items()}
+    print(f'{"=> speed-up of the whole run, compiled / fused":44}{totals["fused"] / totals["compiled"]:>8.2f}')
     print()
     print(f'{"where the fused step goes (alone, warm)":44}{"µs":>8}{"x MuJoCo":>10}')
     for label, us in pieces():
