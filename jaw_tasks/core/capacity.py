@@ -30,6 +30,7 @@ import numpy as np
 
 from jaw_inverse.errors import InverseError
 from jaw_sim.errors import JawSimError
+from jaw_tasks.core.compiled_loop import PROGRESS_CHUNK_STEPS, CompiledLoop
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import Run, RunConfig
 from jaw_tasks.core.postures import Posture
@@ -146,6 +147,8 @@ def try_clench(task_name: str, bite_force_N: float, config: RunConfig | None = N
 def _run_until_broken(task: Task, config: RunConfig, criteria: CapacityCriteria) -> Trial:
     """Step ``task`` and judge every step as :func:`held_clench` judges the rows; stop at the first failure."""
     run = Run(task, config)
+    if config.kernel == 'compiled':
+        return _run_compiled_until_broken(run, criteria)
     k = run.model.constraint_names.index(BITE_CONSTRAINT)
     incisor_b = run.model.body_points_m[run.model.point_index('lower_incisor')]
     hold_from_s = task.force_ramp_s - 0.5 * config.h_s
@@ -166,6 +169,52 @@ def _run_until_broken(task: Task, config: RunConfig, criteria: CapacityCriteria)
         if control.solution.status != 'optimal' or control.held:
             return Trial(task.bite_force_N, False, f'non-optimal or held QP step at {record.t_s:.3f} s')
     return Trial(task.bite_force_N, True, '', series=run.builder.build())
+
+
+def _first_broken(series: TimeSeries, rows: range, task: Task, k: int, hold_from_s: float,
+                  criteria: CapacityCriteria) -> Trial | None:
+    """The trial of the first of ``rows`` that breaks a criterion, as :func:`_run_until_broken` judges a step."""
+    t_s, force, held = series['t_s'], series['constraint_force_N'][:, k], series['held']
+    incisor, target = series['incisor_m'], series['target_incisor_m']
+    for i in rows:
+        if t_s[i] >= hold_from_s:
+            force_error = abs(float(force[i]) - task.bite_force_N) / task.bite_force_N
+            if force_error > criteria.force_tolerance:
+                return Trial(task.bite_force_N, False, f'bite force off by {100 * force_error:.1f} % in the hold '
+                             f'(at {t_s[i]:.3f} s)', float(force[i]))
+        incisor_error = float(np.linalg.norm(incisor[i] - target[i]))
+        if incisor_error > criteria.max_incisor_error_m:
+            return Trial(task.bite_force_N, False, f'incisor error {1e3 * incisor_error:.2f} mm (at {t_s[i]:.3f} s)')
+        if series.qp_status[i] != 'optimal' or held[i]:
+            return Trial(task.bite_force_N, False, f'non-optimal or held QP step at {t_s[i]:.3f} s')
+    return None
+
+
+def _run_compiled_until_broken(run: Run, criteria: CapacityCriteria) -> Trial:
+    """:func:`_run_until_broken` with the compiled loop (``kernel='compiled'``), judged every 50 steps.
+
+    The same verdicts, reasons and rows: the compiled loop's rows are the fused path's bit for bit,
+    and each row is judged with the step-by-step expressions. A failure of the loop at step ``i``
+    (raised) counts only if none of the rows before it broke a criterion, as when stepping.
+    """
+    task = run.task
+    k = run.model.constraint_names.index(BITE_CONSTRAINT)
+    hold_from_s = task.force_ramp_s - 0.5 * run.config.h_s
+    n = task.n_steps(run.config.h_s)
+    loop = CompiledLoop(run, n)
+    while loop.done < n:
+        start = loop.done
+        try:
+            loop.advance(min(start + PROGRESS_CHUNK_STEPS, n))
+        except (JawSimError, InverseError):
+            broken = _first_broken(loop.series(), range(start, loop.done), task, k, hold_from_s, criteria)
+            if broken is not None:
+                return broken
+            raise
+        broken = _first_broken(loop.series(), range(start, loop.done), task, k, hold_from_s, criteria)
+        if broken is not None:
+            return broken
+    return Trial(task.bite_force_N, True, '', series=loop.series())
 
 
 def find_capacity(task_name: str, config: RunConfig | None = None,

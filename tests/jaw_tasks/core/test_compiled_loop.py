@@ -21,6 +21,7 @@ from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import PointTarget, StepTarget
 from jaw_sim.errors import ConfigError
 from jaw_sim.model import ModelConfig
+from jaw_tasks.core.capacity import CapacityCriteria, try_clench
 from jaw_tasks.core.compiled_loop import PROGRESS_CHUNK_STEPS, run_compiled
 from jaw_tasks.core.errors import InputError
 from jaw_tasks.core.loop import Run, RunConfig, run_task
@@ -173,3 +174,23 @@ def test_settings_the_kernel_does_not_compute_are_refused_by_name() -> None:
     for change, field in (('point', r'StepTarget.points'), ('measured', r'StepTarget.frame_point_m')):
         with pytest.raises(InputError, match=rf'{field}\) \(step 200\) is not computed'):
             run_task(altered(change), config('compiled'))
+
+
+@pytest.mark.parametrize(('bite_force_N', 'criteria'), [
+    (124.0, CapacityCriteria()),  # held: the whole run's rows
+    (250.0, CapacityCriteria()),  # the muscles cannot: bite force off at the start of the hold
+    (124.0, CapacityCriteria(max_incisor_error_m=1e-11)),  # the incisor leaves a 1e-11 m tolerance at 0.142 s
+])
+def test_capacity_trials_with_the_compiled_loop_are_the_fused_ones(bite_force_N: float,
+                                                                  criteria: CapacityCriteria) -> None:
+    """A capacity trial judges the compiled loop's rows as it judges steps: same verdict, reason, force and rows."""
+    fused, compiled = (try_clench('clench_dev15', bite_force_N, config(kernel), criteria)
+                       for kernel in ('fused', 'compiled'))
+    assert (compiled.bite_force_N, compiled.held, compiled.reason) == (fused.bite_force_N, fused.held, fused.reason)
+    assert np.array_equal(compiled.achieved_N, fused.achieved_N, equal_nan=True)
+    if fused.held:
+        assert fused.series is not None and compiled.series is not None
+        assert_same_rows(compiled.series, fused.series)
+    else:
+        assert compiled.series is None and fused.reason.split(' ')[0] in ('bite', 'incisor')
+
