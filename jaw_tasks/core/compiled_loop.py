@@ -235,6 +235,8 @@ class CompiledLoop:
                     cfg.max_target_displacement_m, cfg.max_target_force_N,
                     np.ascontiguousarray(ctl._incisor_b, dtype=float))
         nq = ctl.model.n_activations
+        if nq != na:
+            sim._check_activations(np.zeros(nq))  # raises as the reference's first step: the shape the patient needs
         self.qp = (np.zeros(nq), np.zeros(nq), np.zeros(2, dtype=np.int64), np.zeros(nq, dtype=np.int64),
                    np.zeros(nq), np.zeros(nq * nq + nq), np.zeros(nq))
         self.targets = sample_targets(run, n)

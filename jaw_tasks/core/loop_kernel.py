@@ -88,7 +88,7 @@ def loop_kernel(start, stop, state, sim, ctl, qp, targets, rows):  # type: ignor
     points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b, activation_map, offsets = static
     (points_c, lines_c, scars_c, body_c, cons_c, segs_c, seg_offset_c, landmarks_c, activation_map_c,
      offsets_c) = static_c
-    n, nl, nc = l1.shape[0], lines.shape[0], cons_b.shape[0]
+    n, nl, nc, nc_c = l1.shape[0], lines.shape[0], cons_b.shape[0], cons_c.shape[0]  # nc_c: the controller's
     nn = n * n + n
     base = offsets[-1]
     for i in range(start, stop):
@@ -111,7 +111,7 @@ def loop_kernel(start, stop, state, sim, ctl, qp, targets, rows):  # type: ignor
                              p_t[i], v_t[i], w_t[i], chase, frame_scale, True, force_rows, xi[i], impulse_scale,
                              w_motion, w_force, normalize, l2, l1, w_damping, previous, lower, upper, x, side, hot,
                              start_tol, max_iter, dual_tol, work, clock)
-        m = out.shape[0] - 3 * n - 6 - nc - 3
+        m = out.shape[0] - 3 * n - 6 - nc_c - 3
         problem[:] = out[:nn]
         code = int(out[-3])
         if code == 0:
@@ -127,7 +127,7 @@ def loop_kernel(start, stop, state, sim, ctl, qp, targets, rows):  # type: ignor
                 return LOOP_QP_FAILED, i, code
         a = out[m + 2 * n:m + 3 * n]
         previous[:] = a
-        o = nn + 6 + 6 * n + nc + nc * n
+        o = nn + 6 + 6 * n + nc_c + nc_c * n
         position_error[i], orientation_error[i] = out[o], out[o + 1]
         held[i] = 0.0 if code == OPTIMAL else 1.0
         compute_time[i] = monotonic_s(clock) - begin

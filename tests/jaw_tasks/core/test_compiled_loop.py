@@ -65,6 +65,15 @@ def test_compiled_loop_equals_the_fused_and_reference_paths_bit_for_bit(task_nam
     assert (compiled['qp_solve_time_s'] < compiled['compute_time_s']).all()
 
 
+def test_a_controller_model_with_other_constraints_gives_the_fused_rows() -> None:
+    """A mismatch study: the controller's model has no posterior wall (1 constraint row, the patient's 2)."""
+    task = make_task('rest_to_open', duration_s=0.1)
+    mismatch = {'controller_model': ModelConfig(posterior_wall='absent')}
+    compiled = run_task(task, dataclasses.replace(config('compiled'), **mismatch))
+    assert_same_rows(compiled, run_task(task, dataclasses.replace(config('fused'), **mismatch)))
+    assert not np.array_equal(compiled['activation'], run_task(task, config('compiled'))['activation'])
+
+
 def test_chunked_calls_with_progress_give_the_same_rows() -> None:
     task = make_task('clench_dev15', duration_s=0.12, force_ramp_s=0.1)
     calls: list[tuple[int, int]] = []
