@@ -74,6 +74,17 @@ def test_a_controller_model_with_other_constraints_gives_the_fused_rows() -> Non
     assert not np.array_equal(compiled['activation'], run_task(task, config('compiled'))['activation'])
 
 
+def test_other_controller_settings_give_the_fused_rows() -> None:
+    """Normalised preset, damping, L1, a chase time and a muscle fixed at 0 (a bound lb = ub), on a clench."""
+    task = make_task('clench_dev10', duration_s=0.1, force_ramp_s=0.05)
+    settings = {'preset': 'normalized', 'w_damping': 0.01, 'w_l1': 1e-3, 'chase_time_s': 0.005,
+                'bounds': {'RSP': (0.0, 0.0)}}
+    compiled = run_task(task, config('compiled', **settings))
+    assert_same_rows(compiled, run_task(task, config('fused', **settings)))
+    assert np.all(compiled['activation'][:, compiled.activation_names.index('RSP')] == 0.0)
+    assert compiled['activation'].max() > 0.01
+
+
 def test_chunked_calls_with_progress_give_the_same_rows() -> None:
     task = make_task('clench_dev15', duration_s=0.12, force_ramp_s=0.1)
     calls: list[tuple[int, int]] = []
