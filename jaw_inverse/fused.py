@@ -116,11 +116,36 @@ def response_kernel(u0, Hu, lam0, Hlam, a, h):  # type: ignore[no-untyped-def]
 
 
 @jit
+def qp_kernel(problem, lb, ub, x, side, z, hot, active_tol, max_iter, dual_tol, work, clock, previous, a):  # type: ignore[no-untyped-def]
+    """The box QP of :func:`problem_kernel`'s ``problem`` (P, q first), and the step's activations into ``a``.
+
+    Checks P and q (:func:`~jaw_inverse.kernels.box_qp_valid`), solves by
+    :func:`~jaw_inverse.qp.active_set.solve_from` from ``x`` and ``side`` (updated in place; ``z``
+    receives the multipliers), then ``a`` = ``x`` clipped to the box, or ``previous`` if the solve
+    failed. Returns ``(status, iterations, QP solve time (s))``; status 0: P or q not valid (see
+    :meth:`BoxQP.check`; nothing solved, ``a`` untouched).
+    """
+    n = lb.shape[0]
+    P, q = problem[:n * n].reshape(n, n), problem[n * n:n * n + n]
+    if not box_qp_valid(P, q, lb, ub, SYMMETRY_RTOL):
+        return 0, 0, 0.0
+    start = monotonic_s(clock)
+    code, iterations = solve_from(P, q, lb, ub, x, side, z, hot, active_tol, max_iter, dual_tol, work)
+    elapsed = monotonic_s(clock) - start
+    if code == OPTIMAL:
+        for i in range(n):
+            a[i] = min(max(x[i], lb[i]), ub[i])
+    else:
+        a[:] = previous
+    return code, iterations, elapsed
+
+
+@jit
 def control_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b,  # type: ignore[no-untyped-def]
                    activation_map, offsets, active, com_body, R_t, p_t, v_t, omega_t, chase_time, frame_scale,
                    has_frame, force_rows, xi, impulse_scale, w_motion, w_force, normalize, l2, l1, w_damping,
                    previous, lb, ub, x, side, hot, active_tol, max_iter, dual_tol, work, clock):
-    """:func:`problem_kernel`, then the QP by :func:`~jaw_inverse.qp.active_set.solve_from`, then the response.
+    """:func:`problem_kernel`, then the QP (:func:`qp_kernel`), then the response.
 
     Appended to :func:`problem_kernel`'s layout: x (n), z (n), activations (n; ``previous`` if the
     solve failed), predicted twist (6), forces (nc, N), then status code (0: P or q not valid,
@@ -135,21 +160,14 @@ def control_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, 
     m = problem.shape[0]
     out = np.zeros(m + 3 * n + 6 + nc + 3)
     out[:m] = problem
-    P, q = out[:n * n].reshape(n, n), out[n * n:n * n + n]
-    if not box_qp_valid(P, q, lb, ub, SYMMETRY_RTOL):
+    a = out[m + 2 * n:m + 3 * n]
+    code, iterations, elapsed = qp_kernel(problem, lb, ub, x, side, out[m + n:m + 2 * n], hot, active_tol, max_iter,
+                                          dual_tol, work, clock, previous, a)
+    if code == 0:
         return out
-    start = monotonic_s(clock)
-    z = out[m + n:m + 2 * n]
-    code, iterations = solve_from(P, q, lb, ub, x, side, z, hot, active_tol, max_iter, dual_tol, work)
-    out[-1] = monotonic_s(clock) - start
+    out[-1] = elapsed
     out[-3], out[-2] = code, iterations
     out[m:m + n] = x
-    a = out[m + 2 * n:m + 3 * n]
-    if code == OPTIMAL:
-        for i in range(n):
-            a[i] = min(max(x[i], lb[i]), ub[i])
-    else:
-        a[:] = previous
     o = n * n + n
     response = response_kernel(out[o:o + 6], out[o + 6:o + 6 + 6 * n].reshape(6, n),
                                out[o + 6 + 6 * n:o + 6 + 6 * n + nc],

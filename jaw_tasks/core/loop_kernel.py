@@ -6,8 +6,11 @@ arrays beforehand. Each step is what :meth:`jaw_tasks.core.loop.Run.step` does w
 
 1. the state as the controller receives it (:meth:`jaw_sim.state.JawState.as_received`);
 2. the target's checks (:func:`jaw_inverse.kernels.frame_check`, the force range);
-3. the controller's step (:func:`jaw_inverse.fused.control_kernel`: evaluation, KKT, P and q,
-   the box QP hot-started as :class:`~jaw_inverse.fused.FusedController` starts it, the response);
+3. the controller's step (:func:`jaw_inverse.fused.problem_kernel`: evaluation, KKT, P and q; then
+   :func:`jaw_inverse.fused.qp_kernel`: the box QP hot-started as
+   :class:`~jaw_inverse.fused.FusedController` starts it; what :func:`~jaw_inverse.fused.control_kernel`
+   adds, its packed output and the predicted response, which the rows do not record, is skipped:
+   8 % of the step, measured);
 4. the simulator's step (:func:`jaw_sim.fused.step_kernel`);
 5. the step's row of the time series, written into preallocated columns.
 
@@ -18,7 +21,9 @@ its step and is returned as a status (:data:`LOOP_TARGET` ...), which
 """
 from __future__ import annotations
 
-from jaw_inverse.fused import control_kernel
+import numpy as np
+
+from jaw_inverse.fused import problem_kernel, qp_kernel
 from jaw_inverse.kernels import frame_check
 from jaw_inverse.qp.active_set import OPTIMAL, monotonic_s
 from jaw_sim.fused import STEP_OK, step_kernel
@@ -62,8 +67,8 @@ def loop_kernel(start, stop, state, sim, ctl, qp, targets, rows):  # type: ignor
         The controller's model and QP settings (``hold``: ``failure_policy='hold_previous'``).
     qp : (previous, last_x, flags, side, x, problem, z)
         The controller's memory: previous activations, last solution (``flags[0]``: there is one,
-        ``flags[1]``: hot start), working set; ``x``, ``problem`` (P, q) and ``z`` receive the
-        last step's QP.
+        ``flags[1]``: hot start), working set; ``x`` and ``z`` receive the last step's QP solution,
+        ``problem`` its P and q when they are not valid (:data:`LOOP_PROBLEM`).
     targets : (R_t, p_t, v_t, w_t, force_rows, xi)
         Per step: frame target (N, 3, 3), (N, 3) x 3; constraint-force rows (k,), targets (N, k) N.
     rows : the time-series columns, one row per step (see :func:`jaw_tasks.core.compiled_loop.new_rows`).
@@ -91,6 +96,7 @@ def loop_kernel(start, stop, state, sim, ctl, qp, targets, rows):  # type: ignor
     n, nl, nc, nc_c = l1.shape[0], lines.shape[0], cons_b.shape[0], cons_c.shape[0]  # nc_c: the controller's
     nn = n * n + n
     base = offsets[-1]
+    a = np.empty(n)  # the step's activations
     for i in range(start, stop):
         begin = monotonic_s(clock)
         # The state as received from a pose message (JawState.as_received).
@@ -106,18 +112,16 @@ def loop_kernel(start, stop, state, sim, ctl, qp, targets, rows):  # type: ignor
         else:
             x[:] = last_x
             start_tol = active_tol
-        out = control_kernel(R_r, com_r, v, w, h, mass_c, points_c, lines_c, scars_c, body_c, cons_c, segs_c,
+        out = problem_kernel(R_r, com_r, v, w, h, mass_c, points_c, lines_c, scars_c, body_c, cons_c, segs_c,
                              seg_offset_c, landmarks_c, activation_map_c, offsets_c, active_c, com_body_c, R_t[i],
                              p_t[i], v_t[i], w_t[i], chase, frame_scale, True, force_rows, xi[i], impulse_scale,
-                             w_motion, w_force, normalize, l2, l1, w_damping, previous, lower, upper, x, side, hot,
-                             start_tol, max_iter, dual_tol, work, clock)
-        m = out.shape[0] - 3 * n - 6 - nc_c - 3
-        problem[:] = out[:nn]
-        code = int(out[-3])
+                             w_motion, w_force, normalize, l2, l1, w_damping, previous)
+        code, iterations, elapsed = qp_kernel(out, lower, upper, x, side, z, hot, start_tol, max_iter, dual_tol,
+                                              work, clock, previous, a)
         if code == 0:
+            problem[:] = out[:nn]
             return LOOP_PROBLEM, i, 0
-        z[:] = out[m + n:m + 2 * n]
-        qp_code[i], qp_iterations[i], qp_time[i] = code, out[-2], out[-1]
+        qp_code[i], qp_iterations[i], qp_time[i] = code, iterations, elapsed
         if code == OPTIMAL:
             last_x[:] = x
             flags[0], flags[1] = 1, 1
@@ -125,7 +129,6 @@ def loop_kernel(start, stop, state, sim, ctl, qp, targets, rows):  # type: ignor
             flags[1] = 0
             if not hold:
                 return LOOP_QP_FAILED, i, code
-        a = out[m + 2 * n:m + 3 * n]
         previous[:] = a
         o = nn + 6 + 6 * n + nc_c + nc_c * n
         position_error[i], orientation_error[i] = out[o], out[o + 1]
