@@ -37,7 +37,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_qp import reference_solution
 from bench_sim import timed
 
-from jaw_inverse.fused import control_kernel
+from jaw_inverse.fused import control_kernel, problem_kernel
 from jaw_inverse.qp.active_set import monotonic_s, solve_from
 from jaw_inverse.qp.problem import BoxQP
 from jaw_inverse.qp.registry import make_solver
@@ -245,16 +245,16 @@ def compiled_pieces(step_us: float, compute_us: float, qp_us: float) -> list[tup
     ev = sim.evaluate()
     active = ~sim.unilateral
     impulse, free = (h * (ev.A @ a))[:, None], np.ones(1)
-    control = in_kernel_us(control_kernel, *args, *qp_args)
+    problem = in_kernel_us(problem_kernel, *args)
     step = in_kernel_us(step_kernel, *step_args)
     return [
         ('compiled loop step (median in the loop)', step_us),
-        ('  controller part (as received .. response)', compute_us),
-        ('    control_kernel (from compiled code)', control),
+        ('  controller part (as received .. QP)', compute_us),
+        ('    problem_kernel (from compiled code)', problem),
         ('      prepare_step (evaluation)', in_kernel_us(prepare_step, *args[:16])),
         ('      linear_response (KKT, 14 rhs, LAPACK)', in_kernel_us(
             linear_response, ev.M_hat, ev.G, ev.rhs_free, ev.g, ev.A, h, active)),
-        ('      box QP, hot start (median in the loop)', qp_us),
+        ('    box QP, hot start (median in the loop)', qp_us),
         ('    through_quaternion (as received)', in_kernel_us(through_quaternion, s.R)),
         ('  simulator part + row (difference)', step_us - compute_us),
         ('    step_kernel (from compiled code)', step),
@@ -262,7 +262,7 @@ def compiled_pieces(step_us: float, compute_us: float, qp_us: float) -> list[tup
         ('      KKT solve, 1 rhs (LAPACK)', in_kernel_us(
             solve_kkt_split, ev.M_hat, ev.G, ev.rhs_free, ev.g, impulse, free, active)),
         ('      integrate (SE(3))', in_kernel_us(integrate, s.R, s.com_m, s.twist, h)),
-        ('  the rest: checks, QP start, row (difference)', step_us - control - step),
+        ('  the rest: checks, QP start, row (difference)', step_us - problem - qp_us - step),
         ('  (QP alone, hot, from compiled code)', in_kernel_us(
             solve_from, P, q, ctl.lower, ctl.upper, a.copy(), solver._side.copy(), np.zeros(13), True,
             solver.active_tol, solver.max_iter, solver.dual_tol, solver._work)),
