@@ -290,7 +290,10 @@ class CompiledLoop:
         raise SimulationError(f't = {t_s:.6f} s: {what}')
 
     def series(self) -> TimeSeries:
-        """The rows of the steps run so far as a :class:`TimeSeries` (the columns :meth:`Run.record` writes)."""
+        """The rows of the steps run so far as a :class:`TimeSeries` (the columns :meth:`Run.record` writes).
+
+        The columns are views of the loop's arrays; the rows of steps already run are never written again.
+        """
         m, k = self.run.model, self.done
         series = TimeSeries(m.activation_names, m.line_names, m.constraint_names)
         columns: dict[str, Any] = {name: self.rows[name][:k] for name in KERNEL_COLUMNS
