@@ -15,10 +15,10 @@ time is shown separately. The last row replays a library run's numerics
 
 The machine's speed drifts (a shared VM), so the rows run in rounds, each configuration once per
 round, and each rate is also given over the library loop of its round (``x lib``). Medians of
-``--repeats`` rounds, with their range. Then real time at h = 1 ms (late steps: those that held
-the previous activations; err: the largest per-axis mean incisor error), one line per run as it
-depends on the machine's load. Then a breakdown of the per-message ROS costs measured in this
-process, and the cost of one ``/jaw/markers`` message through rclpy and through our encoder.
+``--repeats`` rounds, with their range. Then a breakdown of the per-message ROS costs measured in
+this process, and the cost of one ``/jaw/markers`` message through rclpy and through our encoder.
+Issue 14's targets (step time over a minimal rclpy lock-step pair; late steps in real time) are
+``bench_graph_targets.py``.
 """
 from __future__ import annotations
 
@@ -33,15 +33,19 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from jaw_tasks.ros.domain import claim_domain
 from jaw_tasks.ros.env import apply_loopback_defaults
 
 apply_loopback_defaults()
+claim_domain()  # never beside another graph in one domain (see jaw_tasks.ros.domain)
 
 import numpy as np  # noqa: E402
 
-from jaw_inverse.controller import ControlResult, TrackingController  # noqa: E402
+from jaw_inverse.controller import ControlResult  # noqa: E402
+from jaw_inverse.fused import FusedController  # noqa: E402
 from jaw_inverse.targets import StepTarget  # noqa: E402
-from jaw_sim.simulator import Simulator, StepRecord  # noqa: E402
+from jaw_sim.fused import FusedSimulator  # noqa: E402
+from jaw_sim.simulator import StepRecord  # noqa: E402
 from jaw_sim.state import JawState  # noqa: E402
 from jaw_tasks.core.loop import Run, RunConfig  # noqa: E402
 from jaw_tasks.core.tasks import make_task  # noqa: E402
@@ -73,17 +77,6 @@ def graph_steps_per_s(duration_s: float, *, processes: bool, marker_rate_hz: flo
             raise SystemExit(f'graph run failed (processes={processes}, markers {marker_rate_hz} Hz, /clock every '
                              f'{clock_period_steps} steps, pinned {pin_cpus}): {run.errors}')
         return (run.steps - 1) / run.stepping_time_s, run.wall_time_s, sum(run.recorded.values())
-
-
-def realtime_run(duration_s: float) -> tuple[int, int, float]:
-    """Real time at h = 1 ms, one process: late steps, steps, and the largest mean |incisor error| (mm)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        run = run_graph(TASK, RunConfig(), Path(tmp), realtime=True, task_options={'duration_s': duration_s},
-                        timeout_s=600)
-        if run.exit_status != 0 or run.series is None:
-            raise SystemExit(f'real-time graph run failed: {run.errors}')
-        error_mm = 1e3 * np.abs(run.series['incisor_m'] - run.series['target_incisor_m']).mean(axis=0)
-        return run.late_steps, run.steps, float(error_mm.max())
 
 
 def marker_costs(per_call_us) -> list[tuple[str, float]]:
@@ -193,7 +186,7 @@ TARGETS = {CONFIGURATIONS[0][0]: 2000.0, CONFIGURATIONS[3][0]: 1000.0}
 
 @contextmanager
 def replayed_compute(duration_s: float) -> Iterator[None]:
-    """Within: ``TrackingController.compute`` and ``Simulator.step`` return a library run's results.
+    """Within: the nodes' ``FusedController.compute`` and ``FusedSimulator.step`` return a library run's results.
 
     The graph then does everything but the numerics (messages, DDS, executor, recording), so its
     rate is the ROS and node overhead alone. The states are the library run's, so every stamp and
@@ -209,20 +202,20 @@ def replayed_compute(duration_s: float) -> Iterator[None]:
         records.append(run.simulator.step(control.activations))
         states.append(run.simulator.state)
 
-    def compute(self: TrackingController, state: JawState, target: StepTarget) -> ControlResult:
+    def compute(self: FusedController, state: JawState, target: StepTarget) -> ControlResult:
         return controls[round(state.t_s / h_s)]
 
-    def step(self: Simulator, activations: np.ndarray) -> StepRecord:
+    def step(self: FusedSimulator, activations: np.ndarray) -> StepRecord:
         i = round(self.state.t_s / h_s)
         self.reset(states[i + 1])
         return records[i]
 
-    originals = TrackingController.compute, Simulator.step
-    TrackingController.compute, Simulator.step = compute, step  # type: ignore[method-assign]
+    originals = FusedController.compute, FusedSimulator.step
+    FusedController.compute, FusedSimulator.step = compute, step  # type: ignore[method-assign]
     try:
         yield
     finally:
-        TrackingController.compute, Simulator.step = originals  # type: ignore[method-assign]
+        FusedController.compute, FusedSimulator.step = originals  # type: ignore[method-assign]
 
 
 def main() -> None:
@@ -265,10 +258,6 @@ def main() -> None:
     for label, target in TARGETS.items():
         rate = statistics.median(r[0] for r in rows[label])
         print(f'target >= {target:.0f} steps/s, {label}: {"met" if rate >= target else "NOT met"} ({rate:.0f})')
-    print(f'\n{"real time, h = 1 ms, one process, markers 30 Hz":56s} {"late":>9s} {"of steps":>9s} {"err mm":>8s}')
-    for i in range(args.repeats):
-        late, steps, error_mm = realtime_run(args.duration)
-        print(f'{f"run {i + 1}":56s} {late:9d} {steps:9d} {error_mm:8.3f}')
     print(f'\n{"per-message cost in one process":56s} {"us":>9s}')
     for name, us in message_costs():
         print(f'{name:56s} {us:9.1f}')

@@ -28,9 +28,11 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from jaw_tasks.ros.domain import claim_domain
 from jaw_tasks.ros.env import apply_loopback_defaults
 
 apply_loopback_defaults()
+claim_domain()  # never beside another graph in one domain (see jaw_tasks.ros.domain)
 
 import rclpy.node  # noqa: E402
 import rclpy.publisher  # noqa: E402

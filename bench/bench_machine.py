@@ -32,6 +32,37 @@ def library_rate(runs: int = 5) -> float:
     return statistics.median(library_steps_per_s(0.5) for _ in range(runs))
 
 
+#: Busy/idle ratio below which CPU 0's core is taken to be ours alone (fast phase); measured 0.57-0.64 then,
+#: 0.95-1.05 in slow phases (docs/performance.md, 2026-12-14).
+OWN_CORE_RATIO = 0.85
+
+
+def machine_phase(runs: int = 3) -> tuple[float, float, str]:
+    """Library-loop steps/s on the first CPU with the second idle, then busy, and the phase they show.
+
+    This process is pinned to the first CPU while measuring and then gets its CPUs back. The phase is
+    ``'fast'`` when the busy CPU slows the loop (the core under the first CPU is otherwise ours),
+    ``'slow'`` when it does not (something else shares that core already).
+    """
+    cpus = os.sched_getaffinity(0)
+    if len(cpus) < 2:
+        raise SystemExit(f'needs two CPUs; this process may use {sorted(cpus)}')
+    own, other = sorted(cpus)[:2]
+    os.sched_setaffinity(0, {own})
+    try:
+        idle = library_rate(runs)
+        spinner = subprocess.Popen([sys.executable, '-c', SPINNER])
+        try:
+            os.sched_setaffinity(spinner.pid, {other})
+            loaded = library_rate(runs)
+        finally:
+            spinner.kill()
+            spinner.wait()
+    finally:
+        os.sched_setaffinity(0, cpus)
+    return idle, loaded, 'fast' if loaded / idle < OWN_CORE_RATIO else 'slow'
+
+
 def main() -> None:
     """Print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

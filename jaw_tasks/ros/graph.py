@@ -36,6 +36,7 @@ from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.outputs import COMPLETE, INCOMPLETE
 from jaw_tasks.core.tasks import Task, make_task
 from jaw_tasks.core.timeseries import TimeSeries
+from jaw_tasks.ros.domain import ensure_domain
 from jaw_tasks.ros.env import (
     StopSignal,
     apply_loopback_defaults,
@@ -192,6 +193,10 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     timeout_s : float, optional
         Wall-time limit of the whole run, s (default: none).
 
+    The graph runs in ``ROS_DOMAIN_ID`` if it is set; otherwise this process claims a domain no
+    other jaw_lab process holds (:func:`jaw_tasks.ros.domain.claim_domain`), so that two graphs on
+    one machine never cross their topics.
+
     Raises
     ------
     TaskError
@@ -210,6 +215,7 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
                               lookahead_steps=lookahead_steps, clock_period_steps=clock_period_steps)
     params_file = out_dir / 'graph_params.yaml'
     params_file.write_text(yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}, sort_keys=False))
+    ensure_domain()  # a graph of its own: another graph on the same domain would cross its topics
     start = time.monotonic()
     if processes:
         published, errors, interrupted, stopped_late = _run_processes(params, params_file, timeout_s, pin_cpus)

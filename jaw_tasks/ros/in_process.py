@@ -12,6 +12,7 @@ import threading
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
+from jaw_tasks.ros.domain import ensure_domain
 from jaw_tasks.ros.env import StopSignal, apply_loopback_defaults, make_executor, spin_until
 
 
@@ -61,6 +62,7 @@ def run_in_process(classes: Mapping[str, Any], params: Mapping[str, Mapping[str,
         step behind), s; 0: none.
     """
     apply_loopback_defaults()
+    ensure_domain()  # never in another graph's domain (jaw_tasks.ros.domain)
     import rclpy  # noqa: PLC0415 - after the environment is set
     from rclpy.context import Context  # noqa: PLC0415
     from rclpy.parameter import Parameter  # noqa: PLC0415

@@ -1,0 +1,54 @@
+"""jaw_tasks.ros.domain: each process claims a ROS domain no other one holds, and keeps a domain it is given."""
+from __future__ import annotations
+
+import fcntl
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[3]
+#: A child that takes its domain (twice: the same), prints it, and holds it until its stdin closes.
+HOLD = ('import os, sys\nfrom jaw_tasks.ros.domain import ensure_domain\n'
+        'd = ensure_domain()\nassert ensure_domain() == d == int(os.environ["ROS_DOMAIN_ID"])\n'
+        'print(d, flush=True)\nsys.stdin.read()\n')
+
+
+def _holder(env_domain: str | None = None) -> tuple[subprocess.Popen[str], int]:
+    env = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
+    env['PYTHONPATH'] = str(ROOT)
+    if env_domain is not None:
+        env['ROS_DOMAIN_ID'] = env_domain
+    proc = subprocess.Popen([sys.executable, '-c', HOLD], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env,
+                            text=True)
+    assert proc.stdout is not None
+    return proc, int(proc.stdout.readline())
+
+
+def _release(proc: subprocess.Popen[str]) -> None:
+    assert proc.stdin is not None
+    proc.stdin.close()
+    assert proc.wait(timeout=30) == 0
+
+
+def test_processes_without_a_domain_claim_different_ones_and_free_them_at_exit() -> None:
+    holders = [_holder() for _ in range(6)]
+    try:
+        domains = [domain for _, domain in holders]
+        assert len(set(domains)) == len(domains)
+        assert all(1 <= d <= 232 for d in domains)
+        lock_dir = Path(tempfile.gettempdir()) / 'jaw_lab_ros_domains'
+        assert all((lock_dir / f'{d}.lock').exists() for d in domains)
+    finally:
+        for proc, _ in holders:
+            _release(proc)
+    with open(lock_dir / f'{domains[0]}.lock', 'a') as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def test_a_domain_given_in_the_environment_is_kept() -> None:
+    proc, domain = _holder('57')
+    _release(proc)
+    assert domain == 57
