@@ -122,8 +122,10 @@ def series_from_bag(bag: Path | str | BagContents, model: JawModel | None = None
     if h_s is None and len(rows_ns) < 2:
         raise BagError(f'{path}: {len(rows_ns)} message on {ACTIVATIONS}; the step needs at least 2')
     h_ns = round(h_s * 1e9) if h_s is not None else int(np.median(np.diff(rows_ns)))
-    if h_ns <= 0 or (np.diff(rows_ns) <= 0).any():
-        raise BagError(f'{path}: {ACTIVATIONS} stamps do not increase')
+    if h_ns <= 0 or (np.diff(rows_ns) <= 0).any():  # (sorted: only repeated stamps)
+        repeated = len(rows_ns) - len(np.unique(rows_ns))
+        raise BagError(f'{path}: {ACTIVATIONS} stamps do not increase ({repeated} of {len(rows_ns)} repeated: '
+                       'two controllers answered, e.g. two graphs in one ROS domain)')
 
     complete = np.ones(len(rows_ns), dtype=bool)
     matched: dict[str, tuple[list[Any], NDArray[np.intp]]] = {}
