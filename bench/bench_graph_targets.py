@@ -9,9 +9,10 @@ minimal rclpy lock-step pair, in one process and across processes). Each round r
 (:mod:`jaw_tasks.ros.lockstep_pair`: two nodes exchanging a ``/jaw/state``-sized and a
 ``/jaw/activations``-sized message per step on the graph's executor, nothing else) and the graph
 (REST->OPEN, h = 1 ms, 500 steps, ``jaw-lab run`` defaults), each in one process and with one
-process per node (both placed as ``jaw-lab run --processes`` places them). Prints per round and the
-medians: µs per step of each, the ratio graph / pair (target <= 3) and the graph's steps/s (old
-targets >= 2,000 and >= 1,000). Step times are from the first step to the last (start-up excluded).
+process per node (both placed as ``jaw-lab run --processes`` places them), the pair just before and
+just after the graph. Prints per round and the medians: µs per step of each, the ratio of the
+graph's to the mean of the pair's two (target <= 3) and the graph's steps/s (old targets >= 2,000
+and >= 1,000). Step times are from the first step to the last (start-up excluded).
 
 **Target 3** (real time at h = 1 ms: at most 1 % late steps in one process, 2 % with one process per
 node; 5 s real-time runs, median of 5). Runs REST->OPEN for ``--realtime-s`` of sim = wall time,
@@ -78,18 +79,19 @@ def lock_step(rounds: int, pair_steps: int) -> None:
     """Target 2: per round the pair and the graph in both modes; then the medians."""
     print(f'target 2: graph lock-step (REST->OPEN, 500 steps, recording, markers 30 Hz) over the lock-step pair '
           f'({pair_steps} steps), µs per step\n')
-    print(f'{"round":>5s} {"mode":22s} {"pair us":>8s} {"graph us":>8s} {"ratio":>6s} {"graph steps/s":>13s} '
-          f'{"library steps/s":>15s} {"load":>5s}')
+    print(f'{"round":>5s} {"mode":22s} {"pair us: before, after":>13s} {"graph us":>8s} {"ratio":>6s} '
+          f'{"graph steps/s":>13s} {"library steps/s":>15s} {"load":>5s}')
     ratios: dict[bool, list[tuple[float, float, float]]] = {False: [], True: []}
     for round_number in range(1, rounds + 1):
         library = library_steps_per_s(0.5)
         for processes in (False, True):
-            pair_us = run_pair(pair_steps, processes=processes).step_time_s * 1e6
+            before_us = run_pair(pair_steps, processes=processes).step_time_s * 1e6
             rate, _, _ = graph_steps_per_s(0.5, processes=processes, marker_rate_hz=30.0)
-            graph_us = 1e6 / rate
+            after_us = run_pair(pair_steps, processes=processes).step_time_s * 1e6
+            pair_us, graph_us = (before_us + after_us) / 2, 1e6 / rate
             ratios[processes].append((pair_us, graph_us, graph_us / pair_us))
-            print(f'{round_number:5d} {MODES[processes]:22s} {pair_us:8.1f} {graph_us:8.0f} {graph_us / pair_us:6.1f} '
-                  f'{rate:13.0f} {library:15.0f} {load():>5s}', flush=True)
+            print(f'{round_number:5d} {MODES[processes]:22s} {before_us:6.1f} {after_us:6.1f} {graph_us:8.0f} '
+                  f'{graph_us / pair_us:6.1f} {rate:13.0f} {library:15.0f} {load():>5s}', flush=True)
     print()
     for processes, rows in ratios.items():
         pair_us, graph_us, ratio = (statistics.median(r[i] for r in rows) for i in range(3))
