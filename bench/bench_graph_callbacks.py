@@ -11,7 +11,8 @@ calls, µs per call and µs per simulator step. A callback's time includes the p
 so the rows do not add up to the step time; the last line gives the wall time per step. With
 ``--processes`` each node runs in its own process (pinned as ``jaw-lab run --processes`` pins
 them), started through this script so that it is timed the same way, and each row also gives the
-CPU time of the node's process per step.
+CPU time of the node's process per step. ``--realtime`` times a real-time run (the simulator on the
+wall clock) instead of lock-step.
 """
 from __future__ import annotations
 
@@ -112,6 +113,7 @@ def main() -> None:
     parser.add_argument('--markers-hz', type=float, default=30.0, help='/jaw/markers rate in sim time (0: off)')
     parser.add_argument('--no-pin-cpus', action='store_true', help='process mode: leave the CPUs to the scheduler')
     parser.add_argument('--thread-time', action='store_true', help='time CPU time of the thread, not wall time')
+    parser.add_argument('--realtime', action='store_true', help='real time (wall-clock stepping) instead of lock-step')
     parser.add_argument('--node', help=argparse.SUPPRESS)
     parser.add_argument('--totals', type=Path, help=argparse.SUPPRESS)
     args, ros_args = parser.parse_known_args()
@@ -129,7 +131,7 @@ def main() -> None:
                         processes=args.processes, pin_cpus=not args.no_pin_cpus, timeout_s=600)
         TOTALS.clear()
         run = graph.run_graph('rest_to_open', RunConfig(), folder / 'run', task_options={'duration_s': args.duration},
-                              marker_rate_hz=args.markers_hz,
+                              marker_rate_hz=args.markers_hz, realtime=args.realtime,
                               processes=args.processes, pin_cpus=not args.no_pin_cpus, timeout_s=600)
         cpu_s: dict[str, float] = {}
         for totals_file in (folder / 'run').glob('*.totals.json'):
@@ -140,7 +142,8 @@ def main() -> None:
     if run.exit_status != 0:
         raise SystemExit(f'graph run failed: {run.errors}')
     where = 'one process per node' if args.processes else 'one process'
-    print(f'REST->OPEN, h = 1 ms, markers {args.markers_hz:g} Hz, {where}, {run.steps} steps\n')
+    pacing = f'real time, {run.late_steps} late steps' if args.realtime else 'lock-step'
+    print(f'REST->OPEN, h = 1 ms, markers {args.markers_hz:g} Hz, {where}, {pacing}, {run.steps} steps\n')
     print(f'{"callback or publish":56s} {"calls":>7s} {"us/call":>9s} {"us/step":>9s}')
     for label, (calls, total_s) in sorted(TOTALS.items(), key=lambda item: -item[1][1]):
         print(f'{label:56s} {int(calls):7d} {total_s / calls * 1e6:9.1f} {total_s / run.steps * 1e6:9.1f}')
