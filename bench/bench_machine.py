@@ -8,7 +8,8 @@ Pins this process to CPU 0 and times the library loop (controller + simulator, R
 h = 1 ms, no ROS; median of 5 runs) with the other CPU idle, then with a busy loop of the lowest
 priority (``SCHED_IDLE``) pinned to it, alternating ``--repeats`` times. On separate cores the two
 rates agree; on SMT siblings, or vCPUs that share a host core's budget, the loaded rate is lower.
-The graph benchmarks (``bench_graph.py``) are only comparable between runs whose idle rates agree.
+The graph benchmarks (``bench_graph.py``) are only comparable between runs whose idle rates agree;
+``bench_graph_targets.py`` prints :func:`machine_phase` beside its real-time runs.
 """
 from __future__ import annotations
 
@@ -68,23 +69,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeats', type=int, default=3)
     args = parser.parse_args()
-    cpus = sorted(os.sched_getaffinity(0))
-    if len(cpus) < 2:
-        raise SystemExit(f'needs two CPUs; this process may use {cpus}')
-    own, other = cpus[0], cpus[1]
-    os.sched_setaffinity(0, {own})
     library_steps_per_s(0.05)  # compile / warm the caches
-    print(f'library loop on CPU {own}, steps/s{"":14s} {"idle":>8s} {"loaded":>8s} {"ratio":>6s}')
+    own, other = sorted(os.sched_getaffinity(0))[:2]
+    print(f'library loop on CPU {own}, steps/s{"":14s} {"idle":>8s} {"loaded":>8s} {"ratio":>6s} {"phase":>6s}')
     for i in range(args.repeats):
-        idle = library_rate()
-        spinner = subprocess.Popen([sys.executable, '-c', SPINNER])
-        try:
-            os.sched_setaffinity(spinner.pid, {other})
-            loaded = library_rate()
-        finally:
-            spinner.kill()
-            spinner.wait()
-        print(f'{f"round {i + 1} (CPU {other} idle / busy)":38s} {idle:8.0f} {loaded:8.0f} {loaded / idle:6.2f}')
+        idle, loaded, phase = machine_phase(runs=5)
+        print(f'{f"round {i + 1} (CPU {other} idle / busy)":38s} {idle:8.0f} {loaded:8.0f} {loaded / idle:6.2f} '
+              f'{phase:>6s}')
 
 
 if __name__ == '__main__':
