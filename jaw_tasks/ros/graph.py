@@ -190,6 +190,10 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         ``SCHED_BATCH`` (:func:`jaw_tasks.ros.placement.batch_dds_threads`). On 2 cores, 4 alternating
         pairs measured 796-857 steps/s pinned against 682-985 left to the scheduler (medians 820 and 745;
         ``bench/bench_graph.py``); the batch DDS threads gave 860 against 753 steps/s (4 pairs).
+        Lock-step only: in real time the pair does not take turns (the simulator's wall-clock timer
+        ticks 4 times per step while the controller computes), and pinned it was late more often:
+        median 1,951 against 1,296 late steps of 2,000 in 5 alternating pairs at load 4-5
+        (``bench/bench_graph_targets.py`` measures real time in both modes).
     timeout_s : float, optional
         Wall-time limit of the whole run, s (default: none).
 
@@ -218,7 +222,8 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     ensure_domain()  # a graph of its own: another graph on the same domain would cross its topics
     start = time.monotonic()
     if processes:
-        published, errors, interrupted, stopped_late = _run_processes(params, params_file, timeout_s, pin_cpus)
+        published, errors, interrupted, stopped_late = _run_processes(params, params_file, timeout_s,
+                                                                      pin_cpus and not realtime)
     else:
         published, errors, interrupted, stopped_late = _run_in_process(params, params_file, timeout_s)
     status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
