@@ -56,21 +56,21 @@ def test_a_domain_given_in_the_environment_is_kept() -> None:
     assert domain == 57
 
 
-#: One short lock-step graph (one process, no markers); prints its exit status and recorded activations.
+#: A lock-step graph (one process, no markers) of argv[1] s; prints its exit status and recorded activations.
 GRAPH = ('import sys, tempfile\nfrom pathlib import Path\nfrom jaw_tasks.core.loop import RunConfig\n'
          'from jaw_tasks.ros.graph import run_graph\nwith tempfile.TemporaryDirectory() as tmp:\n'
-         "    r = run_graph('rest_to_open', RunConfig(), Path(tmp), task_options={'duration_s': 0.2},\n"
+         "    r = run_graph('rest_to_open', RunConfig(), Path(tmp), task_options={'duration_s': float(sys.argv[1])},\n"
          '                  marker_rate_hz=0.0, activation_timeout_s=20.0, timeout_s=120)\n'
          "    print(r.exit_status, r.recorded.get('/jaw/activations'), r.errors)\n")
 
 
-def _two_graphs_at_once(domain: str | None) -> list[str]:
+def _two_graphs_at_once(domain: str | None, duration_s: float) -> list[str]:
     env = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
     env['PYTHONPATH'] = str(ROOT)
     if domain is not None:
         env['ROS_DOMAIN_ID'] = domain
-    procs = [subprocess.Popen([sys.executable, '-c', GRAPH], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                              env=env, text=True) for _ in range(2)]
+    procs = [subprocess.Popen([sys.executable, '-c', GRAPH, str(duration_s)], stdout=subprocess.PIPE,
+                              stderr=subprocess.DEVNULL, env=env, text=True) for _ in range(2)]
     return [proc.communicate(timeout=300)[0].strip().splitlines()[-1] for proc in procs]
 
 
@@ -78,7 +78,9 @@ def _two_graphs_at_once(domain: str | None) -> list[str]:
 @pytest.mark.ros
 def test_two_graphs_at_once_never_cross_their_topics() -> None:
     # without ROS_DOMAIN_ID each run_graph claims a domain: both runs are complete, 200 answers each
-    assert _two_graphs_at_once(None) == ['0 200 ()', '0 200 ()']
-    # the control: both in one domain, each recorder records the other graph's answers too
-    crossed = _two_graphs_at_once(os.environ['ROS_DOMAIN_ID'])
-    assert any('stamps do not increase' in line for line in crossed), crossed
+    separate = _two_graphs_at_once(None, 0.2)
+    assert separate == ['0 200 ()', '0 200 ()'], separate
+    # the control: both in one domain (runs long enough to overlap), they cross: a recorder records the other
+    # graph's answers too ('stamps do not increase'), or a simulator misses its own controller's answer (timeout)
+    crossed = _two_graphs_at_once(os.environ['ROS_DOMAIN_ID'], 2.0)
+    assert crossed != ['0 2000 ()', '0 2000 ()'], crossed
