@@ -36,6 +36,7 @@ from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.outputs import COMPLETE, INCOMPLETE
 from jaw_tasks.core.tasks import Task, make_task
 from jaw_tasks.core.timeseries import TimeSeries
+from jaw_tasks.ros.domain import ensure_domain
 from jaw_tasks.ros.env import (
     StopSignal,
     apply_loopback_defaults,
@@ -190,8 +191,16 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         ``SCHED_BATCH`` (:func:`jaw_tasks.ros.placement.batch_dds_threads`). On 2 cores, 4 alternating
         pairs measured 796-857 steps/s pinned against 682-985 left to the scheduler (medians 820 and 745;
         ``bench/bench_graph.py``); the batch DDS threads gave 860 against 753 steps/s (4 pairs).
+        Lock-step only: in real time the pair does not take turns (the simulator's wall-clock timer
+        ticks 4 times per step while the controller computes), and pinned it was late more often:
+        median 1,951 against 1,296 late steps of 2,000 in 5 alternating pairs at load 4-5
+        (``bench/bench_graph_targets.py`` measures real time in both modes).
     timeout_s : float, optional
         Wall-time limit of the whole run, s (default: none).
+
+    The graph runs in ``ROS_DOMAIN_ID`` if it is set; otherwise this process claims a domain no
+    other jaw_lab process holds (:func:`jaw_tasks.ros.domain.claim_domain`), so that two graphs on
+    one machine never cross their topics.
 
     Raises
     ------
@@ -213,8 +222,8 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     params_file.write_text(yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}, sort_keys=False))
     start = time.monotonic()
     if processes:
-        published, errors, interrupted, stopped_late, _ = run_processes(params, params_file, timeout_s, pin_cpus,
-                                                                         ending=('simulator', 'task_streamer'))
+        published, errors, interrupted, stopped_late, _ = run_processes(
+            params, params_file, timeout_s, pin_cpus and not realtime, ending=('simulator', 'task_streamer'))
     else:
         published, errors, interrupted, stopped_late = _run_in_process(params, params_file, timeout_s)
     status = EXIT_INTERRUPTED if interrupted else (1 if errors else 0)
@@ -308,8 +317,10 @@ def run_processes(params: Mapping[str, Mapping[str, Any]], params_file: Path, ti
     SIGINT/SIGTERM); then the nodes still running get SIGINT in the order: ``ending``, the others,
     the recorder last (it drains its queues and closes the bag). ``params_file`` holds ``params``
     (``--params-file``); each node writes its exit report next to it. ``pin_cpus``: see
-    :func:`run_graph`.
+    :func:`run_graph`. The nodes share a ROS domain no other jaw_lab graph holds
+    (:func:`jaw_tasks.ros.domain.ensure_domain`, unless ``ROS_DOMAIN_ID`` is set).
     """
+    ensure_domain()
     env = node_environment()
     names = list(params)
     reports = {name: params_file.parent / f'{name}.report.yaml' for name in names}
