@@ -11,7 +11,12 @@ import math
 import numba
 import numpy as np
 
-#: Compiled once, cached on disk, GIL released; NaN and division by zero follow numpy, not Python.
+from jaw_sim.numba_cache import use_kernel_cache
+
+use_kernel_cache()  # before the first kernel: the cache folder is keyed on every kernel's source
+
+#: Compiled once, cached on disk (:mod:`jaw_sim.numba_cache`), GIL released; NaN and division by zero follow
+#: numpy, not Python.
 jit = numba.njit(cache=True, nogil=True, error_model='numpy')
 #: For the 3x3 helpers: inlined at their call sites (numba IR). Measured: prepare_step ~11 -> ~8 µs,
 #: same results bit for bit, ~1.5 s more to compile (inlining its larger parts as well: ~6.5 µs, +10 s).
