@@ -7,9 +7,10 @@ world frame) and pose perturbation ``dx = (dc, dtheta)`` with ``c -> c + dc`` an
 ``R -> exp([dtheta]x) R``, so that the step's pose update is ``dx = h u``. Forces are wrenches
 about the centre of mass, ``(f, tau)`` in N and N m.
 
-Passive forces ``f_p`` (muscle passive tension and damping, scar spring, frame damping, gravity,
-gyroscopic torque) enter the semi-implicit step with their Jacobians ``K = df_p/dx`` and
-``D = df_p/du``; active muscle forces ``A a`` are linear in the activations ``a`` and explicit.
+Passive forces ``f_p`` (muscle passive tension and damping, scar springs, frame damping, gravity,
+gyroscopic torque; the line and scar forces in :mod:`jaw_sim.spring_kernels`) enter the semi-implicit step
+with their Jacobians ``K = df_p/dx`` and ``D = df_p/du``; active muscle forces ``A a`` are linear in the
+activations ``a`` and explicit.
 
 Every force acting at a body point P (lever arm ``rho = P - c``) with point force ``f(P, vP)``
 contributes ``J^T f`` with ``J = [I, -[rho]x]``, and to the Jacobians::
@@ -42,6 +43,7 @@ from numpy.typing import NDArray
 
 from jaw_sim.kernels import prepare_step
 from jaw_sim.model import JawModel
+from jaw_sim.spring_kernels import SCAR_AXIAL, SCAR_ZERO_REST_LENGTH
 from jaw_sim.state import JawState
 
 Array = NDArray[np.float64]
@@ -118,7 +120,9 @@ class Evaluator:
         points = np.vstack([model.line_jaw_point_m, model.scar_jaw_point_m, np.zeros((1, 3))])
         lines = np.column_stack([model.line_fixed_point_m, law.max_force_N, law.opt_length_m, law.max_length_m,
                                  law.tendon_ratio, law.passive_fraction, law.damping_Ns_per_m])
-        scars = np.column_stack([model.scar_anchor_m, model.scar_stiffness_N_per_m, model.scar_damping_Ns_per_m])
+        scars = np.column_stack([model.scar_anchor_m, model.scar_stiffness_N_per_m, model.scar_damping_Ns_per_m,
+                                 model.scar_rest_length_m,
+                                 np.where(model.scar_axial, SCAR_AXIAL, SCAR_ZERO_REST_LENGTH)])
         body = np.concatenate([model.inertia_com_kg_m2.ravel(), [model.frame_damping_Ns_per_m,
                                model.frame_damping_Nms_per_rad], model.mass_kg * model.gravity_m_s2])
         cons = model.constraints

@@ -25,6 +25,9 @@ from jaw_sim.simulator import ACTIVATION_TOLERANCE, Array, Simulator, StepRecord
 from jaw_sim.so3_kernels import jit
 from jaw_sim.state import JawState
 
+# numba's on-disk cache of a kernel is invalidated only by a change of its own file, not of the kernels
+# it calls: a change of jaw_sim.kernels' (or jaw_sim.spring_kernels') arrays must touch this file too
+# (2026-12-17: scar rows gained the rest length and the model, jaw_sim.spring_kernels).
 # Kernels (@jit) are typed by numba from their arguments at compile time, as in jaw_sim.kernels: their
 # signatures carry `type: ignore[no-untyped-def]`; the classes below carry the annotated API.
 

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from jaw_sim.so3_kernels import cross_to, jit, mm_to, skew_to
+from jaw_sim.spring_kernels import line_jacobians_to, scar_force_to
 
 
 @jit
@@ -58,9 +59,9 @@ def evaluate_forces(R, com, v, w, points_b, lines, scars, body, line_out, scar_f
     ``points_b`` stacks, relative to the centre of mass in body coordinates, the jaw points of
     the muscle lines, the scar points, then the body-frame origin. ``lines`` rows are
     (fixed point (3), Fmax, lopt, lmax, tendon ratio, passive fraction, damping); ``scars`` rows
-    (anchor (3), stiffness, damping); ``body`` is (inertia about the COM in body axes (9),
-    translational and rotational frame damping, weight m g (3)). ``line_out`` rows receive
-    (length, rate, Fmax FL, passive tension, e (3), rho x e (3)).
+    (anchor (3), stiffness, damping, rest length, model; :mod:`jaw_sim.spring_kernels`); ``body`` is
+    (inertia about the COM in body axes (9), translational and rotational frame damping, weight m g (3)).
+    ``line_out`` rows receive (length, rate, Fmax FL, passive tension, e (3), rho x e (3)).
     """
     nl = lines.shape[0]
     ns = scars.shape[0]
@@ -121,30 +122,20 @@ def evaluate_forces(R, com, v, w, points_b, lines, scars, body, line_out, scar_f
             line_out[i, 4 + j] = e[j]
             line_out[i, 7 + j] = m[j]
         line_out[i, 0], line_out[i, 1], line_out[i, 2], line_out[i, 3] = li, ri, fmax * fl, tension
-        f_l = fmax * frac * dfp
-        # (v^T perp)_k = v_k - (v.e) e_k = v_k + ri e_k
-        for a in range(3):
-            for b in range(3):
-                eab = e[a] * e[b]
-                perp = (1.0 if a == b else 0.0) - eab
-                xp[a, b] = -f_l * eab + (damp / li) * e[a] * (vel[i, b] + ri * e[b]) - (tension / li) * perp
-                xv[a, b] = -damp * eab
+        line_jacobians_to(e, li, ri, tension, fmax * frac * dfp, damp, vel[i], xp, xv)
         _add_point_jacobians(K, D, rho[i], f, xp, xv, wx, work)
 
+    point = np.zeros(3)
     for j in range(ns):
-        k_s, d_s = scars[j, 3], scars[j, 4]
         for a in range(3):
-            f[a] = k_s * (scars[j, a] - (com[a] + rho[nl + j, a])) - d_s * vel[nl + j, a]
+            point[a] = com[a] + rho[nl + j, a]
+        scar_force_to(scars[j], point, vel[nl + j], f, xp, xv, e)
+        for a in range(3):
             scar_force[j, a] = f[a]
             wrench[a] += f[a]
         cross_to(rho[nl + j], f, m)
         for a in range(3):
             wrench[3 + a] += m[a]
-        xp[:, :] = 0.0
-        xv[:, :] = 0.0
-        for a in range(3):
-            xp[a, a] = -k_s
-            xv[a, a] = -d_s
         _add_point_jacobians(K, D, rho[nl + j], f, xp, xv, wx, work)
 
     o = npts - 1

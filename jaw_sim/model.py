@@ -24,10 +24,12 @@ from jaw_sim.model_config import (
     FRAGMENT_MASS_VARIANTS,
     LATERAL_WALLS,
     MAX_BITE_PLANE_OFFSET_M,
+    SCAR_AXIAL_MIN_LENGTH_M,
     SCAR_DAMPING_RANGE_NS_PER_M,
     SCAR_PARAMETERS,
     SCAR_POINT_EXTENT_M,
     SCAR_PRE_STRETCH_RANGE_M,
+    SCAR_REST_LENGTH_RANGE_M,
     SCAR_STIFFNESS_RANGE_N_PER_M,
     SCAR_VARIANTS,
     ModelConfig,
@@ -35,8 +37,8 @@ from jaw_sim.model_config import (
 from jaw_sim.muscles import MuscleLaw
 
 __all__ = ['BITE_PLANES', 'FRAGMENT_MASS_VARIANTS', 'LATERAL_WALLS', 'MAX_BITE_PLANE_OFFSET_M',
-           'SCAR_DAMPING_RANGE_NS_PER_M', 'SCAR_PARAMETERS', 'SCAR_POINT_EXTENT_M', 'SCAR_PRE_STRETCH_RANGE_M',
-           'SCAR_STIFFNESS_RANGE_N_PER_M',
+           'SCAR_AXIAL_MIN_LENGTH_M', 'SCAR_DAMPING_RANGE_NS_PER_M', 'SCAR_PARAMETERS', 'SCAR_POINT_EXTENT_M',
+           'SCAR_PRE_STRETCH_RANGE_M', 'SCAR_REST_LENGTH_RANGE_M', 'SCAR_STIFFNESS_RANGE_N_PER_M',
            'SCAR_VARIANTS', 'JawModel', 'ModelConfig', 'PlaneConstraint', 'build_model', 'line_activation_map',
            'model_data', 'posture_data']
 
@@ -79,6 +81,8 @@ class JawModel:
     scar_anchor_m: Array
     scar_stiffness_N_per_m: Array
     scar_damping_Ns_per_m: Array
+    scar_rest_length_m: Array
+    scar_axial: Array
     frame_damping_Ns_per_m: float
     frame_damping_Nms_per_rad: float
     body_points_m: Array
@@ -180,24 +184,28 @@ def _plane(data: dict[str, Any], path: str) -> tuple[Array, Array]:
 
 
 def _scar_springs(data: dict[str, Any],
-                  config: ModelConfig) -> tuple[list[Array], list[Array], list[float], list[float]]:
-    """Jaw points, anchors, stiffnesses and dampings of the scar springs: the named set, overridden.
+                  config: ModelConfig) -> tuple[list[Array], list[Array], list[float], list[float], list[float]]:
+    """Jaw points, anchors, stiffnesses, dampings and rest lengths of the scar springs: the named set, overridden.
 
-    Every spring is a zero-rest-length spring ``f = K (anchor - point) - d v`` (README 3.5); the
-    repository's three springs are each isotropic, i.e. three orthogonal axial springs of ``K``.
+    ``recommended`` and ``repository`` springs are zero-rest-length springs ``f = K (anchor - point) - d v``
+    (README 3.5); the repository's three springs are each isotropic, i.e. three orthogonal axial springs of
+    ``K``. ``axial`` is the recommended spring with a rest length, its anchor ``rest length + pre-stretch``
+    from the jaw point (:mod:`jaw_sim.spring_kernels`).
     """
-    points, anchors, k, d = [], [], [], []
-    if config.scar == 'recommended':
+    points, anchors, k, d, rest = [], [], [], [], []
+    if config.scar in ('recommended', 'axial'):
         rec = 'scar.recommended_reimplementation'
         point = _vec(data, rec + '.jaw_point_m')
         anchor = _vec(data, rec + '.anchor_m')
-        if config.scar_jaw_point_m or config.scar_pre_stretch_m is not None:
+        rest_length = config.scar_rest_length_m or 0.0
+        if config.scar_jaw_point_m or config.scar_pre_stretch_m is not None or config.scar == 'axial':
             direction = _vec(data, rec + '.anchor_offset_direction')
             stretch = (float(_get(data, rec + '.anchor_offset_m')) if config.scar_pre_stretch_m is None
                        else config.scar_pre_stretch_m)
             point = np.asarray(config.scar_jaw_point_m, dtype=float) if config.scar_jaw_point_m else point
-            anchor = point + stretch * direction / np.linalg.norm(direction)
+            anchor = point + (rest_length + stretch) * direction / np.linalg.norm(direction)
         points.append(point)
+        rest.append(rest_length)
         anchors.append(anchor)
         k.append(float(_get(data, rec + '.stiffness_N_per_m')))
         d.append(float(_get(data, rec + '.damping_Ns_per_m')))
@@ -207,11 +215,14 @@ def _scar_springs(data: dict[str, Any],
             anchors.append(np.asarray(spring['anchor_m'], dtype=float))
             k.append(float(_get(data, 'scar.repo_JawHemi.stiffness_N_per_m_each_axis')))
             d.append(float(_get(data, 'scar.repo_JawHemi.damping')))
+            rest.append(0.0)
     if config.scar_stiffness_N_per_m is not None:
         k = [config.scar_stiffness_N_per_m] * len(k)
     if config.scar_damping_Ns_per_m is not None:
         d = [config.scar_damping_Ns_per_m] * len(d)
-    return points, anchors, k, d
+    return points, anchors, k, d, rest
+
+
 def _tmj(data: dict[str, Any], config: ModelConfig, path: str, landmark: str) -> tuple[Array, Array]:
     """Segments of a TMJ surface: the curvilinear eminence or the intact JawDemo's 40 deg plane."""
     if config.tmj_surface == 'curvilinear':
@@ -297,7 +308,7 @@ def build_model(config: ModelConfig | None = None) -> JawModel:
         constraints.append(PlaneConstraint(name, 1 if name == 'RLTRL' else 3,
                                            wall_points - config.lateral_wall_clearance_m * normal, normal, True))
 
-    scar_points, scar_anchors, scar_k, scar_d = _scar_springs(data, config) if hemi else ([], [], [], [])
+    scar_points, scar_anchors, scar_k, scar_d, scar_rest = _scar_springs(data, config) if hemi else ([],) * 5
 
     gravity = _vec(data, 'gravity.gravity_m_s2') if config.gravity else np.zeros(3)
     return JawModel(
@@ -324,6 +335,8 @@ def build_model(config: ModelConfig | None = None) -> JawModel:
         scar_anchor_m=np.asarray(scar_anchors, dtype=float).reshape(-1, 3),
         scar_stiffness_N_per_m=np.asarray(scar_k, dtype=float),
         scar_damping_Ns_per_m=np.asarray(scar_d, dtype=float),
+        scar_rest_length_m=np.asarray(scar_rest, dtype=float),
+        scar_axial=np.full(len(scar_k), hemi and config.scar == 'axial'),
         frame_damping_Ns_per_m=float(_get(data, 'damping.jaw_translational_Ns_per_m')
                                      if config.frame_damping_Ns_per_m is None else config.frame_damping_Ns_per_m),
         frame_damping_Nms_per_rad=float(_get(data, 'damping.jaw_rotational_Nms_per_rad')

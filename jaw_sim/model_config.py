@@ -14,10 +14,13 @@ from jaw_sim.config import check_choice, check_range
 from jaw_sim.errors import ConfigError
 
 FRAGMENT_MASS_VARIANTS = ('paper_126g', 'repo_as_coded_200g', 'intact_density_119g')
-SCAR_VARIANTS = ('recommended', 'repository', 'none')
+SCAR_VARIANTS = ('recommended', 'axial', 'repository', 'none')
+#: Scar sets with one spring along the data's left/back/down direction: they take a jaw point and a pre-stretch.
+SINGLE_SPRING_SCARS = ('recommended', 'axial')
 BITE_PLANES = ('RBITE', 'LBITE')
 #: Scar parameters that override the named set (``ModelConfig.scar``).
-SCAR_PARAMETERS = ('scar_stiffness_N_per_m', 'scar_damping_Ns_per_m', 'scar_pre_stretch_m', 'scar_jaw_point_m')
+SCAR_PARAMETERS = ('scar_stiffness_N_per_m', 'scar_damping_Ns_per_m', 'scar_pre_stretch_m', 'scar_rest_length_m',
+                   'scar_jaw_point_m')
 #: Allowed scar stiffness per spring and axis, N/m: the paper gives 200 N/m, the repository 800 N/m
 #: per axis; up to 4000 N/m (5x the repository) covers a stiff scar without making the step stiff.
 SCAR_STIFFNESS_RANGE_N_PER_M = (0.0, 4000.0)
@@ -27,6 +30,12 @@ SCAR_DAMPING_RANGE_NS_PER_M = (0.0, 50.0)
 #: Allowed pre-stretch, m: the package's 10 mm is a choice (README 3.5); 0 (force-free at IP, the
 #: repository's set-up) to 30 mm (15 N at 200 N/m, an eighth of the paper's DEV15 bite force).
 SCAR_PRE_STRETCH_RANGE_M = (0.0, 0.03)
+#: Allowed rest length of the axial scar, m: not given by the paper (README 3.5); 0 (the zero-rest-length
+#: spring's elastic force) to 60 mm, the span of the resected left body that a scar band bridges (the
+#: repository's scar points lie 30-57 mm from the fragment surface).
+SCAR_REST_LENGTH_RANGE_M = (0.0, 0.06)
+#: Shortest axial scar at IP (rest length + pre-stretch), m: its line direction must be defined.
+SCAR_AXIAL_MIN_LENGTH_M = 1e-3
 #: A scar jaw point must lie within this distance of the world origin per coordinate, m (the fragment and
 #: the resected body lie within +-60 mm in x, the jaw within 100 mm of the origin).
 SCAR_POINT_EXTENT_M = 0.1
@@ -46,10 +55,12 @@ class ModelConfig:
     fragment_mass : str
         Mass variant of the fragment, see the data README section 3.1 (ignored by ``intact``,
         which uses the repository's 200 g intact jaw).
-    scar : {'recommended', 'repository', 'none'}
-        Scar model: the data README's recommended single 200 N/m pre-stretched spring, the
-        repository's three 800 N/m springs anchored at IP, or none (ignored by ``intact``,
-        which has no scar).
+    scar : {'recommended', 'axial', 'repository', 'none'}
+        Scar model: the data README's recommended single 200 N/m pre-stretched zero-rest-length
+        spring (isotropic damping); ``axial``, the same spring with a rest length
+        (``scar_rest_length_m``, required) and damping along its line; the repository's three
+        800 N/m springs anchored at IP; or none (ignored by ``intact``, which has no scar).
+        Data README 3.5.
     joint : {'bilateral', 'unilateral'}
         Treatment of the TMJ surface and posterior wall (paper: bilateral).
     bite_planes : tuple of str
@@ -68,11 +79,17 @@ class ModelConfig:
         (``None``: that parameter set's value). Ranges :data:`SCAR_STIFFNESS_RANGE_N_PER_M`,
         :data:`SCAR_DAMPING_RANGE_NS_PER_M`.
     scar_pre_stretch_m : float, optional
-        Distance of the anchor from the jaw point at IP, along the data's left/back/down direction,
-        m (``None``: the set's 10 mm). Only for the single zero-rest-length spring (``recommended``).
+        Stretch of the single spring at IP, m (``None``: the set's 10 mm): the anchor lies
+        ``scar_rest_length_m + scar_pre_stretch_m`` (recommended: the pre-stretch alone) from the jaw
+        point along the data's left/back/down direction, so the force at IP is K times it.
+        ``recommended`` and ``axial`` only. Range :data:`SCAR_PRE_STRETCH_RANGE_M`.
+    scar_rest_length_m : float, optional
+        Rest length of the axial scar spring, m (required by ``scar: axial``, refused by the other
+        sets). Range :data:`SCAR_REST_LENGTH_RANGE_M`; rest length + pre-stretch at least
+        :data:`SCAR_AXIAL_MIN_LENGTH_M`.
     scar_jaw_point_m : tuple of 3 floats, optional
         Jaw attachment point in body (= IP world) coordinates, m (empty: the set's cut-face
-        centroid); the anchor moves with it. Only for ``recommended``.
+        centroid); the anchor moves with it. ``recommended`` and ``axial`` only.
     bite_plane_offset_m : float
         The bite plane moved along its normal (into the allowed side, i.e. down), m: a bolus of this
         thickness between the molars, for clenching at an opened posture (0: the data's plane).
@@ -117,6 +134,7 @@ class ModelConfig:
     scar_stiffness_N_per_m: float | None = None
     scar_damping_Ns_per_m: float | None = None
     scar_pre_stretch_m: float | None = None
+    scar_rest_length_m: float | None = None
     scar_jaw_point_m: tuple[float, ...] = ()
     bite_plane_offset_m: float = 0.0
     tmj_surface: Literal['curvilinear', 'planar'] = 'curvilinear'
@@ -141,6 +159,7 @@ class ModelConfig:
         check_range('muscle_damping_Ns_per_m', self.muscle_damping_Ns_per_m, 0.0)
         check_range('bite_plane_offset_m', self.bite_plane_offset_m, 0.0, MAX_BITE_PLANE_OFFSET_M)
         self._check_scar()
+        self._check_other()
 
     def _check_scar(self) -> None:
         overrides = {name: getattr(self, name) for name in SCAR_PARAMETERS if getattr(self, name) not in (None, ())}
@@ -148,9 +167,12 @@ class ModelConfig:
             raise ConfigError(f'{next(iter(overrides))}: the model has no scar (variant {self.variant!r}, '
                               f'scar {self.scar!r}); remove the scar parameters')
         single_only = [n for n in ('scar_pre_stretch_m', 'scar_jaw_point_m') if n in overrides]
-        if single_only and self.scar != 'recommended':
-            raise ConfigError(f'{single_only[0]}: only the single spring (scar: recommended) takes it; '
+        if single_only and self.scar not in SINGLE_SPRING_SCARS:
+            raise ConfigError(f'{single_only[0]}: only the single spring (scar: recommended or axial) takes it; '
                               f'scar {self.scar!r} has its anchors at the jaw points (data README 3.5)')
+        if self.scar_rest_length_m is not None and self.scar != 'axial':
+            raise ConfigError(f'scar_rest_length_m: only the axial spring (scar: axial) has a rest length; '
+                              f'scar {self.scar!r} is zero-rest-length (data README 3.5)')
         if self.scar_stiffness_N_per_m is not None:
             check_range('scar_stiffness_N_per_m', self.scar_stiffness_N_per_m, *SCAR_STIFFNESS_RANGE_N_PER_M)
         if self.scar_damping_Ns_per_m is not None:
@@ -162,6 +184,21 @@ class ModelConfig:
                 raise ConfigError(f'scar_jaw_point_m: expected 3 coordinates (m), got {list(self.scar_jaw_point_m)}')
             for i, x in enumerate(self.scar_jaw_point_m):
                 check_range(f'scar_jaw_point_m[{i}]', x, -SCAR_POINT_EXTENT_M, SCAR_POINT_EXTENT_M)
+        if self.scar == 'axial' and self.variant == 'hemi':
+            self._check_axial()
+
+    def _check_axial(self) -> None:
+        if self.scar_rest_length_m is None:
+            raise ConfigError(f'scar_rest_length_m: scar \'axial\' needs a rest length, m, in '
+                              f'{list(SCAR_REST_LENGTH_RANGE_M)} (the data give none, README 3.5)')
+        check_range('scar_rest_length_m', self.scar_rest_length_m, *SCAR_REST_LENGTH_RANGE_M)
+        stretch = self.scar_pre_stretch_m
+        if stretch is not None and self.scar_rest_length_m + stretch < SCAR_AXIAL_MIN_LENGTH_M:
+            raise ConfigError(f'scar_rest_length_m + scar_pre_stretch_m: {self.scar_rest_length_m + stretch} m '
+                              f'is too short; the axial scar needs at least {SCAR_AXIAL_MIN_LENGTH_M} m at IP '
+                              f'(its line direction must be defined)')
+
+    def _check_other(self) -> None:
         check_choice('tmj_surface', self.tmj_surface, ('curvilinear', 'planar'))
         check_choice('posterior_wall', self.posterior_wall, ('as_joint', 'unilateral', 'absent'))
         walls = LATERAL_WALLS if self.variant == 'intact' else ('RLTRL',)

@@ -193,6 +193,7 @@ def free_body(model):
         line_jaw_point_m=np.zeros((0, 3)), line_fixed_point_m=np.zeros((0, 3)),
         muscle_law=MuscleLaw(empty, empty, empty, empty, empty, empty), scar_jaw_point_m=np.zeros((0, 3)),
         scar_anchor_m=np.zeros((0, 3)), scar_stiffness_N_per_m=empty, scar_damping_Ns_per_m=empty,
+        scar_rest_length_m=empty, scar_axial=np.zeros(0, dtype=bool),
         frame_damping_Ns_per_m=0.0, frame_damping_Nms_per_rad=0.0, gravity_m_s2=np.zeros(3))
 
 
