@@ -4,7 +4,7 @@ h_s: 0.001                      # time step, s, (0, 0.01]
 model:                          # the simulated patient
   variant: hemi                 # hemi | intact
   fragment_mass: paper_126g     # paper_126g | repo_as_coded_200g | intact_density_119g
-  scar: recommended             # recommended | repository | none
+  scar: recommended             # recommended | axial | repository | none (data README 3.5)
   joint: bilateral              # bilateral | unilateral
   bite_planes: []               # tasks add RBITE for clenching
   rmy: both_parts               # both_parts | anterior_only | separate_parts
@@ -12,8 +12,9 @@ model:                          # the simulated patient
   muscle_damping_Ns_per_m: 1.0
   scar_stiffness_N_per_m: null  # per spring and axis, N/m, [0, 4000] (null: the scar set's)
   scar_damping_Ns_per_m: null   # N s/m, [0, 50] (null: the scar set's)
-  scar_pre_stretch_m: null      # m, [0, 0.03], scar: recommended only (null: the set's 0.01)
-  scar_jaw_point_m: []          # [x, y, z] m, scar: recommended only ([]: the cut-face centroid)
+  scar_pre_stretch_m: null      # m, [0, 0.03], scar: recommended or axial (null: the set's 0.01)
+  scar_rest_length_m: null      # m, [0, 0.06], scar: axial only (and required by it)
+  scar_jaw_point_m: []          # [x, y, z] m, scar: recommended or axial ([]: the cut-face centroid)
   bite_plane_offset_m: 0.0      # bite plane moved down along its normal (a bolus), m, [0, 0.03]
   tmj_surface: curvilinear      # curvilinear (paper) | planar (40 deg, intact JawDemo)
   posterior_wall: as_joint      # as_joint | unilateral (JawDemo) | absent

@@ -36,6 +36,7 @@ from typing import Any
 
 from jaw_sim.config import check_choice, check_range, dataclass_from_mapping, load_yaml
 from jaw_sim.errors import ConfigError
+from jaw_sim.model import ModelConfig
 from jaw_tasks.core.calibration import (
     PROFILE_STEPS,
     FitResult,
@@ -109,6 +110,7 @@ def fit_spec(spec: Mapping[str, Any], where: str = 'study') -> FitSpec:
                                  f'{where}.')
     observed = load_hinge_observations(_observations_path(where, spec.get('observations', 'paper_table2')))
     parameters = _parameters(where, spec['parameters'])
+    _check_bounds_against_patient(where, parameters, run.model)
     columns = tuple(spec.get('columns', COLUMNS))
     for i, column in enumerate(columns):
         check_choice(f'{where}.columns[{i}]', column, COLUMNS)
@@ -162,6 +164,21 @@ def _parameters(where: str, entries: Any) -> tuple[Parameter, ...]:
         except TaskError as err:
             raise ConfigError(f'{where}.parameters: {err}') from None
     return tuple(out)
+
+
+def _check_bounds_against_patient(where: str, parameters: tuple[Parameter, ...], patient: ModelConfig) -> None:
+    """Refuse a parameter whose bounds the patient's model refuses (e.g. a rest length on a zero-rest-length scar).
+
+    Each bound is applied alone, the other parameters at the patient's values: a combination the model refuses
+    (an axial scar shorter than 1 mm) stays a failed evaluation of the fit, scored and listed.
+    """
+    for p in parameters:
+        for bound in (p.lower, p.upper):
+            try:
+                apply_parameters(patient, {p.name: bound})
+            except (ConfigError, TaskError) as err:
+                raise ConfigError(f'{where}.parameters.{p.name}: bound {bound} is refused by the patient '
+                                  f'({err})') from None
 
 
 def _budget(where: str, budget: Mapping[str, Any]) -> dict[str, int]:

@@ -76,7 +76,8 @@ def test_zero_rest_length_axial_spring_is_the_zero_rest_length_spring_but_for_th
     point, vel = point_at(0.012), np.array([0.03, -0.02, 0.05])
     iso = force(scar_row(0.0, SCAR_ZERO_REST_LENGTH), point, vel)
     axial = force(scar_row(0.0), point, vel)
-    undamped = force(scar_row(0.0, SCAR_ZERO_REST_LENGTH, 0.0), point, vel), force(scar_row(0.0, damping=0.0), point, vel)
+    undamped = (force(scar_row(0.0, SCAR_ZERO_REST_LENGTH, 0.0), point, vel),
+                force(scar_row(0.0, damping=0.0), point, vel))
     assert np.array_equal(undamped[0][0], undamped[1][0])  # elastic force: bit for bit
     assert np.allclose(undamped[1][1], -K_N_PER_M * np.eye(3), rtol=0, atol=1e-12 * K_N_PER_M)
     e = (ANCHOR - point) / 0.012
