@@ -279,7 +279,7 @@ def _img(figure: FigureData, caption: str) -> str:
             f'<figcaption>{html.escape(caption)}</figcaption></figure>')
 
 
-_CSS = ('body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin:1em 0}'
+REPORT_CSS = ('body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin:1em 0}'
         'th,td{border:1px solid #bbb;padding:2px 6px;text-align:right}thead th{background:#eee;text-align:center}'
         'tbody th{text-align:left}.error{color:#b00}img{max-width:100%}')
 
@@ -287,7 +287,7 @@ _CSS = ('body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;m
 def _html(runs: Sequence[RunReport], errors: dict[Path, str], tables: list[Table], paper: FigureData) -> str:
     e = html.escape
     parts = [f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{_TITLE}</title>'
-             f'<style>{_CSS}</style></head><body><h1>{_TITLE}</h1><ul>']
+             f'<style>{REPORT_CSS}</style></head><body><h1>{_TITLE}</h1><ul>']
     parts += [f'<li><b>{e(label)}</b>: {e(text)}</li>' for label, text in _intro(runs, errors)]
     parts.append('</ul>')
     if errors:

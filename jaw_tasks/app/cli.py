@@ -1,4 +1,4 @@
-"""``jaw-lab``: command-line entry point (run, report, replay, experiments, bag repair, studies, validation).
+"""``jaw-lab``: command-line entry point (run, report, replay, experiments, compare, bag repair, studies, validation).
 
 Each subcommand registers itself from its own module; this file only dispatches.
 """
@@ -8,7 +8,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from jaw_tasks.app.commands_analysis import add_experiments, add_replay, add_report
+from jaw_tasks.app.commands_analysis import add_compare, add_experiments, add_replay, add_report
 from jaw_tasks.app.commands_bag import add_bag
 from jaw_tasks.app.commands_mocap import add_export, add_stream
 from jaw_tasks.app.commands_run import add_run
@@ -19,7 +19,7 @@ from jaw_tasks.app.errors import run_guarded
 #: Functions that add one subcommand each to the ``jaw-lab`` parser.
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_experiments, add_run, add_report, add_replay,
                                                                  add_bag, add_study, add_study_report, add_validate,
-                                                                 add_stream, add_export]
+                                                                 add_stream, add_export, add_compare]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,4 +1,4 @@
-"""``jaw-lab report``, ``jaw-lab replay`` and ``jaw-lab experiments``: working with recorded runs.
+"""``jaw-lab report``, ``replay``, ``experiments`` and ``compare``: working with recorded runs.
 
 Each ``add_*`` registers one subcommand whose ``func`` returns the exit code. The heavy modules
 (matplotlib, rclpy) are imported when a command runs, not when the parser is built.
@@ -106,4 +106,33 @@ def experiments_command(args: argparse.Namespace) -> int:
     for failure in result.failures:
         print(f'failed: {failure}', file=sys.stderr)
     print(f'report: {result.report.html.resolve()} (Markdown: {result.report.markdown.resolve()})')
+    return EXIT_OK if result.ok else EXIT_FAILED
+
+
+def add_compare(sub: argparse._SubParsersAction) -> None:
+    """Register ``compare``."""
+    p = sub.add_parser('compare', help='two `jaw-lab experiments` folders side by side (Markdown + HTML)',
+                       description='Read two experiments folders (summary.json and bags) and write their results '
+                       'side by side with the difference B - A: Table 2 hinge columns against the paper, clench '
+                       'activations at DEV15, DEV10 and IP, bite-force capacity, tracking errors, joint forces. '
+                       'Exit 1 if a run is missing, unreadable or incomplete (the comparison is still written).')
+    p.add_argument('run_a', type=Path, metavar='RUN_A', help='experiments folder A (e.g. the uncalibrated model)')
+    p.add_argument('run_b', type=Path, metavar='RUN_B', help='experiments folder B (e.g. the calibrated patient)')
+    p.add_argument('--out', type=Path, help='output folder (default: out/compare-<UTC date-time>); must not exist '
+                   'or be empty')
+    p.add_argument('--labels', nargs=2, metavar=('A', 'B'), help='names of A and B in the tables (default: the '
+                   'folder names)')
+    add_overwrite(p)
+    p.set_defaults(func=compare_command)
+
+
+def compare_command(args: argparse.Namespace) -> int:
+    """Execute ``jaw-lab compare``."""
+    from jaw_tasks.analysis.compare_report import write_comparison  # noqa: PLC0415 - matplotlib only when needed
+
+    result = write_comparison(args.run_a, args.run_b, args.out or default_out_dir('compare'), labels=args.labels,
+                              overwrite=args.overwrite)
+    for problem in result.problems:
+        print(f'problem: {problem}', file=sys.stderr)
+    print(f'wrote {result.html} and {result.markdown}')
     return EXIT_OK if result.ok else EXIT_FAILED

@@ -1,0 +1,149 @@
+"""The comparison of two experiments folders as files: ``compare.md``, ``compare.html``, a figure, ``summary.json``.
+
+:func:`write_comparison` reads both folders (:func:`jaw_tasks.analysis.compare.load_experiments`),
+builds the tables (:func:`~jaw_tasks.analysis.compare.comparison_tables`) and writes, into a new or
+empty folder: ``compare.md`` (the figure as a relative link), ``compare.html`` (the figure embedded),
+``hinge_columns.png`` (Table 2's five columns: the paper's activations next to A's and B's) and
+``summary.json`` (every number, and ``status``). Each file is written under a temporary name and
+renamed when complete.
+"""
+from __future__ import annotations
+
+import base64
+import html
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from jaw_tasks.analysis.compare import (
+    COLUMN_TITLES,
+    Experiments,
+    comparison_numbers,
+    comparison_tables,
+    load_experiments,
+)
+from jaw_tasks.analysis.report import REPORT_CSS
+from jaw_tasks.analysis.report_tables import Table
+from jaw_tasks.core.errors import InputError
+from jaw_tasks.core.observations import COLUMNS, load_hinge_observations
+from jaw_tasks.core.outputs import COMPLETE, INCOMPLETE, prepare_out_dir, write_status, write_text_atomic
+
+FIGURE = 'hinge_columns.png'
+_TITLE = 'Two experiments side by side'
+
+
+@dataclass(frozen=True)
+class ComparisonResult:
+    """What :func:`write_comparison` wrote; ``problems``: runs missing, unreadable or incomplete."""
+
+    markdown: Path
+    html: Path
+    summary_json: Path
+    figure: Path
+    experiments: tuple[Experiments, Experiments]
+    problems: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True if both folders were complete and every run was read."""
+        return not self.problems
+
+
+def default_labels(a: Path, b: Path) -> tuple[str, str]:
+    """The folders' names, or ``A`` and ``B`` where they are equal."""
+    names = (Path(a).resolve().name, Path(b).resolve().name)
+    return ('A', 'B') if names[0] == names[1] else names
+
+
+def write_comparison(a_dir: Path, b_dir: Path, out_dir: Path, *, labels: Sequence[str] | None = None,
+                     overwrite: bool = False) -> ComparisonResult:
+    """Compare two ``jaw-lab experiments`` folders and write the comparison into ``out_dir``.
+
+    Parameters
+    ----------
+    a_dir, b_dir : Path
+        The experiments folders (A first: differences are B − A).
+    out_dir : Path
+        Output folder; must be new or empty unless ``overwrite``.
+    labels : sequence of 2 str, optional
+        Names of A and B in the tables (default: :func:`default_labels`).
+    overwrite : bool
+        Replace an earlier jaw-lab output in ``out_dir``.
+
+    Raises
+    ------
+    InputError
+        A folder is not an experiments folder; ``labels`` are not two different names of letters,
+        digits, ``_.-`` and spaces; ``out_dir`` is not empty (without ``overwrite``).
+    """
+    names = tuple(labels) if labels is not None else default_labels(a_dir, b_dir)
+    if len(names) != 2 or names[0] == names[1] or not all(re.fullmatch(r'[\w .-]{1,40}', n) for n in names):
+        raise InputError(f'compare: --labels must be two different names (letters, digits, _ . - and spaces, '
+                         f'at most 40 characters), got {list(names)}')
+    a, b = load_experiments(a_dir, names[0]), load_experiments(b_dir, names[1])
+    out_dir = prepare_out_dir(Path(out_dir), overwrite=overwrite)
+    write_status(out_dir, INCOMPLETE, 'the comparison is being written (or its writer was stopped)')
+    tables = comparison_tables(a, b)
+    figure = plot_hinge_columns(a, b, out_dir / FIGURE)
+    problems = a.problems + b.problems
+    markdown = write_text_atomic(out_dir / 'compare.md', _markdown(a, b, tables, problems))
+    page = write_text_atomic(out_dir / 'compare.html', _html(a, b, tables, problems, figure))
+    summary = write_status(out_dir, COMPLETE, labels=list(names), problems=list(problems), **comparison_numbers(a, b))
+    return ComparisonResult(markdown, page, summary, figure, (a, b), problems)
+
+
+def plot_hinge_columns(a: Experiments, b: Experiments, out_png: Path) -> Path:
+    """Table 2's five columns as bars per muscle: the paper, A and B (activation, %)."""
+    observed = load_hinge_observations()
+    fig = Figure(figsize=(11.0, 3.2), dpi=100)
+    FigureCanvasAgg(fig)  # the figure's canvas: it draws without pyplot
+    axes = fig.subplots(1, len(COLUMNS), sharey=True)
+    x = np.arange(len(observed.names))
+    series = [('paper', observed.activation, '#444444')]
+    series += [(e.label, e.hinge.rows(observed.names).activation, color)
+               for e, color in ((a, '#1f77b4'), (b, '#d62728')) if e.hinge is not None]
+    width = 0.8 / len(series)
+    for j, (ax, column) in enumerate(zip(axes, COLUMNS)):
+        for k, (label, values, color) in enumerate(series):
+            ax.bar(x + (k - (len(series) - 1) / 2) * width, 100 * values[:, j], width, label=label, color=color)
+        ax.set_title(COLUMN_TITLES[column], fontsize=9)
+        ax.set_xticks(x, observed.names, rotation=90, fontsize=7)
+    axes[0].set_ylabel('activation (%)')
+    axes[0].legend(fontsize=7)
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.22, top=0.88, wspace=0.08)
+    fig.savefig(out_png, format='png')
+    return out_png
+
+
+def _intro(a: Experiments, b: Experiments) -> list[str]:
+    return [f'{e.label}: {e.folder} ({e.status}; {len(e.runs)} runs read)' for e in (a, b)]
+
+
+def _markdown(a: Experiments, b: Experiments, tables: list[Table], problems: Sequence[str]) -> str:
+    parts = [f'# {_TITLE}: {a.label} and {b.label}', '', 'Differences are B − A '
+             f'({b.label} − {a.label}); Table 2 also against the paper (Stavness et al. 2010).', '']
+    parts += [f'- {line}' for line in _intro(a, b)]
+    if problems:
+        parts += ['', '## Problems', ''] + [f'- {p}' for p in problems]
+    parts += ['', f'![Table 2 columns: the paper, {a.label} and {b.label}]({FIGURE})', '', '## Tables', '']
+    parts += [t.markdown() for t in tables]
+    return '\n'.join(parts)
+
+
+def _html(a: Experiments, b: Experiments, tables: list[Table], problems: Sequence[str], figure: Path) -> str:
+    e = html.escape
+    data = base64.b64encode(figure.read_bytes()).decode('ascii')
+    parts = [f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{_TITLE}</title>'
+             f'<style>{REPORT_CSS}</style></head><body><h1>{e(_TITLE)}: {e(a.label)} and {e(b.label)}</h1>',
+             f'<p>Differences are B − A ({e(b.label)} − {e(a.label)}); Table 2 also against the paper.</p><ul>']
+    parts += [f'<li>{e(line)}</li>' for line in _intro(a, b)] + ['</ul>']
+    if problems:
+        parts.append('<h2>Problems</h2><ul>' + ''.join(f'<li class="error">{e(p)}</li>' for p in problems) + '</ul>')
+    parts.append(f'<figure><img alt="Table 2 columns" src="data:image/png;base64,{data}"></figure><h2>Tables</h2>')
+    parts += [t.html() for t in tables] + ['</body></html>']
+    return '\n'.join(parts)
