@@ -137,13 +137,16 @@ def hinge_tables(a: Experiments, b: Experiments) -> list[Table]:
     """Table 2: per column, the paper's activation (%), A's and B's and their differences from the paper."""
     observed = load_hinge_observations()
     names = observed.names
-    pred = {e.label: (e.hinge.rows(names).activation if e.hinge is not None else None) for e in (a, b)}
+    pred = [e.hinge.rows(names).activation if e.hinge is not None else None for e in (a, b)]
+
+    def pct(p: np.ndarray | None, i: int, j: int) -> float | None:
+        return None if p is None else 100 * float(p[i, j])
     tables = []
     for j, column in enumerate(COLUMNS):
         rows = []
         for i, name in enumerate(names):
             paper = 100 * observed.activation[i, j]
-            va, vb = (None if pred[e.label] is None else 100 * float(pred[e.label][i, j]) for e in (a, b))
+            va, vb = pct(pred[0], i, j), pct(pred[1], i, j)
             rows.append((name, _num(paper), _num(va), _num(vb), _num(_diff(paper, va), signed=True),
                          _num(_diff(paper, vb), signed=True)))
         tables.append(Table(f'Table 2, {COLUMN_TITLES[column]}: activation (%) against the paper',
