@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 
-from jaw_sim.so3_kernels import jit
+from jaw_sim.so3_kernels import jit_inline
 
 #: ``model`` column of a scar row: zero-rest-length spring, isotropic damping.
 SCAR_ZERO_REST_LENGTH = 0.0
@@ -32,7 +32,7 @@ SCAR_ZERO_REST_LENGTH = 0.0
 SCAR_AXIAL = 1.0
 
 
-@jit
+@jit_inline
 def line_jacobians_to(e, length, rate, tension, stiffness, damping, vel, xp, xv):  # type: ignore[no-untyped-def]
     """``Xp = df/dP`` and ``Xv = df/dvP`` of ``f = T e`` (see the module docstring), into ``xp``, ``xv``.
 
@@ -49,7 +49,7 @@ def line_jacobians_to(e, length, rate, tension, stiffness, damping, vel, xp, xv)
             xv[a, b] = -damping * eab
 
 
-@jit
+@jit_inline
 def scar_force_to(scar, point, vel, f, xp, xv, e):  # type: ignore[no-untyped-def]
     """Force of one scar spring (row ``scar``) on its jaw point ``point`` moving at ``vel``, into ``f``.
 
