@@ -14,8 +14,9 @@ with tension ``T(l, dl/dt) = T_el(l) + c dl/dt`` and ``dl/dt = -e . vP``, has th
 * model 1, axial spring with a rest length, damped along its line (a Kelvin-Voigt band):
   ``f = [k (l - L0) + c dl/dt] e`` with ``l = |anchor - P|``; its elastic stiffness is
   ``Xp = -k [(1 - L0 / l) (I - e e^T) + e e^T]``. ``L0 = 0`` gives the zero-rest-length spring's
-  elastic force (to rounding), and its damping only along the line. Undefined at ``l = 0`` (the force
-  is then non-finite and the step fails, reported); the model keeps ``l >= 1 mm`` at IP.
+  elastic force (to rounding), and its damping only along the line. Undefined at ``l = 0``: below
+  :data:`AXIAL_MIN_LENGTH_M` the force is NaN and the step fails (reported); the model keeps
+  ``l >= 1 mm`` at IP.
 
 numba's on-disk cache does not notice a change here in the kernels that call these
 (:mod:`jaw_sim.kernels`, the fused steps): change their files too, or clear ``__pycache__``.
@@ -30,6 +31,8 @@ from jaw_sim.so3_kernels import jit_inline
 SCAR_ZERO_REST_LENGTH = 0.0
 #: ``model`` column of a scar row: axial spring with a rest length, damped along its line.
 SCAR_AXIAL = 1.0
+#: Below this length, m, the axial spring's line has no direction (rounding of world coordinates ~1e-17 m).
+AXIAL_MIN_LENGTH_M = 1e-9
 
 
 @jit_inline
@@ -61,6 +64,8 @@ def scar_force_to(scar, point, vel, f, xp, xv, e):  # type: ignore[no-untyped-de
         for a in range(3):
             e[a] = scar[a] - point[a]
         length = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        if length < AXIAL_MIN_LENGTH_M:  # no direction: a non-finite force fails the step, never a guess
+            length = math.nan
         scale = k * (1.0 - rest / length)  # k (l - L0) / l, exactly k when L0 = 0
         for a in range(3):
             f[a] = scale * e[a]

@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 
 from jaw_sim.config import dataclass_from_mapping
-from jaw_sim.errors import ConfigError
+from jaw_sim.errors import ConfigError, SimulationError
 from jaw_sim.evaluation import Evaluator
+from jaw_sim.fused import FusedSimulator
 from jaw_sim.model import JawModel, ModelConfig, build_model, model_data, posture_data
 from jaw_sim.rotations import exp_so3
+from jaw_sim.simulator import Simulator
 from jaw_sim.state import JawState
 from jaw_tasks.app.commands_run import load_run_config
 from jaw_tasks.core.calibration import patient_yaml
@@ -173,3 +175,13 @@ def test_axial_scar_geometry_and_yaml_round_trip(tmp_path) -> None:  # type: ign
     state = state_at('OPEN', model)
     a, b = Evaluator(model).evaluate(state, 1e-3), Evaluator(build_model(loaded.model)).evaluate(state, 1e-3)
     assert np.array_equal(a.passive_wrench, b.passive_wrench) and np.array_equal(a.K, b.K)
+
+
+def test_a_step_with_the_jaw_point_on_the_anchor_fails_and_says_so() -> None:
+    """The axial line has no direction there: both step paths raise, neither steps on a guessed force."""
+    model = build_model(AXIAL)
+    on_anchor = JawState.from_pose(np.eye(3), model.scar_anchor_m[0] - model.scar_jaw_point_m[0], model.com_body_m)
+    for simulator in (Simulator(model, 1e-3), FusedSimulator(model, 1e-3)):
+        simulator.reset(on_anchor)
+        with pytest.raises(SimulationError, match=r't = 0\.000000 s: .*(NaN|non-finite)'):
+            simulator.step(np.zeros(model.n_activations))

@@ -89,7 +89,10 @@ def test_zero_rest_length_axial_spring_is_the_zero_rest_length_spring_but_for_th
     assert np.allclose(along[0], along[1], rtol=1e-12, atol=0)
 
 
-def test_axial_spring_on_its_anchor_is_not_finite() -> None:
-    """At l = 0 the line has no direction: the force is NaN (a step then fails, reported), never a guess."""
-    f, _, _ = force(scar_row(0.01), ANCHOR.copy(), np.zeros(3))
-    assert not np.isfinite(f).any()
+@pytest.mark.parametrize('length_m', [0.0, 1e-18, 0.9e-9])
+def test_axial_spring_on_its_anchor_is_not_finite(length_m: float) -> None:
+    """Within a nanometre of its anchor the line has no direction: the force is NaN (a step then fails,
+    reported), never a direction made of rounding errors."""
+    f, xp, _ = force(scar_row(0.01), point_at(length_m), np.zeros(3))
+    assert not np.isfinite(f).any() and not np.isfinite(xp).any()
+    assert np.isfinite(force(scar_row(0.01), point_at(1.1e-9), np.zeros(3))[0]).all()
