@@ -19,6 +19,6 @@ parameters:                          # 6 free parameters; the jaw point's z stay
 columns: [REST, peak_rest_to_open, OPEN, peak_open_to_close, CLOSE]
 budget: {generations: 6, population: 5, polish_evaluations: 40}
 profile: {steps: [0.03, 0.1, 0.3], delta_pp: 1.0}
-leave_one_out: false
+leave_one_out: true
 predict: false
 result: paper_calibrated_axial
