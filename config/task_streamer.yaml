@@ -25,6 +25,7 @@ task_streamer:
       scar_damping_Ns_per_m: ''
       scar_pre_stretch_m: ''
       scar_jaw_point_m: ''
+      scar_rest_length_m: ''
       bite_plane_offset_m: 0.0
       tmj_surface: curvilinear         # curvilinear (paper) | planar (40 deg, intact JawDemo)
       posterior_wall: as_joint         # as_joint | unilateral (JawDemo) | absent

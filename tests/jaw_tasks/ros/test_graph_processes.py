@@ -189,11 +189,13 @@ def test_yaml_defaults_equal_library_defaults(tmp_path: Path) -> None:
 
     context = Context()
     rclpy.init(context=context)
+    nodes = []
     try:
         for cls, name in ((SimulatorNode, 'simulator'), (InverseControllerNode, 'inverse_controller'),
                           (TaskStreamerNode, 'task_streamer'), (RecorderNode, 'recorder')):
             extra = [Parameter('bag_path', value=str(tmp_path / 'bag'))] if name == 'recorder' else []
             node = cls(context=context, parameter_overrides=extra)
+            nodes.append(node)
             names = [p for p in node.get_parameters_by_prefix('') if p not in ROS_BUILTIN_PARAMETERS]
             declared = {p: node.get_parameter(p).value for p in names}
             declared.pop('bag_path', None)
@@ -206,6 +208,7 @@ def test_yaml_defaults_equal_library_defaults(tmp_path: Path) -> None:
             assert declared == in_yaml, name
             for p in names:
                 assert node.describe_parameter(p).description, p
+    finally:  # a failed comparison must not leave a node on the session's domain for the tests after it
+        for node in nodes:
             node.destroy_node()
-    finally:
         rclpy.try_shutdown(context=context)
