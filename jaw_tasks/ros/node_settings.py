@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from jaw_sim.errors import ConfigError
 from jaw_tasks.core.postures import POSTURES
 from jaw_tasks.core.tasks import TASKS
 from jaw_tasks.io.recording import POSE_POINTS
@@ -78,6 +79,11 @@ class SimulatorSettings:
     marker_fragment_triangles: int = setting(1500, int_range=(4, 100000))
     diagnostics_period_s: float = setting(1.0, float_range=(0.0, 1e6))
     actuation_delay_steps: int = setting(0, int_range=(0, 1000))
+
+    def __post_init__(self) -> None:
+        if self.actuation_delay_steps and not self.lock_step:
+            raise ConfigError(f'actuation_delay_steps: {self.actuation_delay_steps} needs lock_step: true '
+                              f'(real time has delays of its own)')
 
 
 @dataclass(frozen=True)

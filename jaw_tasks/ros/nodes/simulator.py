@@ -1,22 +1,13 @@
 """ROS 2 node ``simulator``: steps the jaw model and publishes ``/clock`` and the state topics.
 
-Lock-step (``lock_step: true``, default): publishes ``/jaw/state`` (and ``/clock``, every step or
-every ``clock_period_s`` of sim time) at ``t_i``, then steps only when ``/jaw/activations`` stamped
-``t_i`` arrives; no answer within ``activation_timeout_s`` (wall clock) is an error (logged,
-``/jaw/simulator/diagnostics`` ERROR, non-zero exit). Real time (``lock_step: false``): steps on the
-wall clock; a due step waits up to ``realtime_wait_s`` for the answer to its state, then holds the
-previous activations and counts a late step (``late_steps``). ``actuation_delay_steps`` d (lock-step):
-the answer to the state at ``t_i`` is applied at the step from ``t_(i+d)``
-(:class:`jaw_tasks.core.latency.ActuationDelay`), a known delay to test compensation. When to step is decided by
-:class:`jaw_tasks.core.pacing.StepPacer` (the rules are in its module doc).
-
-Each late step is published on ``/jaw/simulator/late_steps`` (a ``sensor_msgs/TimeReference``: header
-stamp = the step's start time ``t_i``, ``time_ref`` = the stamp of the activations it applied
-instead), so the bag marks it; an on-time step costs one integer comparison.
-``/jaw/simulator/diagnostics`` goes out every ``diagnostics_period_s`` of sim time (OK, or WARN if
-the period had late steps: steps, late steps so far and in the period, the achieved step rate
-overall and in the period), at the end (``finished``) and on an error.
-
+Lock-step (``lock_step: true``, default): publishes ``/jaw/state`` at ``t_i`` and steps when the
+``/jaw/activations`` stamped ``t_i`` arrive (none within ``activation_timeout_s`` is an error). Real
+time: steps on the wall clock; a due step waits up to ``realtime_wait_s`` for its answer, then holds
+the previous activations, counted and marked on ``/jaw/simulator/late_steps``. The logic is in library
+classes: :class:`jaw_tasks.core.pacing.StepPacer` (when to step),
+:class:`jaw_tasks.core.latency.ActuationDelay` (``actuation_delay_steps``, a known delay in lock-step) and
+:class:`jaw_tasks.core.diagnostics_periods.DiagnosticsPeriods` (``/jaw/simulator/diagnostics`` every
+``diagnostics_period_s``, at the end and on an error). Topics and parameters: ``docs/nodes.md``.
 Every callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
 """
 from __future__ import annotations
@@ -30,9 +21,10 @@ from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState, TimeReference
 
-from jaw_sim.errors import ConfigError, SimulationError
+from jaw_sim.errors import SimulationError
 from jaw_sim.fused import FusedSimulator
 from jaw_sim.model import ModelConfig, build_model
+from jaw_tasks.core.diagnostics_periods import DiagnosticsPeriods
 from jaw_tasks.core.latency import ActuationDelay
 from jaw_tasks.core.pacing import Answer, StepPacer
 from jaw_tasks.core.postures import posture
@@ -61,7 +53,7 @@ class SimulatorNode(GraphNodeBase):
         self._clock_every = max(1, round(s.clock_period_s / s.h_s))
         self._diagnostics_every = max(1, round(s.diagnostics_period_s / s.h_s)) if s.diagnostics_period_s > 0 else 0
         self._late_published = 0  # late steps published on /jaw/simulator/late_steps
-        self._period_start: tuple[int, int, float] | None = None  # (steps, late steps, wall s) at the period's start
+        self.periods = DiagnosticsPeriods(s.lock_step)
         self.model = build_model(self.declare_settings(ModelConfig, 'model'))
         start = posture(s.initial_posture, self.model.config).state(self.model)
         self.simulator = FusedSimulator(self.model, s.h_s, start)
@@ -78,9 +70,6 @@ class SimulatorNode(GraphNodeBase):
                                              subscriber_qos(s.lock_step), raw=True)
         self._activations = np.zeros(self.model.n_activations)
         self._activations_ns = -1  # stamp of the activations kept (-1: none received)
-        if s.actuation_delay_steps and not s.lock_step:
-            raise ConfigError(f'actuation_delay_steps: {s.actuation_delay_steps} needs lock_step: true (real time '
-                              'has delays of its own)')
         self._delay = ActuationDelay(s.actuation_delay_steps, self._activations) if s.actuation_delay_steps else None
         self.markers = (SimulatorMarkers(self, self.model, s.marker_rate_hz, s.marker_fragment_triangles, s.lock_step)
                         if s.marker_rate_hz > 0 else None)
@@ -119,27 +108,12 @@ class SimulatorNode(GraphNodeBase):
         self.publish(m.SIM_DIAGNOSTICS, self._diagnostics(ERROR, error))
 
     def _diagnostics(self, level: int, message: str) -> bytes:
-        now = time.monotonic()
-        stepping_s = self.pacer.stepping_s(now)
-        steps0, late0, wall0 = self._period_origin(now)
-        values = {'steps': self.steps, 'late_steps': self.late_steps, 'lock_step': self.lock_step,
-                  'stepping_wall_time_s': repr(stepping_s),
-                  'step_rate_hz': repr((self.steps - 1) / stepping_s if stepping_s > 0 else float('nan')),
-                  'late_steps_in_period': self.late_steps - late0,
-                  'period_step_rate_hz': repr((self.steps - steps0) / (now - wall0) if now > wall0 else float('nan'))}
-        self._period_start = (self.steps, self.late_steps, now)
+        values = self.periods.values(self.pacer, time.monotonic())
         return diagnostics_cdr('simulator', level, message, m.to_ns(self.simulator.state.t_s), values)
-
-    def _period_origin(self, now_s: float) -> tuple[int, int, float]:
-        """Steps, late steps and wall time (s) at the start of the diagnostics period (the first step, at first)."""
-        if self._period_start is not None:
-            return self._period_start
-        first = self.pacer.first_step_s
-        return (1, 0, first) if first is not None else (self.steps, 0, now_s)
 
     def _periodic_diagnostics(self) -> None:
         """Every ``diagnostics_period_s`` of sim time: the counters so far (WARN if the period had late steps)."""
-        late = self.late_steps - self._period_origin(time.monotonic())[1]
+        late = self.periods.late_in_period(self.pacer, time.monotonic())
         self.publish(m.SIM_DIAGNOSTICS, self._diagnostics(
             WARN if late else OK, f'running: {late} late step(s) in the last period' if late else 'running'))
 
