@@ -163,14 +163,18 @@ def timed_us(fun, n: int = 2000) -> float:
     return timed(fun, n)[0]
 
 
-def pieces() -> list[tuple[str, float]]:
-    """µs of each piece of the fused closed-loop step (active_set), alone, at step 250 of REST->OPEN."""
-    task = make_task('rest_to_open')
-    run = Run(task, RunConfig(controller=ControllerConfig(solver='active_set')))
+def _mid_movement():  # type: ignore[no-untyped-def]
+    """REST->OPEN (active_set) run to step 250: the run, its controller and simulator, the state and target there."""
+    run = Run(make_task('rest_to_open'), RunConfig(controller=ControllerConfig(solver='active_set')))
     for _ in range(250):
         run.step()
-    ctl, sim = run.controller, run.simulator
-    state, target = sim.state.as_received(run.model.com_body_m), run.target()
+    sim = run.simulator
+    return run, run.controller, sim, sim.state.as_received(run.model.com_body_m), run.target()
+
+
+def pieces() -> list[tuple[str, float]]:
+    """µs of each piece of the fused closed-loop step (active_set), alone, at step 250 of REST->OPEN."""
+    run, ctl, sim, state, target = _mid_movement()
     a, h, cfg = ctl.previous_activations, run.config.h_s, ctl.config
     static = sim.evaluator._static
     ev = sim.evaluate()
@@ -227,12 +231,7 @@ def in_kernel_us(kernel, *args, n: int = 2000) -> float:  # type: ignore[no-unty
 
 def compiled_pieces(step_us: float, compute_us: float, qp_us: float) -> list[tuple[str, float]]:
     """Where the compiled loop's step goes: its medians in the loop, and each piece called from compiled code."""
-    task = make_task('rest_to_open')
-    run = Run(task, RunConfig(controller=ControllerConfig(solver='active_set')))
-    for _ in range(250):
-        run.step()
-    ctl, sim = run.controller, run.simulator
-    state, target = sim.state.as_received(run.model.com_body_m), run.target()
+    run, ctl, sim, state, target = _mid_movement()
     a, h, solver, s = ctl.previous_activations, run.config.h_s, ctl._solver, sim.state
     args = ctl._kernel_args(state, target)
     qp_args = (ctl.lower, ctl.upper, a.copy(), solver._side.copy(), True, solver.active_tol, solver.max_iter,
