@@ -40,24 +40,44 @@ def claim_domain() -> int:
     if 'domain' in _held:
         os.environ['ROS_DOMAIN_ID'] = str(_held['domain'])
         return int(_held['domain'])
-    folder = Path(tempfile.gettempdir()) / 'jaw_lab_ros_domains'
-    folder.mkdir(exist_ok=True)
     ids = list(DOMAIN_IDS)
     random.SystemRandom().shuffle(ids)
     for domain in ids:
-        handle: IO[str] = open(folder / f'{domain}.lock', 'a')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
-            continue
-        _held.update(domain=domain, handle=handle)
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
-        return domain
-    raise TaskError(f'every ROS domain id in {folder} is taken')
+        if _lock(domain):
+            os.environ['ROS_DOMAIN_ID'] = str(domain)
+            return domain
+    raise TaskError(f'every ROS domain id in {_lock_folder()} is taken')
+
+
+def _lock_folder() -> Path:
+    folder = Path(tempfile.gettempdir()) / 'jaw_lab_ros_domains'
+    folder.mkdir(exist_ok=True)
+    return folder
+
+
+def _lock(domain: int) -> bool:
+    """Hold the lock of ``domain`` for the life of the process if no other process holds it."""
+    handle: IO[str] = open(_lock_folder() / f'{domain}.lock', 'a')
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        return False
+    _held.update(domain=domain, handle=handle)
+    return True
 
 
 def ensure_domain() -> int:
-    """``ROS_DOMAIN_ID`` if it is set (the user's choice, e.g. to watch the graph), else :func:`claim_domain`."""
+    """``ROS_DOMAIN_ID`` if it is set (the user's choice, e.g. to watch the graph), else :func:`claim_domain`.
+
+    A given id is locked too when no other process holds it, so that no :func:`claim_domain` elsewhere
+    takes it (a claimed id colliding with one set by ``/work/shared/ros_env.sh`` crossed two graphs:
+    a lock-step simulator stepped with the other graph's answers of the same stamps). If it is held
+    (by the parent that claimed it for its node processes, or by the user's other run) it is used.
+    """
     given = os.environ.get('ROS_DOMAIN_ID', '').strip()
-    return int(given) if given else claim_domain()
+    if not given:
+        return claim_domain()
+    if 'domain' not in _held and int(given) in DOMAIN_IDS:
+        _lock(int(given))
+    return int(given)

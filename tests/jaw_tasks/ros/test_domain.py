@@ -56,6 +56,27 @@ def test_a_domain_given_in_the_environment_is_kept() -> None:
     assert domain == 57
 
 
+
+def test_a_domain_given_in_the_environment_is_locked_so_no_claim_takes_it() -> None:
+    """A given id (``ros_env.sh`` sets one) is held while the process lives: a claim elsewhere skips it."""
+    lock_dir = Path(tempfile.gettempdir()) / 'jaw_lab_ros_domains'
+    lock_dir.mkdir(exist_ok=True)
+    for free in range(232, 0, -1):  # an id no process holds now
+        with open(lock_dir / f'{free}.lock', 'a') as handle:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                continue
+            fcntl.flock(handle, fcntl.LOCK_UN)
+            break
+    proc, domain = _holder(str(free))
+    try:
+        assert domain == free
+        with open(lock_dir / f'{free}.lock', 'a') as handle, pytest.raises(OSError):
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    finally:
+        _release(proc)
+
 #: A lock-step graph (one process, no markers) of argv[1] s; prints its exit status and recorded activations.
 GRAPH = ('import sys, tempfile\nfrom pathlib import Path\nfrom jaw_tasks.core.loop import RunConfig\n'
          'from jaw_tasks.ros.graph import run_graph\nwith tempfile.TemporaryDirectory() as tmp:\n'
