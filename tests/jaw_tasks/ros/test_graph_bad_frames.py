@@ -8,6 +8,7 @@ frame id and bytes that are no PoseStamped.
 from __future__ import annotations
 
 import math
+import re
 import time
 from pathlib import Path
 
@@ -118,4 +119,8 @@ def test_a_long_run_of_bad_frames_ends_the_run(tmp_path: Path, limit: int) -> No
     _, _, (_, controller_error, steps, rejected, *_) = run_with_mocap(tmp_path, 10, 0, {'max_bad_target_frames': limit})
     assert controller_error is not None and f'bad frames in a row on {m.TARGET_POSE}' in controller_error
     assert f'max_bad_target_frames = {limit}' in controller_error
-    assert rejected >= limit + 1 and steps < 60
+    assert rejected >= limit + 1
+    # the run ends on the frame that broke the limit, well inside the 0.3 s task (the simulator may still
+    # step on held activations until the graph stops it: how many steps that is depends on the machine)
+    failed_at_s = float(re.search(r'at t = ([0-9.]+) s: ', controller_error.rsplit('last: ', 1)[1]).group(1))
+    assert failed_at_s < 0.3 and steps <= 60
