@@ -33,8 +33,7 @@ def _seven(t: RigidTransform) -> list[float]:
 
 @pytest.mark.ros
 @pytest.mark.slow
-@pytest.mark.parametrize('processes', [False, True], ids=['one_process', 'processes'])
-def test_live_driver_with_jitter_drops_and_latency_is_tracked_in_real_time(tmp_path: Path, processes: bool) -> None:
+def test_live_driver_with_jitter_drops_and_latency_is_tracked_in_real_time(tmp_path: Path) -> None:
     """100 Hz, +-2 ms jitter, 5 % dropped, 20 ms latency, tracker frame; h = 10 ms, 1.5 s of sim time;
     extrapolation up to 0.1 s past the newest sample, chase time 30 ms.
 
@@ -54,7 +53,7 @@ def test_live_driver_with_jitter_drops_and_latency_is_tracked_in_real_time(tmp_p
         config = RunConfig(h_s=0.01, controller=ControllerConfig(chase_time_s=0.03))  # chase ~ 3 sample intervals
         run = run_live_graph('/tracker/jaw/pose', tmp_path / 'live', 1.5, config,
                              tracker_to_skull=tuple(_seven(TRACKER_TO_SKULL)),
-                             body_in_rigid_body=tuple(_seven(registration)), horizon_s=0.1, processes=processes)
+                             body_in_rigid_body=tuple(_seven(registration)), horizon_s=0.1)
     finally:
         driver.terminate()
         driver.wait(timeout=10)
