@@ -4,7 +4,7 @@ Run from the checkout (the graph keeps DDS in shared memory itself)::
 
     python bench/bench_stream_latency.py [--rounds 2] [--duration 2] [--h-ms 1 5] [--chase-ms 0] [--processes]
 
-The stream is the measured-recording look-alike of ``tests/mocap_streams.py`` (67 Hz, irregular
+The stream is the measured-recording look-alike of ``tests/support/mocap_streams.py`` (67 Hz, irregular
 14-15 ms intervals, quantised to 0.01 mm / 0.01 rad, REST -> OPEN -> REST over the stream),
 written as a pose CSV and replayed by ``jaw-lab stream --realtime`` (``run_stream_graph``). Each
 round runs every configuration once, with and without ``measure_latency`` back to back, so the pair sees the same
@@ -31,13 +31,13 @@ apply_loopback_defaults()
 
 import numpy as np  # noqa: E402
 from bench_graph import library_steps_per_s  # noqa: E402
-from tests.mocap_streams import tracker_samples  # noqa: E402
 
 from jaw_inverse.settings import ControllerConfig  # noqa: E402
 from jaw_tasks.core.loop import RunConfig  # noqa: E402
 from jaw_tasks.io.formats import write_tracking  # noqa: E402
 from jaw_tasks.io.recording import TrackingRecording  # noqa: E402
 from jaw_tasks.ros.stream_graph import run_stream_graph  # noqa: E402
+from tests.support.mocap_streams import tracker_samples  # noqa: E402
 
 
 def write_stream(path: Path, duration_s: float) -> None:

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from jaw_sim.evaluation import Evaluator
 from jaw_sim.model import BITE_PLANES, JawModel, build_model
+from jaw_tasks.analysis.stream_tracking import check_targets_recorded
 from jaw_tasks.bag.reader import BagContents, read_bag
 from jaw_tasks.core.errors import BagError, TaskError
 from jaw_tasks.core.target_stream import TargetStream
@@ -144,6 +145,8 @@ def series_from_bag(bag: Path | str | BagContents, model: JawModel | None = None
     for topic, decode, stamp, offset_ns in sources:
         messages, stamps = _decode(contents, topic, decode, stamp)
         if topic == TARGET_POSE and streamed:
+            if messages:
+                check_targets_recorded(contents, min(t for t, _, _ in messages))
             messages, stamps = _interpolated_targets(messages, rows_ns)
         pick, missing = _nearest(stamps, rows_ns + offset_ns, h_ns)
         if missing.any() and not complete_steps_only:

@@ -161,7 +161,7 @@ def run_live_graph(input_topic: str, out_dir: str | Path, duration_s: float, run
                                'stream.measure_latency': measure_latency,
                                **parameter_overrides('model', config.controller_model or config.model),
                                **parameter_overrides('controller', config.controller)},
-        'mocap_source': {'use_sim_time': True, 'input_topic': input_topic,
+        'mocap_source': {'use_sim_time': True, 'input_topic': input_topic, 'min_subscribers': 2,
                          'tracker_to_skull': list(tracker_to_skull or identity),
                          'body_in_rigid_body': list(body_in_rigid_body or identity),
                          **parameter_overrides('model', config.model)},

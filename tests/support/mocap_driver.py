@@ -4,7 +4,7 @@ Publishes ``geometry_msgs/PoseStamped`` of a splint rigid body in the tracker fr
 an optical tracker's ROS 2 driver would: frames at ``--rate-hz`` with uniform jitter, a fraction
 dropped, each stamped with its capture time (system clock) and published ``--latency-s`` later.
 The jaw rests until the simulation's ``/clock`` passes 0 (the session starts), then moves REST -> OPEN
--> REST over 1 s (tests/mocap_streams.true_pose), repeated.
+-> REST over 1 s (tests/support/mocap_streams.true_pose), repeated.
 """
 from __future__ import annotations
 

@@ -28,7 +28,9 @@ exactly (a stamp moved by each arrival's or each tick's delay turns jitter into 
 reorders samples) and its latency reaches the controller as the age of the newest sample. Until
 the simulation has started (its clock at 0, waiting for its first answer) stamps are held at
 ``max_clock_extrapolation_s`` at most, and a sample whose stamp would not be later than the last
-one relayed is dropped (the controller refuses stamps that do not increase). It relays until
+one relayed is dropped (the controller refuses stamps that do not increase). Nothing is relayed
+before ``min_subscribers`` have matched (in the graph the controller and the recorder: a pose the
+controller used and the bag lacks would make the bag's tracking errors wrong). It relays until
 stopped.
 """
 from __future__ import annotations
@@ -137,8 +139,8 @@ class MocapSourceNode(Node):
 
     def on_driver_pose(self, data: bytes) -> None:
         """Live: relay a driver pose as the jaw pose in the skull frame, stamped in sim time with its age kept."""
-        if self._anchor is None:
-            return  # no sim time yet
+        if self._anchor is None or self._matched_at is None:
+            return  # no sim time yet, or a subscriber (the recorder) would miss it
         stamp_ns, R, p = m.pose_from_cdr(data)
         age_ns = time.time_ns() - stamp_ns
         tick_ns, offset_ns = self._anchor

@@ -1,6 +1,8 @@
 """Tracking files streamed through the ROS graph by ``mocap_source`` (lock-step, one process)."""
 from __future__ import annotations
 
+import dataclasses
+import re
 from functools import lru_cache
 from pathlib import Path
 
@@ -10,7 +12,9 @@ import pytest
 from jaw_sim.model import build_model
 from jaw_tasks.analysis.report import write_report
 from jaw_tasks.analysis.series import series_from_bag
+from jaw_tasks.analysis.stream_tracking import stream_tracking
 from jaw_tasks.bag.reader import read_bag
+from jaw_tasks.core.errors import BagError
 from jaw_tasks.core.loop import run_task
 from jaw_tasks.core.tasks import make_task
 from jaw_tasks.io.export import recording_from_series
@@ -115,6 +119,16 @@ def test_jaw_lab_stream_a_hand_written_csv_then_export_it(tmp_path: Path, capfd:
     moved = (back.p_m[-1] - back.p_m[0]) * 1e3  # the simulated incisor followed the stream: 0.9 mm down
     np.testing.assert_allclose(moved, [0.0, 0.0, -0.18 * 5], atol=0.1)
     assert main(['stream', str(tmp_path / 'missing.csv'), '--out', str(tmp_path / 'x')]) == 2
+    assert main(['replay', str(tmp_path / 'run' / 'bag'), '--open-loop']) == 0  # the stream run re-simulated
+    deviation = re.search(r'largest incisor deviation (\S+) m at t = \S+ s over 199 steps', capfd.readouterr().out)
+    assert deviation and float(deviation.group(1)) < 1e-9
+    contents = read_bag(tmp_path / 'run' / 'bag')
+    late_start = dataclasses.replace(contents, records={**contents.records,
+                                                        m.TARGET_POSE: contents.records[m.TARGET_POSE][2:]})
+    for analysis in (lambda: stream_tracking(late_start, model), lambda: series_from_bag(late_start, model)):
+        with pytest.raises(BagError, match=r'stamped at or before 0\.0000 s, but the first one recorded on '
+                                           r'/jaw/target_pose is stamped 0\.0400 s'):
+            analysis()  # the recorder missed the first two samples the controller used
 
 
 def test_mocap_source_yaml_lists_every_declared_default(tmp_path: Path) -> None:

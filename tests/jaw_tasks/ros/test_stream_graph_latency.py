@@ -12,7 +12,7 @@ from jaw_tasks.ros.stream_graph import run_stream_graph
 
 
 def _stream_67hz(path: Path, duration_s: float = 0.3) -> None:
-    """The 67 Hz tracker stream of tests/mocap_streams.py (quantised) as a pose CSV."""
+    """The 67 Hz tracker stream of tests/support/mocap_streams.py (quantised) as a pose CSV."""
     from jaw_tasks.io.recording import TrackingRecording
     from tests.support.mocap_streams import tracker_samples
 
