@@ -46,13 +46,18 @@ def cache_folder(root: Path, environ: dict[str, str] | os._Environ[str] = os.env
     else:
         home = environ.get('XDG_CACHE_HOME') or str(Path.home() / '.cache')
         base = Path(home) / 'numba'
-        try:
-            base.mkdir(parents=True, exist_ok=True)
-        except OSError:
-            base = Path(tempfile.gettempdir()) / 'numba'
-        if not os.access(base, os.W_OK):
+        if not _writable(base):
             base = Path(tempfile.gettempdir()) / 'numba'
     return base / f'jaw_lab-{kernel_source_digest(root)}'
+
+
+def _writable(folder: Path) -> bool:
+    """Whether ``folder`` exists (made if missing) and this process may write into it."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(folder, os.W_OK)
 
 
 def use_kernel_cache() -> Path:

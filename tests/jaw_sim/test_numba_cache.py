@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import shutil
+import tempfile
 from pathlib import Path
 
 import numba
@@ -32,6 +33,9 @@ def test_the_folder_honours_numba_cache_dir_and_xdg(tmp_path: Path) -> None:
     digest = kernel_source_digest(REPO_ROOT)
     assert cache_folder(REPO_ROOT, {'NUMBA_CACHE_DIR': str(tmp_path)}) == tmp_path / f'jaw_lab-{digest}'
     assert cache_folder(REPO_ROOT, {'XDG_CACHE_HOME': str(tmp_path)}) == tmp_path / 'numba' / f'jaw_lab-{digest}'
+    (tmp_path / 'a_file').write_text('')  # a cache home that cannot hold a folder: the temporary folder
+    fallback = Path(tempfile.gettempdir()) / 'numba' / f'jaw_lab-{digest}'
+    assert cache_folder(REPO_ROOT, {'XDG_CACHE_HOME': str(tmp_path / 'a_file')}) == fallback
 
 
 def test_importing_the_kernels_points_numba_at_the_folder() -> None:

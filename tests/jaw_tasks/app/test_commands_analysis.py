@@ -1,13 +1,12 @@
 """jaw_tasks.app.commands_analysis: `jaw-lab report` exit statuses."""
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 from jaw_tasks.core.tasks import make_task
-from tests.support.paths import REPO_ROOT as REPO
+from tests.support.paths import checkout_env
 from tests.support.report_cases import (
     LibraryRun,
     _truncate,
@@ -18,7 +17,7 @@ from tests.support.report_cases import (
 def _cli(*args: str) -> subprocess.CompletedProcess:
     """``jaw-lab ARGS`` with the analysis commands, in a fresh process (as a user runs it)."""
     code = 'import sys; from jaw_tasks.app.cli import main; sys.exit(main(sys.argv[1:]))'
-    env = {**os.environ, 'PYTHONPATH': f'{REPO}{os.pathsep}{os.environ.get("PYTHONPATH", "")}'}
+    env = checkout_env()
     return subprocess.run([sys.executable, '-c', code, *args], env=env, capture_output=True, text=True, timeout=300)
 
 

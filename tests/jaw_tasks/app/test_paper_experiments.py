@@ -2,36 +2,50 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
 from jaw_tasks.app.commands_analysis import EXPERIMENT_TASKS
 from jaw_tasks.app.paper_experiments import CLENCHES, MOVEMENTS, run_experiments
-from jaw_tasks.bag.reader import read_bag
+from jaw_tasks.bag.reader import BagError, read_bag
 from jaw_tasks.bag.status import bag_mark
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.tasks import make_task
-from tests.support.paths import REPO_ROOT as REPO
+from tests.support.paths import checkout_env
 
 
-def interrupt_experiments(out: Path, args: list[str], trigger: str, delay_s: float) -> tuple[int, str, str]:
-    """Start ``jaw-lab experiments``; SIGINT it ``delay_s`` after a stdout line containing ``trigger``."""
-    env = {**os.environ, 'PYTHONPATH': os.pathsep.join([str(REPO), *filter(None, [os.environ.get('PYTHONPATH')])])}
+def recorded_activations(bag: Path) -> bool:
+    """Whether the bag being written at ``bag`` holds an activation message yet (its complete chunks)."""
+    try:
+        return read_bag(bag, allow_truncated=True).message_count('/jaw/activations') > 0
+    except BagError:  # no file yet, or not even its header written
+        return False
+
+
+def interrupt_experiments(out: Path, args: list[str], trigger: str,
+                          ready: Callable[[], bool] | None = None) -> tuple[int, str, str]:
+    """Start ``jaw-lab experiments``; SIGINT it after a stdout line containing ``trigger``.
+
+    With ``ready``, the signal waits (up to 120 s) until ``ready()`` is true: a phase whose start
+    depends on the machine's speed (kernels compiling) is interrupted once it is under way.
+    """
     proc = subprocess.Popen([sys.executable, '-u', '-m', 'jaw_tasks.app.cli', 'experiments', '--out', str(out), *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=checkout_env())
     lines = []
     try:
         assert proc.stdout is not None
         for line in proc.stdout:
             lines.append(line)
             if trigger in line:
-                time.sleep(delay_s)
+                deadline = time.monotonic() + 120
+                while ready is not None and not ready() and time.monotonic() < deadline:
+                    time.sleep(0.05)
                 proc.send_signal(signal.SIGINT)
                 break
         else:
@@ -50,15 +64,16 @@ def test_cli_task_choices_are_the_experiments() -> None:
 
 @pytest.mark.ros
 @pytest.mark.slow
-@pytest.mark.parametrize('phase, args, trigger, delay_s', [
-    ('graph', ['--tasks', 'rest_to_open', '--duration-s', '10'], 'rest_to_open: ROS graph run', 4.0),
-    ('capacity', ['--tasks', 'clench_ip'], ' N: held', 0.3),
-    ('report', ['--tasks', 'rest_to_open', '--duration-s', '0.05'], '] report', 1.0),
+@pytest.mark.parametrize('phase, args, trigger', [
+    ('graph', ['--tasks', 'rest_to_open', '--duration-s', '60'], 'rest_to_open: ROS graph run'),
+    ('capacity', ['--tasks', 'clench_ip'], 'clench_ip: capacity search'),
+    ('report', ['--tasks', 'rest_to_open', '--duration-s', '0.05'], '] report'),
 ])
-def test_sigint_leaves_the_folder_marked_partial(tmp_path: Path, phase: str, args: list[str], trigger: str,
-                                                 delay_s: float) -> None:
+def test_sigint_leaves_the_folder_marked_partial(tmp_path: Path, phase: str, args: list[str], trigger: str) -> None:
     out = tmp_path / 'exp'
-    code, stdout, stderr = interrupt_experiments(out, args, trigger, delay_s)
+    ready = {'graph': lambda: recorded_activations(out / 'rest_to_open' / 'bag'), 'capacity': None,
+             'report': (out / 'report' / 'summary.json').exists}[phase]  # the report marked as being written
+    code, stdout, stderr = interrupt_experiments(out, args, trigger, ready)
     assert code == 130, (stdout, stderr)
     assert 'Traceback' not in stdout + stderr and 'SystemError' not in stderr, stderr
     assert stderr.strip().splitlines()[-1] == 'jaw-lab experiments: interrupted (Ctrl-C or SIGTERM)'
@@ -83,7 +98,7 @@ def test_sigint_leaves_the_folder_marked_partial(tmp_path: Path, phase: str, arg
 def test_sigint_while_the_bag_is_decoded_keeps_the_bag_and_says_so(tmp_path: Path) -> None:
     """``jaw-lab run``: Ctrl-C after the graph closed the bag (metadata.yaml written), while it is decoded."""
     out = tmp_path / 'run'
-    env = {**os.environ, 'PYTHONPATH': os.pathsep.join([str(REPO), *filter(None, [os.environ.get('PYTHONPATH')])])}
+    env = checkout_env()
     proc = subprocess.Popen([sys.executable, '-m', 'jaw_tasks.app.cli', 'run', 'rest_to_open', '--duration-s', '3',
                              '--out', str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:

@@ -1,7 +1,6 @@
 """jaw_tasks.bag.writer: rosbag2 layout, metadata, zstd chunks, flush policy, a killed writer, failures."""
 from __future__ import annotations
 
-import os
 import re
 import signal
 import subprocess
@@ -30,7 +29,7 @@ from tests.support.bag_cases import (
     clock,
     joint_state,
 )
-from tests.support.paths import REPO_ROOT as REPO
+from tests.support.paths import checkout_env
 
 
 def recoverable(writer: BagWriter) -> int:
@@ -190,12 +189,9 @@ def test_killed_writer_leaves_readable_prefix(tmp_path: Path) -> None:
     folder = tmp_path / 'killed'
     script = tmp_path / 'child.py'
     script.write_text(CHILD)
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join(
-        [str(REPO), *filter(None, [env.get('PYTHONPATH')])])
     proc = subprocess.Popen([sys.executable, str(script), str(folder), str(ready_after),
                              str(total)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env)
+                            text=True, env=checkout_env())
     watchdog = threading.Timer(120, proc.kill)
     watchdog.start()
     try:

@@ -16,7 +16,7 @@ from jaw_tasks.bag.writer import BagWriter
 from jaw_tasks.bag.writer_process import BagWriterProcess
 from jaw_tasks.core.errors import RecorderError
 from tests.support.bag_process_cases import MS, TYPE, exited, joint_state, write_schedule
-from tests.support.paths import REPO_ROOT as REPO
+from tests.support.paths import checkout_env
 
 PARENT = textwrap.dedent("""\
     import os, signal, sys
@@ -122,7 +122,7 @@ def test_an_unknown_type_is_reported_by_the_next_send(tmp_path: Path) -> None:
 def test_a_killed_parent_leaves_a_closed_bag_of_what_it_sent(tmp_path: Path) -> None:
     script = tmp_path / 'parent.py'
     script.write_text(PARENT)
-    env = {**os.environ, 'PYTHONPATH': os.pathsep.join([str(REPO), *filter(None, [os.environ.get('PYTHONPATH')])])}
+    env = checkout_env()
     proc = subprocess.run([sys.executable, str(script), str(tmp_path / 'bag')], capture_output=True, text=True,
                           env=env, timeout=120, check=False)
     assert proc.returncode == -signal.SIGKILL, proc.stderr

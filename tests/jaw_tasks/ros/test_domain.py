@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[3]
+from tests.support.paths import checkout_env
+
 #: A child that takes its domain (twice: the same), prints it, and holds it until its stdin closes.
 HOLD = ('import os, sys\nfrom jaw_tasks.ros.domain import ensure_domain\n'
         'd = ensure_domain()\nassert ensure_domain() == d == int(os.environ["ROS_DOMAIN_ID"])\n'
@@ -18,8 +19,8 @@ HOLD = ('import os, sys\nfrom jaw_tasks.ros.domain import ensure_domain\n'
 
 
 def _holder(env_domain: str | None = None) -> tuple[subprocess.Popen[str], int]:
-    env = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
-    env['PYTHONPATH'] = str(ROOT)
+    env = checkout_env()
+    env.pop('ROS_DOMAIN_ID', None)
     if env_domain is not None:
         env['ROS_DOMAIN_ID'] = env_domain
     proc = subprocess.Popen([sys.executable, '-c', HOLD], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env,
@@ -86,8 +87,8 @@ GRAPH = ('import sys, tempfile\nfrom pathlib import Path\nfrom jaw_tasks.core.lo
 
 
 def _two_graphs_at_once(domain: str | None, duration_s: float) -> list[str]:
-    env = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
-    env['PYTHONPATH'] = str(ROOT)
+    env = checkout_env()
+    env.pop('ROS_DOMAIN_ID', None)
     if domain is not None:
         env['ROS_DOMAIN_ID'] = domain
     procs = [subprocess.Popen([sys.executable, '-c', GRAPH, str(duration_s)], stdout=subprocess.PIPE,

@@ -5,7 +5,6 @@ subscribes raw to every recorded topic and compares bytes and order with the bag
 """
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import threading
@@ -23,7 +22,7 @@ from jaw_tasks.ros.env import apply_loopback_defaults
 from jaw_tasks.ros.graph import GraphRun, run_graph
 from jaw_tasks.ros.message_types import message_class
 from jaw_tasks.ros.replay import DEFAULT_DEPTH, open_loop, qos_from_recorded, replay
-from tests.support.paths import REPO_ROOT as REPO
+from tests.support.paths import checkout_env
 from tests.support.report_cases import LibraryRun, record_library_run
 
 OPEN_LOOP_BOUND_M = 1e-6
@@ -108,7 +107,7 @@ class RawRecorder:
 def _replay_process(bag: Path, rate: float) -> subprocess.Popen:
     code = (f'from jaw_tasks.ros.replay import replay; '
             f'print(replay({str(bag)!r}, rate={rate}, wait_for_subscribers=1, delay_s={MATCH_DELAY_S}))')
-    env = {**os.environ, 'PYTHONPATH': f'{REPO}{os.pathsep}{os.environ.get("PYTHONPATH", "")}'}
+    env = checkout_env()
     return subprocess.Popen([sys.executable, '-c', code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
 

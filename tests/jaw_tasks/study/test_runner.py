@@ -15,7 +15,7 @@ import yaml
 
 from jaw_tasks.study.kinds import expand_study
 from jaw_tasks.study.runner import run_study
-from tests.support.paths import REPO_ROOT as ROOT
+from tests.support.paths import checkout_env
 from tests.support.study_cases import _table, tiny_spec
 
 VENV_BIN = Path(sys.executable).parent
@@ -41,7 +41,7 @@ def local_table(tmp_path_factory) -> pd.DataFrame:
 
 
 def _env() -> dict[str, str]:
-    return {**os.environ, 'PYTHONPATH': str(ROOT)}
+    return checkout_env()
 
 
 def test_failing_run_is_in_the_table_with_its_error(local_table):
