@@ -277,7 +277,13 @@ def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,
 
 
 def node_environment() -> dict[str, str]:
-    """Environment of a node process: this one, loopback-only DDS, and this checkout importable."""
+    """Environment of a node process: this one, loopback-only DDS, and this checkout importable.
+
+    Its ``ROS_DOMAIN_ID`` is this process's (:func:`~jaw_tasks.ros.domain.ensure_domain`, claimed
+    here if unset), so that a process started before the graph (a tracker driver) meets the graph's
+    nodes: without it, it sat in domain 0 and the graph never heard it.
+    """
+    ensure_domain()
     env = dict(os.environ)
     apply_loopback_defaults(env)
     root = str(Path(__file__).resolve().parents[2])

@@ -16,6 +16,7 @@ import yaml
 from jaw_tasks.bag.reader import read_bag
 from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.tasks import make_task
+from jaw_tasks.ros.domain import DOMAIN_IDS
 from jaw_tasks.ros.graph import (
     graph_parameters,
     node_command,
@@ -24,6 +25,7 @@ from jaw_tasks.ros.graph import (
 from jaw_tasks.ros.message_types import decode_topic
 from jaw_tasks.wire import messages as m
 from tests.support.paths import REPO_ROOT as ROOT
+from tests.support.paths import checkout_env
 from tests.support.ros_graph_cases import SHORT, assert_series_equal, library
 
 
@@ -56,6 +58,17 @@ def _stop(procs: dict[str, subprocess.Popen]) -> None:
 def _children(pid: int) -> list[int]:
     """Process ids of the children of ``pid`` (Linux /proc)."""
     return [int(p) for p in Path(f'/proc/{pid}/task/{pid}/children').read_text().split()]
+
+
+def test_a_node_environment_taken_before_any_graph_carries_the_graph_s_domain() -> None:
+    """A child started before the graph (a tracker driver) is given the domain the graph will use."""
+    code = ('from jaw_tasks.ros.graph import node_environment\nfrom jaw_tasks.ros.domain import ensure_domain\n'
+            "env = node_environment()\nprint(env.get('ROS_DOMAIN_ID'), ensure_domain())\n")
+    env = checkout_env()
+    env.pop('ROS_DOMAIN_ID', None)
+    given, used = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=120,
+                                 check=True).stdout.split()
+    assert given == used and int(used) in DOMAIN_IDS  # a claimed domain, not the default 0
 
 
 SIGINT_SCRIPT = textwrap.dedent("""
