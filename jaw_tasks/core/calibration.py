@@ -11,7 +11,9 @@ The optimiser is scipy's differential evolution (derivative-free, global within 
 whose population is evaluated through a map function given by the caller (``map_fn``), so a study
 evaluates it in parallel on Dask; a bounded Powell search then polishes the best point. After the
 fit, each parameter's objective profile (the others held at the optimum) tells how well it is
-determined: the interval where the objective stays within ``profile_delta_pp`` of the optimum.
+determined: the interval where the objective stays within ``profile_delta_pp`` of the optimum,
+each end marked as a crossing, the parameter's bound, or the end of the probed range
+(:data:`INTERVAL_ENDS`).
 
 An evaluation that fails (a QP failure, a configuration the model refuses) scores
 :data:`FAILED_OBJECTIVE_PP` and is counted and listed in the result, never dropped silently.
@@ -40,6 +42,9 @@ from jaw_tasks.core.tasks import make_task
 FAILED_OBJECTIVE_PP = 1000.0
 #: Offsets of a profile's points from the optimum, fractions of the parameter's bound range.
 PROFILE_STEPS = (0.01, 0.03, 0.1, 0.3)
+#: How an end of a profile interval was found: the profile crossed ``delta_pp`` there, or it stayed
+#: within it up to the parameter's bound, or up to the largest step probed (the true end lies further).
+INTERVAL_ENDS = ('crossed', 'bound', 'probe_end')
 #: At most this many free parameters (issue: no over-fitting of five columns of eight muscles).
 MAX_FREE_PARAMETERS = 6
 
@@ -184,12 +189,17 @@ class Profile:
         Grid of the parameter and the objective there (pp).
     interval : tuple of float
         The range of grid values within ``delta_pp`` of the optimum (the parameter's uncertainty).
+    ends : tuple of str
+        How each end of ``interval`` was found (:data:`INTERVAL_ENDS`): ``'crossed'``, ``'bound'``
+        or ``'probe_end'`` (the profile stayed within ``delta_pp`` up to the largest step probed:
+        the parameter is less determined than the interval says).
     """
 
     parameter: str
     values: np.ndarray
     objective_pp: np.ndarray
     interval: tuple[float, float]
+    ends: tuple[str, str]
 
 
 @dataclass(frozen=True)
@@ -209,7 +219,8 @@ class FitResult:
         return {'values': self.values, 'objective_pp': self.objective_pp, 'per_column': self.per_column,
                 'evaluations': self.evaluations, 'failed_evaluations': self.failed_evaluations,
                 'profiles': {p.parameter: {'values': p.values.tolist(), 'objective_pp': p.objective_pp.tolist(),
-                                           'interval': list(p.interval)} for p in self.profiles}}
+                                           'interval': list(p.interval), 'interval_ends': list(p.ends)}
+                             for p in self.profiles}}
 
 
 class _Counted:
@@ -299,12 +310,18 @@ def _profiles(counted: _Counted, x: np.ndarray, best: float, steps: Sequence[flo
     profiles = []
     for p, grid in zip(counted.objective.parameters, grids):
         obj = np.array([next(values) for _ in grid])
-        profiles.append(Profile(p.name, grid, obj, _interval(grid, obj, min(best, obj.min()) + delta_pp)))
+        interval, ends = _interval(grid, obj, min(best, obj.min()) + delta_pp, (p.lower, p.upper))
+        profiles.append(Profile(p.name, grid, obj, interval, ends))
     return profiles
 
 
-def _interval(grid: np.ndarray, obj: np.ndarray, level: float) -> tuple[float, float]:
-    """Where the profile stays below ``level``, around its minimum, crossings linearly interpolated."""
+def _interval(grid: np.ndarray, obj: np.ndarray, level: float,
+              bounds: tuple[float, float]) -> tuple[tuple[float, float], tuple[str, str]]:
+    """Where the profile stays below ``level`` around its minimum, and how each end was found.
+
+    Crossings are interpolated linearly; an end the profile does not cross is the grid's end, a
+    ``'bound'`` if that is the parameter's bound, else ``'probe_end'``.
+    """
     k = int(np.argmin(obj))
     lo, hi = k, k
     while lo > 0 and obj[lo - 1] <= level:
@@ -315,8 +332,13 @@ def _interval(grid: np.ndarray, obj: np.ndarray, level: float) -> tuple[float, f
     def crossing(inside: int, outside: int) -> float:
         w = (level - obj[inside]) / (obj[outside] - obj[inside])
         return float(grid[inside] + w * (grid[outside] - grid[inside]))
-    return (crossing(lo, lo - 1) if lo > 0 else float(grid[0]),
-            crossing(hi, hi + 1) if hi < len(grid) - 1 else float(grid[-1]))
+
+    def end(inside: int, outside: int, bound: float) -> tuple[float, str]:
+        if 0 <= outside < len(grid):
+            return crossing(inside, outside), 'crossed'
+        return float(grid[inside]), 'bound' if grid[inside] == bound else 'probe_end'
+    (low, low_end), (high, high_end) = end(lo, lo - 1, bounds[0]), end(hi, hi + 1, bounds[1])
+    return (low, high), (low_end, high_end)
 
 
 def leave_one_column_out(objective: Objective, *, seed: int, map_fn: MapFn = map,

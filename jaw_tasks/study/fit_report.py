@@ -54,11 +54,20 @@ def write_fit_report(study_dir: Path) -> Path:
 
 
 def _values_table(fit: dict[str, Any]) -> Table:
-    rows = tuple((name, f'{value:.6g}', f'{fit["profiles"][name]["interval"][0]:.6g}',
-                  f'{fit["profiles"][name]["interval"][1]:.6g}') if name in fit['profiles']
+    rows = tuple((name, f'{value:.6g}', *_interval_cells(fit['profiles'][name])) if name in fit['profiles']
                  else (name, f'{value:.6g}', '', '') for name, value in fit['values'].items())
-    return Table('Calibrated values (interval: objective within delta of the optimum, others fixed)',
+    return Table('Calibrated values (interval: objective within delta of the optimum, others fixed; '
+                 '≤ / ≥: not crossed within the largest step probed, the interval is wider)',
                  (('value', 1), ('interval', 2)), ('parameter', '', 'low', 'high'), rows)
+
+
+def _interval_cells(profile: dict[str, Any]) -> tuple[str, str]:
+    """The interval's low and high end: a crossing, ``(bound)``, or ``≤`` / ``≥`` the largest step probed."""
+    (low, high), (low_end, high_end) = profile['interval'], profile['interval_ends']
+
+    def cell(value: float, end: str, beyond: str) -> str:
+        return {'crossed': f'{value:.6g}', 'bound': f'{value:.6g} (bound)', 'probe_end': f'{beyond} {value:.6g}'}[end]
+    return cell(low, low_end, '≤'), cell(high, high_end, '≥')
 
 
 def _columns_table(fit: dict[str, Any]) -> Table:

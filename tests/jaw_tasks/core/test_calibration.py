@@ -15,6 +15,7 @@ from jaw_tasks.core.calibration import (
     HingePrediction,
     Objective,
     Parameter,
+    _interval,
     apply_parameters,
     fit,
     patient_yaml,
@@ -47,7 +48,7 @@ def test_fit_recovers_the_scar_that_generated_the_observations() -> None:
         low, high = profile.interval
         assert low <= truth[profile.parameter] <= high, (profile.parameter, profile.interval)
         span = next(p.upper - p.lower for p in objective.parameters if p.name == profile.parameter)
-        assert high - low < 0.2 * span  # the observations determine it
+        assert high - low < 0.2 * span and profile.ends == ('crossed', 'crossed')  # the observations determine it
     assert result.values['scar_stiffness_N_per_m'] == pytest.approx(100.0, rel=0.2)
     assert result.evaluations >= 5 * 2 * 5  # the evolution's budget was spent, not skipped
 
@@ -108,3 +109,15 @@ def test_calibrated_patient_round_trips_through_yaml_with_identical_runs() -> No
     runs = [run_task(make_task('rest_to_open', m), dataclasses.replace(RUN, model=m)) for m in (patient, loaded.model)]
     for column in ('activation', 'p_m', 'quaternion', 'muscle_tension_N'):
         np.testing.assert_array_equal(runs[0][column], runs[1][column])
+
+
+@pytest.mark.parametrize(('objective_pp', 'bounds', 'interval', 'ends'), [
+    ([5.0, 2.0, 1.0, 2.0, 5.0], (0.0, 4.0), (2 / 3, 10 / 3), ('crossed', 'crossed')),
+    ([1.0, 1.0, 1.0, 1.0, 5.0], (0.0, 4.0), (0.0, 3.5), ('bound', 'crossed')),
+    ([1.0, 1.0, 1.0, 1.0, 1.0], (-1.0, 4.0), (0.0, 4.0), ('probe_end', 'bound')),
+    ([1.0, 1.0, 1.0, 1.0, 1.0], (-1.0, 5.0), (0.0, 4.0), ('probe_end', 'probe_end')),
+])
+def test_profile_interval_says_how_each_end_was_found(objective_pp, bounds, interval, ends) -> None:
+    """A profile that never rises by delta is not an interval's end: the end is the probed range's, marked."""
+    found, how = _interval(np.arange(5.0), np.array(objective_pp), 3.0, bounds)
+    assert found == pytest.approx(interval, abs=1e-12) and how == ends

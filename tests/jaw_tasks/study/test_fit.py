@@ -93,3 +93,9 @@ def test_fit_report_shows_values_columns_and_predictions(tmp_path) -> None:
     assert rdi_open == pytest.approx(11.7)
     assert f'| RDI | {rdi_open:.1f} |' in markdown
     assert (tmp_path / 'profiles.png').stat().st_size > 1000
+    row = next(line for line in markdown.splitlines() if line.startswith('| scar_stiffness_N_per_m |'))
+    cells = [cell.strip() for cell in row.strip('|').split('|')[2:4]]
+    profile = report['profiles']['scar_stiffness_N_per_m']
+    for cell, value, end, beyond in zip(cells, profile['interval'], profile['interval_ends'], ('≤', '≥')):
+        assert cell == {'crossed': f'{value:.6g}', 'bound': f'{value:.6g} (bound)',
+                        'probe_end': f'{beyond} {value:.6g}'}[end], (cell, end)
