@@ -27,7 +27,7 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     """Register ``stream``."""
     p = sub.add_parser('stream', help='drive the graph from a tracking file (C3D, TRC, CSV, ArtiSynth probes)',
                        description=__doc__.splitlines()[0])
-    p.add_argument('file', type=Path, help='tracking file (.c3d, .trc, .csv; ArtiSynth probes .art, .txt)')
+    p.add_argument('file', type=Path, help='tracking file (.c3d, .trc, .csv; ArtiSynth probes .art, .txt, .raw)')
     p.add_argument('--out', type=Path, help='output folder (default: out/stream-<UTC date-time>)')
     p.add_argument('--format', default='auto', choices=('auto', 'c3d', 'trc', 'csv', 'probe'),
                    help='file format (default: by suffix; .art, .probes, .txt, .raw are ArtiSynth probes)')

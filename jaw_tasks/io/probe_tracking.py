@@ -8,7 +8,13 @@ Two ways in, both giving a :class:`~jaw_tasks.io.recording.TrackingRecording` of
   body point) and an orientation (``rigidBodies/jaw:orientation``), each with its ``attachedFile``;
   the definition names the point the positions refer to;
 * a **probe data file** (``.txt``, ``.raw``) of positions with ``orientation_probe`` (the
-  orientation probe's data file) and ``point`` (the file cannot say which point it holds).
+  orientation probe's data file) and ``point`` (the file cannot say which point it holds);
+* a **pose probe data file**: 16 values per knot, the 4x4 pose of ``rigidBodies/jaw:pose`` row
+  by row (translation: the body-frame origin), as ArtiSynth's output probes record it
+  (``jawPose.raw``). Its rotation is the nearest rotation matrix to the file's 3x3 block (SVD): the
+  reference runs print 2 decimals, so that block is a rotation only to within rounding; a block
+  further than :data:`POSE_TOLERANCE` from any rotation, or a last row other than ``0 0 0 1``, is
+  refused.
 
 Probe data files carry no units (:mod:`jaw_tasks.io.artisynth_probes` reads them): lengths are in
 ``length_unit`` (default ``'mm'``, the unit of ArtiSynth's jaw models JawDemo, JawLarynxDemo and
@@ -47,6 +53,8 @@ DATA_SUFFIXES = ('.txt', '.raw')
 DEFAULT_RATE_HZ = 100.0
 #: ArtiSynth marker names and the body points they are (jaw_sim/data README, landmarks).
 MARKER_POINTS = {'lowerincisor': 'lower_incisor', 'rtmj': 'right_condyle', 'ltmj': 'left_condyle'}
+#: Largest element of (3x3 block - nearest rotation) accepted in a pose probe (2-decimal rounding: < 0.01).
+POSE_TOLERANCE = 0.02
 #: Property names that hold a position, and the orientation property.
 POSITION_PROPERTIES = ('position', 'targetPosition')
 ORIENTATION_PROPERTY = 'orientation'
@@ -84,9 +92,11 @@ def read_probe_tracking(path: str | Path, *, orientation_probe: str | Path | Non
     Parameters
     ----------
     path : str or Path
-        A probe definition file (``.art``, ``.probes``) or a position probe data file.
+        A probe definition file (``.art``, ``.probes``), a position probe data file, or a pose probe
+        data file (16 values per knot).
     orientation_probe : str or Path, optional
-        The axis-angle probe data file (with a data file ``path``; a definition file names its own).
+        The axis-angle probe data file (with a position data file ``path``; a definition file names
+        its own, a pose probe holds the orientation).
     length_unit : {'m', 'cm', 'mm'}, optional
         Unit of the positions (default ``'mm'``).
     angle_unit : {'rad', 'deg'}, optional
@@ -104,7 +114,9 @@ def read_probe_tracking(path: str | Path, *, orientation_probe: str | Path | Non
         A file that does not read, a definition without one position probe of the jaw and one
         orientation probe, a data file without ``point`` or ``orientation_probe``, a position
         probe without 3 values per knot or an orientation probe without 4, a zero rotation axis
-        with a non-zero angle, an unknown unit, or probes that are never active together.
+        with a non-zero angle, a pose probe that is no rigid pose or is given an orientation probe
+        or a point other than the body origin, an unknown unit, or probes that are never active
+        together.
     """
     path = Path(path)
     where = path.name
@@ -114,6 +126,8 @@ def read_probe_tracking(path: str | Path, *, orientation_probe: str | Path | Non
                                     f'names its orientation probe')
         position, orientation, defined_point, windows = _from_definitions(path)
         point = point or defined_point
+    elif (data := _data(path)).width == 16:
+        return _pose_probe_tracking(data, orientation_probe, length_unit, frame, point, rate_hz)
     else:
         if point is None:
             raise TrackingFileError(f'{where}: an ArtiSynth probe data file does not say which body point its '
@@ -123,7 +137,7 @@ def read_probe_tracking(path: str | Path, *, orientation_probe: str | Path | Non
         if orientation_probe is None:
             raise TrackingFileError(f'{where}: positions alone give no jaw orientation; give orientation_probe '
                                     f'(an axis-angle probe of rigidBodies/jaw:orientation, 4 values per knot)')
-        position, orientation, windows = _data(path), _data(Path(orientation_probe)), []
+        position, orientation, windows = data, _data(Path(orientation_probe)), []
     scale_m = length_scale_m(length_unit or 'mm', f'{where}: length_unit')
     scale_rad = angle_scale_rad(angle_unit or 'rad', f'{where}: angle_unit')
     if position.width != 3:
@@ -138,6 +152,52 @@ def read_probe_tracking(path: str | Path, *, orientation_probe: str | Path | Non
     p_m = position.at(times) * scale_m
     R = _rotations(orientation.at(times), scale_rad, Path(orientation.source).name)
     return TrackingRecording(times, frame=frame or 'skull', R=R, p_m=p_m, point=point, source=where)
+
+
+def _pose_probe_tracking(pose: ProbeData, orientation_probe: str | Path | None, length_unit: str | None,
+                         frame: str | None, point: str | None, rate_hz: float | None) -> TrackingRecording:
+    """A pose probe (16 values per knot) as poses of the body-frame origin."""
+    where = Path(pose.source).name
+    if orientation_probe is not None:
+        raise TrackingFileError(f'{where}: a pose probe (16 values per knot) holds its orientation; '
+                                f'orientation_probe applies to a position probe')
+    if point not in (None, 'body_origin'):
+        raise TrackingFileError(f'{where}: a pose probe gives the pose of the body frame, whose translation is '
+                                f'the body origin; point {point!r} cannot apply (give body_origin or nothing)')
+    times = _sample_times(pose, pose, pose.start_s, pose.stop_s, rate_hz, where)
+    R, translation = rigid_poses(pose.at(times), where)
+    return TrackingRecording(times, frame=frame or 'skull', R=R, p_m=translation * length_scale_m(
+        length_unit or 'mm', f'{where}: length_unit'), point='body_origin', source=where)
+
+
+def rigid_poses(rows: Array, where: str) -> tuple[Array, Array]:
+    """Rotations ``(n, 3, 3)`` and translations ``(n, 3)`` (file units) of 4x4 poses given row by row.
+
+    The rotation is the nearest rotation matrix to each 3x3 block (SVD, determinant +1).
+
+    Raises
+    ------
+    TrackingFileError
+        Rows without 16 values, a last row other than ``0 0 0 1``, or a block further than
+        :data:`POSE_TOLERANCE` (any element) from its nearest rotation; the message names the sample.
+    """
+    rows = np.asarray(rows, dtype=float)
+    if rows.ndim != 2 or rows.shape[1] != 16:
+        raise TrackingFileError(f'{where}: a pose probe has 16 values per knot (a 4x4 pose row by row), '
+                                f'this one {rows.shape[-1]}')
+    frames = rows.reshape(-1, 4, 4)
+    last = np.abs(frames[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1)
+    if (bad := np.flatnonzero(~(last <= 1e-9))).size:
+        raise TrackingFileError(f'{where}: sample {bad[0]}: the last row of a 4x4 pose is 0 0 0 1, '
+                                f'got {frames[bad[0], 3].tolist()}')
+    u, _, vt = np.linalg.svd(frames[:, :3, :3])
+    u[:, :, 2] *= np.sign(np.linalg.det(u @ vt))[:, None]  # a reflection's nearest rotation
+    R = u @ vt
+    off = np.abs(frames[:, :3, :3] - R).max(axis=(1, 2))
+    if (bad := np.flatnonzero(~(off <= POSE_TOLERANCE))).size:
+        raise TrackingFileError(f'{where}: sample {bad[0]}: the 3x3 block is {off[bad[0]]:.3g} (largest element) '
+                                f'from the nearest rotation; at most {POSE_TOLERANCE} is accepted')
+    return R, frames[:, :3, 3]
 
 
 def _data(path: Path) -> ProbeData:

@@ -20,6 +20,7 @@ import numpy as np
 
 from jaw_sim.model import JawModel, build_model
 from jaw_tasks.io.artisynth_probes import read_probe_data, read_probe_definitions
+from jaw_tasks.io.probe_tracking import rigid_poses
 from jaw_tasks.validation.runs_forward import excitation_inputs, mirror_name, probe_values
 from jaw_tasks.validation.setups import JAW_LARYNX_DEMO, MM, reference_dir
 
@@ -39,9 +40,8 @@ class SideTest:
 def recorded_pose(folder: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t s, R (n, 3, 3) orthonormalised from the 2-decimal record, p m (n, 3)) of ``jawPose.raw``."""
     probe = read_probe_data(reference_dir() / folder / 'jawPose.raw')
-    frames = probe.values.reshape(-1, 4, 4)
-    u, _, vt = np.linalg.svd(frames[:, :3, :3])
-    return probe.times_s, u @ vt, frames[:, :3, 3] * MM
+    rotation, translation_mm = rigid_poses(probe.values, 'jawPose.raw')
+    return probe.times_s, rotation, translation_mm * MM
 
 
 def line_tension_on_pose(model: JawModel, line: str, activation: np.ndarray, t_s: np.ndarray,
