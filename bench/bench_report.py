@@ -71,7 +71,7 @@ def main() -> None:
             sys.exit(f'graph run failed: {run.errors} ({run.steps} steps)')
         bag = str(run.bag_path)
         size_MB = sum(f.stat().st_size for f in run.bag_path.iterdir()) / 1e6
-        times = _timed(['report', bag, '--out', str(work / 'report')], opts.repeats)
+        times = _timed(['report', bag, '--out', str(work / 'report'), '--overwrite'], opts.repeats)
         rows.append(Row(f'report, 1 bag of {STEPS} steps ({size_MB:.1f} MB)', statistics.median(times), max(times),
                         BUDGET_S['report']))
         times = _timed(['replay', bag, '--open-loop'], opts.repeats)
