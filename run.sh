@@ -27,6 +27,8 @@ cmd="${1:-experiments}"
 [ $# -gt 0 ] && shift
 case "$cmd" in
     test) cd "$here" && exec "$venv/bin/python" -m pytest -q "$@" ;;
-    bench) cd "$here" && for b in bench/bench_*.py; do echo "== $b"; "$venv/bin/python" "$b"; done ;;
+    bench) cd "$here" && failed=()
+        for b in bench/bench_*.py; do echo "== $b"; "$venv/bin/python" "$b" || failed+=("$b"); done
+        [ ${#failed[@]} -eq 0 ] || { echo "benchmarks that failed: ${failed[*]}" >&2; exit 1; } ;;
     *) exec "$venv/bin/jaw-lab" "$cmd" "$@" ;;
 esac
