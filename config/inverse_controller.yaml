@@ -13,6 +13,11 @@ inverse_controller:
       point: lower_incisor           # body point interpolated and tracked
       rotation_weight_m: 0.0         # rotation against translation, m/rad (0: the preset's)
       monitor: stop                  # plausibility monitor: stop (ERROR), hold (last plausible target) or off
+      monitor_max_rotation_rad: 0.45       # monitor: largest rotation from IP (target or state), rad
+      monitor_max_condyle_shift_m: 0.02    # monitor: largest condyle displacement from IP, m
+      monitor_max_incisor_speed_m_s: 1.0   # monitor: largest incisor speed, m/s
+      monitor_max_angular_speed_rad_s: 15.0  # monitor: largest angular speed, rad/s
+      monitor_max_tracking_error_m: 0.01   # monitor: largest incisor distance from its target, m
       compensate_latency: true       # answer for the step the activations will be applied at (jaw_tasks.core.latency)
       actuation_delay_steps: 0       # known delay between answer and application, steps
       measure_latency: false         # real time: also compensate the lag measured on the wall clock

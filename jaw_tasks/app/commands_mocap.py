@@ -51,6 +51,13 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--realtime', action='store_true', help='on the wall clock (default: lock-step on /clock)')
     p.add_argument('--measure-latency', action='store_true', help='with --realtime: the controller answers for the '
                    'step at which its activations will be applied, by the lag it measures (experimental; off)')
+    p.add_argument('--monitor', default='stop', choices=('stop', 'hold', 'off'),
+                   help='plausibility monitor on an implausible target or state: stop the run (default), hold '
+                        'the last plausible target, or off')
+    p.add_argument('--monitor-limit', action='append', default=[], metavar='NAME=VALUE',
+                   help='a monitor limit other than its default, SI units (repeatable): max_rotation_rad=0.45, '
+                        'max_condyle_shift_m=0.02, max_incisor_speed_m_s=1, max_angular_speed_rad_s=15, '
+                        'max_tracking_error_m=0.01')
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
     p.add_argument('--no-pin-cpus', action='store_true', help='with --processes: leave the CPU placement of the '
                    'node processes to the scheduler (as `jaw-lab run --processes --no-pin-cpus`)')
@@ -83,7 +90,8 @@ def stream_command(args: argparse.Namespace) -> int:
         run = run_stream_graph(args.file, out, load_run_config(args.config, args.h_s), realtime=args.realtime,
                                initial_posture=args.posture, point=args.track_point, read_options=options,
                                processes=args.processes, pin_cpus=not args.no_pin_cpus,
-                               measure_latency=args.measure_latency)
+                               measure_latency=args.measure_latency, monitor=args.monitor,
+                               monitor_limits=_named_values(args.monitor_limit, '--monitor-limit'))
     except (TaskError, JawSimError, InverseError) as err:
         print(f'error: {err}', file=sys.stderr)
         return 2
@@ -101,6 +109,20 @@ def stream_command(args: argparse.Namespace) -> int:
     for error in run.errors:
         print(f'error: {error}', file=sys.stderr)
     return 1 if run.errors else 0
+
+
+def _named_values(items: list[str], option: str) -> dict[str, float]:
+    """``NAME=VALUE`` strings as numbers by name; TaskError naming ``option`` for one that is not."""
+    values = {}
+    for item in items:
+        name, sep, text = item.partition('=')
+        try:
+            values[name.strip()] = float(text)
+        except ValueError:
+            sep = ''
+        if not sep:
+            raise TaskError(f'{option} {item!r}: expected NAME=VALUE with a number, e.g. max_condyle_shift_m=0.025')
+    return values
 
 
 def export_command(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from jaw_sim.errors import ConfigError
+from jaw_tasks.core.plausibility import PlausibilityLimits
 from jaw_tasks.core.postures import POSTURES
 from jaw_tasks.core.tasks import TASKS
 from jaw_tasks.io.recording import POSE_POINTS
@@ -125,8 +126,18 @@ class StreamSettings:
     rotation_weight_m : float
         Rotation against translation, m/rad (0: the preset's ratio).
     monitor : str
-        Plausibility monitor (jaw_tasks.core.plausibility, default limits): 'stop' (ERROR, the
-        controller stops), 'hold' (keep the last plausible target) or 'off'.
+        Plausibility monitor (jaw_tasks.core.plausibility): 'stop' (ERROR, the controller stops),
+        'hold' (keep the last plausible target) or 'off'.
+    monitor_max_rotation_rad : float
+        Monitor: largest rotation of the jaw from IP (target or state), rad.
+    monitor_max_condyle_shift_m : float
+        Monitor: largest displacement of either condyle from IP (target or state), m.
+    monitor_max_incisor_speed_m_s : float
+        Monitor: largest incisor speed (target or state), m/s.
+    monitor_max_angular_speed_rad_s : float
+        Monitor: largest angular speed (target or state), rad/s.
+    monitor_max_tracking_error_m : float
+        Monitor: largest distance of the incisor from its target, m.
     compensate_latency : bool
         Answer for the step at which the activations will be applied (jaw_tasks.core.latency): the
         state there predicted with the controller's model, that step's target; the steps ahead are
@@ -145,6 +156,12 @@ class StreamSettings:
     point: str = setting('lower_incisor', choices=POSE_POINTS)
     rotation_weight_m: float = setting(0.0, float_range=(0.0, 10.0))
     monitor: str = setting('stop', choices=MONITOR_ACTIONS)
+    monitor_max_rotation_rad: float = setting(PlausibilityLimits.max_rotation_rad, float_range=(0.0, 3.2))
+    monitor_max_condyle_shift_m: float = setting(PlausibilityLimits.max_condyle_shift_m, float_range=(0.0, 0.1))
+    monitor_max_incisor_speed_m_s: float = setting(PlausibilityLimits.max_incisor_speed_m_s, float_range=(0.0, 10.0))
+    monitor_max_angular_speed_rad_s: float = setting(PlausibilityLimits.max_angular_speed_rad_s,
+                                                     float_range=(0.0, 100.0))
+    monitor_max_tracking_error_m: float = setting(PlausibilityLimits.max_tracking_error_m, float_range=(0.0, 0.1))
     compensate_latency: bool = setting(True)
     actuation_delay_steps: int = setting(0, int_range=(0, 1000))
     measure_latency: bool = setting(False)

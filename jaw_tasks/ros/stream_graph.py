@@ -35,6 +35,7 @@ from jaw_tasks.ros.env import (
 from jaw_tasks.ros.graph import ProcessRun, run_processes, simulator_report
 from jaw_tasks.ros.in_process import run_in_process
 from jaw_tasks.ros.parameters import parameter_overrides
+from jaw_tasks.ros.stream_parameters import checked_monitor_limits
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import diagnostics_from_cdr
 
@@ -75,7 +76,8 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
                      read_options: dict[str, Any] | None = None, horizon_s: float = 0.03, delay_s: float = 0.0,
                      timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True,
                      compensate_latency: bool = True, actuation_delay_steps: int = 0,
-                     measure_latency: bool = False) -> StreamGraphRun:
+                     measure_latency: bool = False, monitor: str = 'stop',
+                     monitor_limits: dict[str, float] | None = None) -> StreamGraphRun:
     """Stream the tracking file ``path`` through the graph; bag in ``out_dir/bag`` (must not exist).
 
     Parameters
@@ -99,7 +101,20 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
         Lock-step: a known delay between answer and application, steps (simulator and controller).
     measure_latency : bool
         Real time: the controller also compensates the lag it measures (``stream.measure_latency``).
+    monitor : {'stop', 'hold', 'off'}
+        The plausibility monitor's action (``stream.monitor``).
+    monitor_limits : dict, optional
+        Limits other than the defaults, by :class:`~jaw_tasks.core.plausibility.PlausibilityLimits`
+        field (``max_condyle_shift_m``: m, ...; the controller's ``stream.monitor_<name>``).
+
+    Raises
+    ------
+    TaskError
+        A file that lasts less than two steps, or a monitor limit that is not a limit's name.
+    ConfigError
+        A monitor action not among the choices, or a limit that is not > 0.
     """
+    limits = checked_monitor_limits(monitor, monitor_limits or {})
     config = run_config or RunConfig()
     options = {k: v for k, v in (read_options or {}).items() if v}
     model = build_model(config.model)
@@ -116,7 +131,7 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
     bag_path = out / 'bag'
     lock = {'lock_step': not realtime}
     latency = {'stream.compensate_latency': compensate_latency, 'stream.actuation_delay_steps': actuation_delay_steps,
-               'stream.measure_latency': measure_latency}
+               'stream.measure_latency': measure_latency, 'stream.monitor': monitor, **limits}
     interval_s = 1.0 / source.recording.rate_hz if source.recording.rate_hz > 0 else h
     params: dict[str, dict[str, Any]] = {
         'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), **lock},

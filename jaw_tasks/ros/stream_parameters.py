@@ -1,7 +1,12 @@
 """The controller's ``target_stream`` parameters: targets from a sampled pose stream (motion capture)."""
 from __future__ import annotations
 
+import dataclasses
+from typing import Any
+
+from jaw_sim.config import check_choice
 from jaw_sim.model import JawModel
+from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.latency import AnswerAhead
 from jaw_tasks.core.plausibility import (
     PlausibilityLimits,
@@ -10,7 +15,7 @@ from jaw_tasks.core.plausibility import (
 )
 from jaw_tasks.core.postures import posture
 from jaw_tasks.core.target_stream import StreamTargeting, TargetStream
-from jaw_tasks.ros.node_settings import StreamSettings
+from jaw_tasks.ros.node_settings import MONITOR_ACTIONS, StreamSettings
 from jaw_tasks.ros.nodes.base import GraphNodeBase
 
 
@@ -25,6 +30,9 @@ def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, l
 
     The parameters are the fields of :class:`~jaw_tasks.ros.node_settings.StreamSettings`.
 
+    ``stream.monitor`` and ``stream.monitor_<limit>`` set the plausibility monitor
+    (:func:`monitor_limits`).
+
     ``stream.point`` is the body point whose position is interpolated between samples and at which
     the frame target's translation is measured; ``stream.rotation_weight_m`` weighs rotation
     against translation (m/rad; 0: the preset's ratio).
@@ -32,7 +40,7 @@ def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, l
     Raises
     ------
     ConfigError
-        ``stream.monitor`` or ``stream.point`` is not one of its choices.
+        ``stream.monitor`` or ``stream.point`` is not one of its choices, or a limit is not > 0.
     """
     s = node.declare_settings(StreamSettings, 'stream')  # refuses a monitor or point not among the choices
     if not on:
@@ -40,10 +48,36 @@ def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, l
     guard = None
     if s.monitor != 'off':
         ip = posture('IP')
-        guard = TargetGuard(PlausibilityMonitor(model, ip.R, ip.p_m, PlausibilityLimits(action=s.monitor)))
+        guard = TargetGuard(PlausibilityMonitor(model, ip.R, ip.p_m, monitor_limits(s)))
     b = model.body_points_m[model.point_index(s.point)]
     measure = s.measure_latency and not lock_step
     ahead = (AnswerAhead(model, h_s, delay_steps=s.actuation_delay_steps, measure=measure, wait_s=s.step_wait_s)
              if s.compensate_latency and (s.actuation_delay_steps or measure) else None)
     return StreamTargeting(TargetStream(s.horizon_s, s.delay_s, b), h_s, lock_step, b, s.rotation_weight_m or None,
                            guard), ahead
+
+
+def monitor_limits(settings: StreamSettings) -> PlausibilityLimits:
+    """The monitor's limits from ``stream.monitor_<limit>`` and its action from ``stream.monitor`` (not 'off')."""
+    return PlausibilityLimits(action=settings.monitor, **{
+        f.name: getattr(settings, f'monitor_{f.name}') for f in dataclasses.fields(PlausibilityLimits)
+        if f.name != 'action'})
+
+
+def checked_monitor_limits(action: str, limits: dict[str, float]) -> dict[str, float]:
+    """The controller parameters ``stream.monitor_<name>`` of ``limits``, checked as the node will check them.
+
+    Raises
+    ------
+    TaskError
+        A name that is not a limit of :class:`~jaw_tasks.core.plausibility.PlausibilityLimits`.
+    ConfigError
+        ``action`` not 'stop', 'hold' or 'off', or a value that is not > 0 (the message names the limit).
+    """
+    names = [f.name for f in dataclasses.fields(PlausibilityLimits) if f.name != 'action']
+    if unknown := sorted(set(limits) - set(names)):
+        raise TaskError(f'monitor limit(s) {unknown}: not among {names}')
+    check_choice('monitor', action, MONITOR_ACTIONS)
+    values: dict[str, Any] = {k: float(v) for k, v in limits.items()}
+    PlausibilityLimits(**values)  # each > 0, named if not
+    return {f'stream.monitor_{k}': float(v) for k, v in limits.items()}

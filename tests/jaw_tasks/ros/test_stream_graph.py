@@ -25,6 +25,7 @@ from jaw_tasks.ros.stream_graph import run_stream_graph
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import ERROR, OK, WARN, diagnostics_from_cdr
 from tests.support.paths import REPO_ROOT
+from tests.support.stream_cases import write_incisor_down_csv
 
 
 @lru_cache(maxsize=1)
@@ -96,20 +97,11 @@ def test_a_file_in_a_tracker_frame_needs_a_registration(tmp_path: Path) -> None:
 
 def test_jaw_lab_stream_a_hand_written_csv_then_export_it(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
     """A CSV with incisor positions in mm and quaternions at 50 Hz; the run exported back to CSV."""
-    from jaw_sim.rotations import quaternion_xyzw
     from jaw_tasks.app.cli import main
-    from jaw_tasks.core.postures import posture
     from jaw_tasks.io.formats import read_tracking
 
     model = build_model()
-    incisor_b = model.body_points_m[model.point_index('lower_incisor')]
-    rest = posture('REST')
-    rows = []
-    for k in range(11):  # 0.2 s, the incisor moving 1 mm down
-        x = (rest.R @ incisor_b + rest.p_m) * 1e3 + [0.0, 0.0, -0.1 * k]
-        rows.append(','.join([f'{0.02 * k:.2f}', *(repr(float(v)) for v in (*x, *quaternion_xyzw(rest.R)))]))
-    (tmp_path / 'down.csv').write_text('# point: lower_incisor\ntime_s,x_mm,y_mm,z_mm,qx,qy,qz,qw\n'
-                                       + '\n'.join(rows) + '\n')
+    write_incisor_down_csv(tmp_path / 'down.csv')  # 0.2 s, the incisor moving 1 mm down
     assert main(['stream', str(tmp_path / 'down.csv'), '--out', str(tmp_path / 'run')]) == 0
     printed = capfd.readouterr().out
     assert 'steps 199, late 0; samples 11: sent 11, dropouts 0' in printed
