@@ -45,6 +45,9 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
                         'with the same knot times, else 100 Hz)')
     p.add_argument('--track-point', default='lower_incisor', choices=POINTS,
                    help='body point interpolated and tracked by the controller (default: lower_incisor)')
+    p.add_argument('--rotation-weight-m', type=float, default=0.0, metavar='M',
+                   help='rotation against translation in the tracked pose, m/rad: 1 rad of orientation error '
+                        "counts like M metres (default 0: the controller preset's ratio, 1e-3 m/rad)")
     p.add_argument('--posture', default='REST', help='start posture of the simulated jaw (default: REST)')
     p.add_argument('--config', type=Path, help='YAML run configuration (h_s, model, controller)')
     p.add_argument('--h-s', type=float, help='time step, s')
@@ -91,7 +94,8 @@ def stream_command(args: argparse.Namespace) -> int:
                                initial_posture=args.posture, point=args.track_point, read_options=options,
                                processes=args.processes, pin_cpus=not args.no_pin_cpus,
                                measure_latency=args.measure_latency, monitor=args.monitor,
-                               monitor_limits=_named_values(args.monitor_limit, '--monitor-limit'))
+                               monitor_limits=_named_values(args.monitor_limit, '--monitor-limit'),
+                               rotation_weight_m=args.rotation_weight_m)
     except (TaskError, JawSimError, InverseError) as err:
         print(f'error: {err}', file=sys.stderr)
         return 2

@@ -77,7 +77,8 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
                      timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True,
                      compensate_latency: bool = True, actuation_delay_steps: int = 0,
                      measure_latency: bool = False, monitor: str = 'stop',
-                     monitor_limits: dict[str, float] | None = None) -> StreamGraphRun:
+                     monitor_limits: dict[str, float] | None = None,
+                     rotation_weight_m: float = 0.0) -> StreamGraphRun:
     """Stream the tracking file ``path`` through the graph; bag in ``out_dir/bag`` (must not exist).
 
     Parameters
@@ -106,6 +107,9 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
     monitor_limits : dict, optional
         Limits other than the defaults, by :class:`~jaw_tasks.core.plausibility.PlausibilityLimits`
         field (``max_condyle_shift_m``: m, ...; the controller's ``stream.monitor_<name>``).
+    rotation_weight_m : float
+        Rotation against translation in the frame target, m/rad (``stream.rotation_weight_m``; 0:
+        the controller preset's ratio).
 
     Raises
     ------
@@ -137,6 +141,7 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
         'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), **lock},
         'inverse_controller': {'use_sim_time': True, 'h_s': h, **lock, 'target_stream': True,
                                'stream.point': point, 'stream.horizon_s': horizon_s, 'stream.delay_s': delay_s,
+                               'stream.rotation_weight_m': rotation_weight_m,
                                **latency, **parameter_overrides('model', config.controller_model or config.model),
                                **parameter_overrides('controller', config.controller)},
         'mocap_source': {'use_sim_time': True, 'file': str(path), 'pace': 'wall' if realtime else 'clock',

@@ -1,4 +1,4 @@
-"""Latency compensation through the stream graph: a known actuation delay, compensated by the controller node."""
+"""The controller node against the library loop on a stream: latency compensation, the rotation weight."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -58,6 +58,36 @@ def test_a_known_actuation_delay_is_compensated_by_the_controller_node_as_in_the
     graph = series_from_bag(run.bag_path, model)
     for column in ('p_m', 'twist', 'incisor_m'):
         np.testing.assert_allclose(graph[column], library[column], rtol=0, atol=1e-9, err_msg=column)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_rotation_weight_given_to_the_graph_is_the_library_s(tmp_path: Path) -> None:
+    """``stream.rotation_weight_m`` (``jaw-lab stream --rotation-weight-m``): the graph equals
+    ``run_stream`` with the same weight to 1e-9, and the weight changes the motion (a 67 Hz stream
+    whose 0.01 rad steps the paper preset's 1e-3 m/rad all but ignores)."""
+    from jaw_tasks.analysis.series import series_from_bag
+    from jaw_tasks.core.postures import posture
+    from jaw_tasks.core.stream_run import StreamTask, run_stream
+    from jaw_tasks.core.target_stream import TargetStream
+    from jaw_tasks.io.source import RecordedSource
+
+    model = build_model()
+    _stream_67hz(tmp_path / 'mocap67.csv', duration_s=0.15)
+    weighted = run_stream_graph(tmp_path / 'mocap67.csv', tmp_path / 'weighted', rotation_weight_m=0.1)
+    preset = run_stream_graph(tmp_path / 'mocap67.csv', tmp_path / 'preset')
+    assert weighted.errors == preset.errors == () and weighted.steps == preset.steps > 100
+    stream, b = TargetStream(), model.body_points_m[model.point_index('lower_incisor')]
+    stream.point_m = b
+    for t_ns, R, p, _ in RecordedSource(tmp_path / 'mocap67.csv', model).due(10**12):
+        stream.add(t_ns * 1e-9, R, p)
+    library, report = run_stream(StreamTask('mocap67', posture('REST'), stream, weighted.steps * 1e-3,
+                                            frame_point_m=b, rotation_weight_m=0.1))
+    assert report.error is None and library.n == weighted.steps
+    graph = series_from_bag(weighted.bag_path, model)
+    for column in ('p_m', 'twist', 'incisor_m'):
+        np.testing.assert_allclose(graph[column], library[column], rtol=0, atol=1e-9, err_msg=column)
+    assert np.abs(series_from_bag(preset.bag_path, model)['twist'] - graph['twist']).max() > 1e-3
 
 
 @pytest.mark.ros
