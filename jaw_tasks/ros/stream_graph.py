@@ -222,11 +222,13 @@ def _finish(params: dict[str, dict[str, Any]], timeout_s: float, bag_path: Path,
 def _controller_report(contents: BagContents) -> tuple[int, dict[str, int], tuple[float, ...], int]:
     """Steps, stream events, per-answer sample ages (s) and compensated answers recorded in the bag.
 
-    Steps from the simulator's last diagnostics, stream events from the controller's last answer.
+    Steps: the simulator's last diagnostics or the muscle messages (one per step), whichever counts
+    more: a run stopped by the controller ends without a final simulator diagnostics, so its last
+    periodic one counts only the steps up to then. Stream events: the controller's last answer.
     """
     sim = contents.records.get(m.SIM_DIAGNOSTICS, ())
-    steps = (int(diagnostics_from_cdr(sim[-1].data).values['steps']) if sim  # else: one muscle message per step
-             else len(contents.records.get(m.MUSCLES, ())))
+    steps = max(int(diagnostics_from_cdr(sim[-1].data).values['steps']) if sim else 0,
+                len(contents.records.get(m.MUSCLES, ())))
     answers = [diagnostics_from_cdr(r.data).values for r in contents.records.get(m.DIAGNOSTICS, ())]
     last = next((v for v in reversed(answers) if 'stream_event' in v), {})  # a failed answer carries no counts
     counts = {k.removeprefix('stream.'): int(v) for k, v in last.items() if k.startswith('stream.')}

@@ -14,6 +14,7 @@ from jaw_tasks.ros.node_settings import StreamSettings
 from jaw_tasks.ros.stream_parameters import checked_monitor_limits, monitor_limits
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import diagnostics_from_cdr
+from tests.support.paths import REPO_ROOT
 from tests.support.stream_cases import write_incisor_down_csv
 
 #: The down.csv incisor moves 5 mm/s; this limit, m/s, makes every target implausible.
@@ -57,3 +58,17 @@ def test_a_bad_limit_is_refused_before_the_graph_starts(tmp_path: Path, capfd: p
 def test_checked_limits_refuse_an_unknown_name() -> None:
     with pytest.raises(TaskError, match='not among'):
         checked_monitor_limits('stop', {'speed': 1.0})
+
+
+@pytest.mark.ros
+def test_a_recording_the_monitor_stops_reports_the_steps_it_ran(tmp_path: Path,
+                                                               capfd: pytest.CaptureFixture[str]) -> None:
+    """The measured sydney recording (jaw_sim/data/reference): the 20 mm condyle limit stops it after
+    the simulator's periodic diagnostics (1 s); the steps printed are those up to the stop."""
+    art = REPO_ROOT / 'jaw_sim' / 'data' / 'reference' / 'sydney' / 'poseProbe.art'
+    code = main(['stream', str(art), '--posture', 'IP', '--h-s', '0.005', '--out', str(tmp_path / 'run')])
+    printed = capfd.readouterr()
+    stop = re.search(r't = (\d+\.\d+) s: state exceeds max_condyle_shift_m = 0\.02 ', printed.err)
+    assert code == 1 and stop and float(stop.group(1)) > 1.0, printed.err
+    steps = int(re.search(r'^steps (\d+), late 0;', printed.out, re.M).group(1))
+    assert steps == round(float(stop.group(1)) / 0.005) == read_bag(tmp_path / 'run' / 'bag').message_count(m.MUSCLES)
