@@ -119,13 +119,12 @@ def _named_values(items: list[str], option: str) -> dict[str, float]:
     """``NAME=VALUE`` strings as numbers by name; TaskError naming ``option`` for one that is not."""
     values = {}
     for item in items:
-        name, sep, text = item.partition('=')
+        name, _, text = item.partition('=')
         try:
-            values[name.strip()] = float(text)
+            values[name.strip()] = float(text)  # no '=': text is '', not a number
         except ValueError:
-            sep = ''
-        if not sep:
-            raise TaskError(f'{option} {item!r}: expected NAME=VALUE with a number, e.g. max_condyle_shift_m=0.025')
+            raise TaskError(f'{option} {item!r}: expected NAME=VALUE with a number, e.g. '
+                            f'max_condyle_shift_m=0.025') from None
     return values
 
 

@@ -326,8 +326,7 @@ def run_processes(params: Mapping[str, Mapping[str, Any]], params_file: Path, ti
     :func:`run_graph`. The nodes share a ROS domain no other jaw_lab graph holds
     (:func:`jaw_tasks.ros.domain.ensure_domain`, unless ``ROS_DOMAIN_ID`` is set).
     """
-    ensure_domain()
-    env = node_environment()
+    env = node_environment()  # claims the domain
     names = list(params)
     reports = {name: params_file.parent / f'{name}.report.yaml' for name in names}
     for path in reports.values():

@@ -18,6 +18,9 @@ from jaw_tasks.core.target_stream import StreamTargeting, TargetStream
 from jaw_tasks.ros.node_settings import MONITOR_ACTIONS, StreamSettings
 from jaw_tasks.ros.nodes.base import GraphNodeBase
 
+#: The monitor's limits (fields of PlausibilityLimits besides its action): ``stream.monitor_<name>``.
+LIMIT_NAMES = tuple(f.name for f in dataclasses.fields(PlausibilityLimits) if f.name != 'action')
+
 
 def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, lock_step: bool,
                              on: bool) -> tuple[StreamTargeting | None, AnswerAhead | None]:
@@ -59,9 +62,8 @@ def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, l
 
 def monitor_limits(settings: StreamSettings) -> PlausibilityLimits:
     """The monitor's limits from ``stream.monitor_<limit>`` and its action from ``stream.monitor`` (not 'off')."""
-    return PlausibilityLimits(action=settings.monitor, **{
-        f.name: getattr(settings, f'monitor_{f.name}') for f in dataclasses.fields(PlausibilityLimits)
-        if f.name != 'action'})
+    return PlausibilityLimits(action=settings.monitor, **{name: getattr(settings, f'monitor_{name}')
+                                                          for name in LIMIT_NAMES})
 
 
 def checked_monitor_limits(action: str, limits: dict[str, float]) -> dict[str, float]:
@@ -74,10 +76,9 @@ def checked_monitor_limits(action: str, limits: dict[str, float]) -> dict[str, f
     ConfigError
         ``action`` not 'stop', 'hold' or 'off', or a value that is not > 0 (the message names the limit).
     """
-    names = [f.name for f in dataclasses.fields(PlausibilityLimits) if f.name != 'action']
-    if unknown := sorted(set(limits) - set(names)):
-        raise TaskError(f'monitor limit(s) {unknown}: not among {names}')
+    if unknown := sorted(set(limits) - set(LIMIT_NAMES)):
+        raise TaskError(f'monitor limit(s) {unknown}: not among {list(LIMIT_NAMES)}')
     check_choice('monitor', action, MONITOR_ACTIONS)
     values: dict[str, Any] = {k: float(v) for k, v in limits.items()}
     PlausibilityLimits(**values)  # each > 0, named if not
-    return {f'stream.monitor_{k}': float(v) for k, v in limits.items()}
+    return {f'stream.monitor_{k}': v for k, v in values.items()}

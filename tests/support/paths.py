@@ -2,10 +2,13 @@
 from __future__ import annotations
 
 import os
+from importlib import resources
 from pathlib import Path
 
 #: The repository root (the folder holding README.md, config/ and tests/).
 REPO_ROOT = Path(__file__).resolve().parents[2]
+#: ArtiSynth's recorded reference runs, as the installed jaw_sim ships them (jaw_sim/data/reference).
+REFERENCE = Path(str(resources.files('jaw_sim').joinpath('data/reference')))
 
 
 def checkout_env(**overrides: str) -> dict[str, str]:

@@ -14,7 +14,7 @@ from jaw_tasks.ros.node_settings import StreamSettings
 from jaw_tasks.ros.stream_parameters import checked_monitor_limits, monitor_limits
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import diagnostics_from_cdr
-from tests.support.paths import REPO_ROOT
+from tests.support.paths import REFERENCE
 from tests.support.stream_cases import write_incisor_down_csv
 
 #: The down.csv incisor moves 5 mm/s; this limit, m/s, makes every target implausible.
@@ -65,7 +65,7 @@ def test_a_recording_the_monitor_stops_reports_the_steps_it_ran(tmp_path: Path,
                                                                capfd: pytest.CaptureFixture[str]) -> None:
     """The measured sydney recording (jaw_sim/data/reference): the 20 mm condyle limit stops it after
     the simulator's periodic diagnostics (1 s); the steps printed are those up to the stop."""
-    art = REPO_ROOT / 'jaw_sim' / 'data' / 'reference' / 'sydney' / 'poseProbe.art'
+    art = REFERENCE / 'sydney' / 'poseProbe.art'
     code = main(['stream', str(art), '--posture', 'IP', '--h-s', '0.005', '--out', str(tmp_path / 'run')])
     printed = capfd.readouterr()
     stop = re.search(r't = (\d+\.\d+) s: state exceeds max_condyle_shift_m = 0\.02 ', printed.err)

@@ -1,9 +1,6 @@
 """ArtiSynth probe readers: every reference file read, known values, interpolation, bad files refused."""
 from __future__ import annotations
 
-from importlib import resources
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -13,9 +10,7 @@ from jaw_tasks.io.artisynth_probes import (
     read_probe_data,
     read_probe_definitions,
 )
-
-REFERENCE = Path(str(resources.files('jaw_sim').joinpath('data/reference')))
-
+from tests.support.paths import REFERENCE
 
 DATA_FILES = sorted(p for p in REFERENCE.rglob('*') if p.suffix in ('.txt', '.raw'))
 

@@ -1,7 +1,6 @@
 """ArtiSynth position + axis-angle probes read as jaw poses: the reference recordings, units, sampling, bad files."""
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -10,8 +9,7 @@ import pytest
 from jaw_tasks.io.formats import format_of, read_tracking, write_tracking
 from jaw_tasks.io.probe_tracking import probe_point, read_probe_tracking
 from jaw_tasks.io.recording import TrackingFileError
-
-REFERENCE = Path(str(resources.files('jaw_sim').joinpath('data/reference')))
+from tests.support.paths import REFERENCE
 
 
 def write_probe(path: Path, rows: list[list[float]], start_s: float = 0.0, stop_s: float = 1.0,

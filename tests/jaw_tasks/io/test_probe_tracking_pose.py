@@ -1,7 +1,6 @@
 """ArtiSynth pose probes (16 values per knot, ``jawPose.raw``) as body poses: the reference run, units, bad files."""
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -12,8 +11,7 @@ from jaw_sim.model import build_model
 from jaw_tasks.io.artisynth_probes import read_probe_data
 from jaw_tasks.io.formats import read_tracking
 from jaw_tasks.io.recording import TrackingFileError
-
-REFERENCE = Path(str(resources.files('jaw_sim').joinpath('data/reference')))
+from tests.support.paths import REFERENCE
 
 
 def write_pose_probe(path: Path, times_s: np.ndarray, R: np.ndarray, p: np.ndarray, decimals: int = 6) -> Path:

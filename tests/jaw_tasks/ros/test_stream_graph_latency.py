@@ -22,6 +22,18 @@ def _stream_67hz(path: Path, duration_s: float = 0.3) -> None:
                                      source='mocap67'), path)
 
 
+def _library_stream(path: Path, model):
+    """The file's samples in a TargetStream interpolating the incisor, as the controller node reads them."""
+    from jaw_tasks.core.target_stream import TargetStream
+    from jaw_tasks.io.source import RecordedSource
+
+    b = model.body_points_m[model.point_index('lower_incisor')]
+    stream = TargetStream(point_m=b)
+    for t_ns, R, p, _ in RecordedSource(path, model).due(10**12):
+        stream.add(t_ns * 1e-9, R, p)
+    return stream, b
+
+
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_known_actuation_delay_is_compensated_by_the_controller_node_as_in_the_library(tmp_path: Path) -> None:
@@ -34,8 +46,6 @@ def test_a_known_actuation_delay_is_compensated_by_the_controller_node_as_in_the
     from jaw_tasks.analysis.series import series_from_bag
     from jaw_tasks.core.postures import posture
     from jaw_tasks.core.stream_run import StreamTask, run_stream
-    from jaw_tasks.core.target_stream import TargetStream
-    from jaw_tasks.io.source import RecordedSource
 
     model = build_model()
     _stream_67hz(tmp_path / 'mocap67.csv')
@@ -48,10 +58,7 @@ def test_a_known_actuation_delay_is_compensated_by_the_controller_node_as_in_the
     assert any('implausible for a jaw' in e for e in plain.errors) and plain.steps < 10
     assert plain.compensated_steps == 0
 
-    stream, b = TargetStream(), model.body_points_m[model.point_index('lower_incisor')]
-    stream.point_m = b
-    for t_ns, R, p, _ in RecordedSource(tmp_path / 'mocap67.csv', model).due(10**12):
-        stream.add(t_ns * 1e-9, R, p)
+    stream, b = _library_stream(tmp_path / 'mocap67.csv', model)
     library, report = run_stream(StreamTask('mocap67', posture('REST'), stream, run.steps * 1e-3, frame_point_m=b),
                                  delay_steps=2, compensate_latency=True)
     assert report.error is None and report.compensated_steps == run.steps == library.n
@@ -69,18 +76,13 @@ def test_a_rotation_weight_given_to_the_graph_is_the_library_s(tmp_path: Path) -
     from jaw_tasks.analysis.series import series_from_bag
     from jaw_tasks.core.postures import posture
     from jaw_tasks.core.stream_run import StreamTask, run_stream
-    from jaw_tasks.core.target_stream import TargetStream
-    from jaw_tasks.io.source import RecordedSource
 
     model = build_model()
     _stream_67hz(tmp_path / 'mocap67.csv', duration_s=0.15)
     weighted = run_stream_graph(tmp_path / 'mocap67.csv', tmp_path / 'weighted', rotation_weight_m=0.1)
     preset = run_stream_graph(tmp_path / 'mocap67.csv', tmp_path / 'preset')
     assert weighted.errors == preset.errors == () and weighted.steps == preset.steps > 100
-    stream, b = TargetStream(), model.body_points_m[model.point_index('lower_incisor')]
-    stream.point_m = b
-    for t_ns, R, p, _ in RecordedSource(tmp_path / 'mocap67.csv', model).due(10**12):
-        stream.add(t_ns * 1e-9, R, p)
+    stream, b = _library_stream(tmp_path / 'mocap67.csv', model)
     library, report = run_stream(StreamTask('mocap67', posture('REST'), stream, weighted.steps * 1e-3,
                                             frame_point_m=b, rotation_weight_m=0.1))
     assert report.error is None and library.n == weighted.steps
