@@ -5,8 +5,10 @@ position and an axis-angle orientation probe, or the position probe's data file 
 ``--orientation-probe`` and ``--point``) through the graph with ``mocap_source`` (lock-step by
 default, ``--realtime`` on the wall clock), writes the bag in ``--out`` and prints the tracking
 summary: steps, samples sent, dropouts, stream events, late steps, incisor error against the
-stream (interpolated at each step). ``export`` writes a recorded run's jaw pose and landmarks
-(incisor, condyles, molars) at ``--rate-hz`` as C3D, TRC or CSV.
+stream (interpolated at each step), and the registration of a marker file. ``export`` writes a
+recorded run's jaw pose and landmarks (incisor, condyles, molars) at ``--rate-hz`` as C3D (with the
+markers' body coordinates in ``JAW_LAB:BODY_POINTS``), CSV (with the pose) or TRC (the body
+coordinates beside it, ``FILE.body.csv``), so each streams back.
 """
 from __future__ import annotations
 
@@ -14,10 +16,12 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from jaw_inverse.errors import InverseError
 from jaw_sim.errors import JawSimError
 from jaw_tasks.core.errors import TaskError
+from jaw_tasks.io.recording import DEFAULT_MAX_GAP_S, DEFAULT_REFERENCE_POSTURE
 
 #: Body points a tracking file's pose positions may refer to (jaw_tasks.io.recording.POSE_POINTS).
 POINTS = ('body_origin', 'lower_incisor', 'right_condyle', 'left_condyle')
@@ -43,6 +47,7 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--probe-rate-hz', type=float, metavar='HZ',
                    help='ArtiSynth probes: sample them at this rate (default: the knots of two linear probes '
                         'with the same knot times, else 100 Hz)')
+    _add_registration_options(p)
     p.add_argument('--track-point', default='lower_incisor', choices=POINTS,
                    help='body point interpolated and tracked by the controller (default: lower_incisor)')
     p.add_argument('--rotation-weight-m', type=float, default=0.0, metavar='M',
@@ -67,6 +72,68 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=stream_command)
 
 
+def _add_registration_options(p: argparse.ArgumentParser) -> None:
+    """``stream``'s options of how a file becomes jaw poses: registration, displacement reading, gaps."""
+    g = p.add_argument_group('registration, displacement reading and gaps (mocap_source parameters, '
+                             'docs/motion_capture.md)')
+    g.add_argument('--tracker-to-skull', metavar='FILE_OR_VALUES',
+                   help='the tracker frame in the skull frame, x_skull = R x_tracker + p, p in m: 7 values x,y,z,qx,'
+                        'qy,qz,qw, 12 (3x4 [R|p]) or 16 (4x4) row by row, or a text/YAML file holding them '
+                        '(default: identity)')
+    g.add_argument('--static-trial-s', type=float, metavar='S',
+                   help="markers: the file's first S seconds are a static trial in --reference-posture; it gives the "
+                        "jaw markers' body coordinates (and, with --skull-marker-coordinates, the tracker-to-skull "
+                        'transform)')
+    g.add_argument('--marker-body-coordinates', type=Path, metavar='FILE',
+                   help="markers: the jaw markers' body-frame coordinates, a CSV marker,x_mm,y_mm,z_mm (what "
+                        '`jaw-lab export --trc` writes beside its file)')
+    g.add_argument('--skull-marker-coordinates', type=Path, metavar='FILE',
+                   help="with --static-trial-s: head markers' skull-frame coordinates (CSV as above); the static "
+                        'trial fits the tracker-to-skull transform to them')
+    g.add_argument('--reference-posture', default=DEFAULT_REFERENCE_POSTURE, metavar='POSTURE',
+                   help='posture of the static trial and of zero displacement (default IP, where ArtiSynth\'s jaw '
+                        'body frame is the skull frame)')
+    g.add_argument('--displacement-of', choices=POINTS, metavar='POINT',
+                   help='CSV, ArtiSynth probes: the positions are displacements of this body point from its place '
+                        'in --reference-posture, the orientations the rotation about it (instead of --point); '
+                        f'one of {", ".join(POINTS)}')
+    g.add_argument('--max-gap-s', type=float, default=DEFAULT_MAX_GAP_S, metavar='S',
+                   help='longest run of dropouts (time between two samples with a pose) bridged by interpolation, '
+                        f's (default {DEFAULT_MAX_GAP_S:g}); a file with a longer gap is refused')
+
+
+def _read_options(args: argparse.Namespace) -> dict[str, object]:
+    """``stream``'s file options as :func:`jaw_tasks.ros.stream_graph.run_stream_graph` takes them (paths absolute)."""
+    from jaw_tasks.io.registration import read_transform, transform_values  # noqa: PLC0415 - loaded when run
+
+    def absolute(path: Path | None) -> str | None:
+        return str(path.resolve()) if path else None
+
+    return {'format': args.format, 'length_unit': args.length_unit, 'angle_unit': args.angle_unit,
+            'frame': args.frame, 'point': args.point, 'probe_rate_hz': args.probe_rate_hz,
+            'orientation_probe': absolute(args.orientation_probe),
+            'tracker_to_skull': transform_values(read_transform(args.tracker_to_skull, '--tracker-to-skull'))
+            if args.tracker_to_skull else None,
+            'static_trial_s': args.static_trial_s, 'marker_body_coordinates': absolute(args.marker_body_coordinates),
+            'skull_marker_coordinates': absolute(args.skull_marker_coordinates),
+            'displacement_of': args.displacement_of, 'reference_posture': args.reference_posture,
+            'max_gap_s': args.max_gap_s}
+
+
+def _print_source_report(report: dict[str, Any]) -> None:
+    """The registration and gaps ``mocap_source`` reported (nothing for a pose file without dropouts)."""
+    import numpy as np  # noqa: PLC0415 - loaded when run
+
+    if report.get('registration') not in (None, 'pose'):
+        matrix = np.asarray(report['tracker_to_skull'], dtype=float).reshape(4, 4)
+        print(f"registration ({report['registration']}): tracker to skull [R | p_m] = "
+              f'{np.array2string(matrix[:3], precision=6, separator=", ", max_line_width=400)}; '
+              f"jaw markers {report['cluster']}, RMS residual {1e3 * float(report['registration_residual_m']):.4f} mm "
+              f"over {report['registration_frames']} frames")
+    if report.get('gaps'):
+        print(f"gaps bridged: {report['gaps']}, the longest {float(report['longest_gap_s']):.3f} s")
+
+
 def add_export(sub: argparse._SubParsersAction) -> None:
     """Register ``export``."""
     p = sub.add_parser('export', help="write a recorded run's jaw motion as a tracking file",
@@ -86,10 +153,8 @@ def stream_command(args: argparse.Namespace) -> int:
     from jaw_tasks.ros.stream_graph import run_stream_graph  # noqa: PLC0415 - rclpy only when needed
 
     out = args.out or Path('out') / f'stream-{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}'
-    options = {'format': args.format, 'length_unit': args.length_unit, 'angle_unit': args.angle_unit,
-               'frame': args.frame, 'point': args.point, 'probe_rate_hz': args.probe_rate_hz,
-               'orientation_probe': str(args.orientation_probe.resolve()) if args.orientation_probe else None}
     try:
+        options = _read_options(args)
         run = run_stream_graph(args.file, out, load_run_config(args.config, args.h_s), realtime=args.realtime,
                                initial_posture=args.posture, point=args.track_point, read_options=options,
                                processes=args.processes, pin_cpus=not args.no_pin_cpus,
@@ -102,6 +167,7 @@ def stream_command(args: argparse.Namespace) -> int:
     print(f'bag: {run.bag_path}')
     print(f'steps {run.steps}, late {run.late_steps}; samples {run.samples}: sent {run.sent}, dropouts {run.dropouts}; '
           f'stream events {run.stream_events}')
+    _print_source_report(run.source_report)
     print(f'answers latency-compensated (for a later step than their state): {run.compensated_steps}')
     if run.tracking is not None:
         e = run.tracking.error_m * 1e3
@@ -136,6 +202,7 @@ def export_command(args: argparse.Namespace) -> int:
     from jaw_tasks.bag.reader import read_bag  # noqa: PLC0415 - loaded when run
     from jaw_tasks.io.export import recording_from_poses  # noqa: PLC0415 - loaded when run
     from jaw_tasks.io.formats import write_tracking  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.io.registration import write_marker_coordinates  # noqa: PLC0415 - loaded when run
     from jaw_tasks.wire.messages import STATE, quaternion_xyzw, state_from_cdr  # noqa: PLC0415 - loaded when run
 
     path = args.c3d or args.trc or args.csv
@@ -151,9 +218,22 @@ def export_command(args: argparse.Namespace) -> int:
         p = np.array([s.body_origin_m(model.com_body_m) for _, s in states])
         recording = recording_from_poses(t, q, p, model, args.rate_hz, source=args.bag.name)
         write_tracking(recording, path, fmt, length_unit=args.length_unit)
+        body_file = body_coordinates_path(path) if fmt == 'trc' else None
+        if body_file is not None and recording.marker_body_m is not None:
+            write_marker_coordinates(body_file, recording.marker_names, recording.marker_body_m,
+                                     length_unit=args.length_unit,
+                                     comment=f"jaw body-frame coordinates of {path.name}'s markers")
     except (TaskError, JawSimError) as err:
         print(f'error: {err}', file=sys.stderr)
         return 2
     print(f'{path}: {recording.n} samples at {args.rate_hz:g} Hz ({", ".join(recording.marker_names)}; '
           f'{"pose + markers" if fmt == "csv" else "markers"})')
+    if body_file is not None:
+        print(f"{body_file}: the markers' jaw body coordinates; stream the file back with "
+              f'`jaw-lab stream {path} --marker-body-coordinates {body_file}`')
     return 0
+
+
+def body_coordinates_path(path: Path) -> Path:
+    """Where ``export --trc FILE`` writes its markers' body coordinates: ``FILE`` with suffix ``.body.csv``."""
+    return path.with_suffix('.body.csv')

@@ -2,13 +2,17 @@
 
 A C3D file holds marker trajectories (``POINT`` group) at one rate; the length unit is
 ``POINT:UNITS`` (``mm`` from most systems). A marker is not seen in a frame when its coordinates
-are NaN or its residual is negative (the C3D convention); it is then NaN in the recording.
+are NaN, exactly (0, 0, 0) (how many systems write a marker they lost), or its residual is negative
+(the C3D convention); it is then NaN in the recording. The frames read must be the frames the
+header declares (its first and last frame): a truncated file, or one whose header and
+``POINT:FRAMES`` disagree, is refused with both counts, never streamed in part or padded with zeros.
 jaw_lab adds a ``JAW_LAB`` group: ``FRAME`` (the frame of the positions, e.g. ``skull``) and,
 optionally, ``BODY_POINTS`` (each marker's position in the jaw body frame, m, so that a pose can be
 fitted without a static trial, :func:`jaw_tasks.core.tracking.fit_poses`).
 """
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import ezc3d
@@ -28,6 +32,25 @@ def _parameter(c3d: ezc3d.c3d, group: str, name: str) -> list | np.ndarray | Non
     return None if len(value) == 0 else value
 
 
+#: The C3D header's processor type byte (byte 4 of the parameter section) for big-endian (MIPS) files.
+_BIG_ENDIAN_PROCESSOR = 86
+#: A header's last frame at this value means "more frames than 16 bits hold" (POINT:FRAMES tells).
+_HEADER_FRAMES_LIMIT = 65535
+
+
+def declared_frames(path: Path) -> int | None:
+    """Frames the C3D header declares (last - first + 1), or None if it cannot hold the count (> 65535)."""
+    with path.open('rb') as f:
+        header = f.read(512)
+        f.seek(512 * (header[0] - 1) + 3 if header else 0)
+        processor = f.read(1)
+    if len(header) < 10 or not processor:
+        raise TrackingFileError(f'{path.name}: not a readable C3D file (shorter than its header)')
+    order = '>' if processor[0] == _BIG_ENDIAN_PROCESSOR else '<'
+    first, last = struct.unpack_from(f'{order}HH', header, 6)
+    return None if last == _HEADER_FRAMES_LIMIT else last - first + 1
+
+
 def read_c3d(path: str | Path, *, length_unit: str | None = None, frame: str | None = None) -> TrackingRecording:
     """Read the markers of a C3D file.
 
@@ -43,7 +66,8 @@ def read_c3d(path: str | Path, *, length_unit: str | None = None, frame: str | N
     Raises
     ------
     TrackingFileError
-        The file cannot be parsed, has no markers, no rate, no length unit, or a marker never seen.
+        The file cannot be parsed, has no markers, no rate, no length unit, a marker never seen,
+        or fewer or more frames than its header declares.
     """
     path = Path(path)
     try:
@@ -65,10 +89,15 @@ def read_c3d(path: str | Path, *, length_unit: str | None = None, frame: str | N
         raise TrackingFileError(f'{path.name}: POINT:UNITS says {file_unit!r} '
                                 f'but length_unit {length_unit!r} was given')
     scale = length_scale_m(file_unit or str(length_unit), f'{path.name}: POINT:UNITS')
+    declared = declared_frames(path)
+    if declared is not None and declared != points.shape[2]:
+        raise TrackingFileError(f'{path.name}: the header declares {declared} frames, the file holds '
+                                f'{points.shape[2]} complete frames (POINT:FRAMES and the data read); refused, '
+                                f'nothing streamed: a truncated or inconsistent file')
     names = tuple(str(s).strip() for s in labels)[: points.shape[1]]
     xyz = points[:3].transpose(2, 1, 0) * scale  # (n, k, 3)
     residuals = np.asarray(c3d['data']['meta_points']['residuals'], dtype=float)[0].T  # (n, k)
-    xyz[residuals < 0] = np.nan
+    xyz[(residuals < 0) | (xyz == 0.0).all(axis=2)] = np.nan
     never = [name for i, name in enumerate(names) if not np.isfinite(xyz[:, i]).any()]
     if never:
         raise TrackingFileError(f'{path.name}: marker(s) {never} have no valid sample (NaN or negative residual '

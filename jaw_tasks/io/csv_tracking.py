@@ -11,7 +11,8 @@ Layout (comma-separated; ``#`` lines before the header are ``key: value`` metada
 Columns (units as name suffixes; a column without a suffix takes the ``length_unit`` /
 ``angle_unit`` metadata line or option, else the file is refused):
 
-* time: ``time_s`` or ``time_ms``;
+* time: the one column whose name ends in a time unit, ``_s`` or ``_ms`` (``t_s``, ``time_s``,
+  ``time_ms``);
 * pose position: ``x_<u>, y_<u>, z_<u>`` with ``<u>`` in m, cm, mm;
 * pose orientation: a quaternion ``qx, qy, qz, qw`` (normalised on reading) or a rotation vector
   (axis times angle, frame axes) ``rx_<a>, ry_<a>, rz_<a>`` with ``<a>`` in rad, deg;
@@ -58,6 +59,19 @@ def _metadata(lines: list[str]) -> tuple[dict[str, str], int]:
     return meta, i
 
 
+def _time_column(header: list[str], where: str) -> tuple[str, str]:
+    """The one column whose name ends in a time unit (``t_s``, ``time_ms``, ``stamp_s``) and that unit."""
+    found = [(c, unit) for c in header for base, unit in [_split_unit(c, _TIME_UNITS_S)] if unit is not None]
+    if len(found) == 1:
+        return found[0]
+    if found:
+        raise TrackingFileError(f'{where}: {len(found)} time columns {[c for c, _ in found]}; keep one '
+                                f'(a name ending in _s or _ms)')
+    first = header[0] if header else ''
+    raise TrackingFileError(f'{where}: no time column: no column name ends in a time unit (_s, _ms); the first '
+                            f'column is {first!r}; name it e.g. t_s, time_s or time_ms')
+
+
 def _unit(name: str, found: str | None, declared: str | None, kind: str, where: str) -> str:
     if found is not None and declared is not None and found != declared:
         raise TrackingFileError(f'{where}: column {name!r} is in {found} but the {kind} is declared {declared!r}')
@@ -100,12 +114,7 @@ def read_csv_tracking(path: str | Path, *, length_unit: str | None = None, angle
         if value is not None and value not in units:
             raise TrackingFileError(f'{name}: {label} {value!r} unknown; known units are {list(units)}')
     columns = {c: i for i, c in enumerate(header)}
-    time_column = next((c for c in header if _split_unit(c, _TIME_UNITS_S)[0] == 'time'), None)
-    if time_column is None:
-        raise TrackingFileError(f'{name}: no time column (time_s or time_ms) in header {header}')
-    time_unit = _split_unit(time_column, _TIME_UNITS_S)[1]
-    if time_unit is None:
-        raise TrackingFileError(f'{name}: time column {time_column!r} has no unit; name it time_s or time_ms')
+    time_column, time_unit = _time_column(header, name)
     rows = list(csv.reader(lines[start + 1:]))
     rows = [r for r in rows if any(f.strip() for f in r)]
     if not rows:

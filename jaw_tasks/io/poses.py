@@ -43,8 +43,8 @@ class RecordedPoses(NamedTuple):
         return np.asarray(~(np.isfinite(self.R).all(axis=(1, 2)) & np.isfinite(self.p_m).all(axis=1)), dtype=np.bool_)
 
 
-def recording_poses(recording: TrackingRecording, model: JawModel,
-                    registration: Registration | None = None) -> RecordedPoses:
+def recording_poses(recording: TrackingRecording, model: JawModel, registration: Registration | None = None, *,
+                    displacement_from: RigidTransform | None = None) -> RecordedPoses:
     """The jaw poses of ``recording`` in the skull frame (see the module docstring).
 
     Parameters
@@ -56,6 +56,12 @@ def recording_poses(recording: TrackingRecording, model: JawModel,
     registration : Registration, optional
         Tracker-to-skull transform and cluster body coordinates. Without one, a recording in the
         ``skull`` frame is taken as is and a marker recording needs ``marker_body_m``.
+    displacement_from : RigidTransform, optional
+        Read a pose recording's values as **displacements** from this body pose (a posture, in the
+        skull frame): its positions are the displacement ``d`` of the body point ``recording.point``
+        from where that point is in the posture, its orientations the rotation ``Q`` from the
+        posture about that point. The body pose is then ``R = Q R_0``, the point at ``R_0 b + p_0 +
+        d`` (``d`` and ``Q`` in the recording's frame, turned by the registration's rotation).
 
     Raises
     ------
@@ -70,9 +76,17 @@ def recording_poses(recording: TrackingRecording, model: JawModel,
         to_skull = registration.tracker_to_skull if registration is not None else RigidTransform.identity()
         R = np.einsum('ij,njk->nik', to_skull.R, recording.R)
         point = model.body_points_m[model.point_index(recording.point)]
-        p = to_skull.apply(recording.p_m) - R @ point
+        if displacement_from is None:
+            at = to_skull.apply(recording.p_m)
+        else:
+            R = R @ displacement_from.R
+            at = displacement_from.apply(point) + recording.p_m @ to_skull.R.T
+        p = at - R @ point
         residual = np.where(recording.pose_valid(), 0.0, np.nan)
         return RecordedPoses(recording.times_s, R, p, residual)
+    if displacement_from is not None:
+        raise TrackingFileError(f'{recording.source}: a displacement reading applies to pose files (CSV, ArtiSynth '
+                                f'probes), not to markers')
     if registration is None:
         if recording.marker_body_m is None:
             raise TrackingFileError(f'{recording.source}: markers without body coordinates; give a registration '

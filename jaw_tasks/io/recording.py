@@ -21,6 +21,10 @@ LENGTH_UNITS_M = {'m': 1.0, 'cm': 1e-2, 'mm': 1e-3}
 ANGLE_UNITS_RAD = {'rad': 1.0, 'deg': np.pi / 180.0}
 #: Body points a pose's positions may refer to (names of :attr:`jaw_sim.model.JawModel.point_names`).
 POSE_POINTS = ('body_origin', 'lower_incisor', 'right_condyle', 'left_condyle')
+#: Longest gap between two samples with a pose that a replay bridges by default, s (:mod:`jaw_tasks.io.source`).
+DEFAULT_MAX_GAP_S = 0.25
+#: Posture held in a static trial, and from which displacements are read, by default.
+DEFAULT_REFERENCE_POSTURE = 'IP'
 
 
 class TrackingFileError(TaskError):

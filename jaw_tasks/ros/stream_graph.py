@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -51,7 +51,8 @@ class StreamGraphRun:
     controller's view of the stream's latency; negative in lock-step, where the sample after the
     step is held). ``relayed_ages_s``: live, each driver sample's age on arrival at the relay
     (its transport latency). ``samples``/``sent`` live: samples relayed. ``compensated_steps``:
-    answers given for a later step than their state's (latency compensation).
+    answers given for a later step than their state's (latency compensation). ``source_report``:
+    ``mocap_source``'s summary (gaps, registration and its residual; empty if it did not report).
     """
 
     bag_path: Path
@@ -69,6 +70,7 @@ class StreamGraphRun:
     wall_time_s: float
     relayed_ages_s: tuple[float, ...] = ()
     compensated_steps: int = 0
+    source_report: dict[str, Any] = field(default_factory=dict)
 
 
 def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfig | None = None, *,
@@ -88,7 +90,8 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
     point : str
         Body point interpolated and tracked (the controller's ``stream.point``).
     read_options : dict, optional
-        ``format``, ``length_unit``, ``angle_unit``, ``frame``, ``point`` of the file.
+        ``format`` and the keyword options of :class:`~jaw_tasks.io.source.RecordedSource` (units,
+        frame, point, registration, displacement reading, ``max_gap_s``), also ``mocap_source``'s parameters.
     horizon_s, delay_s : float
         The controller's ``stream.horizon_s`` and ``stream.delay_s``.
     processes : bool
@@ -216,7 +219,8 @@ def _finish(params: dict[str, dict[str, Any]], timeout_s: float, bag_path: Path,
     return StreamGraphRun(bag_path, steps, late_steps, int(source.get('samples', 0)), int(source.get('sent', 0)),
                           int(source.get('dropouts', 0)), run.published,
                           {t.name: contents.message_count(t.name) for t in contents.topics}, tuple(errors), tracking,
-                          counts, ages, time.monotonic() - start, tuple(source.get('relayed_ages_s', ())), compensated)
+                          counts, ages, time.monotonic() - start, tuple(source.get('relayed_ages_s', ())), compensated,
+                          dict(source))
 
 
 def _controller_report(contents: BagContents) -> tuple[int, dict[str, int], tuple[float, ...], int]:

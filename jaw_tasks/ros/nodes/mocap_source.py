@@ -13,8 +13,11 @@ the skull frame, stamped with the sample's time (the first sample at 0), at the 
   up to ``max_clock_extrapolation_s``.
 
 Dropouts (frames without a pose) are not sent; each is a WARN on ``/jaw/mocap/diagnostics``, and
-each pose fitted to markers an OK there with its ``fit_residual_m``. At the end it publishes the
-summary (samples, sent, dropouts, rate, mean fit residual) and is done.
+each pose fitted to markers an OK there with its ``fit_residual_m``. In lock-step the sample after
+a gap goes out with the gap's first dropout (the controller interpolates across it); a gap longer
+than ``max_gap_s`` is refused at start. At the end it publishes the summary (samples, sent,
+dropouts, gaps, the longest gap, rate, mean fit residual and the registration: its method, the
+``tracker_to_skull`` used, the jaw markers and their RMS residual) and is done.
 
 Live (``input_topic`` set, no ``file``): relays a tracker driver's ``geometry_msgs/PoseStamped`` (its
 rigid body in the tracker frame, stamped with the capture time on the system clock) to
@@ -49,8 +52,9 @@ from rosgraph_msgs.msg import Clock
 
 from jaw_sim.model import ModelConfig, build_model
 from jaw_tasks.core.tracking import RigidTransform, jaw_pose_from_driver
-from jaw_tasks.io.recording import TrackingFileError
-from jaw_tasks.io.source import RecordedSource, transform_from_pose7
+from jaw_tasks.io.recording import DEFAULT_MAX_GAP_S, DEFAULT_REFERENCE_POSTURE, TrackingFileError
+from jaw_tasks.io.registration import transform_from_values
+from jaw_tasks.io.source import RecordedSource
 from jaw_tasks.ros.env import run_node, wait_for_acks
 from jaw_tasks.ros.parameters import declare_config, descriptor
 from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
@@ -77,12 +81,27 @@ class MocapSourceNode(Node):
             ('angle_unit', "angle unit of rotation-vector columns: 'rad', 'deg' ('' = from the file)"),
             ('frame', "frame of the positions if the file does not say ('' = skull)"),
             ('point', "body point the pose positions refer to if the file does not say ('' = from the file)"),
-            ('orientation_probe', 'ArtiSynth position probe data file: its axis-angle orientation probe file'))}
+            ('orientation_probe', 'ArtiSynth position probe data file: its axis-angle orientation probe file'),
+            ('marker_body_coordinates', "markers' jaw body-frame coordinates, a CSV marker,x_mm,y_mm,z_mm "
+                                        "('' = a static trial or the file's own)"),
+            ('skull_marker_coordinates', "head markers' skull-frame coordinates, a CSV marker,x_mm,y_mm,z_mm: the "
+                                         "static trial fits tracker_to_skull to them ('' = none)"),
+            ('displacement_of', "pose files: read the values as displacements of this body point (with the "
+                                "rotation about it) from reference_posture ('' = positions)"))}
+        static_trial_s = d('static_trial_s', 0.0, descriptor(
+            'markers: register from a static trial, the first static_trial_s of the file held in reference_posture, '
+            's (0 = none)', float_range=(0.0, 3600.0))).value
+        reference_posture = d('reference_posture', DEFAULT_REFERENCE_POSTURE, descriptor(
+            'posture of the static trial and of zero displacement (IP, OPEN, CLOSE, DEV15, DEV10, REST)')).value
+        max_gap_s = d('max_gap_s', DEFAULT_MAX_GAP_S, descriptor(
+            'longest gap between two samples with a pose that is bridged (interpolated), s; a longer one is refused',
+            float_range=(1e-6, 3600.0))).value
         probe_rate_hz = d('probe_rate_hz', 0.0, descriptor(
             'ArtiSynth probes: sample rate, Hz (0 = the knots of linear probes sharing them, else 100 Hz)',
             float_range=(0.0, 10000.0))).value
         to_skull = d('tracker_to_skull', _IDENTITY7, descriptor(
-            'registration: tracker frame in the skull frame, [x_m, y_m, z_m, qx, qy, qz, qw]')).value
+            'registration: the tracker frame in the skull frame (x_skull = R x_tracker + p): [x_m, y_m, z_m, qx, qy, '
+            'qz, qw], or 12 (3x4 [R | p_m]) or 16 (4x4) values row by row')).value
         body_in_rigid = d('body_in_rigid_body', _IDENTITY7, descriptor(
             "live: the jaw body frame in the driver's rigid-body frame, [x_m, y_m, z_m, qx, qy, qz, qw]")).value
         input_topic = d('input_topic', '', descriptor(
@@ -100,7 +119,7 @@ class MocapSourceNode(Node):
         if bool(path) == bool(input_topic):
             raise TrackingFileError('file or input_topic: give exactly one (a tracking file to replay, or a '
                                     'driver topic to relay)')
-        registration = transform_from_pose7(list(to_skull)) if list(to_skull) != _IDENTITY7 else None
+        registration = list(to_skull) if list(to_skull) != _IDENTITY7 else None
         self.error: str | None = None
         self.published: dict[str, int] = {m.TARGET_POSE: 0, MOCAP_DIAGNOSTICS: 0}
         self._pub = self.create_publisher(PoseStamped, m.TARGET_POSE, PUBLISHER_QOS)
@@ -111,15 +130,17 @@ class MocapSourceNode(Node):
         self._anchor: tuple[int, int] | None = None  # latest /clock tick: (sim ns, system ns - sim ns)
         self.source: RecordedSource | None = None
         if input_topic:
-            self._to_skull = registration or RigidTransform.identity()
-            self._body_in_rigid = transform_from_pose7(list(body_in_rigid))
+            self._to_skull = transform_from_values(registration) if registration else RigidTransform.identity()
+            self._body_in_rigid = transform_from_values(list(body_in_rigid), 'body_in_rigid_body')
             self._last_relayed_ns = -1  # stamps go out increasing (the controller rejects others)
             #: Live: samples relayed and their ages on arrival (system clock minus stamp), s.
             self.relayed_ages_s: list[float] = []
             self.create_subscription(PoseStamped, input_topic, self.on_driver_pose, qos_profile_sensor_data, raw=True)
         else:
             self.source = RecordedSource(path, model, fmt, tracker_to_skull=registration,
-                                         probe_rate_hz=probe_rate_hz or None, **{k: v or None for k, v in text.items()})
+                                         probe_rate_hz=probe_rate_hz or None, static_trial_s=static_trial_s or None,
+                                         reference_posture=reference_posture, max_gap_s=max_gap_s,
+                                         **{k: v or None for k, v in text.items()})
         self.create_subscription(Clock, m.CLOCK, self.on_clock, subscriber_qos(True), raw=True)
         self.create_timer(TICK_S, self.on_tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
 
@@ -171,7 +192,7 @@ class MocapSourceNode(Node):
             until = time.time_ns() - offset_ns if tick_ns > 0 else self.max_ahead_ns
         else:
             until = self._clock_ns + self.lookahead_ns
-        for t_ns, R, p, residual in self.source.due(until):
+        for t_ns, R, p, residual in self.source.due(until, through_gaps=self.pace == 'clock'):
             if R is None or p is None:  # a dropout: reported, not sent
                 self._publish_diagnostics(WARN, 'dropout', t_ns, {'dropouts': self.source.dropouts})
                 continue
@@ -183,11 +204,10 @@ class MocapSourceNode(Node):
             self._publish_summary(self.source)
 
     def _publish_summary(self, s: RecordedSource) -> None:
-        values = {'samples': len(s.stamps_ns), 'sent': s.sent, 'dropouts': s.dropouts,
-                  'rate_hz': repr(s.recording.rate_hz), 'mean_fit_residual_m': repr(s.mean_residual_m)}
         level = WARN if s.dropouts else OK
-        message = f'{s.dropouts} dropout(s) of {len(s.stamps_ns)} samples' if s.dropouts else 'all samples sent'
-        self._publish_diagnostics(level, message, s.last_stamp_ns, values)
+        message = (f'{s.dropouts} dropout(s) of {len(s.stamps_ns)} samples in {s.gaps} gap(s), the longest '
+                   f'{s.longest_gap_s:.3f} s' if s.dropouts else 'all samples sent')
+        self._publish_diagnostics(level, message, s.last_stamp_ns, s.report())
         self._summarised = True
 
     def _publish_diagnostics(self, level: int, message: str, t_ns: int, values: dict[str, object]) -> None:
@@ -197,14 +217,14 @@ class MocapSourceNode(Node):
     def summary(self) -> dict[str, object]:
         """What the source did (the exit report's ``summary``).
 
-        ``samples`` (in the file; live: relayed), ``sent``, ``dropouts`` and, live, ``relayed_ages_s``
+        ``samples`` (in the file; live: relayed), ``sent``, ``dropouts``, a replay's gaps and
+        registration (:meth:`jaw_tasks.io.source.RecordedSource.report`) and, live, ``relayed_ages_s``
         (each relayed sample's age on arrival, s).
         """
         if self.source is None:
             relayed = self.published[m.TARGET_POSE]
             return {'samples': relayed, 'sent': relayed, 'dropouts': 0, 'relayed_ages_s': list(self.relayed_ages_s)}
-        return {'samples': len(self.source.stamps_ns), 'sent': self.source.sent, 'dropouts': self.source.dropouts,
-                'relayed_ages_s': []}
+        return {**self.source.report(), 'relayed_ages_s': []}
 
     def finish(self) -> None:
         """Wait until subscribers have acknowledged every published sample."""

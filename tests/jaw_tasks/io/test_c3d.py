@@ -1,6 +1,8 @@
 """jaw_tasks.io.c3d: a C3D file written by ezc3d itself read with units and invisible markers, and written back."""
 from __future__ import annotations
 
+import struct
+
 import ezc3d
 import numpy as np
 import pytest
@@ -71,3 +73,43 @@ def test_c3d_writer_read_back_by_ezc3d(tmp_path):
     with pytest.raises(TrackingFileError, match='uniform'):
         write_c3d(TrackingRecording(np.array([0, 0.01, 0.03]), marker_names=('a',), markers_m=np.zeros((3, 1, 3))),
                   tmp_path / 'x.c3d')
+
+
+def _with_header_last_frame(path, last_frame):
+    """The ezc3d file with its header's last frame (word 5, Intel order) changed: a header that claims more."""
+    data = bytearray(path.read_bytes())
+    struct.pack_into('<H', data, 8, last_frame)
+    path.write_bytes(bytes(data))
+
+
+def test_c3d_refuses_a_file_holding_fewer_or_more_frames_than_its_header_declares(tmp_path):
+    """Issue 25 item 5: what was read and what was declared are both named; nothing is streamed in part."""
+    path = tmp_path / 'full.c3d'
+    _ezc3d_file(path, residual_invalid=())
+    assert read_c3d(path).n == N
+    data = path.read_bytes()
+    frame_bytes = 4 * K * 4  # float32 x, y, z, residual per marker
+    data_start = 512 * (ezc3d.c3d(str(path))['parameters']['POINT']['DATA_START']['value'][0] - 1)
+    complete = 2
+    (tmp_path / 'cut.c3d').write_bytes(data[:data_start + complete * frame_bytes + frame_bytes // 2])
+    assert ezc3d.c3d(str(tmp_path / 'cut.c3d'))['data']['points'].shape[2] == complete  # ezc3d reads what is there
+    with pytest.raises(TrackingFileError, match=f'cut.c3d: the header declares {N} frames, the file holds '
+                                                f'{complete} complete frames'):
+        read_c3d(tmp_path / 'cut.c3d')
+    _with_header_last_frame(path, N + 1)
+    with pytest.raises(TrackingFileError, match=f'declares {N + 1} frames, the file holds {N} complete frames'):
+        read_c3d(path)
+
+
+def test_c3d_marker_exactly_at_the_origin_is_not_seen(tmp_path):
+    """(0, 0, 0) with residual 0 is how many systems write a lost marker (and ezc3d's padding): NaN, never data."""
+    path = tmp_path / 'zero.c3d'
+    _ezc3d_file(path, residual_invalid=())
+    c3d = ezc3d.c3d(str(path))
+    points = c3d['data']['points']
+    points[:3, 0, 1] = 0.0
+    c3d['data']['points'] = points
+    c3d.write(str(path))
+    rec = read_c3d(path)
+    assert np.isnan(rec.markers_m[1, 0]).all()
+    np.testing.assert_allclose(rec.markers_m[1, 1:], MARKERS_MM[1, 1:] * 1e-3, rtol=1e-6)

@@ -35,6 +35,16 @@ def test_csv_quaternion_and_rotation_vector_in_degrees(tmp_path):
     np.testing.assert_allclose(rec.R[0] @ [1.0, 0, 0], [0, 0, -1.0], atol=1e-12)
 
 
+@pytest.mark.parametrize('time_column, scale_s', [('t_s', 1.0), ('stamp_ms', 1e-3), ('time_s', 1.0)])
+def test_csv_time_column_is_the_one_with_a_time_unit(tmp_path, time_column, scale_s):
+    """``t_s`` (issue 23) and any ``<name>_s`` / ``<name>_ms`` column is the time, in its unit."""
+    path = _pose_csv(tmp_path, f'x_mm,y_mm,z_mm,qx,qy,qz,qw,{time_column}',
+                     ['1,2,3,0,0,0,1,0', '4,5,6,0,0,0,1,15', '7,8,9,0,0,0,1,30'])
+    rec = read_csv_tracking(path)
+    np.testing.assert_allclose(rec.times_s, np.array([0.0, 15.0, 30.0]) * scale_s, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rec.p_m[2], [7e-3, 8e-3, 9e-3], rtol=0, atol=1e-15)
+
+
 def test_csv_round_trip_pose_and_markers(tmp_path):
     R = Rotation.from_rotvec(RNG.normal(size=(N, 3)) * 0.1).as_matrix()
     p = RNG.normal(size=(N, 3)) * 0.05
@@ -53,7 +63,10 @@ def test_csv_round_trip_pose_and_markers(tmp_path):
 
 @pytest.mark.parametrize('header, rows, meta, message', [
     ('t,x_mm,y_mm,z_mm,qx,qy,qz,qw', ['0,1,2,3,0,0,0,1'], '# point: body_origin\n', 'no time column'),
-    ('time,x_mm,y_mm,z_mm,qx,qy,qz,qw', ['0,1,2,3,0,0,0,1'], '# point: body_origin\n', 'has no unit'),
+    ('time,x_mm,y_mm,z_mm,qx,qy,qz,qw', ['0,1,2,3,0,0,0,1'], '# point: body_origin\n',
+     "no column name ends in a time unit .* first column is 'time'"),
+    ('t_s,time_ms,x_mm,y_mm,z_mm,qx,qy,qz,qw', ['0,0,1,2,3,0,0,0,1'], '# point: body_origin\n',
+     r"2 time columns \['t_s', 'time_ms'\]"),
     ('time_s,x_mm,y_mm,z_mm,qx,qy,qz,qw', ['0,1,2,3,0,0,0,1'], '', 'which body point'),
     ('time_s,x_mm,y_mm,z_mm', ['0,1,2,3'], '# point: body_origin\n', 'no orientation'),
     ('time_s,x_mm,y_mm,z_mm,qx,qy,qz,qw', ['0,1,2,3,0,0,0,1', '0.01,1,2'], '# point: body_origin\n', 'truncated'),
