@@ -17,6 +17,7 @@ from the command line or node parameters in one of these forms:
 * a **static trial**: the recording's first ``static_trial_s`` seconds, held still in a known
   posture (IP by default): :func:`jaw_tasks.core.tracking.register_static_trial` gives the jaw
   markers' body coordinates (and, with head-marker coordinates, the tracker-to-skull transform).
+  Every marker not named in the head-marker file is a jaw marker.
 
 :func:`registration_for` combines them for a recording and reports what was used and the RMS
 residual of the fit (:class:`RegistrationReport`).

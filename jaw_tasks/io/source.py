@@ -68,13 +68,19 @@ class RecordedSource:
                  displacement_of: str | None = None, reference_posture: str = DEFAULT_REFERENCE_POSTURE,
                  max_gap_s: float = DEFAULT_MAX_GAP_S) -> None:
         if not max_gap_s > 0:
-            raise TrackingFileError(f'max_gap_s = {max_gap_s}: must be > 0 s')
+            raise TrackingFileError(f'max_gap_s = {max_gap_s:g}: must be > 0 s')
         if displacement_of and point:
             raise TrackingFileError(f'point {point!r} and displacement_of {displacement_of!r}: give one (positions '
                                     f'of a point, or displacements of it)')
         recording = read_tracking(path, fmt, length_unit=length_unit, angle_unit=angle_unit, frame=frame,
                                   point=point or displacement_of, orientation_probe=orientation_probe,
                                   probe_rate_hz=probe_rate_hz)
+        if displacement_of and not recording.has_pose:
+            raise TrackingFileError(f'{recording.source}: a displacement reading applies to pose files (CSV, '
+                                    f'ArtiSynth probes), not to markers')
+        if displacement_of and recording.point != displacement_of:
+            raise TrackingFileError(f'{recording.source}: the file says its positions are of {recording.point!r}; '
+                                    f'displacement_of {displacement_of!r} contradicts it')
         reference = posture(reference_posture, model.config)
         transform = transform_from_values(tracker_to_skull) if tracker_to_skull else None
         registration, report = registration_for(

@@ -16,7 +16,7 @@ from jaw_tasks.io.registration import (
     transform_values,
     write_marker_coordinates,
 )
-from tests.support.registration_cases import (
+from tests.support.mocap_file_cases import (
     CLUSTER_BODY_M,
     CLUSTER_NAMES,
     HEAD_NAMES,
@@ -66,7 +66,7 @@ def test_a_transform_from_values_a_text_file_or_yaml(tmp_path) -> None:
     (tmp_path / 'other.yaml').write_text('skull: [1, 2]\n')
     with pytest.raises(TrackingFileError, match=r"no key 'tracker_to_skull' \(it has \['skull'\]\)"):
         read_transform(str(tmp_path / 'other.yaml'))
-    with pytest.raises(TrackingFileError, match="--tracker-to-skull: not a file, and not numbers: 'missing.yaml'"):
+    with pytest.raises(TrackingFileError, match=r"--tracker-to-skull: not a file, and not numbers: 'missing\.yaml'"):
         read_transform('missing.yaml', '--tracker-to-skull')
 
 

@@ -1,13 +1,20 @@
-"""A marker recording in a tracker frame: a jaw cluster and head markers, a static trial at IP, then an opening."""
+"""Tracking files for the file-reading tests: markers in a tracker frame with a static trial at IP (a jaw cluster and
+head markers), and a 67 Hz pose CSV with a run of dropouts."""
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from jaw_sim.rotations import exp_so3, log_so3
+from jaw_sim.model import build_model
+from jaw_sim.rotations import exp_so3, log_so3, quaternion_xyzw
 from jaw_tasks.core.postures import posture
 from jaw_tasks.core.tracking import RigidTransform, body_points_at, inverse
+from jaw_tasks.io.csv_tracking import write_csv_tracking
+from jaw_tasks.io.export import recording_from_poses
 from jaw_tasks.io.recording import TrackingRecording
+from tests.support.mocap_streams import true_pose
 
 #: The tracker frame in the skull frame (x_skull = R x_tracker + p): 35 degrees about a skew axis, 0.1-0.3 m away.
 TRACKER_TO_SKULL = RigidTransform(Rotation.from_rotvec(np.radians(35.0) * np.array([0.3, -0.5, 0.81])
@@ -44,3 +51,26 @@ def static_then_moving(static_s: float = 1.0, moving_s: float = 0.5) -> tuple[Tr
     markers = np.concatenate([cluster, head], axis=1)
     return (TrackingRecording(t, frame='tracker', marker_names=CLUSTER_NAMES + HEAD_NAMES, markers_m=markers,
                               source='static_then_moving'), R, p)
+
+
+def write_dropout_csv(path: Path, first_missing: int, n_missing: int, n: int = 34,
+                      markers_only: bool = False) -> tuple[Path, np.ndarray, np.ndarray]:
+    """REST -> OPEN (``true_pose``) at 67 Hz (15 ms), rows ``first_missing`` .. + ``n_missing`` empty (dropouts).
+
+    A pose CSV of the incisor (mm, quaternions), or with ``markers_only`` the landmark markers.
+    Returns the path, the sample times and the indices of the missing rows.
+    """
+    t = np.arange(n) * 0.015
+    poses = [true_pose(ti) for ti in t]
+    R = np.array([r for r, _ in poses])
+    recording = recording_from_poses(t, np.array([quaternion_xyzw(r) for r in R]), np.array([p for _, p in poses]),
+                                     build_model(), rate_hz=1 / 0.015)
+    missing = np.arange(first_missing, min(first_missing + n_missing, n))
+    markers, R_out, p_out = recording.markers_m.copy(), recording.R.copy(), recording.p_m.copy()
+    markers[missing], R_out[missing], p_out[missing] = np.nan, np.nan, np.nan
+    out = TrackingRecording(recording.times_s, marker_names=() if not markers_only else recording.marker_names,
+                            markers_m=markers if markers_only else np.zeros((n, 0, 3)),
+                            R=None if markers_only else R_out, p_m=None if markers_only else p_out,
+                            point='lower_incisor', source=path.name)
+    write_csv_tracking(out, path)
+    return path, recording.times_s, missing
