@@ -11,7 +11,13 @@ mocap_source:
     point: ''                        # CSV: body point of the pose positions if the file does not say
     orientation_probe: ''            # ArtiSynth position probe data file: its axis-angle orientation probe
     probe_rate_hz: 0.0               # ArtiSynth probes: sample rate, Hz (0 = shared linear knots, else 100 Hz)
-    tracker_to_skull: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]    # registration [x, y, z, qx, qy, qz, qw]
+    tracker_to_skull: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]    # x_skull = R x_tracker + p (m): [x, y, z, qx, qy, qz, qw], or 12 (3x4) / 16 (4x4) values row by row
+    static_trial_s: 0.0              # markers: the first static_trial_s of the file are a static trial in reference_posture, s (0 = none)
+    marker_body_coordinates: ''      # markers: jaw markers' body coordinates, CSV marker,x_mm,y_mm,z_mm ('' = static trial or the file's own)
+    skull_marker_coordinates: ''     # with static_trial_s: head markers' skull coordinates (same CSV); the trial fits tracker_to_skull
+    reference_posture: IP            # posture of the static trial and of zero displacement
+    displacement_of: ''              # pose files: values are displacements of this body point from reference_posture ('' = positions)
+    max_gap_s: 0.25                  # longest gap between two samples with a pose that is bridged, s; a longer one is refused
     body_in_rigid_body: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]  # live: jaw body frame in the driver's rigid body
     input_topic: ''                  # live: a driver's geometry_msgs/PoseStamped topic to relay
     max_clock_extrapolation_s: 0.05  # live and pace wall: before the simulation starts, stamps up to this, s

@@ -127,7 +127,7 @@ def _print_source_report(report: dict[str, Any]) -> None:
     if report.get('registration') not in (None, 'pose'):
         matrix = np.asarray(report['tracker_to_skull'], dtype=float).reshape(4, 4)
         print(f"registration ({report['registration']}): tracker to skull [R | p_m] = "
-              f'{np.array2string(matrix[:3], precision=6, separator=", ", max_line_width=400)}; '
+              f'{np.round(matrix[:3], 6).tolist()}; '
               f"jaw markers {report['cluster']}, RMS residual {1e3 * float(report['registration_residual_m']):.4f} mm "
               f"over {report['registration_frames']} frames")
     if report.get('gaps'):
