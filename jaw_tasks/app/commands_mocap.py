@@ -104,10 +104,15 @@ def _add_registration_options(p: argparse.ArgumentParser) -> None:
 
 def _read_options(args: argparse.Namespace) -> dict[str, object]:
     """``stream``'s file options as :func:`jaw_tasks.ros.stream_graph.run_stream_graph` takes them (paths absolute)."""
+    from jaw_sim.config import check_range  # noqa: PLC0415 - loaded when run
     from jaw_tasks.io.registration import read_transform, transform_values  # noqa: PLC0415 - loaded when run
 
     def absolute(path: Path | None) -> str | None:
         return str(path.resolve()) if path else None
+
+    check_range('--max-gap-s', args.max_gap_s, 0.0, 3600.0, lo_open=True)
+    if args.static_trial_s is not None:
+        check_range('--static-trial-s', args.static_trial_s, 0.0, 3600.0, lo_open=True)
 
     return {'format': args.format, 'length_unit': args.length_unit, 'angle_unit': args.angle_unit,
             'frame': args.frame, 'point': args.point, 'probe_rate_hz': args.probe_rate_hz,
