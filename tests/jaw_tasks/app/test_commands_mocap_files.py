@@ -153,7 +153,8 @@ def test_a_two_marker_or_truncated_c3d_is_refused_before_anything_runs(tmp_path:
     for option, value in (('--max-gap-s', '0'), ('--static-trial-s', '-1')):
         assert main(['stream', str(tmp_path / 'full.c3d'), option, value, '--out', str(tmp_path / 'x')]) == 2
         assert option in capfd.readouterr().err
-    assert main(['stream', str(tmp_path / 'full.c3d'), '--tracker-to-skull', '1,0,0', '--out', str(tmp_path / 'x')]) == 2
+    assert main(['stream', str(tmp_path / 'full.c3d'), '--tracker-to-skull', '1,0,0',
+                 '--out', str(tmp_path / 'x')]) == 2
     assert '--tracker-to-skull: expected 7 values' in capfd.readouterr().err
     assert not (tmp_path / 'x').exists()
 
