@@ -34,6 +34,23 @@ def test_ten_dropouts_in_a_row_are_one_gap_bridged_in_lock_step(tmp_path) -> Non
     assert len(missing) == 10
 
 
+def test_nan_quaternions_are_dropouts_in_the_same_gap(tmp_path) -> None:
+    """Positions present, quaternion NaN in 10 rows: the same gap as 10 empty rows."""
+    path, times_s, _ = write_dropout_csv(tmp_path / 'full.csv', first_missing=0, n_missing=0)
+    lines = path.read_text().splitlines()
+    header = lines.index(next(line for line in lines if line.startswith('time_s')))
+    q = [lines[header].split(',').index(c) for c in ('qx', 'qy', 'qz', 'qw')]
+    for row in range(header + 1 + 6, header + 1 + 16):
+        fields = lines[row].split(',')
+        for j in q:
+            fields[j] = 'nan'
+        lines[row] = ','.join(fields)
+    (tmp_path / 'nan_q.csv').write_text('\n'.join(lines) + '\n')
+    source = RecordedSource(tmp_path / 'nan_q.csv', build_model())
+    assert source.gaps == 1 and source.longest_gap_s == pytest.approx(times_s[16] - times_s[5], abs=1e-9)
+    assert source.poses.dropout.nonzero()[0].tolist() == list(range(6, 16))
+
+
 def test_dropouts_at_the_end_come_with_the_last_pose(tmp_path) -> None:
     path, times_s, _ = write_dropout_csv(tmp_path / 'tail.csv', first_missing=20, n_missing=5, n=25)
     source = RecordedSource(path, build_model())
