@@ -42,7 +42,9 @@ setup(
                                     'jaw_tasks', 'jaw_tasks.*']),
     package_data={'jaw_sim': ['data/*.json', 'data/*.md', 'data/*.txt', 'data/LICENSE',
                               'data/NOTICE', 'data/meshes/*.obj', 'data/reference/*',
-                              'data/reference/*/*'],
+                              'data/reference/*/*',
+                              'data/reference_artisynth/*', 'data/reference_artisynth/*/*',
+                              'data/reference_artisynth/*/*/*', 'data/reference_artisynth/*/*/*/*'],
                   'jaw_tasks.core': ['data/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
