@@ -75,15 +75,17 @@ def run_forward(model: JawModel, duration_s: float, h_s: float, body_points_m: A
                 activations: Callable[[float], Array] | None = None,
                 loads: Callable[[float], Sequence[PointLoad]] | None = None,
                 progress: Callable[[float], None] | None = None,
-                line_fixed_points: Callable[[float], Array] | None = None) -> ForwardRun:
+                line_fixed_points: Callable[[float], Array] | None = None,
+                stepper: type[Simulator] = Simulator) -> ForwardRun:
     """Simulate from rest at IP for ``duration_s`` and record ``body_points_m`` (body coordinates).
 
     ``activations(t)``, ``loads(t)`` and ``line_fixed_points(t)`` (prescribed far ends of the muscle
     lines, e.g. a recorded hyoid path) are evaluated at each step's end time ``t + h`` (ArtiSynth
     applies its input probes at the end time of the step they drive). ``progress(fraction)`` is
-    called every 1000 steps.
+    called every 1000 steps. ``stepper`` is the simulator class (e.g.
+    :class:`jaw_sim.backward_euler.BackwardEulerSimulator`, ArtiSynth's ``BackwardEuler``).
     """
-    sim = Simulator(model, h_s)
+    sim = stepper(model, h_s)
     n = round(duration_s / h_s)
     zero = np.zeros(model.n_activations)
     t = np.empty(n)
