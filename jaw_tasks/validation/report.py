@@ -29,6 +29,7 @@ from jaw_tasks.validation.compare import (
     mean_correlation,
 )
 from jaw_tasks.validation.explanations import EXPLANATIONS, Explanation, measure
+from jaw_tasks.validation.report_artisynth import ArtiSynthMeasurements, artisynth_tables, findings, measure_artisynth
 from jaw_tasks.validation.runs_forward import FORCE_RANGE_N, hingeopenchew, leftchew
 from jaw_tasks.validation.runs_inverse import inverse, peak_pattern
 from jaw_tasks.validation.runs_passive import (
@@ -176,14 +177,19 @@ def _img(path: Path, caption: str) -> str:
 _CSS = ('body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin:1em 0}'
         'th,td{border:1px solid #bbb;padding:2px 6px;text-align:right}thead th{background:#eee;text-align:center}'
         'tbody th{text-align:left}img{max-width:100%}')
-_TITLE = 'jaw_lab vs ArtiSynth: the intact jaw reference runs'
+_TITLE = 'jaw_lab vs ArtiSynth: its reruns with forces and the recorded reference runs'
 
 
 def write_validation_report(out_dir: Path, progress: Callable[[str], None] = print, explain: bool = True,
-                            runs_to_do: Mapping[str, Callable[[], RunResult]] | None = None) -> ValidationResult:
+                            runs_to_do: Mapping[str, Callable[[], RunResult]] | None = None,
+                            artisynth: Callable[[Callable[[str], None]], ArtiSynthMeasurements] | None
+                            = measure_artisynth) -> ValidationResult:
     """Run everything and write ``report.md``, ``report.html`` and ``agreement.json`` into ``out_dir``.
 
     ``runs_to_do`` replaces :data:`RUNS` (e.g. short windows); it must include ``inverse``.
+    ``artisynth`` measures the comparisons with ArtiSynth's own reruns
+    (:func:`~jaw_tasks.validation.report_artisynth.measure_artisynth`; None leaves them out); the
+    report then opens with their findings.
 
     Raises
     ------
@@ -195,6 +201,7 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
         raise FileExistsError(f'{out_dir}: output folder is not empty; choose a new or empty one')
     start = time.perf_counter()
     runs, measured = run_all(progress, explain, runs_to_do)
+    reruns = artisynth(progress) if artisynth is not None else None
     out_dir.mkdir(parents=True, exist_ok=True)
     notes = {item.run: item.summary for item, _, _ in measured if item.summary}
     tables = [summary_table(runs, notes)] + ([explanation_table(measured)] if measured else []) \
@@ -209,13 +216,19 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
                        ('muscle', 'jaw_lab', 'ArtiSynth'),
                        [(m, _fmt(a, 3), _fmt(b, 3)) for m, (a, b) in pattern.items()])
     tables.insert(2 if measured else 1, peak)
+    lines = findings(reruns) if reruns is not None else []
+    tables = (artisynth_tables(reruns) if reruns is not None else []) + tables
     md = [f'# {_TITLE}', '', 'Set-ups, sources and thresholds: `docs/validation.md`.', '']
+    md += (['## Findings', ''] + [f'* {line}' for line in lines] + ['']) if lines else []
     md += [t.markdown() for t in tables]
     for run, paths in figures:
         md += [f'## {run.name}', '', f'Set-up: {run.setup}.', ''] + [f'* {n}' for n in run.notes] + ['']
         md += [f'![{run.name} {k}]({p.name})' for k, p in enumerate(paths)] + ['']
     html_parts = [(f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{_TITLE}</title><style>{_CSS}</style>'
-                  f'</head><body><h1>{_TITLE}</h1>')] + [t.html() for t in tables]
+                  f'</head><body><h1>{_TITLE}</h1>')]
+    if lines:
+        html_parts += ['<h2>Findings</h2><ul>'] + [f'<li>{html.escape(line)}</li>' for line in lines] + ['</ul>']
+    html_parts += [t.html() for t in tables]
     for run, paths in figures:
         html_parts += [f'<h2>{html.escape(run.name)}</h2><p>Set-up: {html.escape(run.setup)}.</p><ul>']
         html_parts += [f'<li>{html.escape(n)}</li>' for n in run.notes] + ['</ul>']
@@ -224,6 +237,8 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
     (out_dir / 'report.md').write_text('\n'.join(md), encoding='utf-8')
     (out_dir / 'report.html').write_text('\n'.join(html_parts), encoding='utf-8')
     numbers: dict[str, Any] = {r.name: {t.name: [a.__dict__ for a in agreement(t)] for t in r.traces} for r in runs}
+    if reruns is not None:
+        numbers['artisynth_findings'] = lines
     numbers['explanations'] = [{'run': e.run, 'metric': e.metric, 'A': e.a_label, 'a': a, 'B': e.b_label, 'b': b}
                                for e, a, b in measured]
     (out_dir / 'agreement.json').write_text(json.dumps(numbers, indent=1, default=float), encoding='utf-8')

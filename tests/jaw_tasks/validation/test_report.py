@@ -25,7 +25,8 @@ def test_report_files_hold_the_measured_agreement(tmp_path):
     from jaw_tasks.validation.report import write_validation_report
     lines = []
     todo = {'incisorForce': partial(incisor_force, duration_s=0.3), 'inverse': partial(inverse, duration_s=0.3)}
-    result = write_validation_report(tmp_path / 'v', progress=lines.append, runs_to_do=todo, explain=False)
+    result = write_validation_report(tmp_path / 'v', progress=lines.append, runs_to_do=todo, explain=False,
+                                     artisynth=None)
     assert [line.split(':')[0] for line in lines] == ['[1/2] incisorForce', '[2/2] inverse']
     numbers = json.loads((tmp_path / 'v' / 'agreement.json').read_text())
     run = {r.name: r for r in result.runs}['incisorForce']
