@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from jaw_tasks.core.capacity import find_capacity
-from jaw_tasks.core.loop import RunConfig, run_task
+from jaw_tasks.core.loop import Run, RunConfig, run_task
 from jaw_tasks.core.summary import muscle_forces_N
 from jaw_tasks.core.tasks import make_task
 from jaw_tasks.core.timeseries import TimeSeries
@@ -166,3 +166,28 @@ def variant_behaviour(variant: str) -> dict[str, float]:
                              - ref.stack(['inctgt_x_mm', 'inctgt_y_mm', 'inctgt_z_mm']), axis=1)
         out[task] = float(err.max())
     return out
+
+
+def replay_excitations(task: str, n_steps: int, variant: str = ANCHOR) -> tuple[np.ndarray, np.ndarray]:
+    """ArtiSynth's recorded excitations played open-loop on jaw_lab's patient, no controller.
+
+    An independent check of the hemi model with ArtiSynth's muscle drive: returns, per step,
+    the distance of our incisor from ArtiSynth's after the step (mm) and the RTMJ force
+    difference (N). Movements only (a clench replayed open-loop on its bilateral bite plane
+    is not meaningful: the force target is what holds it).
+    """
+    run = Run(make_task(task), RunConfig(h_s=H_S))
+    ref = hemi_timeseries(variant, task)
+    model, sim = run.model, run.simulator
+    excitations = np.clip(ref.stack([f'act_{m}' for m in model.activation_names]), 0.0, 1.0)
+    incisor_ref = ref.stack(['inc_x_mm', 'inc_y_mm', 'inc_z_mm'])
+    incisor_b = model.body_points_m[model.point_index('lower_incisor')]
+    rtmj = model.constraint_names.index('RTMJ')
+    distance, force = np.empty(n_steps), np.empty(n_steps)
+    for k in range(n_steps):
+        record = sim.step(excitations[k])
+        state = sim.state
+        incisor_mm = 1e3 * (state.R @ (incisor_b - model.com_body_m) + state.com_m)
+        distance[k] = np.linalg.norm(incisor_mm - incisor_ref[k])
+        force[k] = record.constraint_force_N[rtmj] - ref['RTMJ_N'][k]
+    return distance, force

@@ -145,3 +145,41 @@ def passive_forces(run: str, stepping: str, duration_s: float | None = None) -> 
                       old.values[inside], ('x', 'y', 'z'), vector=True)
     result = RunResult(f'{run} ({stepping} step)', f'JawDemo; ArtiSynth {label} rerun', traces)
     return PassiveComparison(result, engagement, distance_rms(old_trace), forward)
+
+
+@dataclass(frozen=True)
+class WallSqueeze:
+    """ArtiSynth's lateral walls pressing both condyles at once (``stiffness`` rerun, BackwardEuler).
+
+    ``samples_s``: the 10 ms samples with both walls above 1 N; ``max_wall_N``: the larger wall
+    force there; ``max_net_N``: the largest magnitude of the two walls' summed force on the jaw
+    (their recorded ``fjaw`` columns); ``max_net_x_N``: of its medio-lateral component.
+    """
+
+    samples_s: np.ndarray
+    max_wall_N: float
+    max_net_N: float
+    max_net_x_N: float
+
+
+def lateral_wall_squeeze(run: str = 'stiffness', folder: str = '') -> WallSqueeze:
+    """The squeeze of both lateral walls in ArtiSynth's rerun ``run`` (from its files alone)."""
+    walls = read_table(f'intact_passive/{run}/{folder}constraints.csv')
+    both = (walls['LLTRL_force_N'] > 1.0) & (walls['RLTRL_force_N'] > 1.0)
+    net = sum(walls.stack([f'{w}_fjaw_{a}_N' for a in 'xyz']) for w in ('LLTRL', 'RLTRL'))[both]
+    peak = np.maximum(walls['LLTRL_force_N'], walls['RLTRL_force_N'])[both]
+    return WallSqueeze(walls['time_s'][both], float(peak.max(initial=0.0)),
+                       float(np.linalg.norm(net, axis=1).max(initial=0.0)), float(np.abs(net[:, 0]).max(initial=0.0)))
+
+
+def wall_pair_net_per_newton() -> float:
+    """Net wrench on the jaw per N of an equal squeeze of both lateral walls, at IP (jaw_lab's rows).
+
+    ``|G_RLTRL + G_LLTRL| / |G_RLTRL|``: the walls' normals are mirror images (x components
+    opposite, the small y and z components equal), so a squeeze ``f`` on both acts on the jaw only
+    with this fraction of ``f``; the motion hardly determines it.
+    """
+    model = build_model(JAW_DEMO)
+    rows = Simulator(model, H_S).evaluate().G
+    right, left = rows[model.constraint_names.index('RLTRL')], rows[model.constraint_names.index('LLTRL')]
+    return float(np.linalg.norm(right + left) / np.linalg.norm(right))

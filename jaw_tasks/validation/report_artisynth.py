@@ -20,12 +20,24 @@ from jaw_tasks.validation.hemi_inverse import (
     capacities,
     compare_task,
     hemi_run,
+    replay_excitations,
     variant_behaviour,
 )
-from jaw_tasks.validation.passive_forces import STEPPINGS, PassiveComparison, passive_forces
+from jaw_tasks.validation.passive_forces import (
+    STEPPINGS,
+    PassiveComparison,
+    WallSqueeze,
+    lateral_wall_squeeze,
+    passive_forces,
+    wall_pair_net_per_newton,
+)
 from jaw_tasks.validation.reference_artisynth import HEMI_TASKS, HEMI_VARIANTS
 from jaw_tasks.validation.runs_forward import AS_PROBED, hingeopenchew
 from jaw_tasks.validation.runs_passive import RunResult
+
+
+#: Steps of ArtiSynth's excitations replayed open-loop (past OPEN->CLOSE's RTMJ change at 61-63 ms).
+REPLAY_STEPS = 100
 
 
 @dataclass(frozen=True)
@@ -39,29 +51,60 @@ class ArtiSynthMeasurements:
     rerun_vs_record_mm: dict[str, float]
     drive_vs_rerun: tuple[Trace, Trace]
     drive_vs_record_mm: float
+    wall_squeeze: WallSqueeze
+    wall_net_per_newton: float
+    replay: dict[str, tuple[float, float]]  # task: (max incisor distance mm, max RTMJ force difference N)
 
     def runs(self) -> tuple[RunResult, ...]:
         """The comparisons as report runs (their traces get overlays and agreement tables)."""
         return tuple(h.result for h in self.hemi) + tuple(p.result for p in self.passive)
 
 
-def measure_artisynth(progress: Callable[[str], None] = print) -> ArtiSynthMeasurements:
-    """Run jaw_lab on every ArtiSynth rerun and compare (about 30 s here)."""
+def measure_artisynth(progress: Callable[[str], None] = print, hemi_duration_s: float | None = None,
+                      passive_duration_s: float | None = None, drive_duration_s: float | None = None,
+                      with_capacities: bool = True) -> ArtiSynthMeasurements:
+    """Run jaw_lab on every ArtiSynth rerun and compare (about 15 s here at full length).
+
+    The durations shorten the runs (None: full length; tests use short windows);
+    ``with_capacities=False`` skips the capacity bisections.
+    """
     hemi = []
     for task in HEMI_TASKS:
-        hemi.append(compare_task(task, hemi_run(task)))
+        hemi.append(compare_task(task, hemi_run(task, hemi_duration_s)))
         progress(f'[ArtiSynth hemi] {task}: excitation RMS {np.sqrt(np.mean(hemi[-1].rms_pp ** 2)):.2f} pp')
-    caps = capacities()
+    caps = capacities() if with_capacities else {}
     progress('[ArtiSynth hemi] capacities ' + ', '.join(f'{t} {a:.0f}/{b:.0f} N' for t, (a, b) in caps.items()))
+    replay = {}
+    for task in ('rest_to_open', 'open_to_close'):
+        distance, force = replay_excitations(task, REPLAY_STEPS)
+        replay[task] = (float(distance.max()), float(np.abs(force).max()))
     passive = []
     for run in ('incisorForce', 'stiffness'):
         for stepping in STEPPINGS:
-            passive.append(passive_forces(run, stepping))
+            passive.append(passive_forces(run, stepping, passive_duration_s))
             progress(f'[ArtiSynth passive] {run} {stepping} step: incisor {distance_rms(passive[-1].result.traces[0]):.3f}'
                      f' mm, old record {passive[-1].old_record_mm:.3f} mm')
-    probed = hingeopenchew(drive=AS_PROBED)
+    probed = hingeopenchew(drive=AS_PROBED, duration_s=drive_duration_s)
     return ArtiSynthMeasurements(tuple(hemi), caps, {v: variant_behaviour(v) for v in HEMI_VARIANTS}, tuple(passive),
-                                 rerun_vs_record(), ours_vs_rerun(probed), distance_rms(probed.traces[0]))
+                                 rerun_vs_record(), ours_vs_rerun(probed), distance_rms(probed.traces[0]),
+                                 lateral_wall_squeeze(), wall_pair_net_per_newton(), replay)
+
+
+def _peak_muscle(h: HemiComparison) -> int:
+    ours, theirs = h.phase_pct['peak']
+    return int(np.argmax(np.abs(ours - theirs)))
+
+
+def _start_muscle(h: HemiComparison) -> int:
+    ours, theirs = h.phase_pct['start']
+    return int(np.argmax(np.abs(ours - theirs)))
+
+
+def _first_steps(h: HemiComparison, n: int = 3) -> str:
+    """The first ``n`` excitations of the muscle with the largest start difference, ArtiSynth vs jaw_lab, %."""
+    trace, j = h.result.traces[1], _start_muscle(h)
+    return (', '.join(f'{100 * v:.1f}' for v in trace.theirs[:n, j]) + ' vs '
+            + ', '.join(f'{100 * v:.1f}' for v in trace.ours[:n, j]) + ' %')
 
 
 def _passive(m: ArtiSynthMeasurements, run: str, stepping: str) -> PassiveComparison:
@@ -79,12 +122,21 @@ def findings(m: ArtiSynthMeasurements) -> list[str]:
         f'{max(np.sqrt(np.mean(h.rms_pp ** 2)) for h in m.hemi if h.task != "open_to_close"):.3f} pp: largest '
         'excitation RMS over all muscles of the other four tasks, with ArtiSynth\'s target timing (its motion '
         'target leads one step).',
-        f'{oc.phase_agreement("peak")[1]:.1f} pp at peak OPEN->CLOSE: the one-step response of the openers and '
-        f'geniohyoids to the RTMJ changing eminence segment, at {oc.switch_ms[0]:.0f} ms in jaw_lab and '
-        f'{oc.switch_ms[1]:.0f} ms in ArtiSynth; without ±3 steps around it the RMS is '
-        f'{oc.rms_without_switch_pp.max():.2f} pp at most.',
-        'capacities ' + ' / '.join(f'{a:.1f}' for a, _ in m.capacities_N.values()) + ' N (jaw_lab) vs '
-        + ' / '.join(f'{b:.1f}' for _, b in m.capacities_N.values()) + ' N (ArtiSynth), DEV15 / DEV10 / IP.',
+        f'{oc.phase_agreement("peak")[1]:.1f} pp at peak OPEN->CLOSE: one step of {oc.muscles[_peak_muscle(oc)]} '
+        f'(with the other openers and geniohyoids) when the openers leave their upper bound and the RTMJ force '
+        f'drops, at {oc.switch_ms[0]:.0f} ms in jaw_lab and {oc.switch_ms[1]:.0f} ms in ArtiSynth; without ±3 steps '
+        f'around it the RMS is {oc.rms_without_switch_pp.max():.2f} pp at most.',
+        f'{oc.phase_agreement("start")[1]:.1f} pp at start OPEN->CLOSE: ArtiSynth\'s first excitations oscillate '
+        f'about jaw_lab\'s ({oc.muscles[_start_muscle(oc)]}: ' + _first_steps(oc) + ').',
+        f'{m.replay["open_to_close"][0]:.3f} mm / {m.replay["open_to_close"][1]:.3f} N: ArtiSynth\'s own OPEN->CLOSE '
+        f'excitations replayed open-loop on jaw_lab\'s patient (first {REPLAY_STEPS} steps, through the RTMJ change): '
+        'its incisor and RTMJ force; the models respond alike, the two controllers release the openers\' upper '
+        f'bound at different steps (REST->OPEN replay {m.replay["rest_to_open"][0]:.4f} mm).',
+    ]
+    if m.capacities_N:
+        lines.append('capacities ' + ' / '.join(f'{a:.1f}' for a, _ in m.capacities_N.values()) + ' N (jaw_lab) vs '
+                     + ' / '.join(f'{b:.1f}' for _, b in m.capacities_N.values()) + ' N (ArtiSynth), DEV15 / DEV10 / IP.')
+    lines += [
         f'{m.variants_max_error_mm["B_paperscar"]["open_to_close"]:.1f} mm: ArtiSynth\'s own largest OPEN->CLOSE '
         'incisor error in its default (non-incremental) mode; '
         f'{m.variants_max_error_mm["A_jawhemi"]["rest_to_open"]:.1f} mm REST->OPEN with JawHemi\'s coded scar.',
@@ -96,13 +148,17 @@ def findings(m: ArtiSynthMeasurements) -> list[str]:
                      f'step vs ArtiSynth BackwardEuler, {be.old_record_mm:.3f} mm vs the old record '
                      f'(jaw_lab\'s step: {own.old_record_mm:.2f} mm): the old gap is the integrator.')
     walls = _passive(m, 'stiffness', 'BackwardEuler').engagement
-    lines.append(f'{walls["RLTRL"][3]:.1f} N: ArtiSynth\'s lateral-wall squeeze in stiffness (jaw_lab '
-                 f'{max(walls["RLTRL"][2], walls["LLTRL"][2]):.2f} N): the two walls\' rows are dependent, equal and '
-                 'opposite forces cancel, the motion does not determine them.')
+    sq = m.wall_squeeze
+    lines.append(f'{sq.max_wall_N:.1f} N: ArtiSynth\'s lateral walls squeezing both condyles in stiffness '
+                 f'({len(sq.samples_s)} samples, from {sq.samples_s[0]:.2f} s; jaw_lab\'s BackwardEuler step '
+                 f'{max(walls["RLTRL"][2], walls["LLTRL"][2]):.2f} N): their net force on the jaw is '
+                 f'{sq.max_net_N:.2f} N = {m.wall_net_per_newton:.4f} per N of squeeze, as the two mirrored wall rows '
+                 'give; the motion hardly determines a squeeze, and the incisor agrees through it.')
     inc, forces = m.drive_vs_rerun
-    lines.append(f'{m.rerun_vs_record_mm["lowerincisor"]:.2f} mm: today\'s ArtiSynth rerun of hingeopenchew vs its '
-                 f'old record, more than jaw_lab\'s 1.71 mm; jaw_lab as probed {distance_rms(inc):.2f} mm from the '
-                 f'rerun (muscle forces r {mean_correlation(forces, 1.0):.3f}).')
+    lines.append(f'{m.rerun_vs_record_mm["lowerincisor"]:.2f} mm: today\'s ArtiSynth rerun of hingeopenchew (as '
+                 f'probed) vs its old record; jaw_lab as probed is {m.drive_vs_record_mm:.2f} mm from the record and '
+                 f'{distance_rms(inc):.2f} mm from the rerun (muscle forces r {mean_correlation(forces, 1.0):.3f}): '
+                 'the record is not reproducible to better than the rerun\'s distance.')
     return lines
 
 
