@@ -7,13 +7,15 @@ clenches, 1 ms, incremental mode): jaw_lab's default patient and controller
 (:class:`~jaw_tasks.core.loop.RunConfig` defaults).
 
 Target timing (measured on ArtiSynth's files): ArtiSynth's row ``k`` (time ``(k + 1) h``) holds
-the excitations of step ``k`` (jaw_lab's row ``k``), the state after it, and the bite-force target
-of the step's end, as jaw_lab's row ``k`` (equal to 1e-9 N). Its recorded motion target, however,
-is jaw_lab's of row ``k + 1`` (to 1e-5 mm; 0.04-0.11 mm off on the same row): its
-``TrackingController`` aims each step at the trajectory one step further on (the step's end plus
-the chase time h). :func:`hemi_run` therefore runs jaw_lab's controller on the same trajectory
-advanced by one step (:class:`LeadingTrajectory`, ``lead_s = h``); jaw_lab's own runs are not
-changed. Measured (``rest_to_open``): excitation RMS 0.275 pp without the lead, 0.068 pp with it.
+the excitations of step ``k`` (jaw_lab's row ``k``), the state after it, and the targets at the
+step's end: the trajectory pose at ``(k + 1) h`` (to 2e-5 mm) and the bite force (to 1e-8 N), as
+jaw_lab's step ``k`` aims at. Its excitations, however, are those jaw_lab's controller computes
+when each step aims at the trajectory one step further on, at ``(k + 2) h`` (rest_to_open
+excitation RMS 0.275 pp as jaw_lab aims, 0.068 pp aimed one step ahead): ArtiSynth's
+``TrackingController`` chases the target the chase time (h) beyond the step's end.
+:func:`hemi_run` therefore runs jaw_lab's controller on the trajectory advanced by one step
+(:class:`LeadingTrajectory`, ``lead_s = h``; motion only, the force target is not advanced);
+jaw_lab's own runs are not changed.
 """
 from __future__ import annotations
 
@@ -137,9 +139,9 @@ def compare_task(task: str, series: TimeSeries, variant: str = ANCHOR) -> HemiCo
     for ms in switch:
         if np.isfinite(ms):
             keep &= np.abs(1e3 * t_s - ms) > SWITCH_WINDOW_STEPS * 1e3 * (t_s[1] - t_s[0]) + 1e-6
-    err_ours = 1e3 * np.linalg.norm(series['incisor_m'] - series['target_incisor_m'], axis=1)
+    err_ours = 1e3 * np.linalg.norm(series['incisor_m'] - series['target_incisor_m'], axis=1)[:n]
     err_theirs = np.linalg.norm(ref.stack(['inc_x_mm', 'inc_y_mm', 'inc_z_mm'])
-                                - ref.stack(['inctgt_x_mm', 'inctgt_y_mm', 'inctgt_z_mm']), axis=1)
+                                - ref.stack(['inctgt_x_mm', 'inctgt_y_mm', 'inctgt_z_mm']), axis=1)[:n]
     mine, yours = _phases(series['activation']), _phases(theirs)
     result = RunResult(f'hemi {task}', f'JawHemi, {variant}, ArtiSynth TrackingController', tuple(traces))
     return HemiComparison(

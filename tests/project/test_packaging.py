@@ -180,6 +180,9 @@ def test_built_wheel_installs_and_imports_every_module_on_its_own(tmp_path: Path
     assert report['postcan_vertices'] == load_model_mesh('postcan').n_vertices == 14855  # meshes read
     for data in ('model.json', 'postures.json', 'LICENSE', 'NOTICE', 'meshes/postcan.obj', 'meshes/maxilla.obj'):
         assert f'jaw_sim/data/{data}' in report['data'], data
+    reruns = ROOT / 'jaw_sim' / 'data' / 'reference_artisynth'  # ArtiSynth's reruns with forces, every file
+    assert {f'jaw_sim/data/reference_artisynth/{p.relative_to(reruns).as_posix()}' for p in reruns.rglob('*')
+            if p.is_file()} <= set(report['data'])
     configs = sorted(p.name for p in (ROOT / 'config').glob('*.yaml'))
     assert report['share'] == sorted(['package.xml', *(f'config/{c}' for c in configs)])
     declared = {Requirement(r).name for r in report['requires'] if 'extra ==' not in r}
