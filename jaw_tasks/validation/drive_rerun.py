@@ -37,12 +37,20 @@ def rerun_vs_record() -> dict[str, float]:
     return out
 
 
-def ours_vs_rerun(result: RunResult) -> tuple[Trace, Trace]:
+def ours_vs_rerun(result: RunResult) -> tuple[Trace, Trace, Trace]:
     """jaw_lab's ``hingeopenchew`` run (:func:`~jaw_tasks.validation.runs_forward.hingeopenchew`) vs today's rerun.
 
-    Returns the incisor trace (mm) and the muscle-force trace (N, the muscles of the record's
-    force probe that the rerun has).
+    Returns the incisor trace (mm), the muscle-force trace (N, the muscles of the record's force
+    probe that the rerun has) and the constraint-force trace (N, the jaw's joints, walls and bite
+    planes; ours as the force of the step ending at each of the rerun's 1 ms samples).
+
+    Raises
+    ------
+    ValueError
+        ``result`` does not carry its forward run.
     """
+    if result.forward is None:
+        raise ValueError(f'{result.name}: the run result carries no forward run to take its joint forces from')
     incisor, forces = result.traces[0], result.traces[-1]
     ours_incisor = Trace('hingeopenchew vs rerun: incisor displacement', 'mm', incisor.t_s, incisor.ours,
                          _rerun_on(incisor.t_s, 'disp_lowerincisor'), ('x', 'y', 'z'), vector=True)
@@ -50,5 +58,13 @@ def ours_vs_rerun(result: RunResult) -> tuple[Trace, Trace]:
     names = tuple(m for m in forces.columns if f'muscleforce_{m}_N' in rerun_forces.columns)
     idx = [forces.columns.index(m) for m in names]
     theirs = on_times(rerun_forces['time_s'], rerun_forces.stack([f'muscleforce_{m}_N' for m in names]), forces.t_s)
-    return ours_incisor, Trace('hingeopenchew vs rerun: muscle force', 'N', forces.t_s, forces.ours[:, idx], theirs,
-                               names)
+    joints = read_table(f'{RERUN}/constraint_forces_N.csv')
+    run = result.forward
+    model_names = run.constraint_names
+    t = joints['time_s'][joints['time_s'] <= run.t_s[-1] + 1e-9]
+    step_s = run.t_s[1] - run.t_s[0]
+    ours_joints = on_times(run.t_s + step_s, run.constraint_force_N, t)
+    theirs_joints = joints.stack([f'conforce_{c}_0_N' for c in model_names])[:len(t)]
+    return (ours_incisor,
+            Trace('hingeopenchew vs rerun: muscle force', 'N', forces.t_s, forces.ours[:, idx], theirs, names),
+            Trace('hingeopenchew vs rerun: constraint force', 'N', t, ours_joints, theirs_joints, model_names))

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from jaw_tasks.analysis.report_tables import Table
-from jaw_tasks.validation.compare import Trace, distance_rms, mean_correlation
+from jaw_tasks.validation.compare import Trace, agreement, distance_rms, mean_correlation
 from jaw_tasks.validation.drive_rerun import ours_vs_rerun, rerun_vs_record
 from jaw_tasks.validation.hemi_inverse import (
     PHASES,
@@ -49,7 +49,7 @@ class ArtiSynthMeasurements:
     variants_max_error_mm: dict[str, dict[str, float]]
     passive: tuple[PassiveComparison, ...]
     rerun_vs_record_mm: dict[str, float]
-    drive_vs_rerun: tuple[Trace, Trace]
+    drive_vs_rerun: tuple[Trace, Trace, Trace]  # incisor, muscle forces, constraint forces
     drive_vs_record_mm: float
     wall_squeeze: WallSqueeze
     wall_net_per_newton: float
@@ -154,11 +154,13 @@ def findings(m: ArtiSynthMeasurements) -> list[str]:
                  f'{max(walls["RLTRL"][2], walls["LLTRL"][2]):.2f} N): their net force on the jaw is '
                  f'{sq.max_net_N:.2f} N = {m.wall_net_per_newton:.4f} per N of squeeze, as the two mirrored wall rows '
                  'give; the motion hardly determines a squeeze, and the incisor agrees through it.')
-    inc, forces = m.drive_vs_rerun
+    inc, forces, joints = m.drive_vs_rerun
+    tmj = agreement(joints)[joints.columns.index('RTMJ')]
     lines.append(f'{m.rerun_vs_record_mm["lowerincisor"]:.2f} mm: today\'s ArtiSynth rerun of hingeopenchew (as '
                  f'probed) vs its old record; jaw_lab as probed is {m.drive_vs_record_mm:.2f} mm from the record and '
-                 f'{distance_rms(inc):.2f} mm from the rerun (muscle forces r {mean_correlation(forces, 1.0):.3f}): '
-                 'the record is not reproducible to better than the rerun\'s distance.')
+                 f'{distance_rms(inc):.2f} mm from the rerun (muscle forces r {mean_correlation(forces, 1.0):.3f}, RTMJ '
+                 f'force r {tmj.correlation:.3f}, RMS {tmj.rms:.2f} N of {tmj.reference_range:.0f} N): the record is '
+                 'not reproducible to better than the rerun\'s distance.')
     return lines
 
 
@@ -197,7 +199,9 @@ def artisynth_tables(m: ArtiSynthMeasurements) -> list[Table]:
                              _fmt(float(np.abs(constraint.ours - constraint.theirs).max()), 3), _fmt(p.old_record_mm, 3)))
     engaged_rows = [(f'{p.result.name}: {c}', _fmt(a, 3), _fmt(b, 3), _fmt(fa, 2), _fmt(fb, 2))
                     for p in m.passive for c, (a, b, fa, fb) in p.engagement.items() if max(b, fb) > 0]
-    inc, forces = m.drive_vs_rerun
+    inc, forces, joints = m.drive_vs_rerun
+    joint_rows = [(a.column, _fmt(a.rms), _fmt(a.max_abs), _fmt(a.correlation, 3), _fmt(a.reference_range))
+                  for a in agreement(joints) if a.reference_range > 0]
     drive_rows = [('ArtiSynth rerun vs old record', _fmt(m.rerun_vs_record_mm['lowerincisor']),
                    _fmt(m.rerun_vs_record_mm['rtmj_condyle']), '–'),
                   ('jaw_lab (as probed) vs old record', _fmt(m.drive_vs_record_mm), '–', '–'),
@@ -218,4 +222,6 @@ def artisynth_tables(m: ArtiSynthMeasurements) -> list[Table]:
                                                          'max N jaw_lab', 'max N ArtiSynth'), engaged_rows),
         _table('Recorded drive hingeopenchew', ('comparison', 'incisor RMS mm', 'right TMJ RMS mm',
                                                 'muscle force correlation'), drive_rows),
+        _table('hingeopenchew constraint forces: jaw_lab (as probed, hyoid fixed) vs ArtiSynth rerun, N',
+               ('constraint', 'RMS difference', 'max difference', 'correlation', 'ArtiSynth range'), joint_rows),
     ]

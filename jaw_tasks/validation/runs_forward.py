@@ -249,7 +249,7 @@ def forward_run(folder: str, art: str, config: ModelConfig = JAW_LARYNX_DEMO, du
              f"ArtiSynth's hyoid moved up to {np.linalg.norm(hyoid_mm, axis=1).max():.1f} mm (fixed in ours)",
              f'closer tone {drive.closer_tone:g}; maximum force scaled: '
              + (', '.join(f'{k} x {v:g}' for k, v in sorted(drive.force_scale.items())) or 'none'))
-    return RunResult(folder, 'JawLarynxDemo (our hyoid fixed)', tuple(traces), notes)
+    return RunResult(folder, 'JawLarynxDemo (our hyoid fixed)', tuple(traces), notes, run)
 
 
 def hingeopenchew(config: ModelConfig = JAW_LARYNX_DEMO, duration_s: float | None = None,

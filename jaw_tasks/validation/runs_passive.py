@@ -22,6 +22,7 @@ from jaw_tasks.io.artisynth_probes import read_probe_data
 from jaw_tasks.validation.compare import Trace
 from jaw_tasks.validation.setups import (
     JAW_DEMO,
+    ForwardRun,
     MILLINEWTON,
     MM,
     on_times,
@@ -37,12 +38,13 @@ OLD_MARKER_OFFSET_M = np.array([0.0, 1e-3, 0.0])
 
 @dataclass(frozen=True)
 class RunResult:
-    """One reference run reproduced: its traces and how it was set up."""
+    """One reference run reproduced: its traces, how it was set up and (forward runs) the run itself."""
 
     name: str
     setup: str
     traces: tuple[Trace, ...]
     notes: tuple[str, ...] = field(default_factory=tuple)
+    forward: ForwardRun | None = None
 
 
 def _incisor_trace(name: str, config: ModelConfig, duration_s: float, reference: str,

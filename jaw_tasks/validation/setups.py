@@ -69,6 +69,7 @@ class ForwardRun:
     points_m: Array  # (n_steps, n_points, 3)
     tensions_N: Array  # (n_steps, n_lines)
     constraint_force_N: Array  # (n_steps, n_constraints)
+    constraint_names: tuple[str, ...] = ()
 
 
 def run_forward(model: JawModel, duration_s: float, h_s: float, body_points_m: Array,
@@ -103,7 +104,7 @@ def run_forward(model: JawModel, duration_s: float, h_s: float, body_points_m: A
         forces[k] = rec.constraint_force_N
         if progress is not None and k % 1000 == 999:
             progress((k + 1) / n)
-    return ForwardRun(t, points, tensions, forces)
+    return ForwardRun(t, points, tensions, forces, model.constraint_names)
 
 
 def on_times(run_t_s: Array, values: Array, t_s: Array) -> Array:
