@@ -154,7 +154,10 @@ def compare_task(task: str, series: TimeSeries, variant: str = ANCHOR) -> HemiCo
         np.sqrt(np.mean(diff_pp[keep] ** 2, axis=0)))
 
 
-def capacities(tasks: tuple[str, ...] = ('clench_dev15', 'clench_dev10', 'clench_ip')) -> dict[str, tuple[float, float]]:
+CLENCHES = ('clench_dev15', 'clench_dev10', 'clench_ip')
+
+
+def capacities(tasks: tuple[str, ...] = CLENCHES) -> dict[str, tuple[float, float]]:
     """Bite-force capacity per clench, N: (jaw_lab's, ArtiSynth's ``B_paperscar`` bisection), same criteria."""
     return {t: (find_capacity(t).capacity_N, float(hemi_capacity('B_paperscar', t)['capacity_N'])) for t in tasks}
 

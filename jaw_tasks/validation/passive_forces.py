@@ -166,7 +166,7 @@ def lateral_wall_squeeze(run: str = 'stiffness', folder: str = '') -> WallSqueez
     """The squeeze of both lateral walls in ArtiSynth's rerun ``run`` (from its files alone)."""
     walls = read_table(f'intact_passive/{run}/{folder}constraints.csv')
     both = (walls['LLTRL_force_N'] > 1.0) & (walls['RLTRL_force_N'] > 1.0)
-    net = sum(walls.stack([f'{w}_fjaw_{a}_N' for a in 'xyz']) for w in ('LLTRL', 'RLTRL'))[both]
+    net = (walls.stack([f'LLTRL_fjaw_{a}_N' for a in 'xyz']) + walls.stack([f'RLTRL_fjaw_{a}_N' for a in 'xyz']))[both]
     peak = np.maximum(walls['LLTRL_force_N'], walls['RLTRL_force_N'])[both]
     return WallSqueeze(walls['time_s'][both], float(peak.max(initial=0.0)),
                        float(np.linalg.norm(net, axis=1).max(initial=0.0)), float(np.abs(net[:, 0]).max(initial=0.0)))

@@ -12,7 +12,7 @@ import base64
 import html
 import json
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +38,7 @@ from jaw_tasks.validation.runs_passive import (
     stability,
     stiffness,
 )
+from jaw_tasks.validation.tables import flat_table, fmt
 
 #: The runs, in report order.
 RUNS: dict[str, Callable[..., RunResult]] = {
@@ -89,18 +90,9 @@ def _overlay(trace: Trace, out_png: Path) -> Path:
     return out_png
 
 
-def _fmt(x: float, digits: int = 2) -> str:
-    return '–' if not np.isfinite(x) else f'{x:.{digits}f}'
-
-
 def _fmt_small(x: float) -> str:
     """Two decimals, or three significant digits below 0.01 (a fitted excitation of 0.001)."""
-    return f'{x:.3g}' if np.isfinite(x) and 0 < abs(x) < 0.01 else _fmt(x)
-
-
-def _flat_table(title: str, columns: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> Table:
-    """A one-level :class:`Table` (each column its own group)."""
-    return Table(title, tuple((c, 1) for c in columns[1:]), (columns[0],) + ('',) * (len(columns) - 1), tuple(rows))
+    return f'{x:.3g}' if np.isfinite(x) and 0 < abs(x) < 0.01 else fmt(x)
 
 
 def agreement_tables(runs: tuple[RunResult, ...]) -> list[Table]:
@@ -112,11 +104,11 @@ def agreement_tables(runs: tuple[RunResult, ...]) -> list[Table]:
             for a in agreement(trace):
                 if not trace.vector and a.reference_range <= (FORCE_RANGE_N if trace.unit == 'N' else 0.01):
                     continue
-                rows.append((f'{trace.name.split(": ", 1)[1]} {a.column}', _fmt(a.rms, 3 if trace.unit == '1' else 2),
-                             _fmt(a.max_abs, 3 if trace.unit == '1' else 2), _fmt(a.correlation, 3),
-                             _fmt(1e3 * a.lag_s, 0), _fmt(a.reference_range, 3 if trace.unit == '1' else 2),
+                rows.append((f'{trace.name.split(": ", 1)[1]} {a.column}', fmt(a.rms, 3 if trace.unit == '1' else 2),
+                             fmt(a.max_abs, 3 if trace.unit == '1' else 2), fmt(a.correlation, 3),
+                             fmt(1e3 * a.lag_s, 0), fmt(a.reference_range, 3 if trace.unit == '1' else 2),
                              trace.unit))
-        tables.append(_flat_table(f'{run.name} ({run.setup})', ('quantity', 'RMS difference', 'max difference',
+        tables.append(flat_table(f'{run.name} ({run.setup})', ('quantity', 'RMS difference', 'max difference',
                                                                     'correlation', 'best lag ms', 'ArtiSynth range',
                                                                     'unit'), rows))
     return tables
@@ -128,10 +120,10 @@ def summary_table(runs: tuple[RunResult, ...], notes: dict[str, str]) -> Table:
     for run in runs:
         rms, r_inc, r_force = summary_row(run)
         ok = rms <= RMS_THRESHOLD_MM and not (np.isfinite(r_force) and r_force < CORRELATION_THRESHOLD)
-        rows.append((run.name, _fmt(rms), _fmt(r_inc, 3), _fmt(r_force, 3), 'yes' if ok else 'no',
+        rows.append((run.name, fmt(rms), fmt(r_inc, 3), fmt(r_force, 3), 'yes' if ok else 'no',
                      notes.get(run.name, '')))
     rows.append(('rightchew', '–', '–', '–', '–', 'inputs only: its .raw outputs are empty (never recorded)'))
-    return _flat_table('Agreement with ArtiSynth (intact jaw)',
+    return flat_table('Agreement with ArtiSynth (intact jaw)',
                        ('run', 'incisor RMS distance mm', 'incisor correlation', 'force/excitation correlation',
                         'within 1 mm / 0.9', 'explanation'), rows)
 
@@ -139,7 +131,7 @@ def summary_table(runs: tuple[RunResult, ...], notes: dict[str, str]) -> Table:
 def explanation_table(measured: tuple[tuple[Explanation, float, float], ...]) -> Table:
     """Each measured explanation: run, change, metric before and after."""
     rows = tuple((e.run, e.metric, e.a_label, _fmt_small(a), e.b_label, _fmt_small(b)) for e, a, b in measured)
-    return _flat_table('Measured explanations of the gaps', ('run', 'metric', 'case A', 'A', 'case B', 'B'), rows)
+    return flat_table('Measured explanations of the gaps', ('run', 'metric', 'case A', 'A', 'case B', 'B'), rows)
 
 
 Measured = tuple[tuple[Explanation, float, float], ...]
@@ -212,9 +204,9 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
         figures.append((run, paths))
     inv = next(r for r in runs if r.name == 'inverse')
     pattern = peak_pattern(inv)
-    peak = _flat_table('inverse: excitations at peak opening (t = 0.502 s, right side)',
+    peak = flat_table('inverse: excitations at peak opening (t = 0.502 s, right side)',
                        ('muscle', 'jaw_lab', 'ArtiSynth'),
-                       [(m, _fmt(a, 3), _fmt(b, 3)) for m, (a, b) in pattern.items()])
+                       [(m, fmt(a, 3), fmt(b, 3)) for m, (a, b) in pattern.items()])
     tables.insert(2 if measured else 1, peak)
     lines = findings(reruns) if reruns is not None else []
     tables = (artisynth_tables(reruns) if reruns is not None else []) + tables

@@ -34,7 +34,7 @@ from jaw_tasks.validation.passive_forces import (
 from jaw_tasks.validation.reference_artisynth import HEMI_TASKS, HEMI_VARIANTS
 from jaw_tasks.validation.runs_forward import AS_PROBED, hingeopenchew
 from jaw_tasks.validation.runs_passive import RunResult
-
+from jaw_tasks.validation.tables import flat_table, fmt
 
 #: Steps of ArtiSynth's excitations replayed open-loop (past OPEN->CLOSE's RTMJ change at 61-63 ms).
 REPLAY_STEPS = 100
@@ -82,8 +82,9 @@ def measure_artisynth(progress: Callable[[str], None] = print, hemi_duration_s: 
     for run in ('incisorForce', 'stiffness'):
         for stepping in STEPPINGS:
             passive.append(passive_forces(run, stepping, passive_duration_s))
-            progress(f'[ArtiSynth passive] {run} {stepping} step: incisor {distance_rms(passive[-1].result.traces[0]):.3f}'
-                     f' mm, old record {passive[-1].old_record_mm:.3f} mm')
+            last = passive[-1]
+            progress(f'[ArtiSynth passive] {run} {stepping} step: incisor {distance_rms(last.result.traces[0]):.3f}'
+                     f' mm, old record {last.old_record_mm:.3f} mm')
     probed = hingeopenchew(drive=AS_PROBED, duration_s=drive_duration_s)
     return ArtiSynthMeasurements(tuple(hemi), caps, {v: variant_behaviour(v) for v in HEMI_VARIANTS}, tuple(passive),
                                  rerun_vs_record(), ours_vs_rerun(probed), distance_rms(probed.traces[0]),
@@ -134,8 +135,9 @@ def findings(m: ArtiSynthMeasurements) -> list[str]:
         f'bound at different steps (REST->OPEN replay {m.replay["rest_to_open"][0]:.4f} mm).',
     ]
     if m.capacities_N:
-        lines.append('capacities ' + ' / '.join(f'{a:.1f}' for a, _ in m.capacities_N.values()) + ' N (jaw_lab) vs '
-                     + ' / '.join(f'{b:.1f}' for _, b in m.capacities_N.values()) + ' N (ArtiSynth), DEV15 / DEV10 / IP.')
+        ours, theirs = zip(*m.capacities_N.values())
+        lines.append('capacities ' + ' / '.join(f'{a:.1f}' for a in ours) + ' N (jaw_lab) vs '
+                     + ' / '.join(f'{b:.1f}' for b in theirs) + ' N (ArtiSynth), DEV15 / DEV10 / IP.')
     lines += [
         f'{m.variants_max_error_mm["B_paperscar"]["open_to_close"]:.1f} mm: ArtiSynth\'s own largest OPEN->CLOSE '
         'incisor error in its default (non-incremental) mode; '
@@ -158,18 +160,10 @@ def findings(m: ArtiSynthMeasurements) -> list[str]:
     tmj = agreement(joints)[joints.columns.index('RTMJ')]
     lines.append(f'{m.rerun_vs_record_mm["lowerincisor"]:.2f} mm: today\'s ArtiSynth rerun of hingeopenchew (as '
                  f'probed) vs its old record; jaw_lab as probed is {m.drive_vs_record_mm:.2f} mm from the record and '
-                 f'{distance_rms(inc):.2f} mm from the rerun (muscle forces r {mean_correlation(forces, 1.0):.3f}, RTMJ '
-                 f'force r {tmj.correlation:.3f}, RMS {tmj.rms:.2f} N of {tmj.reference_range:.0f} N): the record is '
-                 'not reproducible to better than the rerun\'s distance.')
+                 f'{distance_rms(inc):.2f} mm from the rerun (muscle forces r {mean_correlation(forces, 1.0):.3f}, '
+                 f'RTMJ force r {tmj.correlation:.3f}, RMS {tmj.rms:.2f} N of {tmj.reference_range:.0f} N): the '
+                 'record is not reproducible to better than the rerun\'s distance.')
     return lines
-
-
-def _fmt(x: float, digits: int = 2) -> str:
-    return '–' if not np.isfinite(x) else f'{x:.{digits}f}'
-
-
-def _table(title: str, columns: tuple[str, ...], rows: list[tuple[str, ...]]) -> Table:
-    return Table(title, tuple((c, 1) for c in columns[1:]), (columns[0],) + ('',) * (len(columns) - 1), tuple(rows))
 
 
 def artisynth_tables(m: ArtiSynthMeasurements) -> list[Table]:
@@ -178,50 +172,52 @@ def artisynth_tables(m: ArtiSynthMeasurements) -> list[Table]:
     for h in m.hemi:
         worst = int(np.argmax(h.max_pp))
         e = h.incisor_error_mm
-        hemi_rows.append((h.task, _fmt(np.sqrt(np.mean(h.rms_pp ** 2)), 3), f'{_fmt(h.max_pp[worst], 1)} '
-                          f'({h.muscles[worst]})', _fmt(np.nanmin(h.correlation), 3),
-                          _fmt(h.rms_without_switch_pp.max(), 2),
-                          f'{_fmt(e[0], 3)} / {_fmt(e[1], 3)}', f'{_fmt(e[2], 3)} / {_fmt(e[3], 3)}',
-                          ', '.join(f'{_fmt(s, 0)}' for s in h.switch_ms)))
-    phase_rows = [(h.task, *(f'{_fmt(h.phase_agreement(p)[0], 4)} / {_fmt(h.phase_agreement(p)[1], 2)}'
+        hemi_rows.append((h.task, fmt(np.sqrt(np.mean(h.rms_pp ** 2)), 3), f'{fmt(h.max_pp[worst], 1)} '
+                          f'({h.muscles[worst]})', fmt(np.nanmin(h.correlation), 3),
+                          fmt(h.rms_without_switch_pp.max(), 2),
+                          f'{fmt(e[0], 3)} / {fmt(e[1], 3)}', f'{fmt(e[2], 3)} / {fmt(e[3], 3)}',
+                          ', '.join(f'{fmt(s, 0)}' for s in h.switch_ms)))
+    phase_rows = [(h.task, *(f'{fmt(h.phase_agreement(p)[0], 4)} / {fmt(h.phase_agreement(p)[1], 2)}'
                              for p in PHASES)) for h in m.hemi]
-    cap_rows = [(t, _fmt(a, 1), _fmt(b, 1)) for t, (a, b) in m.capacities_N.items()]
-    variant_rows = [(v, *(_fmt(m.variants_max_error_mm[v][t], 3) for t in HEMI_TASKS)) for v in m.variants_max_error_mm]
+    cap_rows = [(t, fmt(a, 1), fmt(b, 1)) for t, (a, b) in m.capacities_N.items()]
+    variant_rows = [(v, *(fmt(m.variants_max_error_mm[v][t], 3) for t in HEMI_TASKS)) for v in m.variants_max_error_mm]
     passive_rows = []
     for p in m.passive:
         tr = {t.name.split(': ', 1)[1]: t for t in p.result.traces}
         muscle, constraint = tr['muscle force'], tr['constraint force']
-        passive_rows.append((p.result.name, p.result.setup.split('; ')[1], _fmt(distance_rms(tr['incisor displacement']), 3),
-                             _fmt(distance_rms(tr['rtmj displacement']), 3),
-                             _fmt(float(np.sqrt(np.mean((tr['jaw rotation about x'].ours
+        against = p.result.setup.split('; ')[1]
+        passive_rows.append((p.result.name, against, fmt(distance_rms(tr['incisor displacement']), 3),
+                             fmt(distance_rms(tr['rtmj displacement']), 3),
+                             fmt(float(np.sqrt(np.mean((tr['jaw rotation about x'].ours
                                                          - tr['jaw rotation about x'].theirs) ** 2))), 4),
-                             _fmt(float(np.abs(muscle.ours - muscle.theirs).max()), 4),
-                             _fmt(float(np.abs(constraint.ours - constraint.theirs).max()), 3), _fmt(p.old_record_mm, 3)))
-    engaged_rows = [(f'{p.result.name}: {c}', _fmt(a, 3), _fmt(b, 3), _fmt(fa, 2), _fmt(fb, 2))
+                             fmt(float(np.abs(muscle.ours - muscle.theirs).max()), 4),
+                             fmt(float(np.abs(constraint.ours - constraint.theirs).max()), 3), fmt(p.old_record_mm, 3)))
+    engaged_rows = [(f'{p.result.name}: {c}', fmt(a, 3), fmt(b, 3), fmt(fa, 2), fmt(fb, 2))
                     for p in m.passive for c, (a, b, fa, fb) in p.engagement.items() if max(b, fb) > 0]
     inc, forces, joints = m.drive_vs_rerun
-    joint_rows = [(a.column, _fmt(a.rms), _fmt(a.max_abs), _fmt(a.correlation, 3), _fmt(a.reference_range))
+    joint_rows = [(a.column, fmt(a.rms), fmt(a.max_abs), fmt(a.correlation, 3), fmt(a.reference_range))
                   for a in agreement(joints) if a.reference_range > 0]
-    drive_rows = [('ArtiSynth rerun vs old record', _fmt(m.rerun_vs_record_mm['lowerincisor']),
-                   _fmt(m.rerun_vs_record_mm['rtmj_condyle']), '–'),
-                  ('jaw_lab (as probed) vs old record', _fmt(m.drive_vs_record_mm), '–', '–'),
-                  ('jaw_lab (as probed) vs ArtiSynth rerun', _fmt(distance_rms(inc)), '–',
-                   _fmt(mean_correlation(forces, 1.0), 3))]
+    drive_rows = [('ArtiSynth rerun vs old record', fmt(m.rerun_vs_record_mm['lowerincisor']),
+                   fmt(m.rerun_vs_record_mm['rtmj_condyle']), '–'),
+                  ('jaw_lab (as probed) vs old record', fmt(m.drive_vs_record_mm), '–', '–'),
+                  ('jaw_lab (as probed) vs ArtiSynth rerun', fmt(distance_rms(inc)), '–',
+                   fmt(mean_correlation(forces, 1.0), 3))]
     return [
-        _table('Hemi inverse vs ArtiSynth TrackingController (B_paperscar_incr)',
+        flat_table('Hemi inverse vs ArtiSynth TrackingController (B_paperscar_incr)',
                ('task', 'excitation RMS pp', 'max pp (muscle)', 'min correlation', 'RMS without segment change pp',
                 'incisor error jaw_lab mean / max mm', 'ArtiSynth mean / max mm', 'RTMJ segment change ms (ours, AS)'),
                hemi_rows),
-        _table('Paper-style phase values: cosine / largest difference pp', ('task',) + PHASES, phase_rows),
-        _table('Bite-force capacity, N (2 % force, 0.5 mm incisor)', ('clench', 'jaw_lab', 'ArtiSynth'), cap_rows),
-        _table("ArtiSynth's own variants: largest incisor tracking error, mm", ('variant',) + HEMI_TASKS, variant_rows),
-        _table('Intact passive runs with forces', ('run', 'against', 'incisor RMS mm', 'right TMJ RMS mm',
+        flat_table('Paper-style phase values: cosine / largest difference pp', ('task',) + PHASES, phase_rows),
+        flat_table('Bite-force capacity, N (2 % force, 0.5 mm incisor)', ('clench', 'jaw_lab', 'ArtiSynth'), cap_rows),
+        flat_table("ArtiSynth's own variants: largest incisor tracking error, mm", ('variant',) + HEMI_TASKS,
+                   variant_rows),
+        flat_table('Intact passive runs with forces', ('run', 'against', 'incisor RMS mm', 'right TMJ RMS mm',
                                                    'rotation RMS deg', 'muscle force max diff N',
                                                    'constraint force max diff N', 'old record RMS mm'), passive_rows),
-        _table('Constraint engagement (10 ms samples)', ('run: constraint', 'engaged jaw_lab', 'engaged ArtiSynth',
+        flat_table('Constraint engagement (10 ms samples)', ('run: constraint', 'engaged jaw_lab', 'engaged ArtiSynth',
                                                          'max N jaw_lab', 'max N ArtiSynth'), engaged_rows),
-        _table('Recorded drive hingeopenchew', ('comparison', 'incisor RMS mm', 'right TMJ RMS mm',
+        flat_table('Recorded drive hingeopenchew', ('comparison', 'incisor RMS mm', 'right TMJ RMS mm',
                                                 'muscle force correlation'), drive_rows),
-        _table('hingeopenchew constraint forces: jaw_lab (as probed, hyoid fixed) vs ArtiSynth rerun, N',
+        flat_table('hingeopenchew constraint forces: jaw_lab (as probed, hyoid fixed) vs ArtiSynth rerun, N',
                ('constraint', 'RMS difference', 'max difference', 'correlation', 'ArtiSynth range'), joint_rows),
     ]

@@ -22,9 +22,9 @@ from jaw_tasks.io.artisynth_probes import read_probe_data
 from jaw_tasks.validation.compare import Trace
 from jaw_tasks.validation.setups import (
     JAW_DEMO,
-    ForwardRun,
     MILLINEWTON,
     MM,
+    ForwardRun,
     on_times,
     reference_dir,
     run_forward,

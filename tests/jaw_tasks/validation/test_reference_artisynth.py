@@ -41,7 +41,7 @@ def test_capacities_match_the_json_module_and_their_trials():
 
 def test_a_missing_column_names_the_file_and_the_column():
     table = read_table('intact_passive/stiffness/constraints.csv')
-    with pytest.raises(KeyError, match="constraints.csv: no column 'RTMJ_force_mN'"):
+    with pytest.raises(KeyError, match=r"constraints\.csv: no column 'RTMJ_force_mN'"):
         table['RTMJ_force_mN']
     assert table.names_like('RTMJ_') == ['RTMJ_force_N', 'RTMJ_engaged', 'RTMJ_distance_m', 'RTMJ_fjaw_x_N',
                                          'RTMJ_fjaw_y_N', 'RTMJ_fjaw_z_N']
