@@ -160,14 +160,12 @@ EXPLANATIONS: tuple[Explanation, ...] = (
     Explanation('incisorForce', "ArtiSynth's inverse excitations replayed open-loop on our JawDemo model (no load): "
                                 'condylar slide at peak opening (0.5 s), mm', 'ours',
                 lambda run: _replay_split('ours', 1), 'ArtiSynth', lambda run: _replay_split('theirs', 1),
-                summary='release under gravity agrees to 0.15 mm; the gap grows with the load: at 5 s our jaw '
-                        'has rotated 3.1 deg more and its condyles slid 1.4 mm less along the 40 deg plane. At '
-                        "ArtiSynth's own configurations our model is not in static balance (0.62 N backward, "
-                        '0.029 N m opening at 3 s; 0.04 N at ours): the difference is in the static forces, not '
-                        "the dynamics. ArtiSynth's other JawDemo record (inverse) shows the same split with no "
-                        'load at all (its excitations replayed on ours: 1.0 deg more rotation, 0.74 mm less slide '
-                        'at peak opening), so the load is not the cause; damping, walls, TMJ angle, uniform '
-                        "passive scaling, the JawLarynxDemo runs' drive do not explain it; cause not found"),
+                summary="cause found: the record was stepped with ArtiSynth's BackwardEuler, whose velocity "
+                        'projection after the unconstrained implicit step leaves a net force no recorded column '
+                        "shows; ArtiSynth's own rerun with ConstrainedBackwardEuler agrees with jaw_lab's step, and "
+                        "jaw_lab's BackwardEuler-compatible step (jaw_sim.backward_euler) reproduces the record "
+                        '(findings above). The measurements below (static residual at its configurations, the '
+                        'inverse replay) are what that integrator difference looks like at ArtiSynth\'s poses.'),
     Explanation('incisorForce', 'the same replay: jaw rotation at peak opening (0.5 s), deg', 'ours',
                 lambda run: _replay_split('ours', 0), 'ArtiSynth', lambda run: _replay_split('theirs', 0)),
     Explanation('incisorForce', "the same replay: incisor RMS vs ArtiSynth's actual path, mm",
@@ -180,8 +178,9 @@ EXPLANATIONS: tuple[Explanation, ...] = (
                     frame_damping_Nms_per_rad=2e-4)).traces[0])),
     Explanation('stiffness', 'incisor RMS mm', 'without the one-sided bite planes',
                 lambda run: distance_rms(stiffness(with_changes(JAW_DEMO, bite_planes=())).traces[0]),
-                summary='the same load-dependent backward slide as incisorForce (y); the one-sided bite '
-                        'planes are needed'),
+                summary="cause found, as incisorForce: ArtiSynth's BackwardEuler integrator (findings above; "
+                        'the old record also differs from its own rerun in the first and last cubic segments); '
+                        'the one-sided bite planes are needed'),
     Explanation('stability', 'incisor drop in the first 10 ms, mm', 'ArtiSynth stability run',
                 lambda run: _displacement_at(read_probe_data(reference_dir() / 'stability/pos.txt'), 0.01),
                 'ArtiSynth JawDemo incisorForce run',

@@ -42,9 +42,9 @@ CONSTRAINTS = ('RTMJ', 'RPOST', 'RBITE')
 PHASES = ('start', 'peak', 'end')
 #: A step whose excitations differ by more than this (pp) is listed as a difference to explain.
 LISTED_PP = 1.0
-#: A one-step fall of the RTMJ force larger than this (N) marks a change of its active segment.
+#: A one-step fall of the RTMJ force larger than this (N) marks the openers leaving their upper bound.
 SWITCH_DROP_N = 10.0
-#: Steps either side of a one-step RTMJ force jump (a TMJ segment change) counted as its response.
+#: Steps either side of that fall counted as the release (left out of ``rms_without_switch_pp``).
 SWITCH_WINDOW_STEPS = 3
 
 

@@ -54,10 +54,16 @@ class ArtiSynthMeasurements:
     wall_squeeze: WallSqueeze
     wall_net_per_newton: float
     replay: dict[str, tuple[float, float]]  # task: (max incisor distance mm, max RTMJ force difference N)
+    without_lead_pp: float  # REST->OPEN excitation RMS with jaw_lab aiming as it does (no lead)
 
     def runs(self) -> tuple[RunResult, ...]:
         """The comparisons as report runs (their traces get overlays and agreement tables)."""
         return tuple(h.result for h in self.hemi) + tuple(p.result for p in self.passive)
+
+
+def _overall_pp(h: HemiComparison) -> float:
+    """Excitation RMS difference over all muscles and rows, pp."""
+    return float(np.sqrt(np.mean(h.rms_pp ** 2)))
 
 
 def measure_artisynth(progress: Callable[[str], None] = print, hemi_duration_s: float | None = None,
@@ -71,7 +77,8 @@ def measure_artisynth(progress: Callable[[str], None] = print, hemi_duration_s: 
     hemi = []
     for task in HEMI_TASKS:
         hemi.append(compare_task(task, hemi_run(task, hemi_duration_s)))
-        progress(f'[ArtiSynth hemi] {task}: excitation RMS {np.sqrt(np.mean(hemi[-1].rms_pp ** 2)):.2f} pp')
+        progress(f'[ArtiSynth hemi] {task}: excitation RMS {_overall_pp(hemi[-1]):.2f} pp')
+    without_lead = compare_task('rest_to_open', hemi_run('rest_to_open', hemi_duration_s, lead_s=0.0))
     caps = capacities() if with_capacities else {}
     progress('[ArtiSynth hemi] capacities ' + ', '.join(f'{t} {a:.0f}/{b:.0f} N' for t, (a, b) in caps.items()))
     replay = {}
@@ -88,7 +95,8 @@ def measure_artisynth(progress: Callable[[str], None] = print, hemi_duration_s: 
     probed = hingeopenchew(drive=AS_PROBED, duration_s=drive_duration_s)
     return ArtiSynthMeasurements(tuple(hemi), caps, {v: variant_behaviour(v) for v in HEMI_VARIANTS}, tuple(passive),
                                  rerun_vs_record(), ours_vs_rerun(probed), distance_rms(probed.traces[0]),
-                                 lateral_wall_squeeze(), wall_pair_net_per_newton(), replay)
+                                 lateral_wall_squeeze(), wall_pair_net_per_newton(), replay,
+                                 _overall_pp(without_lead))
 
 
 def _peak_muscle(h: HemiComparison) -> int:
@@ -120,9 +128,9 @@ def findings(m: ArtiSynthMeasurements) -> list[str]:
     lines = [
         f'{cos:.4f}: smallest cosine of jaw_lab\'s and ArtiSynth\'s peak and end excitations over the five hemi tasks '
         '(TrackingController on JawHemi, the paper\'s set-up).',
-        f'{max(np.sqrt(np.mean(h.rms_pp ** 2)) for h in m.hemi if h.task != "open_to_close"):.3f} pp: largest '
-        'excitation RMS over all muscles of the other four tasks, with ArtiSynth\'s target timing (its motion '
-        'target leads one step).',
+        f'{max(_overall_pp(h) for h in m.hemi if h.task != "open_to_close"):.3f} pp: largest '
+        'excitation RMS over all muscles of the other four tasks, jaw_lab aiming one step further along the '
+        f'trajectory as ArtiSynth\'s controller does ({m.without_lead_pp:.3f} pp in REST->OPEN without).',
         f'{oc.phase_agreement("peak")[1]:.1f} pp at peak OPEN->CLOSE: one step of {oc.muscles[_peak_muscle(oc)]} '
         f'(with the other openers and geniohyoids) when the openers leave their upper bound and the RTMJ force '
         f'drops, at {oc.switch_ms[0]:.0f} ms in jaw_lab and {oc.switch_ms[1]:.0f} ms in ArtiSynth; without ±3 steps '
@@ -172,7 +180,7 @@ def artisynth_tables(m: ArtiSynthMeasurements) -> list[Table]:
     for h in m.hemi:
         worst = int(np.argmax(h.max_pp))
         e = h.incisor_error_mm
-        hemi_rows.append((h.task, fmt(np.sqrt(np.mean(h.rms_pp ** 2)), 3), f'{fmt(h.max_pp[worst], 1)} '
+        hemi_rows.append((h.task, fmt(_overall_pp(h), 3), f'{fmt(h.max_pp[worst], 1)} '
                           f'({h.muscles[worst]})', fmt(np.nanmin(h.correlation), 3),
                           fmt(h.rms_without_switch_pp.max(), 2),
                           f'{fmt(e[0], 3)} / {fmt(e[1], 3)}', f'{fmt(e[2], 3)} / {fmt(e[3], 3)}',
@@ -204,8 +212,8 @@ def artisynth_tables(m: ArtiSynthMeasurements) -> list[Table]:
                    fmt(mean_correlation(forces, 1.0), 3))]
     return [
         flat_table('Hemi inverse vs ArtiSynth TrackingController (B_paperscar_incr)',
-               ('task', 'excitation RMS pp', 'max pp (muscle)', 'min correlation', 'RMS without segment change pp',
-                'incisor error jaw_lab mean / max mm', 'ArtiSynth mean / max mm', 'RTMJ segment change ms (ours, AS)'),
+               ('task', 'excitation RMS pp', 'max pp (muscle)', 'min correlation', 'RMS without the release pp',
+                'incisor error jaw_lab mean / max mm', 'ArtiSynth mean / max mm', "openers' release ms (ours, AS)"),
                hemi_rows),
         flat_table('Paper-style phase values: cosine / largest difference pp', ('task',) + PHASES, phase_rows),
         flat_table('Bite-force capacity, N (2 % force, 0.5 mm incisor)', ('clench', 'jaw_lab', 'ArtiSynth'), cap_rows),
