@@ -12,6 +12,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from jaw_sim.backward_euler import BackwardEulerSimulator
 from jaw_tasks.io.artisynth_probes import ProbeData, read_probe_data
 from jaw_tasks.validation import muscle_sides, recorded_drive, runs_forward, runs_inverse, statics
 from jaw_tasks.validation.compare import (
@@ -143,7 +144,9 @@ EXPLANATIONS: tuple[Explanation, ...] = (
     Explanation('inverse', 'mean excitation correlation', 'lateral pterygoid parts summed (rip + rsp)',
                 lambda run: _excitation_r(run, True), a=_excitation_r,
                 summary="tracking agrees to 0.03 mm; ArtiSynth's lp exciter drives both lateral pterygoid parts, "
-                        'our per-muscle QP uses the inferior part alone: summed, the patterns agree'),
+                        'our per-muscle QP uses the inferior part alone: summed, the patterns agree; its computed '
+                        "excitations replayed open-loop follow its incisor path when stepped as ArtiSynth's JawDemo "
+                        'was (BackwardEuler), not with our own step'),
     Explanation('incisorForce', 'incisor RMS mm', 'first 0.1 s only (load < 0.12 N, gravity release)',
                 lambda run: _window_rms(run, 0.1)),
     Explanation('incisorForce', 'y range, ours / ArtiSynth', 'ours', _y_range_ratio, 'ArtiSynth', lambda run: 1.0),
@@ -166,6 +169,10 @@ EXPLANATIONS: tuple[Explanation, ...] = (
                         "jaw_lab's BackwardEuler-compatible step (jaw_sim.backward_euler) reproduces the record "
                         '(findings above). The measurements below (static residual at its configurations, the '
                         'inverse replay) are what that integrator difference looks like at ArtiSynth\'s poses.'),
+    Explanation('inverse', "ArtiSynth's inverse excitations replayed open-loop on our JawDemo model: incisor RMS vs "
+                           "its actual path, mm", "ArtiSynth's BackwardEuler step (jaw_sim.backward_euler)",
+                lambda run: distance_rms(runs_inverse.replay(stepper=BackwardEulerSimulator)),
+                "jaw_lab's step", lambda run: distance_rms(_replay())),
     Explanation('incisorForce', 'the same replay: jaw rotation at peak opening (0.5 s), deg', 'ours',
                 lambda run: _replay_split('ours', 0), 'ArtiSynth', lambda run: _replay_split('theirs', 0)),
     Explanation('incisorForce', "the same replay: incisor RMS vs ArtiSynth's actual path, mm",

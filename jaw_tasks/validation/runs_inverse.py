@@ -98,13 +98,15 @@ def inverse(config: ModelConfig = JAW_DEMO, duration_s: float = 1.0,
                      ('ArtiSynth excitations mapped to muscles through its exciter groups (muscleGroupsInfo.txt)',))
 
 
-def replay(config: ModelConfig = JAW_DEMO, duration_s: float = 1.0, drive: RecordedDrive = AS_PROBED) -> Trace:
+def replay(config: ModelConfig = JAW_DEMO, duration_s: float = 1.0, drive: RecordedDrive = AS_PROBED,
+           stepper: type[Simulator] = Simulator) -> Trace:
     """ArtiSynth's computed excitations played open-loop on our JawDemo model: our incisor vs its actual path.
 
     Each muscle line gets the net excitation of the exciters that reach it (:func:`exciter_matrix`,
     linear between the 10 ms samples); no controller. A check of the JawDemo model with active muscles
     and no external load, independent of our QP. ``drive.force_scale`` scales maximum forces (its tone
-    is not used: the replayed excitations are ArtiSynth's net ones).
+    is not used: the replayed excitations are ArtiSynth's net ones). ``stepper``: jaw_lab's step or
+    :class:`jaw_sim.backward_euler.BackwardEulerSimulator` (the integrator of ArtiSynth's JawDemo).
     """
     model = driven_model(replace(config, rmy='separate_parts'), drive)
     ref_dir = reference_dir() / 'inverse'
@@ -117,7 +119,7 @@ def replay(config: ModelConfig = JAW_DEMO, duration_s: float = 1.0, drive: Recor
     def activations(t_s: float) -> np.ndarray:
         return np.clip(to_activations @ (to_lines @ excit.at(t_s)), 0.0, 1.0)
     inc = model.body_points_m[model.point_index('lower_incisor')]
-    run = run_forward(model, duration_s, H_S, inc[None, :], activations=activations)
+    run = run_forward(model, duration_s, H_S, inc[None, :], activations=activations, stepper=stepper)
     actual = read_probe_data(ref_dir / 'source_positions.txt')
     keep = actual.times_s <= run.t_s[-1] + 1e-9
     times = actual.times_s[keep]

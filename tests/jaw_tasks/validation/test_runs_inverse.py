@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from jaw_sim.backward_euler import BackwardEulerSimulator
 from jaw_tasks.validation.compare import (
     agreement,
     distance_rms,
@@ -33,6 +34,14 @@ def test_replayed_excitations_follow_artisynths_incisor_path():
     assert z.correlation > 0.99 and y.correlation > 0.9  # measured 0.9986 (z), 0.949 (y: ours slides back more)
     peak = int(np.argmin(np.abs(trace.t_s - 0.5)))
     assert abs(trace.ours[peak, 2] - trace.theirs[peak, 2]) < 1.0  # opening at peak: measured 19.98 vs 19.24 mm
+
+
+def test_the_replay_follows_artisynth_when_stepped_as_artisynth_did():
+    """JawDemo's inverse record was stepped with BackwardEuler too: the BackwardEuler-compatible step replays it."""
+    trace = replay(stepper=BackwardEulerSimulator)
+    assert distance_rms(trace) <= 1.1 * 0.079 + 0.01  # measured 0.079 mm (jaw_lab's own step: 1.43)
+    peak = int(np.argmin(np.abs(trace.t_s - 0.5)))
+    assert abs(trace.ours[peak, 2] - trace.theirs[peak, 2]) < 0.1
 
 
 def test_the_jawlarynxdemo_lateral_pterygoid_scale_does_not_hold_in_jawdemo():
