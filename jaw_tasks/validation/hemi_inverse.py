@@ -128,7 +128,7 @@ def compare_task(task: str, series: TimeSeries, variant: str = ANCHOR) -> HemiCo
     diff_pp = 100 * (ours - theirs)
     traces = [Trace(f'{task}: incisor', 'mm', t_s[:n - 1], 1e3 * series['incisor_m'][1:n],  # the state after step k
                     ref.stack(['inc_x_mm', 'inc_y_mm', 'inc_z_mm'])[:n - 1], ('x', 'y', 'z'), vector=True),
-              Trace(f'{task}: excitation', '1', t_s, ours, theirs, names),
+              Trace(f'{task}: excitation', '%', t_s, 100 * ours, 100 * theirs, names),
               Trace(f'{task}: muscle force', 'N', t_s, muscle_forces_N(series)[ours_rows],
                     ref.stack([f'force_{m}_N' for m in names])[:n], names)]
     pairs = {c: p for c in CONSTRAINTS if (p := _constraint(series, ref, c, ours_rows)) is not None}

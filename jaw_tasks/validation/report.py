@@ -209,7 +209,8 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
                        [(m, fmt(a, 3), fmt(b, 3)) for m, (a, b) in pattern.items()])
     tables.insert(2 if measured else 1, peak)
     lines = findings(reruns) if reruns is not None else []
-    tables = (artisynth_tables(reruns) if reruns is not None else []) + tables
+    if reruns is not None:  # the reruns' summary tables first, their per-quantity tables after the recorded runs'
+        tables = artisynth_tables(reruns) + tables + agreement_tables(reruns.runs())
     md = [f'# {_TITLE}', '', 'Set-ups, sources and thresholds: `docs/validation.md`.', '']
     md += (['## Findings', ''] + [f'* {line}' for line in lines] + ['']) if lines else []
     md += [t.markdown() for t in tables]
@@ -228,7 +229,9 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
     html_parts.append('</body></html>')
     (out_dir / 'report.md').write_text('\n'.join(md), encoding='utf-8')
     (out_dir / 'report.html').write_text('\n'.join(html_parts), encoding='utf-8')
-    numbers: dict[str, Any] = {r.name: {t.name: [a.__dict__ for a in agreement(t)] for t in r.traces} for r in runs}
+    compared = runs + (reruns.runs() if reruns is not None else ())
+    numbers: dict[str, Any] = {r.name: {t.name: [a.__dict__ for a in agreement(t)] for t in r.traces}
+                               for r in compared}
     if reruns is not None:
         numbers['artisynth_findings'] = lines
     numbers['explanations'] = [{'run': e.run, 'metric': e.metric, 'A': e.a_label, 'a': a, 'B': e.b_label, 'b': b}

@@ -112,8 +112,8 @@ def _start_muscle(h: HemiComparison) -> int:
 def _first_steps(h: HemiComparison, n: int = 3) -> str:
     """The first ``n`` excitations of the muscle with the largest start difference, ArtiSynth vs jaw_lab, %."""
     trace, j = h.result.traces[1], _start_muscle(h)
-    return (', '.join(f'{100 * v:.1f}' for v in trace.theirs[:n, j]) + ' vs '
-            + ', '.join(f'{100 * v:.1f}' for v in trace.ours[:n, j]) + ' %')
+    return (', '.join(f'{v:.1f}' for v in trace.theirs[:n, j]) + ' vs '
+            + ', '.join(f'{v:.1f}' for v in trace.ours[:n, j]) + ' %')
 
 
 def _passive(m: ArtiSynthMeasurements, run: str, stepping: str) -> PassiveComparison:

@@ -38,3 +38,26 @@ def test_report_files_hold_the_measured_agreement(tmp_path):
     assert result.html.read_text().count('data:image/png;base64,') == 4  # incisorForce 1 + inverse 3 traces
     with pytest.raises(FileExistsError, match='not empty'):
         write_validation_report(tmp_path / 'v', runs_to_do=todo)
+
+
+def test_report_opens_with_the_findings_against_artisynths_reruns(tmp_path):
+    """Short windows of the reruns' comparisons: findings first, in the Markdown, the HTML and the JSON."""
+    import json
+    from functools import partial
+
+    from jaw_tasks.validation.report import write_validation_report
+    from jaw_tasks.validation.report_artisynth import measure_artisynth
+    measure = partial(measure_artisynth, hemi_duration_s=0.1, passive_duration_s=0.5, drive_duration_s=0.2,
+                      with_capacities=False)
+    result = write_validation_report(tmp_path / 'v', progress=lambda line: None, explain=False,
+                                     runs_to_do={'inverse': partial(inverse, duration_s=0.1)}, artisynth=measure)
+    md = result.markdown.read_text().splitlines()
+    first_section = next(line for line in md if line.startswith('## '))
+    assert first_section == '## Findings'
+    numbers = json.loads((tmp_path / 'v' / 'agreement.json').read_text())
+    findings = numbers['artisynth_findings']
+    assert findings and all(f'* {line}' in md for line in findings)
+    assert 'hemi open_to_close' in numbers and 'stiffness (BackwardEuler step)' in numbers
+    excitation = numbers['hemi open_to_close']['open_to_close: excitation']
+    assert max(a['max_abs'] for a in excitation) == pytest.approx(100.0, abs=0.01)  # pp: RSP at the openers' release
+    assert '<h2>Findings</h2>' in result.html.read_text()
