@@ -173,6 +173,16 @@ def variant_behaviour(variant: str) -> dict[str, float]:
     return out
 
 
+def variant_vs_anchor_pp(variant: str) -> dict[str, float]:
+    """Excitation RMS (pp, all muscles and steps) of ArtiSynth's ``variant`` against its own :data:`ANCHOR` run."""
+    out = {}
+    for task in HEMI_TASKS:
+        a, b = hemi_timeseries(variant, task), hemi_timeseries(ANCHOR, task)
+        names = a.names_like('act_')
+        out[task] = float(100 * np.sqrt(np.mean((a.stack(names) - b.stack(names)) ** 2)))
+    return out
+
+
 def replay_excitations(task: str, n_steps: int, variant: str = ANCHOR) -> tuple[np.ndarray, np.ndarray]:
     """ArtiSynth's recorded excitations played open-loop on jaw_lab's patient, no controller.
 

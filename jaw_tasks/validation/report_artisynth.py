@@ -15,6 +15,7 @@ from jaw_tasks.analysis.report_tables import Table
 from jaw_tasks.validation.compare import Trace, agreement, distance_rms, mean_correlation
 from jaw_tasks.validation.drive_rerun import ours_vs_rerun, rerun_vs_record
 from jaw_tasks.validation.hemi_inverse import (
+    CLENCHES,
     PHASES,
     HemiComparison,
     capacities,
@@ -22,6 +23,7 @@ from jaw_tasks.validation.hemi_inverse import (
     hemi_run,
     replay_excitations,
     variant_behaviour,
+    variant_vs_anchor_pp,
 )
 from jaw_tasks.validation.passive_forces import (
     STEPPINGS,
@@ -31,7 +33,7 @@ from jaw_tasks.validation.passive_forces import (
     passive_forces,
     wall_pair_net_per_newton,
 )
-from jaw_tasks.validation.reference_artisynth import HEMI_TASKS, HEMI_VARIANTS
+from jaw_tasks.validation.reference_artisynth import HEMI_TASKS, HEMI_VARIANTS, hemi_capacity
 from jaw_tasks.validation.runs_forward import AS_PROBED, hingeopenchew
 from jaw_tasks.validation.runs_passive import RunResult
 from jaw_tasks.validation.tables import flat_table, fmt
@@ -47,6 +49,8 @@ class ArtiSynthMeasurements:
     hemi: tuple[HemiComparison, ...]
     capacities_N: dict[str, tuple[float, float]]
     variants_max_error_mm: dict[str, dict[str, float]]
+    variants_vs_anchor_pp: dict[str, dict[str, float]]
+    variants_capacity_N: dict[str, dict[str, float]]
     passive: tuple[PassiveComparison, ...]
     rerun_vs_record_mm: dict[str, float]
     drive_vs_rerun: tuple[Trace, Trace, Trace]  # incisor, muscle forces, constraint forces
@@ -93,7 +97,11 @@ def measure_artisynth(progress: Callable[[str], None] = print, hemi_duration_s: 
             progress(f'[ArtiSynth passive] {run} {stepping} step: incisor {distance_rms(last.result.traces[0]):.3f}'
                      f' mm, old record {last.old_record_mm:.3f} mm')
     probed = hingeopenchew(drive=AS_PROBED, duration_s=drive_duration_s)
-    return ArtiSynthMeasurements(tuple(hemi), caps, {v: variant_behaviour(v) for v in HEMI_VARIANTS}, tuple(passive),
+    variants = HEMI_VARIANTS[1:]
+    return ArtiSynthMeasurements(tuple(hemi), caps, {v: variant_behaviour(v) for v in HEMI_VARIANTS},
+                                 {v: variant_vs_anchor_pp(v) for v in variants},
+                                 {v: {t: float(hemi_capacity(v, t)['capacity_N']) for t in CLENCHES} for v in variants},
+                                 tuple(passive),
                                  rerun_vs_record(), ours_vs_rerun(probed), distance_rms(probed.traces[0]),
                                  lateral_wall_squeeze(), wall_pair_net_per_newton(), replay,
                                  _overall_pp(without_lead))
@@ -148,8 +156,11 @@ def findings(m: ArtiSynthMeasurements) -> list[str]:
                      + ' / '.join(f'{b:.1f}' for b in theirs) + ' N (ArtiSynth), DEV15 / DEV10 / IP.')
     lines += [
         f'{m.variants_max_error_mm["B_paperscar"]["open_to_close"]:.1f} mm: ArtiSynth\'s own largest OPEN->CLOSE '
-        'incisor error in its default (non-incremental) mode; '
-        f'{m.variants_max_error_mm["A_jawhemi"]["rest_to_open"]:.1f} mm REST->OPEN with JawHemi\'s coded scar.',
+        'incisor error in its default (non-incremental) mode, whose REST->OPEN excitations differ from its '
+        f'incremental ones by {m.variants_vs_anchor_pp["B_paperscar"]["rest_to_open"]:.0f} pp RMS at the same '
+        'tracking (the anchor\'s own behaviour, not jaw_lab\'s); with JawHemi\'s coded scar REST->OPEN misses by '
+        f'{m.variants_max_error_mm["A_jawhemi"]["rest_to_open"]:.1f} mm and DEV15 holds '
+        f'{m.variants_capacity_N["A_jawhemi"]["clench_dev15"]:.1f} N.',
     ]
     for run in ('incisorForce', 'stiffness'):
         own, be = _passive(m, run, 'jaw_lab'), _passive(m, run, 'BackwardEuler')
@@ -188,7 +199,12 @@ def artisynth_tables(m: ArtiSynthMeasurements) -> list[Table]:
     phase_rows = [(h.task, *(f'{fmt(h.phase_agreement(p)[0], 4)} / {fmt(h.phase_agreement(p)[1], 2)}'
                              for p in PHASES)) for h in m.hemi]
     cap_rows = [(t, fmt(a, 1), fmt(b, 1)) for t, (a, b) in m.capacities_N.items()]
-    variant_rows = [(v, *(fmt(m.variants_max_error_mm[v][t], 3) for t in HEMI_TASKS)) for v in m.variants_max_error_mm]
+    variant_rows = [(v, *(f'{fmt(m.variants_max_error_mm[v][t], 3)} / '
+                          + (fmt(m.variants_vs_anchor_pp[v][t], 1) if v in m.variants_vs_anchor_pp else '0')
+                          for t in HEMI_TASKS),
+                     ' / '.join(fmt(m.variants_capacity_N[v][t], 1) for t in CLENCHES)
+                     if v in m.variants_capacity_N else '(as B_paperscar)')
+                    for v in m.variants_max_error_mm]
     passive_rows = []
     for p in m.passive:
         tr = {t.name.split(': ', 1)[1]: t for t in p.result.traces}
@@ -217,7 +233,8 @@ def artisynth_tables(m: ArtiSynthMeasurements) -> list[Table]:
                hemi_rows),
         flat_table('Paper-style phase values: cosine / largest difference pp', ('task',) + PHASES, phase_rows),
         flat_table('Bite-force capacity, N (2 % force, 0.5 mm incisor)', ('clench', 'jaw_lab', 'ArtiSynth'), cap_rows),
-        flat_table("ArtiSynth's own variants: largest incisor tracking error, mm", ('variant',) + HEMI_TASKS,
+        flat_table("ArtiSynth's own variants: largest incisor tracking error mm / excitation RMS pp vs "
+                   'B_paperscar_incr; capacities N (DEV15 / DEV10 / IP)', ('variant',) + HEMI_TASKS + ('capacities',),
                    variant_rows),
         flat_table('Intact passive runs with forces', ('run', 'against', 'incisor RMS mm', 'right TMJ RMS mm',
                                                    'rotation RMS deg', 'muscle force max diff N',

@@ -19,6 +19,7 @@ from jaw_tasks.validation.hemi_inverse import (
     hemi_run,
     replay_excitations,
     variant_behaviour,
+    variant_vs_anchor_pp,
 )
 from jaw_tasks.validation.reference_artisynth import hemi_timeseries
 from tests.support.validation_cases import within
@@ -87,3 +88,11 @@ def test_artisynths_own_variants():
     assert variant_behaviour('B_paperscar')['open_to_close'] == pytest.approx(23.94, abs=0.01)  # default mode diverges
     assert variant_behaviour('A_jawhemi')['rest_to_open'] == pytest.approx(10.63, abs=0.01)  # coded scar
     assert variant_behaviour(ANCHOR)['open_to_close'] < 0.7
+
+
+def test_artisynths_default_mode_co_contracts_at_the_same_tracking():
+    """Non-incremental ArtiSynth: REST->OPEN excitations 39 pp RMS from its incremental run, clenches identical."""
+    pp = variant_vs_anchor_pp('B_paperscar')
+    assert pp['rest_to_open'] == pytest.approx(38.98, abs=0.05) and pp['clench_dev15'] < 0.01
+    assert variant_behaviour('B_paperscar')['rest_to_open'] == pytest.approx(variant_behaviour(ANCHOR)['rest_to_open'],
+                                                                             abs=0.01)
