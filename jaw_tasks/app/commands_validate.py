@@ -1,4 +1,4 @@
-"""``jaw-lab validate``: reproduce ArtiSynth's recorded runs of the intact jaw and report the agreement.
+"""``jaw-lab validate``: jaw_lab against ArtiSynth's reruns with forces and its recorded runs, in one report.
 
 The heavy modules (matplotlib, the runs) are imported when the command runs.
 """
@@ -13,12 +13,16 @@ from jaw_tasks.app.commands_run import default_out_dir
 
 def add_validate(sub: argparse._SubParsersAction) -> None:
     """Register ``validate``."""
-    p = sub.add_parser('validate', help="compare jaw_lab with ArtiSynth's recorded runs of the intact jaw",
-                       description='Reproduce the reference runs shipped in jaw_sim/data/reference (incisorForce, '
-                       'stiffness, stability, inverse, hingeopenchew, leftchew; rightchew has no outputs) with '
-                       'the intact model set up as each ArtiSynth demo was, and write report.md, report.html and '
-                       'agreement.json: overlays per axis, RMS and maximum differences, correlation, best lag, '
-                       'and the measurements that explain the gaps. Takes a few minutes.')
+    p = sub.add_parser('validate', help='compare jaw_lab with ArtiSynth itself (hemi inverse, intact forces, '
+                       'recorded runs)',
+                       description="Compare jaw_lab with ArtiSynth's reruns with forces (jaw_sim/data/"
+                       'reference_artisynth: the hemi model\'s inverse on the five tasks, the intact passive runs '
+                       'in jaw_lab\'s and a BackwardEuler-compatible stepping, the recorded hingeopenchew drive) '
+                       'and reproduce the recorded reference runs (jaw_sim/data/reference: incisorForce, '
+                       'stiffness, stability, inverse, hingeopenchew, leftchew; rightchew has no outputs); write '
+                       'report.md, report.html and agreement.json, opening with the findings: overlays, RMS and '
+                       'maximum differences, correlation, best lag, and the measurements that explain the gaps. '
+                       'Takes about 1.5 minutes.')
     p.add_argument('--out', type=Path, help='output folder, new or empty (default: out/validate-<UTC date-time>)')
     p.add_argument('--no-explain', action='store_true', help='skip the explanation experiments (faster)')
     p.set_defaults(func=validate_command)
