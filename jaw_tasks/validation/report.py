@@ -12,7 +12,7 @@ import base64
 import html
 import json
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,6 +29,7 @@ from jaw_tasks.validation.compare import (
     mean_correlation,
 )
 from jaw_tasks.validation.explanations import EXPLANATIONS, Explanation, measure
+from jaw_tasks.validation.report_artisynth import ArtiSynthMeasurements, artisynth_tables, findings, measure_artisynth
 from jaw_tasks.validation.runs_forward import FORCE_RANGE_N, hingeopenchew, leftchew
 from jaw_tasks.validation.runs_inverse import inverse, peak_pattern
 from jaw_tasks.validation.runs_passive import (
@@ -37,6 +38,7 @@ from jaw_tasks.validation.runs_passive import (
     stability,
     stiffness,
 )
+from jaw_tasks.validation.tables import flat_table, fmt
 
 #: The runs, in report order.
 RUNS: dict[str, Callable[..., RunResult]] = {
@@ -88,18 +90,9 @@ def _overlay(trace: Trace, out_png: Path) -> Path:
     return out_png
 
 
-def _fmt(x: float, digits: int = 2) -> str:
-    return '–' if not np.isfinite(x) else f'{x:.{digits}f}'
-
-
 def _fmt_small(x: float) -> str:
     """Two decimals, or three significant digits below 0.01 (a fitted excitation of 0.001)."""
-    return f'{x:.3g}' if np.isfinite(x) and 0 < abs(x) < 0.01 else _fmt(x)
-
-
-def _flat_table(title: str, columns: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> Table:
-    """A one-level :class:`Table` (each column its own group)."""
-    return Table(title, tuple((c, 1) for c in columns[1:]), (columns[0],) + ('',) * (len(columns) - 1), tuple(rows))
+    return f'{x:.3g}' if np.isfinite(x) and 0 < abs(x) < 0.01 else fmt(x)
 
 
 def agreement_tables(runs: tuple[RunResult, ...]) -> list[Table]:
@@ -111,11 +104,11 @@ def agreement_tables(runs: tuple[RunResult, ...]) -> list[Table]:
             for a in agreement(trace):
                 if not trace.vector and a.reference_range <= (FORCE_RANGE_N if trace.unit == 'N' else 0.01):
                     continue
-                rows.append((f'{trace.name.split(": ", 1)[1]} {a.column}', _fmt(a.rms, 3 if trace.unit == '1' else 2),
-                             _fmt(a.max_abs, 3 if trace.unit == '1' else 2), _fmt(a.correlation, 3),
-                             _fmt(1e3 * a.lag_s, 0), _fmt(a.reference_range, 3 if trace.unit == '1' else 2),
+                rows.append((f'{trace.name.split(": ", 1)[1]} {a.column}', fmt(a.rms, 3 if trace.unit == '1' else 2),
+                             fmt(a.max_abs, 3 if trace.unit == '1' else 2), fmt(a.correlation, 3),
+                             fmt(1e3 * a.lag_s, 0), fmt(a.reference_range, 3 if trace.unit == '1' else 2),
                              trace.unit))
-        tables.append(_flat_table(f'{run.name} ({run.setup})', ('quantity', 'RMS difference', 'max difference',
+        tables.append(flat_table(f'{run.name} ({run.setup})', ('quantity', 'RMS difference', 'max difference',
                                                                     'correlation', 'best lag ms', 'ArtiSynth range',
                                                                     'unit'), rows))
     return tables
@@ -127,10 +120,10 @@ def summary_table(runs: tuple[RunResult, ...], notes: dict[str, str]) -> Table:
     for run in runs:
         rms, r_inc, r_force = summary_row(run)
         ok = rms <= RMS_THRESHOLD_MM and not (np.isfinite(r_force) and r_force < CORRELATION_THRESHOLD)
-        rows.append((run.name, _fmt(rms), _fmt(r_inc, 3), _fmt(r_force, 3), 'yes' if ok else 'no',
+        rows.append((run.name, fmt(rms), fmt(r_inc, 3), fmt(r_force, 3), 'yes' if ok else 'no',
                      notes.get(run.name, '')))
     rows.append(('rightchew', '–', '–', '–', '–', 'inputs only: its .raw outputs are empty (never recorded)'))
-    return _flat_table('Agreement with ArtiSynth (intact jaw)',
+    return flat_table('Agreement with ArtiSynth (intact jaw)',
                        ('run', 'incisor RMS distance mm', 'incisor correlation', 'force/excitation correlation',
                         'within 1 mm / 0.9', 'explanation'), rows)
 
@@ -138,7 +131,7 @@ def summary_table(runs: tuple[RunResult, ...], notes: dict[str, str]) -> Table:
 def explanation_table(measured: tuple[tuple[Explanation, float, float], ...]) -> Table:
     """Each measured explanation: run, change, metric before and after."""
     rows = tuple((e.run, e.metric, e.a_label, _fmt_small(a), e.b_label, _fmt_small(b)) for e, a, b in measured)
-    return _flat_table('Measured explanations of the gaps', ('run', 'metric', 'case A', 'A', 'case B', 'B'), rows)
+    return flat_table('Measured explanations of the gaps', ('run', 'metric', 'case A', 'A', 'case B', 'B'), rows)
 
 
 Measured = tuple[tuple[Explanation, float, float], ...]
@@ -176,14 +169,19 @@ def _img(path: Path, caption: str) -> str:
 _CSS = ('body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin:1em 0}'
         'th,td{border:1px solid #bbb;padding:2px 6px;text-align:right}thead th{background:#eee;text-align:center}'
         'tbody th{text-align:left}img{max-width:100%}')
-_TITLE = 'jaw_lab vs ArtiSynth: the intact jaw reference runs'
+_TITLE = 'jaw_lab vs ArtiSynth: its reruns with forces and the recorded reference runs'
 
 
 def write_validation_report(out_dir: Path, progress: Callable[[str], None] = print, explain: bool = True,
-                            runs_to_do: Mapping[str, Callable[[], RunResult]] | None = None) -> ValidationResult:
+                            runs_to_do: Mapping[str, Callable[[], RunResult]] | None = None,
+                            artisynth: Callable[[Callable[[str], None]], ArtiSynthMeasurements] | None
+                            = measure_artisynth) -> ValidationResult:
     """Run everything and write ``report.md``, ``report.html`` and ``agreement.json`` into ``out_dir``.
 
     ``runs_to_do`` replaces :data:`RUNS` (e.g. short windows); it must include ``inverse``.
+    ``artisynth`` measures the comparisons with ArtiSynth's own reruns
+    (:func:`~jaw_tasks.validation.report_artisynth.measure_artisynth`; None leaves them out); the
+    report then opens with their findings.
 
     Raises
     ------
@@ -195,6 +193,7 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
         raise FileExistsError(f'{out_dir}: output folder is not empty; choose a new or empty one')
     start = time.perf_counter()
     runs, measured = run_all(progress, explain, runs_to_do)
+    reruns = artisynth(progress) if artisynth is not None else None
     out_dir.mkdir(parents=True, exist_ok=True)
     notes = {item.run: item.summary for item, _, _ in measured if item.summary}
     tables = [summary_table(runs, notes)] + ([explanation_table(measured)] if measured else []) \
@@ -205,17 +204,24 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
         figures.append((run, paths))
     inv = next(r for r in runs if r.name == 'inverse')
     pattern = peak_pattern(inv)
-    peak = _flat_table('inverse: excitations at peak opening (t = 0.502 s, right side)',
+    peak = flat_table('inverse: excitations at peak opening (t = 0.502 s, right side)',
                        ('muscle', 'jaw_lab', 'ArtiSynth'),
-                       [(m, _fmt(a, 3), _fmt(b, 3)) for m, (a, b) in pattern.items()])
+                       [(m, fmt(a, 3), fmt(b, 3)) for m, (a, b) in pattern.items()])
     tables.insert(2 if measured else 1, peak)
+    lines = findings(reruns) if reruns is not None else []
+    if reruns is not None:  # the reruns' summary tables first, their per-quantity tables after the recorded runs'
+        tables = artisynth_tables(reruns) + tables + agreement_tables(reruns.runs())
     md = [f'# {_TITLE}', '', 'Set-ups, sources and thresholds: `docs/validation.md`.', '']
+    md += (['## Findings', ''] + [f'* {line}' for line in lines] + ['']) if lines else []
     md += [t.markdown() for t in tables]
     for run, paths in figures:
         md += [f'## {run.name}', '', f'Set-up: {run.setup}.', ''] + [f'* {n}' for n in run.notes] + ['']
         md += [f'![{run.name} {k}]({p.name})' for k, p in enumerate(paths)] + ['']
     html_parts = [(f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{_TITLE}</title><style>{_CSS}</style>'
-                  f'</head><body><h1>{_TITLE}</h1>')] + [t.html() for t in tables]
+                  f'</head><body><h1>{_TITLE}</h1>')]
+    if lines:
+        html_parts += ['<h2>Findings</h2><ul>'] + [f'<li>{html.escape(line)}</li>' for line in lines] + ['</ul>']
+    html_parts += [t.html() for t in tables]
     for run, paths in figures:
         html_parts += [f'<h2>{html.escape(run.name)}</h2><p>Set-up: {html.escape(run.setup)}.</p><ul>']
         html_parts += [f'<li>{html.escape(n)}</li>' for n in run.notes] + ['</ul>']
@@ -223,7 +229,11 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
     html_parts.append('</body></html>')
     (out_dir / 'report.md').write_text('\n'.join(md), encoding='utf-8')
     (out_dir / 'report.html').write_text('\n'.join(html_parts), encoding='utf-8')
-    numbers: dict[str, Any] = {r.name: {t.name: [a.__dict__ for a in agreement(t)] for t in r.traces} for r in runs}
+    compared = runs + (reruns.runs() if reruns is not None else ())
+    numbers: dict[str, Any] = {r.name: {t.name: [a.__dict__ for a in agreement(t)] for t in r.traces}
+                               for r in compared}
+    if reruns is not None:
+        numbers['artisynth_findings'] = lines
     numbers['explanations'] = [{'run': e.run, 'metric': e.metric, 'A': e.a_label, 'a': a, 'B': e.b_label, 'b': b}
                                for e, a, b in measured]
     (out_dir / 'agreement.json').write_text(json.dumps(numbers, indent=1, default=float), encoding='utf-8')

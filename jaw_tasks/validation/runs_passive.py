@@ -24,6 +24,7 @@ from jaw_tasks.validation.setups import (
     JAW_DEMO,
     MILLINEWTON,
     MM,
+    ForwardRun,
     on_times,
     reference_dir,
     run_forward,
@@ -37,12 +38,13 @@ OLD_MARKER_OFFSET_M = np.array([0.0, 1e-3, 0.0])
 
 @dataclass(frozen=True)
 class RunResult:
-    """One reference run reproduced: its traces and how it was set up."""
+    """One reference run reproduced: its traces, how it was set up and (forward runs) the run itself."""
 
     name: str
     setup: str
     traces: tuple[Trace, ...]
     notes: tuple[str, ...] = field(default_factory=tuple)
+    forward: ForwardRun | None = None
 
 
 def _incisor_trace(name: str, config: ModelConfig, duration_s: float, reference: str,
