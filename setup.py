@@ -43,7 +43,8 @@ setup(
     package_data={'jaw_sim': ['data/*.json', 'data/*.md', 'data/*.txt', 'data/LICENSE',
                               'data/NOTICE', 'data/meshes/*.obj', 'data/reference/*',
                               'data/reference/*/*'],
-                  'jaw_tasks.core': ['data/*.yaml']},
+                  'jaw_tasks.core': ['data/*.yaml'],
+                  'jaw_tasks.analysis': ['data/*.js', 'data/three/*']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),

@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from jaw_tasks.analysis.replay3d import replay_section
 from jaw_tasks.analysis.report_figures import (
     FigureData,
     plot_incisor,
@@ -298,5 +299,6 @@ def _html(runs: Sequence[RunReport], errors: dict[Path, str], tables: list[Table
     for run in runs:
         parts.append(f'<h3>{e(run.label)}</h3>')
         parts += [_img(f, f'{run.label}: {c}') for f, c in zip(run.figures, _FIGURE_CAPTIONS)]
-    parts += ['<h3>Paper postures</h3>', _img(paper, _PAPER_CAPTION), '</body></html>']
+    parts += ['<h3>Paper postures</h3>', _img(paper, _PAPER_CAPTION)]
+    parts += [replay_section({r.label: r.series for r in runs}), '</body></html>']
     return '\n'.join(parts)
