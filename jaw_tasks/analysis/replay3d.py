@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from jaw_sim.errors import ConfigError
 from jaw_sim.evaluation import Evaluator
 from jaw_sim.meshes import TriangleMesh, load_model_mesh
 from jaw_sim.model import BITE_PLANES, JawModel, ModelConfig, build_model
@@ -61,13 +62,16 @@ def model_for(series: TimeSeries) -> JawModel:
         The recorded muscle or constraint names are not this model's.
     """
     names = series.constraint_names
-    config = ModelConfig(variant='intact' if 'LTMJ' in names else 'hemi',
-                         bite_planes=tuple(n for n in names if n in BITE_PLANES),
-                         posterior_wall='as_joint' if 'RPOST' in names else 'absent')
-    model = build_model(config)
+    recorded = f'3D replay: recorded muscles {list(series.line_names)} and constraints {list(names)}'
+    try:
+        model = build_model(ModelConfig(variant='intact' if 'LTMJ' in names else 'hemi',
+                                        bite_planes=tuple(n for n in names if n in BITE_PLANES),
+                                        posterior_wall='as_joint' if 'RPOST' in names else 'absent'))
+    except ConfigError as err:
+        raise TaskError(f'{recorded} fit no model: {err}') from err
     if (model.line_names, model.constraint_names) != (series.line_names, names):
-        raise TaskError(f'3D replay: recorded muscles {list(series.line_names)} and constraints {list(names)} '
-                        f'are not those of the model {list(model.line_names)}, {list(model.constraint_names)}')
+        raise TaskError(f'{recorded} are not those of the model {list(model.line_names)}, '
+                        f'{list(model.constraint_names)}')
     return model
 
 
