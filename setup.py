@@ -28,6 +28,7 @@ INSTALL_REQUIRES = [
     'pandas>=2.2,<4',
     'tqdm>=4.66,<5',
     'rosbags>=0.10,<0.12',
+    'foxglove-sdk>=0.30,<0.31',  # foxglove.layouts and the WebSocket server's API
 ]
 # ROS 2 Jazzy from PyPI wheels (a ROS install provides these instead; package.xml names them).
 EXTRAS_REQUIRE = {

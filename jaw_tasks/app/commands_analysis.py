@@ -40,6 +40,9 @@ def report_command(args: argparse.Namespace) -> int:
 
     result = write_report(args.bags, args.out or default_out_dir('report'), fork=True,  # no DDS threads here
                           overwrite=args.overwrite)
+    from jaw_tasks.analysis.foxglove_layout import write_layout  # noqa: PLC0415
+    for run in result.runs:  # beside each bag: its Foxglove layout
+        print(f'Foxglove layout: {write_layout(run.bag, run.series.activation_names, run.series.constraint_names)}')
     incomplete = [r.label for r in result.runs if r.incomplete]
     print(f'wrote {result.html} and {result.markdown} ({len(result.runs)} of {len(args.bags)} bags'
           + (f'; incomplete runs: {", ".join(incomplete)}' if incomplete else '') + ')')

@@ -1,6 +1,7 @@
 """jaw_tasks.app.commands_analysis: `jaw-lab report` exit statuses."""
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -26,6 +27,8 @@ def test_report_command_exit_status(runs: dict[str, LibraryRun], tmp_path: Path)
     done = _cli('report', str(good), '--out', str(tmp_path / 'ok'))
     assert done.returncode == 0, done.stderr
     assert 'report.html' in done.stdout and (tmp_path / 'ok' / 'paper_postures.png').stat().st_size > 10_000
+    layout = good.parent / f'{good.name}.foxglove_layout.json'  # beside the bag
+    assert f'Foxglove layout: {layout}' in done.stdout and json.loads(layout.read_text())['version'] == 1
     bad = record_library_run(make_task('clench_ip', duration_s=0.05, force_ramp_s=0.02), tmp_path / 'cut')
     mcap = _truncate(bad)
     done = _cli('report', str(good), str(bad.bag), '--out', str(tmp_path / 'partly'))
