@@ -29,7 +29,7 @@
   <exec_depend>python3-trimesh-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- pip-only (no rosdep key; install with pip install -r requirements.txt):
-       pip-only: osqp daqp mcap zstandard fast-simplification ezc3d dask distributed pyarrow llvmlite -->
+       pip-only: osqp daqp mcap zstandard fast-simplification ezc3d dask distributed pyarrow llvmlite foxglove-sdk -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -67,6 +67,7 @@ setup(
             'task_streamer = jaw_tasks.ros.nodes.streamer:main',
             'recorder = jaw_tasks.ros.nodes.recorder:main',
             'mocap_source = jaw_tasks.ros.nodes.mocap_source:main',
+            'foxglove_view = jaw_tasks.ros.nodes.foxglove_view:main',
         ],
     },
 )

@@ -76,7 +76,7 @@ def model_for(series: TimeSeries) -> JawModel:
 
 
 def frame_rows(n_rows: int, max_frames: int = MAX_FRAMES) -> NDArray[np.intp]:
-    """Rows shown as frames: all of them up to ``max_frames``, else ``max_frames`` evenly spaced (first and last kept)."""
+    """Rows shown as frames: all rows up to ``max_frames``, else ``max_frames`` evenly spaced, first and last kept."""
     if n_rows < 1 or max_frames < 2:
         raise ValueError(f'need at least one row and max_frames >= 2, got {n_rows} and {max_frames}')
     return np.unique(np.rint(np.linspace(0, n_rows - 1, min(n_rows, max_frames))).astype(np.intp))
@@ -132,7 +132,7 @@ def replay_data(series: TimeSeries, model: JawModel | None = None, max_frames: i
 
 @cache
 def mesh_data() -> str:
-    """JSON of the decimated meshes: ``skull`` (world), ``fragment`` (body frame), each ``vertices_m``, ``triangles``."""
+    """JSON of the decimated meshes: ``skull`` (world), ``fragment`` (body frame); ``vertices_m``, ``triangles``."""
     def entry(mesh: TriangleMesh) -> dict[str, Any]:
         return {'vertices_m': _r(mesh.vertices_m.reshape(-1)), 'triangles': mesh.triangles.reshape(-1).tolist()}
     return _json({'skull': [entry(load_model_mesh(n, SKULL_MAX_TRIANGLES)) for n in SKULL_MESH_NAMES],

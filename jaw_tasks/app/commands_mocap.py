@@ -17,6 +17,7 @@ from pathlib import Path
 
 from jaw_inverse.errors import InverseError
 from jaw_sim.errors import JawSimError
+from jaw_tasks.app.foxglove_option import add_foxglove_option
 from jaw_tasks.core.errors import TaskError
 
 #: Body points a tracking file's pose positions may refer to (jaw_tasks.io.recording.POSE_POINTS).
@@ -64,6 +65,7 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
     p.add_argument('--no-pin-cpus', action='store_true', help='with --processes: leave the CPU placement of the '
                    'node processes to the scheduler (as `jaw-lab run --processes --no-pin-cpus`)')
+    add_foxglove_option(p)
     p.set_defaults(func=stream_command)
 
 
@@ -95,7 +97,7 @@ def stream_command(args: argparse.Namespace) -> int:
                                processes=args.processes, pin_cpus=not args.no_pin_cpus,
                                measure_latency=args.measure_latency, monitor=args.monitor,
                                monitor_limits=_named_values(args.monitor_limit, '--monitor-limit'),
-                               rotation_weight_m=args.rotation_weight_m)
+                               rotation_weight_m=args.rotation_weight_m, foxglove_port=args.foxglove)
     except (TaskError, JawSimError, InverseError) as err:
         print(f'error: {err}', file=sys.stderr)
         return 2

@@ -23,6 +23,7 @@ from jaw_tasks.app.errors import (
     is_interrupt,
     report_error,
 )
+from jaw_tasks.app.foxglove_option import add_foxglove_option
 from jaw_tasks.core.errors import InputError
 from jaw_tasks.core.outputs import (
     COMPLETE,
@@ -58,6 +59,7 @@ def add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--clock-period-steps', type=int, metavar='N',
                    help='lock-step: publish /clock every N steps (1: every step; default '
                    'jaw_tasks.ros.graph.CLOCK_PERIOD_STEPS, see docs/graph.md "Timing")')
+    add_foxglove_option(p)
     add_overwrite(p)
     p.set_defaults(func=run_command)
 
@@ -101,6 +103,8 @@ def run_command(args: argparse.Namespace) -> int:
             raise InputError(f'--clock-period-steps: {args.clock_period_steps} is not a whole number >= 1')
         if args.no_ros and (args.processes or args.realtime):
             raise InputError('--processes and --realtime need the ROS graph (drop --no-ros)')
+        if args.no_ros and args.foxglove is not None:
+            raise InputError('--foxglove needs the ROS graph (drop --no-ros)')
         out = prepare_out_dir(args.out or default_out_dir(args.task), overwrite=args.overwrite)
     except (*PROJECT_ERRORS, OSError) as err:
         return report_error('run', err, debug=debug, code=EXIT_BAD_INPUT)
@@ -119,7 +123,8 @@ def run_command(args: argparse.Namespace) -> int:
             period = args.clock_period_steps or CLOCK_PERIOD_STEPS
             graph = run_graph(args.task, config, out, processes=args.processes, realtime=args.realtime,
                               task_options=options, clock_period_steps=period,
-                              lookahead_steps=max(LOOKAHEAD_STEPS, period), pin_cpus=not args.no_pin_cpus)
+                              lookahead_steps=max(LOOKAHEAD_STEPS, period), pin_cpus=not args.no_pin_cpus,
+                              foxglove_port=args.foxglove)
             if graph.exit_status != 0 or graph.series is None:
                 why = 'interrupted' if graph.exit_status == EXIT_INTERRUPTED else 'the graph failed'
                 reason = f'{why} (exit {graph.exit_status}): {"; ".join(graph.errors) or "incomplete run"}'

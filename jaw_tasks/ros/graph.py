@@ -41,6 +41,7 @@ from jaw_tasks.ros.env import (
     StopSignal,
     apply_loopback_defaults,
 )
+from jaw_tasks.ros.foxglove_relay import add_foxglove_view
 from jaw_tasks.ros.in_process import run_in_process
 from jaw_tasks.ros.parameters import parameter_overrides
 from jaw_tasks.ros.placement import CRITICAL_PAIR, batch_dds_threads, cpu_plan
@@ -50,7 +51,8 @@ from jaw_tasks.wire.diagnostics import diagnostics_from_cdr
 #: Node name -> module whose ``main()`` runs it (``ros2 run jaw_lab <name>`` runs the same).
 NODE_MODULES = {'recorder': 'jaw_tasks.ros.nodes.recorder', 'inverse_controller': 'jaw_tasks.ros.nodes.controller',
                 'task_streamer': 'jaw_tasks.ros.nodes.streamer', 'simulator': 'jaw_tasks.ros.nodes.simulator',
-                'mocap_source': 'jaw_tasks.ros.nodes.mocap_source'}
+                'mocap_source': 'jaw_tasks.ros.nodes.mocap_source',
+                'foxglove_view': 'jaw_tasks.ros.nodes.foxglove_view'}
 #: Exit status of a run stopped by SIGINT/SIGTERM.
 EXIT_INTERRUPTED = 130
 #: Lock-step defaults: ``/clock`` every 10 steps; the streamer 20 steps ahead of it (see run_graph).
@@ -155,7 +157,7 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
               realtime: bool = False, task_options: dict[str, float] | None = None,
               marker_rate_hz: float = 30.0, activation_timeout_s: float = 10.0,
               lookahead_steps: int = LOOKAHEAD_STEPS, clock_period_steps: int = CLOCK_PERIOD_STEPS,
-              pin_cpus: bool = True, timeout_s: float | None = None) -> GraphRun:
+              pin_cpus: bool = True, timeout_s: float | None = None, foxglove_port: int | None = None) -> GraphRun:
     """Run task ``task_name`` through the graph, record ``out_dir/bag``, and return the outcome.
 
     Parameters
@@ -197,6 +199,9 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
         (``bench/bench_graph_targets.py`` measures real time in both modes).
     timeout_s : float, optional
         Wall-time limit of the whole run, s (default: none).
+    foxglove_port : int, optional
+        Serve the graph live to Foxglove on ``127.0.0.1:foxglove_port`` (the ``foxglove_view`` node,
+        :func:`jaw_tasks.ros.foxglove_relay.add_foxglove_view`; 0: any free port); default: no live view.
 
     The graph runs in ``ROS_DOMAIN_ID`` if it is set; otherwise this process claims a domain no
     other jaw_lab process holds (:func:`jaw_tasks.ros.domain.claim_domain`), so that two graphs on
@@ -218,6 +223,7 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     params = graph_parameters(task_name, task, run_config, bag_path, realtime=realtime, task_options=task_options,
                               marker_rate_hz=marker_rate_hz, activation_timeout_s=activation_timeout_s,
                               lookahead_steps=lookahead_steps, clock_period_steps=clock_period_steps)
+    add_foxglove_view(params, foxglove_port)
     params_file = out_dir / 'graph_params.yaml'
     params_file.write_text(yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}, sort_keys=False))
     start = time.monotonic()

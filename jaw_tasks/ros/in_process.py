@@ -68,6 +68,9 @@ def run_in_process(classes: Mapping[str, Any], params: Mapping[str, Mapping[str,
     from rclpy.parameter import Parameter  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
+    if 'foxglove_view' in params:  # the live view (jaw_tasks.ros.foxglove_relay.add_foxglove_view)
+        from jaw_tasks.ros.nodes.foxglove_view import FoxgloveViewNode  # noqa: PLC0415
+        classes = {'foxglove_view': FoxgloveViewNode, **classes}  # first: a port in use fails before the rest
     context = Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     nodes: dict[str, Any] = {}

@@ -32,6 +32,7 @@ from jaw_tasks.io.source import RecordedSource
 from jaw_tasks.ros.env import (
     apply_loopback_defaults,
 )
+from jaw_tasks.ros.foxglove_relay import add_foxglove_view
 from jaw_tasks.ros.graph import ProcessRun, run_processes, simulator_report
 from jaw_tasks.ros.in_process import run_in_process
 from jaw_tasks.ros.parameters import parameter_overrides
@@ -78,7 +79,7 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
                      compensate_latency: bool = True, actuation_delay_steps: int = 0,
                      measure_latency: bool = False, monitor: str = 'stop',
                      monitor_limits: dict[str, float] | None = None,
-                     rotation_weight_m: float = 0.0) -> StreamGraphRun:
+                     rotation_weight_m: float = 0.0, foxglove_port: int | None = None) -> StreamGraphRun:
     """Stream the tracking file ``path`` through the graph; bag in ``out_dir/bag`` (must not exist).
 
     Parameters
@@ -110,6 +111,9 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
     rotation_weight_m : float
         Rotation against translation in the frame target, m/rad (``stream.rotation_weight_m``; 0:
         the controller preset's ratio).
+    foxglove_port : int, optional
+        Serve the graph live to Foxglove on ``127.0.0.1:foxglove_port`` (as :func:`jaw_tasks.ros.graph.run_graph`;
+        the simulator then draws ``/jaw/markers`` at 30 Hz).
 
     Raises
     ------
@@ -152,6 +156,7 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
                       'marker_rate_hz': 0.0, 'clock_period_s': clock_period_s,
                       'actuation_delay_steps': actuation_delay_steps},
     }
+    add_foxglove_view(params, foxglove_port)
     return _finish(params, timeout_s, bag_path, model, point, processes, pin_cpus)
 
 

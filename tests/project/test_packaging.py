@@ -31,7 +31,7 @@ ROS_MODULES = {'rclpy', 'ament_index_python', 'rcl_interfaces', 'builtin_interfa
 
 
 # Import name -> distribution name, where they differ.
-DISTRIBUTION = {'yaml': 'PyYAML', 'fast_simplification': 'fast-simplification'}
+DISTRIBUTION = {'yaml': 'PyYAML', 'fast_simplification': 'fast-simplification', 'foxglove': 'foxglove-sdk'}
 
 
 # Distribution -> rosdep key, where rosdep has one (rosdep/python.yaml); others are pip-only.

@@ -138,7 +138,8 @@ def test_canvas_is_not_blank(browsed: dict) -> None:
 def test_frames_differ_where_the_jaw_moved(browsed: dict, runs: dict[str, LibraryRun]) -> None:
     info = browsed['runs']['open_to_close']
     first, last = (info['shots'][str(k)] for k in (0, info['nFrames'] - 1))
-    moved_m = np.linalg.norm(runs['open_to_close'].series['incisor_m'][-1] - runs['open_to_close'].series['incisor_m'][0])
+    incisor_m = runs['open_to_close'].series['incisor_m']
+    moved_m = np.linalg.norm(incisor_m[-1] - incisor_m[0])
     assert moved_m > 5e-3
     a, b = imread(first['png'])[..., :3], imread(last['png'])[..., :3]
     changed = np.abs(a - b).max(axis=2) > 0.05
@@ -146,7 +147,8 @@ def test_frames_differ_where_the_jaw_moved(browsed: dict, runs: dict[str, Librar
         x, y = round(shot['incisor_px']['x']), round(shot['incisor_px']['y'])
         box = changed[y - INCISOR_BOX_PX:y + INCISOR_BOX_PX, x - INCISOR_BOX_PX:x + INCISOR_BOX_PX]
         assert box.mean() > 0.2, shot['png']
-    moved_px = np.hypot(first['incisor_px']['x'] - last['incisor_px']['x'], first['incisor_px']['y'] - last['incisor_px']['y'])
+    moved_px = np.hypot(first['incisor_px']['x'] - last['incisor_px']['x'],
+                        first['incisor_px']['y'] - last['incisor_px']['y'])
     assert moved_px > 10
     corner = INCISOR_BOX_PX
     for rows, cols in ((slice(None, corner), slice(-corner, None)), (slice(-corner, None), slice(-corner, None))):
