@@ -4,15 +4,17 @@
 (maxilla, cranium, hyoid) and of the jaw fragment at its recorded pose, the muscles as rods
 coloured by activation (light grey at 0 to red at 1), the target (green, dashed) and actual (blue)
 incisor paths, the bite plane of a clench, and the constraint forces (joint, posterior wall, bite)
-as arrows; a time slider, play and a speed choice. Everything is in the skull frame, in metres.
+as arrows pushing on the jaw (the head at the constrained point); a time slider, play and a speed
+choice. Everything is in the skull frame, in metres.
 
 The 3D library is three.js 0.170.0 (``three.module.min.js`` and ``OrbitControls.js``, MIT licence,
 ``data/three/LICENSE``), vendored in the package from npm and embedded in the page once, so the
 report needs no network, neither when it is written nor when it is opened. The page loads it
 as a module from a blob URL (``replay3d.js``).
 
-Size: three.js adds 0.72 MB per page, the decimated meshes (``SKULL_MAX_TRIANGLES`` per skull mesh,
-``FRAGMENT_MAX_TRIANGLES``) about 0.2 MB once, and each run about 0.1 MB (``MAX_FRAMES`` frames).
+Size (measured on a clench report): three.js 0.72 MB per page, the decimated meshes
+(``SKULL_MAX_TRIANGLES`` per skull mesh, ``FRAGMENT_MAX_TRIANGLES``) 0.25 MB once, each run 0.12 MB
+(``MAX_FRAMES`` frames): 1.1 MB for a report of one run.
 
 The model drawn is the default patient with the run's constraints (bite plane, posterior wall,
 intact joint: from the recorded constraint names); its muscle and constraint names must equal
@@ -100,20 +102,20 @@ def replay_data(series: TimeSeries, model: JawModel | None = None, max_frames: i
         ``t_s`` (frames), ``p_m`` and ``quaternion_xyzw`` (jaw pose per frame), ``muscle_jaw_m``
         (frames × lines × 3, world positions of the jaw ends), ``muscle_fixed_m`` (lines × 3),
         ``muscle_activation`` (frames × lines, each line's activation), ``incisor_m`` and
-        ``target_incisor_m`` (frames × 3), ``constraint_names``, ``force_tail_m`` and
-        ``force_N`` (frames × constraints × 3: the constrained point and the force on the jaw,
+        ``target_incisor_m`` (frames × 3), ``constraint_names``, ``force_point_m`` and
+        ``force_N`` (frames × constraints × 3: the constrained point and the force on the jaw there,
         ``force × normal``), ``bite_plane`` (``point_m``, ``normal``, or None), ``arrow_m_per_N``.
     """
     model = model_for(series) if model is None else model
     rows = frame_rows(series.n, max_frames)
     evaluator = Evaluator(model)
-    ends, tails, forces = [], [], []
+    ends, points, forces = [], [], []
     point_rows = [c.point_index for c in model.constraints]
     for i in rows:
         R, p = series.rotation(int(i)), series['p_m'][i]
         ends.append(model.line_jaw_point_m @ R.T + p)
         ev = evaluator.evaluate(JawState.from_pose(R, p, model.com_body_m), 1e-3)
-        tails.append(ev.landmarks_m[point_rows])
+        points.append(ev.landmarks_m[point_rows])
         forces.append(series['constraint_force_N'][i][:, None] * ev.G[:, :3])
     bite = [c for c in model.constraints if c.name in BITE_PLANES]
     return {
@@ -124,7 +126,7 @@ def replay_data(series: TimeSeries, model: JawModel | None = None, max_frames: i
         'line_names': list(model.line_names),
         'incisor_m': _r(series['incisor_m'][rows]), 'target_incisor_m': _r(series['target_incisor_m'][rows]),
         'constraint_names': list(model.constraint_names),
-        'force_tail_m': _r(np.array(tails)), 'force_N': _r(np.array(forces), 3),
+        'force_point_m': _r(np.array(points)), 'force_N': _r(np.array(forces), 3),
         'bite_plane': ({'point_m': _r(bite[0].points_m[0]), 'normal': _r(bite[0].normals[0], 9)} if bite else None),
         'arrow_m_per_N': ARROW_SCALE_M_PER_N,
     }
@@ -154,10 +156,10 @@ def replay_section(series_by_label: Mapping[str, TimeSeries]) -> str:
     """
     if not series_by_label:
         return ''
-    parts = ['<h2 id="replay3d">3D replay</h2>',
+    parts = ['<h2 id="replay3d">3D replay</h2>', '<style>.jaw-replay{display:inline-block}</style>',
              '<p>Skull frame, seen from the front right; drag to rotate, right-drag to pan, wheel to zoom. '
              'Muscles grey (activation 0) to red (1); incisor: target green (dashed), actual blue; '
-             f'constraint forces as arrows ({ARROW_SCALE_M_PER_N * 1e3:g} mm per N); a clench\'s bite plane '
+             f'constraint forces on the jaw as arrows ending at their point ({ARROW_SCALE_M_PER_N * 1e3:g} mm per N); a clench\'s bite plane '
              f'in orange. three.js {THREE_VERSION} (MIT), embedded.</p>',
              _script('text/plain', 'jaw-three-js', _vendored('three.module.min.js')),
              _script('text/plain', 'jaw-orbit-js', _vendored('OrbitControls.js')),

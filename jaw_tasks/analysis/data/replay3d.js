@@ -13,6 +13,20 @@ const ACTIVE = new THREE.Color(1.0, 0.0, 0.0);
 const UP = new THREE.Vector3(0, 1, 0);
 const MUSCLE_RADIUS_M = 0.0012;
 const MIN_ARROW_N = 0.5;
+const MIN_ARROW_M = 0.006;
+const HEAD_M = 0.004;
+
+// A force arrow (shaft and head along +y from the group's origin), drawn over the meshes: a force acts
+// at a point inside them.
+function arrow(color) {
+  const material = new THREE.MeshBasicMaterial({ color, depthTest: false, transparent: true });
+  const shaft = new THREE.Mesh(new THREE.CylinderGeometry(0.0006, 0.0006, 1, 8), material);
+  const head = new THREE.Mesh(new THREE.ConeGeometry(0.002, HEAD_M, 12), material);
+  shaft.renderOrder = head.renderOrder = 10;
+  const group = new THREE.Group();
+  group.add(shaft, head);
+  return { group, shaft, head };
+}
 
 function geometry(mesh) {
   const g = new THREE.BufferGeometry();
@@ -70,8 +84,8 @@ class Replay {
       this.scene.add(plane);
     }
     this.arrows = data.constraint_names.map(() => {
-      const a = new THREE.ArrowHelper(UP, new THREE.Vector3(), 0.01, 0xff5500, 0.004, 0.0025);
-      this.scene.add(a);
+      const a = arrow(0xe03000);
+      this.scene.add(a.group);
       return a;
     });
     const [x0, y0, z0] = data.incisor_m[0];
@@ -101,14 +115,19 @@ class Replay {
       m.material.color.copy(REST).lerp(ACTIVE, Math.min(1, Math.max(0, d.muscle_activation[i][j])));
     });
     this.target.position.set(...d.target_incisor_m[i]);
-    this.arrows.forEach((arrow, c) => {
+    this.arrows.forEach((a, c) => {
       const f = new THREE.Vector3(...d.force_N[i][c]);
       const n = f.length();
-      arrow.visible = n >= MIN_ARROW_N;
-      if (!arrow.visible) return;
-      arrow.position.set(...d.force_tail_m[i][c]);
-      arrow.setDirection(f.divideScalar(n));
-      arrow.setLength(Math.max(n * d.arrow_m_per_N, 0.005), 0.004, 0.0025);
+      a.group.visible = n >= MIN_ARROW_N;
+      if (!a.group.visible) return;
+      // pushing on the jaw: the head ends at the constrained point
+      const length = Math.max(n * d.arrow_m_per_N, MIN_ARROW_M);
+      f.divideScalar(n);
+      a.group.position.set(...d.force_point_m[i][c]).addScaledVector(f, -length);
+      a.group.quaternion.setFromUnitVectors(UP, f);
+      a.shaft.scale.set(1, length - HEAD_M, 1);
+      a.shaft.position.set(0, (length - HEAD_M) / 2, 0);
+      a.head.position.set(0, length - HEAD_M / 2, 0);
     });
     this.slider.value = String(i);
     this.label.value = `t = ${d.t_s[i].toFixed(3)} s`;

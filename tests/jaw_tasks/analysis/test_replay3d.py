@@ -75,8 +75,8 @@ def test_bite_arrow_is_the_recorded_force_on_the_plane(runs: dict[str, LibraryRu
     assert recorded[-1] > 100.0  # the clench holds its target on the plane
     normal, point = np.array(data['bite_plane']['normal']), np.array(data['bite_plane']['point_m'])
     np.testing.assert_allclose(force[-1] / np.linalg.norm(force[-1]), normal, atol=1e-5)  # forces rounded to 1 mN
-    tails = np.array(data['force_tail_m'])[:, k]
-    assert np.abs((tails - point) @ normal).max() < 1e-4  # the bite point stays on the plane (m)
+    points = np.array(data['force_point_m'])[:, k]
+    assert np.abs((points - point) @ normal).max() < 1e-4  # the bite point stays on the plane (m)
 
 
 def test_a_run_of_another_model_is_refused_by_name(runs: dict[str, LibraryRun]) -> None:
