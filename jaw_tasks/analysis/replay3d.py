@@ -159,8 +159,9 @@ def replay_section(series_by_label: Mapping[str, TimeSeries]) -> str:
     parts = ['<h2 id="replay3d">3D replay</h2>', '<style>.jaw-replay{display:inline-block}</style>',
              '<p>Skull frame, seen from the front right; drag to rotate, right-drag to pan, wheel to zoom. '
              'Muscles grey (activation 0) to red (1); incisor: target green (dashed), actual blue; '
-             f'constraint forces on the jaw as arrows ending at their point ({ARROW_SCALE_M_PER_N * 1e3:g} mm per N); a clench\'s bite plane '
-             f'in orange. three.js {THREE_VERSION} (MIT), embedded.</p>',
+             'constraint forces on the jaw as arrows ending at their point '
+             f'({ARROW_SCALE_M_PER_N * 1e3:g} mm per N); a clench\'s bite plane in orange. '
+             f'three.js {THREE_VERSION} (MIT), embedded.</p>',
              _script('text/plain', 'jaw-three-js', _vendored('three.module.min.js')),
              _script('text/plain', 'jaw-orbit-js', _vendored('OrbitControls.js')),
              _script('application/json', 'jaw-replay-meshes', mesh_data())]
