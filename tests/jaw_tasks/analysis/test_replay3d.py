@@ -30,10 +30,10 @@ from jaw_tasks.analysis.replay3d import (
     replay_section,
 )
 from jaw_tasks.core.errors import TaskError
+from tests.support.npm_packages import NPM, installed_copy
 from tests.support.paths import REPO_ROOT
 from tests.support.report_cases import LibraryRun
 
-NPM = shutil.which('npm')
 CHROMIUM = shutil.which('chromium') or '/usr/bin/chromium'
 DRIVER = REPO_ROOT / 'tests' / 'support' / 'replay3d'
 #: The page's background, 0.97 grey (replay3d.js).
@@ -99,13 +99,7 @@ def driver(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A copy of tests/support/replay3d with playwright-core installed; the driver script."""
     if NPM is None or not Path(CHROMIUM).exists():
         pytest.skip('the browser check needs npm and Chromium (apt-get install nodejs npm chromium)')
-    folder = tmp_path_factory.mktemp('replay3d')
-    for name in ('package.json', 'shoot.mjs'):
-        shutil.copy(DRIVER / name, folder / name)
-    done = subprocess.run([NPM, 'install', '--no-audit', '--no-fund', '--loglevel=error'], cwd=folder,
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, f'npm install failed:\n{done.stdout}\n{done.stderr}'
-    return folder / 'shoot.mjs'
+    return installed_copy(DRIVER, 'shoot.mjs', tmp_path_factory.mktemp('replay3d'))
 
 
 @pytest.fixture(scope='module')

@@ -28,9 +28,8 @@ from jaw_tasks.wire.messages import (
     joint_state_from_cdr,
     state_from_cdr,
 )
+from tests.support.npm_packages import NPM, installed_copy
 from tests.support.paths import REPO_ROOT
-
-NPM = shutil.which('npm')
 
 #: The module fixture runs the ROS graph; the decoders need npm.
 pytestmark = [pytest.mark.ros, pytest.mark.skipif(
@@ -51,13 +50,7 @@ N_MUSCLE_LINES = 14
 @pytest.fixture(scope='module')
 def decoder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A copy of tests/foxglove with its npm packages installed; the decoder script."""
-    folder = tmp_path_factory.mktemp('foxglove')
-    for name in ('package.json', 'decode_bag.mjs'):
-        shutil.copy(DECODER / name, folder / name)
-    done = subprocess.run([NPM, 'install', '--no-audit', '--no-fund', '--loglevel=error'], cwd=folder,
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, f'npm install failed:\n{done.stdout}\n{done.stderr}'
-    return folder / 'decode_bag.mjs'
+    return installed_copy(DECODER, 'decode_bag.mjs', tmp_path_factory.mktemp('foxglove'))
 
 
 @pytest.fixture(scope='module')
