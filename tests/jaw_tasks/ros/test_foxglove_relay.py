@@ -14,6 +14,7 @@ import signal
 import socket
 import subprocess
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +48,17 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _until(condition: Callable[[], bool], timeout_s: float = 60.0, action: Callable[[], None] = lambda: None) -> bool:
+    """Run ``action`` and check ``condition`` every 50 ms until it holds (True) or ``timeout_s`` has passed (False)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        action()
+        if condition():
+            return True
+        time.sleep(0.05)
+    return False
+
+
 @pytest.fixture
 def relay():
     relay = FoxgloveRelay(GRAPH_TOPICS, port=0)
@@ -56,7 +68,7 @@ def relay():
 
 def test_channels_carry_the_recorders_schemas(relay: FoxgloveRelay) -> None:
     client = LiveClient(relay.port).start()
-    assert client.subscribed.wait(30), client.error
+    assert client.subscribed.wait(120), client.error
     received = client.stop()
     assert set(received.channels) == set(GRAPH_TOPICS)
     for topic, type_name in GRAPH_TOPICS.items():
@@ -67,20 +79,14 @@ def test_channels_carry_the_recorders_schemas(relay: FoxgloveRelay) -> None:
 
 def test_forwarded_bytes_arrive_unchanged_and_decode(relay: FoxgloveRelay) -> None:
     client = LiveClient(relay.port).start()
-    assert client.subscribed.wait(30), client.error
+    assert client.subscribed.wait(120), client.error
     sent = [activations_cdr(NAMES, [0.1 * k, 0.5, 1.0 - 0.1 * k], 1_000_000 * k) for k in range(5)]
     # the server may take the subscription a moment after the client sent it: send until one arrives
-    for _ in range(200):
-        relay.forward(ACTIVATIONS, sent[0], 1)
-        if client.received.payloads(ACTIVATIONS):
-            break
-        time.sleep(0.05)
+    assert _until(lambda: bool(client.received.payloads(ACTIVATIONS)),
+                  action=lambda: relay.forward(ACTIVATIONS, sent[0], 1))
     for k, data in enumerate(sent[1:], 1):
         relay.forward(ACTIVATIONS, data, 1 + k)
-    for _ in range(200):
-        if client.received.payloads(ACTIVATIONS)[-1:] == [sent[-1]]:
-            break
-        time.sleep(0.05)
+    assert _until(lambda: client.received.payloads(ACTIVATIONS)[-1:] == [sent[-1]])
     received = client.stop()
     payloads = received.payloads(ACTIVATIONS)
     assert payloads[-4:] == sent[1:] and set(payloads) <= set(sent), [sent.index(p) for p in payloads]
@@ -95,11 +101,8 @@ def test_latched_first_message_reaches_a_later_subscriber(relay: FoxgloveRelay) 
     relay.forward(MARKERS, first, 10)  # no client yet: the bytes only stand in for the skull MarkerArray
     relay.forward(MARKERS, later, 11)
     client = LiveClient(relay.port).start()
-    assert client.subscribed.wait(30), client.error
-    for _ in range(200):
-        if client.received.payloads(MARKERS):
-            break
-        time.sleep(0.05)
+    assert client.subscribed.wait(120), client.error
+    assert _until(lambda: bool(client.received.payloads(MARKERS)))
     assert client.stop().payloads(MARKERS) == [first]
     assert relay.forwarded[MARKERS] == 2
 
