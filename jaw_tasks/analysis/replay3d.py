@@ -52,29 +52,38 @@ ARROW_SCALE_M_PER_N = 2.5e-4
 #: Coordinates are written to the page rounded to 1 µm.
 DECIMALS_M = 6
 THREE_VERSION = '0.170.0'
+#: The masseter options of ModelConfig.rmy, tried in this order.
+RMY_CHOICES = ('both_parts', 'anterior_only', 'separate_parts')
 _DATA = ('data', 'three')
 
 
 def model_for(series: TimeSeries) -> JawModel:
-    """The model drawn for ``series``: the default patient with the recorded constraints.
+    """The model drawn for ``series``: the default patient with the recorded constraints and muscles.
+
+    The variant (hemi, intact), bite planes and posterior wall follow the recorded constraint names;
+    the masseter option (``rmy``) is the one whose muscle and activation names are the recorded ones.
 
     Raises
     ------
     TaskError
-        The recorded muscle or constraint names are not this model's.
+        No such model has the recorded muscle, activation and constraint names.
     """
     names = series.constraint_names
-    recorded = f'3D replay: recorded muscles {list(series.line_names)} and constraints {list(names)}'
+    recorded = (f'3D replay: recorded muscles {list(series.line_names)}, activations {list(series.activation_names)} '
+                f'and constraints {list(names)}')
     try:
-        model = build_model(ModelConfig(variant='intact' if 'LTMJ' in names else 'hemi',
-                                        bite_planes=tuple(n for n in names if n in BITE_PLANES),
-                                        posterior_wall='as_joint' if 'RPOST' in names else 'absent'))
+        models = [build_model(ModelConfig(variant='intact' if 'LTMJ' in names else 'hemi', rmy=rmy,
+                                          bite_planes=tuple(n for n in names if n in BITE_PLANES),
+                                          posterior_wall='as_joint' if 'RPOST' in names else 'absent'))
+                  for rmy in RMY_CHOICES]
     except ConfigError as err:
         raise TaskError(f'{recorded} fit no model: {err}') from err
-    if (model.line_names, model.constraint_names) != (series.line_names, names):
-        raise TaskError(f'{recorded} are not those of the model {list(model.line_names)}, '
-                        f'{list(model.constraint_names)}')
-    return model
+    for model in models:
+        if (model.line_names, model.activation_names, model.constraint_names) == (
+                series.line_names, series.activation_names, names):
+            return model
+    raise TaskError(f'{recorded} are not those of any model (the default: {list(models[0].line_names)}, '
+                    f'{list(models[0].activation_names)}, {list(models[0].constraint_names)})')
 
 
 def frame_rows(n_rows: int, max_frames: int = MAX_FRAMES) -> NDArray[np.intp]:
@@ -153,6 +162,12 @@ def replay_section(series_by_label: Mapping[str, TimeSeries]) -> str:
     -------
     str
         HTML, '' if there is no run.
+
+    Raises
+    ------
+    TaskError
+        A run's model cannot be drawn (:func:`model_for`) or a drawn value is not finite (the message
+        names the run).
     """
     if not series_by_label:
         return ''
@@ -167,13 +182,17 @@ def replay_section(series_by_label: Mapping[str, TimeSeries]) -> str:
              _script('application/json', 'jaw-replay-meshes', mesh_data())]
     for label, series in series_by_label.items():
         source = f'jaw-replay-data-{label}'
+        try:
+            data = _json(replay_data(series))
+        except ValueError as err:  # json: NaN or infinity in a column drawn
+            raise TaskError(f'3D replay of {label}: {err}') from err
         parts += [f'<h3>{html.escape(label)}</h3>',
                   f'<div class="jaw-replay" data-run="{html.escape(label)}" data-source="{html.escape(source)}">'
                   '<canvas width="720" height="480"></canvas><div class="jaw-replay-controls">'
                   '<button type="button">play</button> <input type="range" min="0" value="0" step="1"> '
                   '<select><option value="0.1">0.1×</option><option value="0.25" selected>0.25×</option>'
                   '<option value="1">1×</option></select> <output></output></div></div>',
-                  _script('application/json', source, _json(replay_data(series)))]
+                  _script('application/json', source, data)]
     parts.append(f'<script type="module">{_viewer_js()}</script>')
     return '\n'.join(parts)
 

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from jaw_sim.model import BITE_PLANES
+from jaw_sim.model import BITE_PLANES, ModelConfig, build_model
 from jaw_tasks.analysis.replay3d import (
     MAX_FRAMES,
     frame_rows,
@@ -84,8 +84,18 @@ def test_a_run_of_another_model_is_refused_by_name(runs: dict[str, LibraryRun]) 
     assert 'LBITE' in BITE_PLANES
     for other in (replace(series, constraint_names=('RTMJ', 'RPOST', 'LBITE')),  # a hemi model has no LBITE
                   replace(series, line_names=series.line_names[:-1])):
-        with pytest.raises(TaskError, match=r'recorded muscles .* and constraints'):
+        with pytest.raises(TaskError, match=r'recorded muscles .* and constraints .* are not those of any model'
+                           if other.constraint_names == series.constraint_names else 'fit no model'):
             model_for(other)
+
+
+def test_the_masseter_option_is_the_recorded_one(runs: dict[str, LibraryRun]) -> None:
+    series = runs['open_to_close'].series
+    separate = build_model(ModelConfig(rmy='separate_parts'))
+    assert separate.activation_names != series.activation_names
+    other = replace(series, activation_names=separate.activation_names)
+    assert model_for(other).config.rmy == 'separate_parts'
+    assert model_for(series).config.rmy == 'both_parts'
 
 
 def test_report_embeds_one_replay_per_run(report, runs: dict[str, LibraryRun]) -> None:
@@ -156,3 +166,12 @@ def test_slider_selects_a_frame_and_play_runs_to_the_end(browsed: dict, runs: di
         assert info['shots'][str(last)]['frame'] == last
         assert info['shots'][str(last)]['label'] == f't = {t_s[-1]:.3f} s'
         assert info['played_to'] == last
+
+
+def test_a_non_finite_value_is_refused_naming_the_run(runs: dict[str, LibraryRun]) -> None:
+    series = runs['open_to_close'].series
+    forces = series['constraint_force_N'].copy()
+    forces[0, 0] = np.nan
+    broken = replace(series, columns={**series.columns, 'constraint_force_N': forces})
+    with pytest.raises(TaskError, match='3D replay of broken: Out of range float values'):
+        replay_section({'broken': broken})
