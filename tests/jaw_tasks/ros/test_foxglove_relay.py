@@ -3,7 +3,7 @@
 The relay alone: every graph topic is advertised with encoding cdr and the recorder's ros2msg schema;
 the bytes forwarded arrive unchanged and mcap_ros2 decodes them, from the advertised schema, to the
 values encoded; a latched topic's first message reaches a client that subscribes later; a port in
-use is refused by name. Through the graph (``run_graph(..., foxglove_port=...)``, one process): what the
+use is refused by name. Through the graph (``run_graph(..., foxglove_port=...)``, in one process and one per node): what the
 client receives is what the recorder recorded, byte for byte, the decoded activations are the run's
 series at their stamps, and the skull meshes arrive. As ``ros2 run`` starts it (a process with
 config/foxglove_view.yaml): the same defaults as the library, it serves and stops on SIGINT.
@@ -112,11 +112,12 @@ def test_a_port_in_use_is_refused_by_name(relay: FoxgloveRelay) -> None:
         FoxgloveRelay({ACTIVATIONS: GRAPH_TOPICS[ACTIVATIONS]}, port=relay.port)
 
 
-def test_the_graph_live_is_what_the_bag_records(tmp_path: Path) -> None:
+@pytest.mark.parametrize('processes', [False, True], ids=['one_process', 'processes'])
+def test_the_graph_live_is_what_the_bag_records(tmp_path: Path, processes: bool) -> None:
     port = _free_port()
     client = LiveClient(port).start()
     run = run_graph('rest_to_open', RunConfig(), tmp_path, task_options={'duration_s': 0.3}, timeout_s=120,
-                    foxglove_port=port)
+                    foxglove_port=port, processes=processes)
     assert run.exit_status == 0, run.errors
     received = client.join()
     assert client.error is None, client.error
