@@ -27,7 +27,7 @@ import json
 from collections.abc import Mapping
 from functools import cache
 from importlib import resources
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,7 +53,8 @@ ARROW_SCALE_M_PER_N = 2.5e-4
 DECIMALS_M = 6
 THREE_VERSION = '0.170.0'
 #: The masseter options of ModelConfig.rmy, tried in this order.
-RMY_CHOICES = ('both_parts', 'anterior_only', 'separate_parts')
+RMY_CHOICES: tuple[Literal['both_parts', 'anterior_only', 'separate_parts'], ...] = (
+    'both_parts', 'anterior_only', 'separate_parts')
 _DATA = ('data', 'three')
 
 

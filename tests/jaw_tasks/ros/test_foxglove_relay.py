@@ -3,10 +3,11 @@
 The relay alone: every graph topic is advertised with encoding cdr and the recorder's ros2msg schema;
 the bytes forwarded arrive unchanged and mcap_ros2 decodes them, from the advertised schema, to the
 values encoded; a latched topic's first message reaches a client that subscribes later; a port in
-use is refused by name. Through the graph (``run_graph(..., foxglove_port=...)``, in one process and one per node): what the
-client receives is what the recorder recorded, byte for byte, the decoded activations are the run's
-series at their stamps, and the skull meshes arrive. As ``ros2 run`` starts it (a process with
-config/foxglove_view.yaml): the same defaults as the library, it serves and stops on SIGINT.
+use is refused by name. Through the graph (``run_graph(..., foxglove_port=...)``, in one process and
+one process per node): what the client receives is what the recorder recorded, byte for byte, the
+decoded activations are the run's series at their stamps, and the skull meshes arrive. As ``ros2 run``
+starts it (a process with config/foxglove_view.yaml): the same defaults as the library, it serves and
+stops on SIGINT.
 """
 from __future__ import annotations
 
