@@ -28,6 +28,7 @@ INSTALL_REQUIRES = [
     'pandas>=2.2,<4',
     'tqdm>=4.66,<5',
     'rosbags>=0.10,<0.12',
+    'foxglove-sdk>=0.30,<0.31',  # foxglove.layouts and the WebSocket server's API
 ]
 # ROS 2 Jazzy from PyPI wheels (a ROS install provides these instead; package.xml names them).
 EXTRAS_REQUIRE = {
@@ -45,7 +46,8 @@ setup(
                               'data/reference/*/*',
                               'data/reference_artisynth/*', 'data/reference_artisynth/*/*',
                               'data/reference_artisynth/*/*/*', 'data/reference_artisynth/*/*/*/*'],
-                  'jaw_tasks.core': ['data/*.yaml']},
+                  'jaw_tasks.core': ['data/*.yaml'],
+                  'jaw_tasks.analysis': ['data/*.js', 'data/three/*']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
@@ -67,6 +69,7 @@ setup(
             'task_streamer = jaw_tasks.ros.nodes.streamer:main',
             'recorder = jaw_tasks.ros.nodes.recorder:main',
             'mocap_source = jaw_tasks.ros.nodes.mocap_source:main',
+            'foxglove_view = jaw_tasks.ros.nodes.foxglove_view:main',
         ],
     },
 )
