@@ -27,7 +27,7 @@ from jaw_tasks.analysis.compare import (
     comparison_tables,
     load_experiments,
 )
-from jaw_tasks.analysis.report import REPORT_CSS
+from jaw_tasks.analysis.report_page import REPORT_CSS
 from jaw_tasks.analysis.report_tables import Table
 from jaw_tasks.core.errors import InputError
 from jaw_tasks.core.observations import COLUMNS, load_hinge_observations

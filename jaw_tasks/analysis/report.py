@@ -5,15 +5,19 @@
 :func:`jaw_tasks.core.summary.summarize` and writes into one folder:
 
 * ``report.md`` (figures as relative PNG links) and ``report.html`` (figures embedded as
-  base64 PNG), with tables that put the runs side by side, one column group per bag: per
-  muscle, activation (%) and force (N) at the start posture, the peak and the end posture; mean
-  absolute incisor position error per axis (mm); achieved bite force of the clenches (N); QP health;
-* per run, like the paper's Figures 3 and 4: ``<run>_incisor.png`` (target dashed, actual solid
-  position and velocity of the incisor point per axis) and ``<run>_muscles.png`` (activations and
-  forces of the muscles above 1 % activation at some time), and ``<run>_postures.png`` (start and
-  end postures, views like Figure 2);
+  base64 PNG; :mod:`jaw_tasks.analysis.report_page`): first the findings, computed from the data
+  (:mod:`jaw_tasks.analysis.run_findings`: complete or stopped, where tracking left its target,
+  saturated muscles, bite force, QP), then one section per run with its summary figure
+  (``<run>_summary.png``), then the tables that put the runs side by side, one column group per
+  bag: per muscle, activation (%) and force (N) at the start posture, the peak and the end
+  posture; mean absolute incisor position error per axis (mm); achieved bite force of the
+  clenches (N); QP health;
+* per run, folded in its section, like the paper's Figures 3 and 4: ``<run>_incisor.png``
+  (target dashed, actual solid position and velocity of the incisor point per axis) and
+  ``<run>_muscles.png`` (activations and forces of the muscles above 1 % activation at some
+  time), and ``<run>_postures.png`` (start and end postures, views like Figure 2);
 * once, ``paper_postures.png``: every posture of the paper;
-* ``summary.json``: the summaries as numbers, and the report's ``status``.
+* ``summary.json``: the summaries and the findings as numbers, and the report's ``status``.
 
 The output folder must be new or empty (``overwrite=True`` replaces an earlier report); each file
 is written under a temporary name and renamed when complete. A run that did not finish (its bag
@@ -31,11 +35,9 @@ The figures are drawn by :mod:`jaw_tasks.analysis.report_figures`, the tables bu
 """
 from __future__ import annotations
 
-import base64
-import html
 import re
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import nullcontext
 from dataclasses import dataclass
@@ -45,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from jaw_tasks.analysis.findings import PROBLEM, Finding, FindingGroup, findings_json
 from jaw_tasks.analysis.report_figures import (
     FigureData,
     plot_incisor,
@@ -52,6 +55,7 @@ from jaw_tasks.analysis.report_figures import (
     plot_paper_postures,
     plot_start_end_postures,
 )
+from jaw_tasks.analysis.report_page import report_html, report_markdown, run_anchor
 from jaw_tasks.analysis.report_tables import (
     Table,
     bite_table,
@@ -59,7 +63,9 @@ from jaw_tasks.analysis.report_tables import (
     muscle_tables,
     qp_table,
 )
+from jaw_tasks.analysis.run_findings import capacity_findings, run_findings
 from jaw_tasks.analysis.series import series_from_bag
+from jaw_tasks.analysis.summary_figure import plot_run_summary
 from jaw_tasks.bag.status import incomplete_reason
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.goals import missed_goals
@@ -85,6 +91,11 @@ class RunReport:
     hold_from_s: float | None
     summary: dict[str, Any]
     figures: tuple[FigureData, ...]
+    """The detail figures: incisor, muscles, start and end postures."""
+    summary_figure: FigureData
+    """The run at a glance (:func:`jaw_tasks.analysis.summary_figure.plot_run_summary`)."""
+    findings: tuple[Finding, ...]
+    """The run's findings (:func:`jaw_tasks.analysis.run_findings.run_findings`)."""
     incomplete: str = ''
     """Why the run did not finish ('' if it did)."""
     warnings: tuple[str, ...] = ()
@@ -174,7 +185,11 @@ def report_run(bag: Path, label: str, out_dir: Path) -> RunReport:
                plot_muscles(series, out_dir / f'{label}_muscles.png', label),
                plot_start_end_postures(series, out_dir / f'{label}_postures.png'))
     summary = summarize(series, hold_from_s=hold)
-    return RunReport(label, bag, series, hold, summary, figures, incomplete_reason(bag), tuple(missed_goals(summary)))
+    incomplete = incomplete_reason(bag)
+    return RunReport(label, bag, series, hold, summary, figures,
+                     plot_run_summary(series, out_dir / f'{label}_summary.png', label),
+                     run_findings(series, summary, hold_from_s=hold, incomplete=incomplete),
+                     incomplete, tuple(missed_goals(summary)))
 
 
 def _stderr(message: str) -> None:
@@ -182,7 +197,8 @@ def _stderr(message: str) -> None:
 
 
 def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] | None = None,
-                 tables: Sequence[Table] = (), warn: Callable[[str], None] = _stderr,
+                 tables: Sequence[Table] = (),
+                 capacities_N: Mapping[str, tuple[float, float]] | None = None, warn: Callable[[str], None] = _stderr,
                  fork: bool = False, overwrite: bool = False) -> ReportResult:
     """Write the report of ``bags`` into ``out_dir`` (created if needed); see the module docstring.
 
@@ -197,6 +213,10 @@ def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] |
         :func:`bag_labels`).
     tables : sequence of Table
         More tables, put after the standard ones (e.g. the capacity search of the experiments).
+    capacities_N : mapping, optional
+        The experiments' capacity searches: clench task (``clench_dev15``) -> (largest force held,
+        smallest not held), N; their findings (:func:`jaw_tasks.analysis.run_findings.capacity_findings`)
+        come before the runs'.
     warn : callable
         Receives one line per bag that cannot be read (default: print to stderr).
     fork : bool
@@ -234,69 +254,21 @@ def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] |
     standard = [t for t in (*muscle_tables(runs), error_table(runs), bite_table(runs), qp_table(runs))
                 if t is not None] if runs else []
     tables = standard + list(tables)
-    markdown = write_text_atomic(out_dir / 'report.md', _markdown(runs, errors, tables, paper))
-    page = write_text_atomic(out_dir / 'report.html', _html(runs, errors, tables, paper))
+    extra = [capacity_findings(capacities_N, {r.label: r.summary for r in runs})] if capacities_N else []
+    groups = report_findings(runs, errors, extra)
+    markdown = write_text_atomic(out_dir / 'report.md', report_markdown(runs, groups, tables, paper))
+    page = write_text_atomic(out_dir / 'report.html', report_html(runs, groups, tables, paper))
     summary_json = write_status(out_dir, COMPLETE, runs={
         r.label: {'bag': str(r.bag), 'hold_from_s': r.hold_from_s, 'incomplete': r.incomplete,
                   'warnings': list(r.warnings), **r.summary}
-        for r in runs}, errors={str(b): m for b, m in errors.items()})
-    figures = tuple(f for r in runs for f in r.figures) + (paper,)
+        for r in runs}, errors={str(b): m for b, m in errors.items()}, findings=findings_json(groups))
+    figures = tuple(f for r in runs for f in (r.summary_figure, *r.figures)) + (paper,)
     return ReportResult(markdown, page, summary_json, tuple(runs), errors, figures)
 
 
-_TITLE = 'Jaw tracking experiments'
-_FIGURE_CAPTIONS = ('incisor point: target (dashed) and actual (solid) position and velocity per axis',
-                    'activations and forces of the muscles above 1 % activation',
-                    'start and end postures (+: incisor, red circle: incisor at IP, grid 10 mm)')
-_PAPER_CAPTION = 'The paper\'s postures (Figures 2 and 5); + incisor, red circle incisor at IP, grid 10 mm'
-
-
-def _intro(runs: Sequence[RunReport], errors: dict[Path, str]) -> list[tuple[str, str]]:
-    """(label, text) lines describing the runs and the unreadable bags."""
-    lines = [(r.label, f'{r.bag} — {r.summary["n_steps"]} steps, {r.summary["duration_s"]:.3f} s'
-              + (f' — INCOMPLETE: {r.incomplete}' if r.incomplete else '')
-              + ''.join(f' — WARNING: {w}' for w in r.warnings)) for r in runs]
-    return lines + [(str(bag), f'ERROR: {message}') for bag, message in errors.items()]
-
-
-def _markdown(runs: Sequence[RunReport], errors: dict[Path, str], tables: list[Table], paper: FigureData) -> str:
-    parts = [f'# {_TITLE}', '']
-    parts += [f'- **{label}**: {text}' for label, text in _intro(runs, errors)]
-    if errors:
-        parts += ['', '## Errors', ''] + [f'- `{bag}`: {message}' for bag, message in errors.items()]
-    parts += ['', '## Tables', ''] + [t.markdown() for t in tables]
-    parts += ['## Figures', '']
-    for run in runs:
-        parts += [f'### {run.label}', '']
-        parts += [f'![{run.label}: {c}]({f.path.name})\n' for f, c in zip(run.figures, _FIGURE_CAPTIONS)]
-    parts += ['### Paper postures', '', f'![{_PAPER_CAPTION}]({paper.path.name})', '']
-    return '\n'.join(parts)
-
-
-def _img(figure: FigureData, caption: str) -> str:
-    data = base64.b64encode(figure.path.read_bytes()).decode('ascii')
-    return (f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}">'
-            f'<figcaption>{html.escape(caption)}</figcaption></figure>')
-
-
-REPORT_CSS = ('body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin:1em 0}'
-        'th,td{border:1px solid #bbb;padding:2px 6px;text-align:right}thead th{background:#eee;text-align:center}'
-        'tbody th{text-align:left}.error{color:#b00}img{max-width:100%}')
-
-
-def _html(runs: Sequence[RunReport], errors: dict[Path, str], tables: list[Table], paper: FigureData) -> str:
-    e = html.escape
-    parts = [f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{_TITLE}</title>'
-             f'<style>{REPORT_CSS}</style></head><body><h1>{_TITLE}</h1><ul>']
-    parts += [f'<li><b>{e(label)}</b>: {e(text)}</li>' for label, text in _intro(runs, errors)]
-    parts.append('</ul>')
-    if errors:
-        parts.append('<h2>Errors</h2><ul>' + ''.join(
-            f'<li class="error"><code>{e(str(bag))}</code>: {e(message)}</li>' for bag, message in errors.items())
-            + '</ul>')
-    parts += ['<h2>Tables</h2>'] + [t.html() for t in tables] + ['<h2>Figures</h2>']
-    for run in runs:
-        parts.append(f'<h3>{e(run.label)}</h3>')
-        parts += [_img(f, f'{run.label}: {c}') for f, c in zip(run.figures, _FIGURE_CAPTIONS)]
-    parts += ['<h3>Paper postures</h3>', _img(paper, _PAPER_CAPTION), '</body></html>']
-    return '\n'.join(parts)
+def report_findings(runs: Sequence[RunReport], errors: dict[Path, str],
+                    extra: Sequence[FindingGroup] = ()) -> list[FindingGroup]:
+    """The report's findings: the unreadable bags, then ``extra``, then one group per run."""
+    unreadable = [FindingGroup('Unreadable bags', tuple(Finding(f'{bag}: {message}', PROBLEM)
+                                                         for bag, message in errors.items()))] if errors else []
+    return unreadable + list(extra) + [FindingGroup(r.label, r.findings, run_anchor(r.label)) for r in runs]

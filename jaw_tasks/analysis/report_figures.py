@@ -16,6 +16,7 @@ from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from jaw_sim.model import posture_data
+from jaw_tasks.analysis.muscle_styles import in_legend_order, muscle_style
 from jaw_tasks.analysis.posture_views import plot_posture_views
 from jaw_tasks.analysis.series import incisor_body_point_m
 from jaw_tasks.core.postures import DATA_POSTURES, posture
@@ -27,8 +28,11 @@ Array = NDArray[np.float64]
 M_TO_MM = 1e3
 #: A muscle "matters" (is plotted) if its activation exceeds this fraction at some time.
 MATTERS_ACTIVATION = 0.01
-FIGURE_SIZE_IN = (7.0, 5.5)
-MARGINS = {'left': 0.1, 'right': 0.98, 'bottom': 0.09, 'top': 0.94, 'hspace': 0.12}
+FIGURE_SIZE_IN = (8.4, 5.5)
+#: The right margin leaves room for the legend outside the axes.
+MARGINS = {'left': 0.09, 'right': 0.81, 'bottom': 0.09, 'top': 0.94, 'hspace': 0.12}
+#: Where a legend goes: right of the axes, top-aligned (outside the data).
+LEGEND_OUTSIDE = {'loc': 'upper left', 'bbox_to_anchor': (1.01, 1.0), 'borderaxespad': 0.0, 'fontsize': 7}
 DPI = 100
 AXIS_COLORS = ('tab:blue', 'tab:orange', 'tab:green')
 
@@ -95,7 +99,7 @@ def plot_incisor(series: TimeSeries, out_png: Path, title: str) -> FigureData:
     ax_v.set_ylabel('incisor velocity (mm/s)')
     ax_v.set_xlabel('time (s)')
     ax_p.set_title(f'{title}: incisor point (target dashed, actual solid)', fontsize=10)
-    ax_p.legend(fontsize=7, ncol=3, loc='best')
+    ax_p.legend(**LEGEND_OUTSIDE)
     for ax in (ax_p, ax_v):
         ax.grid(True, lw=0.3)
     return _save(fig, canvas, out_png, curves)
@@ -103,20 +107,22 @@ def plot_incisor(series: TimeSeries, out_png: Path, title: str) -> FigureData:
 
 def plot_muscles(series: TimeSeries, out_png: Path, title: str) -> FigureData:
     """Activations (%) and forces (N) of the muscles that matter, like Figs 3B/4B."""
-    names = muscles_that_matter(series)
+    names = tuple(in_legend_order(muscles_that_matter(series)))
     index = [series.activation_names.index(n) for n in names]
     data: dict[str, Any] = {'t_s': series['t_s'], 'names': names,
                             'activation_pct': 100 * series['activation'][:, index],
                             'force_N': muscle_forces_N(series)[:, index]}
     fig, canvas, (ax_a, ax_f) = _figure(2)
     for j, name in enumerate(names):
-        line, = ax_a.plot(data['t_s'], data['activation_pct'][:, j], lw=1.0, label=name)
-        ax_f.plot(data['t_s'], data['force_N'][:, j], lw=1.0, color=line.get_color())
+        style = muscle_style(name)
+        for ax, key in ((ax_a, 'activation_pct'), (ax_f, 'force_N')):
+            ax.plot(data['t_s'], data[key][:, j], lw=1.2, color=style.color, ls=style.linestyle,
+                    label=f'{name} ({style.group})' if ax is ax_a else None)
     if not names:
         ax_a.text(0.5, 0.5, f'no muscle above {100 * MATTERS_ACTIVATION:.0f} % activation',
                   ha='center', transform=ax_a.transAxes)
     else:
-        ax_a.legend(fontsize=7, ncol=min(len(names), 7), loc='best')
+        ax_a.legend(**LEGEND_OUTSIDE)
     ax_a.set_ylabel('activation (%)')
     ax_f.set_ylabel('force (N)')
     ax_f.set_xlabel('time (s)')

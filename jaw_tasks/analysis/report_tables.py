@@ -10,8 +10,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-import numpy as np
-
+from jaw_tasks.analysis.findings import number
 from jaw_tasks.core.summary import AXES
 
 if TYPE_CHECKING:
@@ -22,12 +21,13 @@ PHASES = ('start', 'peak', 'end')
 
 @dataclass(frozen=True)
 class Table:
-    """A table with column groups: ``groups`` (label, span) over ``columns``; ``rows`` of text."""
+    """A table with column groups: ``groups`` (label, span) over ``columns``; ``rows`` of text; ``note`` below the title."""
 
     title: str
     groups: tuple[tuple[str, int], ...]
     columns: tuple[str, ...]
     rows: tuple[tuple[str, ...], ...]
+    note: str = ''
 
     def markdown(self) -> str:
         """GitHub-flavoured Markdown (a group label prefixes its columns)."""
@@ -36,8 +36,8 @@ class Table:
         for label, span in self.groups:
             header += [f'{label}: {c}' if c else label for c in self.columns[k:k + span]]
             k += span
-        lines = [f'### {self.title}', '', '| ' + ' | '.join(header) + ' |',
-                 '|' + '|'.join([':--'] + ['--:'] * (len(header) - 1)) + '|']
+        lines = [f'### {self.title}', ''] + ([self.note, ''] if self.note else [])
+        lines += ['| ' + ' | '.join(header) + ' |', '|' + '|'.join([':--'] + ['--:'] * (len(header) - 1)) + '|']
         lines += ['| ' + ' | '.join(row) + ' |' for row in self.rows]
         return '\n'.join(lines) + '\n'
 
@@ -48,7 +48,8 @@ class Table:
         columns = ''.join(f'<th>{e(c)}</th>' for c in self.columns[1:])
         body = ''.join('<tr>' + f'<th>{e(row[0])}</th>' + ''.join(f'<td>{e(v)}</td>' for v in row[1:]) + '</tr>'
                        for row in self.rows)
-        return (f'<h3>{e(self.title)}</h3><table><thead><tr><th rowspan="2">{e(self.columns[0])}</th>'
+        note = f'<p class="note">{e(self.note)}</p>' if self.note else ''
+        return (f'<h3>{e(self.title)}</h3>{note}<table><thead><tr><th rowspan="2">{e(self.columns[0])}</th>'
                 f'{groups}</tr><tr>{columns}</tr></thead><tbody>{body}</tbody></table>')
 
 
@@ -57,7 +58,7 @@ MUSCLE_RUNS_PER_TABLE = 2
 
 
 def _fmt(value: float | None, digits: int) -> str:
-    return '–' if value is None or not np.isfinite(value) else f'{value:.{digits}f}'
+    return '–' if value is None else number(value, digits)
 
 
 def muscle_tables(runs: Sequence[RunReport], per_table: int = MUSCLE_RUNS_PER_TABLE) -> list[Table]:

@@ -80,15 +80,21 @@ class ExperimentsResult:
         return not self.failures and self.report.ok
 
 
-def capacity_table(capacities: Sequence[Capacity]) -> Table:
-    """The capacity searches: largest held and smallest failed target, paper target, trials."""
+def capacity_table(capacities: Sequence[Capacity], criteria: CapacityCriteria = CapacityCriteria()) -> Table:
+    """The capacity searches: largest held and smallest failed target, the paper's clench target, trials."""
     rows = []
     for c in capacities:
         paper_N = make_task(c.task_name).bite_force_N
         rows.append((c.task_name, f'{c.capacity_N:.1f}', f'{c.limit_N:.1f}', f'{paper_N:.1f}', str(len(c.trials))))
-    columns = ('clench', 'held (N)', 'not held (N)', 'paper target (N)', 'trials')
-    return Table('Bite-force capacity (library search: force within 2 %, incisor within 0.5 mm, QP optimal)',
-                 (('capacity', len(columns) - 1),), columns, tuple(rows))
+    columns = ('clench', 'capacity: largest target held (N)', 'smallest target not held (N)',
+               "paper's clench target (N), not a capacity", 'trials')
+    tolerance = f'{100 * criteria.force_tolerance:g} %'
+    note = (f'The search (library loop) counts a clench as held when its bite force stays within {tolerance} of '
+            f'the target during the hold, the incisor within {1e3 * criteria.max_incisor_error_m:g} mm and every '
+            f'QP is optimal. The capacity run (the ROS graph run at the capacity, "<clench>_capacity") therefore '
+            f'holds a mean force up to {tolerance} below the capacity in this row.')
+    return Table(f'Bite-force capacity (search resolution {criteria.resolution_N:g} N)',
+                 (('capacity search', len(columns) - 1),), columns, tuple(rows), note)
 
 
 def _default_progress(message: str) -> None:
@@ -203,7 +209,8 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
             graph(f'{name}_paper', name, options, capacity.capacity_N)
         announce('report')
         report = write_report(list(bags.values()), out_dir / 'report', labels=list(bags),
-                              tables=[capacity_table(capacities)])
+                              tables=[capacity_table(capacities, criteria)],
+                              capacities_N={c.task_name: (c.capacity_N, c.limit_N) for c in capacities})
     except BaseException as err:  # marked, then raised on: jaw_tasks.app.errors prints it
         write_status(out_dir, INCOMPLETE, f'{describe(err)} during stage {stage}/{n_stages} ({phase})',
                      bags={k: str(v) for k, v in bags.items()}, failures=failures)
