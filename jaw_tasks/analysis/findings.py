@@ -61,7 +61,8 @@ def findings_html(groups: Sequence[FindingGroup], heading: str = 'Findings') -> 
         title = f'<a href="#{e(group.anchor)}">{e(group.title)}</a>' if group.anchor else e(group.title)
         lines = ''.join(f'<li class="{f.level}" data-finding="1">{_MARK[f.level]}{e(f.text)}</li>'
                         for f in group.findings)
-        cards.append(f'<section class="finding-group"><h3>{title}</h3><ul>{lines}</ul></section>')
+        cards.append(f'<section class="finding-group" data-group="{e(group.title)}"><h3>{title}</h3><ul>{lines}</ul>'
+                     '</section>')
     return f'<h2 id="findings">{e(heading)}</h2><div class="findings">{"".join(cards)}</div>'
 
 

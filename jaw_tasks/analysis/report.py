@@ -63,9 +63,10 @@ from jaw_tasks.analysis.report_tables import (
     muscle_tables,
     qp_table,
 )
-from jaw_tasks.analysis.run_findings import capacity_findings, run_findings
+from jaw_tasks.analysis.run_findings import capacity_findings, node_errors, run_findings
 from jaw_tasks.analysis.series import series_from_bag
 from jaw_tasks.analysis.summary_figure import plot_run_summary
+from jaw_tasks.bag.reader import read_bag
 from jaw_tasks.bag.status import incomplete_reason
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.goals import missed_goals
@@ -179,7 +180,8 @@ def report_run(bag: Path, label: str, out_dir: Path) -> RunReport:
     TaskError
         The bag cannot be read or does not hold a run (BagError names the file).
     """
-    series = series_from_bag(bag)
+    contents = read_bag(bag)
+    series = series_from_bag(contents)
     hold = hold_from_s(series)
     figures = (plot_incisor(series, out_dir / f'{label}_incisor.png', label),
                plot_muscles(series, out_dir / f'{label}_muscles.png', label),
@@ -188,7 +190,8 @@ def report_run(bag: Path, label: str, out_dir: Path) -> RunReport:
     incomplete = incomplete_reason(bag)
     return RunReport(label, bag, series, hold, summary, figures,
                      plot_run_summary(series, out_dir / f'{label}_summary.png', label),
-                     run_findings(series, summary, hold_from_s=hold, incomplete=incomplete),
+                     run_findings(series, summary, hold_from_s=hold, incomplete=incomplete,
+                                  errors=node_errors(contents)),
                      incomplete, tuple(missed_goals(summary)))
 
 

@@ -3,7 +3,8 @@
 Per run, one line each:
 
 * whether it is complete, or stopped: at which time, after how many steps and why (the bag's mark
-  or the run folder's ``summary.json``, :func:`jaw_tasks.bag.status.incomplete_reason`);
+  or the run folder's ``summary.json``, :func:`jaw_tasks.bag.status.incomplete_reason`, and the
+  ERROR diagnostics the nodes recorded, :func:`node_errors`);
 * tracking: where the incisor left its target (its distance from the target above
   :data:`TRACKING_TOLERANCE_M`), by how much and when it was largest, and which muscles were
   saturated then; or the largest distance if it never left;
@@ -19,15 +20,18 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from jaw_tasks.analysis.findings import INFO, PROBLEM, WARNING, Finding, FindingGroup, number
+from jaw_tasks.bag.reader import BagContents
 from jaw_tasks.core.capacity import CapacityCriteria
 from jaw_tasks.core.tasks import PAPER_BITE_FORCE_N
 from jaw_tasks.core.timeseries import TimeSeries
+from jaw_tasks.wire.diagnostics import ERROR, diagnostics_from_cdr
+from jaw_tasks.wire.messages import DIAGNOSTICS, SIM_DIAGNOSTICS
 
 #: An activation at least this high is saturated (its upper bound is 1).
 SATURATED = 0.999
@@ -73,13 +77,40 @@ def tracking_error_m(series: TimeSeries) -> NDArray[np.float64]:
     return np.linalg.norm(series['incisor_m'] - series['target_incisor_m'], axis=1)
 
 
-def status_finding(series: TimeSeries, incomplete: str) -> Finding:
-    """Complete (steps, duration) or stopped: when, after how many steps, why."""
+class NodeError(NamedTuple):
+    """An ERROR diagnostic a node recorded: when (s, the stamp of the step it names), which node, what."""
+
+    t_s: float
+    node: str
+    message: str
+
+
+def node_errors(contents: BagContents) -> tuple[NodeError, ...]:
+    """The ERROR-level diagnostics of the controller and the simulator in a bag, in time order.
+
+    A node that stops the run (the plausibility monitor, a failed solve) says why in one.
+    """
+    errors = [NodeError(d.t_ns * 1e-9, d.name, d.message)
+              for topic in (DIAGNOSTICS, SIM_DIAGNOSTICS) for d in map(diagnostics_from_cdr, (
+                  r.data for r in contents.records.get(topic, ()))) if d.level == ERROR]
+    return tuple(sorted(errors))
+
+
+def status_finding(series: TimeSeries, incomplete: str, errors: tuple[NodeError, ...] = ()) -> Finding:
+    """Complete (steps, duration) or stopped: when, after how many steps, why.
+
+    A run counts as stopped when something says it is incomplete (``incomplete``) or a node
+    recorded an error (``errors``, :func:`node_errors`); it stopped at the first error's time, or
+    else after its last step.
+    """
     h = step_s(series)
     end_s = float(series['t_s'][-1] + h)
     values = {'steps': float(series.n), 'end_s': end_s}
-    if incomplete:
-        return Finding(f'stopped at {number(end_s, 3)} s after {series.n} steps: {incomplete}', PROBLEM, values)
+    if incomplete or errors:
+        at_s = errors[0].t_s if errors else end_s
+        why = '; '.join([incomplete] * bool(incomplete) + [f'{e.node}: {e.message}' for e in errors[:1]])
+        return Finding(f'stopped at {number(at_s, 3)} s after {series.n} steps: {why}', PROBLEM,
+                       values | {'stopped_at_s': at_s})
     return Finding(f'complete: {series.n} steps, {number(end_s - float(series["t_s"][0]), 3)} s', INFO, values)
 
 
@@ -93,14 +124,14 @@ def tracking_finding(series: TimeSeries, tolerance_m: float = TRACKING_TOLERANCE
     values = {'max_error_mm': M_TO_MM * float(error[worst]), 'max_error_t_s': float(t[worst]),
               'tolerance_mm': M_TO_MM * tolerance_m}
     if not away:
-        return Finding(f'tracked: incisor within {number(M_TO_MM * tolerance_m, 1)} mm of its target throughout '
-                       f'(largest {number(values["max_error_mm"], 3)} mm at {number(t[worst], 3)} s)', INFO, values)
+        return Finding(f'tracked: incisor within {M_TO_MM * tolerance_m:g} mm of its target throughout '
+                       f'(largest {values["max_error_mm"]:.3g} mm at {number(t[worst], 3)} s)', INFO, values)
     first = away[0]
     act = series['activation'][first.first:worst + 1] if worst >= first.first else series['activation'][first.first:]
     saturated = [n for j, n in enumerate(series.activation_names) if (act[:, j] >= threshold).any()]
     values |= {'left_at_s': first.start_s, 'away_s': float(sum(a.end_s - a.start_s for a in away))}
     why = f'; saturated meanwhile: {", ".join(saturated)}' if saturated else '; no muscle saturated meanwhile'
-    return Finding(f'left its target at {number(first.start_s, 3)} s (incisor > {number(M_TO_MM * tolerance_m, 1)} mm '
+    return Finding(f'left its target at {number(first.start_s, 3)} s (incisor > {M_TO_MM * tolerance_m:g} mm '
                    f'away), up to {number(values["max_error_mm"], 2)} mm at {number(t[worst], 3)} s{why}',
                    WARNING, values)
 
@@ -154,10 +185,11 @@ def qp_finding(series: TimeSeries, summary: Mapping[str, Any]) -> Finding:
 
 
 def run_findings(series: TimeSeries, summary: Mapping[str, Any], *, hold_from_s: float | None = None,
-                 incomplete: str = '') -> tuple[Finding, ...]:
+                 incomplete: str = '', errors: tuple[NodeError, ...] = ()) -> tuple[Finding, ...]:
     """The findings of one run: status, tracking, saturation, bite force (clenches), QP."""
     bite = bite_finding(summary, hold_from_s)
-    return tuple(f for f in (status_finding(series, incomplete), tracking_finding(series), saturation_finding(series),
+    return tuple(f for f in (status_finding(series, incomplete, errors), tracking_finding(series),
+                             saturation_finding(series),
                              bite, qp_finding(series, summary)) if f is not None)
 
 
