@@ -272,6 +272,6 @@ def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] |
 def report_findings(runs: Sequence[RunReport], errors: dict[Path, str],
                     extra: Sequence[FindingGroup] = ()) -> list[FindingGroup]:
     """The report's findings: the unreadable bags, then ``extra``, then one group per run."""
-    unreadable = [FindingGroup('Unreadable bags', tuple(Finding(f'{bag}: {message}', PROBLEM)
+    unreadable = [FindingGroup('Errors: unreadable bags', tuple(Finding(f'{bag}: {message}', PROBLEM)
                                                          for bag, message in errors.items()))] if errors else []
     return unreadable + list(extra) + [FindingGroup(r.label, r.findings, run_anchor(r.label)) for r in runs]

@@ -55,13 +55,18 @@ def _status(run: RunReport) -> str:
     return f'INCOMPLETE: {run.incomplete}' if run.incomplete else 'complete'
 
 
+def _about(run: RunReport) -> str:
+    """The bag, its length and the run's missed goals (:func:`jaw_tasks.core.goals.missed_goals`)."""
+    return (f'bag {run.bag}: {run.summary["n_steps"]} steps, {run.summary["duration_s"]:.3f} s'
+            + ''.join(f' — WARNING: {w}' for w in run.warnings))
+
+
 def run_section_html(run: RunReport) -> str:
     """One run's collapsible section: its bag, summary figure and (folded) detail figures."""
     e = html.escape
     details = ''.join(embedded_image(f.path, f'{run.label}: {c}') for f, c in zip(run.figures, DETAIL_CAPTIONS))
     return (f'<details open id="{e(run_anchor(run.label))}" class="run"><summary>{e(run.label)} — {e(_status(run))}'
-            f'</summary><p class="note">bag <code>{e(str(run.bag))}</code>: {run.summary["n_steps"]} steps, '
-            f'{run.summary["duration_s"]:.3f} s</p>'
+            f'</summary><p class="note">{e(_about(run))}</p>'
             + embedded_image(run.summary_figure.path, f'{run.label}: {SUMMARY_CAPTION}')
             + f'<details><summary>Detail figures of {e(run.label)}</summary><div class="details-grid">{details}'
               '</div></details></details>')
@@ -91,8 +96,7 @@ def report_markdown(runs: Sequence[RunReport], findings: Sequence[FindingGroup],
     """The whole ``report.md`` (figures as relative links)."""
     parts = [f'# {TITLE}', '', findings_markdown(findings), '## Runs', '']
     for run in runs:
-        parts += [f'### {run.label} ({_status(run)})', '', f'Bag `{run.bag}`: {run.summary["n_steps"]} steps, '
-                  f'{run.summary["duration_s"]:.3f} s.', '',
+        parts += [f'### {run.label} ({_status(run)})', '', _about(run), '',
                   f'![{run.label}: {SUMMARY_CAPTION}]({run.summary_figure.path.name})', '']
         parts += [f'![{run.label}: {c}]({f.path.name})\n' for f, c in zip(run.figures, DETAIL_CAPTIONS)]
     parts += ['## Tables', ''] + [t.markdown() for t in tables]
