@@ -100,6 +100,12 @@ def test_comparison_of_two_real_runs_carries_their_numbers(two_runs: tuple[Path,
     joint = _markdown_table(text, 'Joint force')
     assert joint[0][0] == 'rest_to_open max' and float(joint[0][1]) == pytest.approx(
         numbers['uncal']['runs']['rest_to_open']['joint_force_N']['max'], abs=0.05)
+    findings = numbers['findings']  # first on the page: the fits and capacities, as computed above
+    assert [f['values']['objective_pp'] for f in findings['Movements against the paper']] == [
+        numbers[k]['hinge_fit']['objective_pp'] for k in ('uncal', 'cal')]
+    assert [(f['values']['a_N'], f['values']['b_N']) for f in findings['Bite-force capacity per posture']] == [
+        tuple(numbers[k]['capacities_N'][task] for k in ('uncal', 'cal')) for _, task in CLENCHES]
+    assert text.index('## Findings') < text.index('## Tables')
     html = (out / 'compare.html').read_text(encoding='utf-8')
     assert 'data:image/png;base64,' in html and 'Bite-force capacity by posture' in html
     assert (out / 'hinge_columns.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
@@ -119,8 +125,9 @@ def test_a_missing_run_is_shown_and_reported(two_runs: tuple[Path, Path], tmp_pa
     out = tmp_path / 'compare'
     assert main(['compare', str(a_dir), str(partial), '--out', str(out)]) == 1
     text = (out / 'compare.md').read_text(encoding='utf-8')
-    assert '- partial: no clench_ip_paper run' in text
-    assert re.search(r'- partial: rest_to_open: .*rest_to_open/bag', text)
+    assert '- ✖ partial: no clench_ip_paper run' in text
+    assert re.search(r'- ✖ partial: rest_to_open: .*rest_to_open/bag', text)
+    assert '- ✖ partial: no REST→OPEN and OPEN→CLOSE runs, no fit to Table 2' in text
     rmp = next(r for r in _markdown_table(text, 'Clench at IP') if r[0] == 'RMP')
     assert rmp[2:] == ['–', '–'] and rmp[1] != '–'
     fit = _markdown_table(text, 'Table 2: fit to the paper')[-1]
