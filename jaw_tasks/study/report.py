@@ -6,6 +6,10 @@
 * ``sensitivity``: per output, a tornado chart (the range of the output over each parameter's values,
   relative to the baseline) and a table ranking the parameters by that range.
 * every kind: runs by status, and the failed runs with their errors.
+
+The report starts with its findings (:func:`study_findings`, :mod:`jaw_tasks.analysis.findings`):
+the runs ok and failed, the capacity range and the capacity at the paper's postures beside the
+paper's clench targets, or each output's most influential parameter.
 """
 from __future__ import annotations
 
@@ -16,7 +20,9 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from jaw_tasks.analysis.findings import INFO, PROBLEM, Finding, FindingGroup, findings_markdown, number
 from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.tasks import PAPER_BITE_FORCE_N
 from jaw_tasks.study.spec import Study, load_study
 
 #: The paper's clench postures as grid points (opening mm, deviation mm), see jaw_tasks.study.postures.
@@ -130,6 +136,36 @@ def tornado_figure(effects: pd.DataFrame, path: Path) -> Path:
     return _save(fig, path)
 
 
+def study_findings(study: Study, table: pd.DataFrame, grids: dict[str, pd.DataFrame],
+                   effects: pd.DataFrame | None) -> list[FindingGroup]:
+    """The findings of a study: its runs, and by kind the capacity range or the most influential parameters."""
+    counts = table['status'].value_counts().to_dict()
+    ok, failed = int(counts.get('ok', 0)), int(counts.get('failed', 0))
+    runs = [Finding(f'{ok} of {len(study.runs)} runs ok, {failed} failed', PROBLEM if failed else INFO,
+                    {'ok': float(ok), 'failed': float(failed)})]
+    runs += [Finding(f'failed: {r.patient} / {r.task}: {r.error}', PROBLEM)
+             for r in table[table['status'] == 'failed'].head(3).itertuples()]
+    groups = [FindingGroup('Runs', tuple(runs))]
+    for name, grid in grids.items():
+        values = grid.stack()
+        (o_hi, d_hi), (o_lo, d_lo) = values.idxmax(), values.idxmin()
+        lines = [Finding(f'capacity {number(values.max(), 0)} N at opening {number(o_hi, 0)} mm, deviation '
+                         f'{number(d_hi, 0)} mm; lowest {number(values.min(), 0)} N at {number(o_lo, 0)} mm, '
+                         f'{number(d_lo, 0)} mm', INFO, {'max_N': float(values.max()), 'min_N': float(values.min())})]
+        for label, (o, d) in PAPER_POINTS.items():
+            if (o, d) in values.index:
+                lines.append(Finding(f'{label}: capacity {number(values[(o, d)], 1)} N; the paper reports none, only '
+                                     f'its clench target {number(PAPER_BITE_FORCE_N[label], 0)} N', INFO,
+                                     {'capacity_N': float(values[(o, d)])}))
+        groups.append(FindingGroup(f'Bite-force capacity: {name}', tuple(lines)))
+    if effects is not None and not effects.empty:
+        top = effects.sort_values('range', ascending=False).groupby(['task', 'output'], sort=False).head(1)
+        groups.append(FindingGroup('Most influential parameter per output', tuple(
+            Finding(f'{r.task}: {r.output}: {r.parameter} (range {number(r.range, 2)}, baseline '
+                    f'{number(r.baseline, 2)})', INFO, {'range': float(r.range)}) for r in top.itertuples())))
+    return groups
+
+
 def write_study_report(study_dir: Path) -> Path:
     """Write ``report.md`` (and figures) of a study folder; returns its path.
 
@@ -144,20 +180,20 @@ def write_study_report(study_dir: Path) -> Path:
     study: Study = load_study(study_dir / 'study.yaml')
     table = pd.read_parquet(study_dir / 'results.parquet')
     counts = table['status'].value_counts().to_dict()
-    lines = [f'# Study {study.name} ({study.kind})', '',
+    grids = capacity_grids(table) if study.kind == 'bite_force_map' and 'grid.opening_mm' in table else {}
+    effects = sensitivity_effects(table) if study.kind == 'sensitivity' and 'sensitivity.parameter' in table else None
+    lines = [f'# Study {study.name} ({study.kind})', '', findings_markdown(study_findings(study, table, grids, effects)),
              f'{len(table)} of {len(study.runs)} runs in the table: {counts.get("ok", 0)} ok, '
              f'{counts.get("failed", 0)} failed. Table: `results.parquet` '
              f"(`pandas.read_parquet('{study_dir / 'results.parquet'}')`).", '']
-    if study.kind == 'bite_force_map' and 'grid.opening_mm' in table:
-        grids = capacity_grids(table)
+    if grids:
         bite_force_map_figure(grids, study_dir / 'bite_force_map.png')
         lines += ['## Bite-force capacity map', '', '![bite-force map](bite_force_map.png)', '']
         for name, grid in grids.items():
             frame = grid.reset_index().rename(columns={'grid.opening_mm': 'opening mm \\ deviation mm'})
             frame.columns = [str(c) for c in frame.columns]
             lines += [f'### {name}: capacity (N)', '', _md_table(frame, '.1f'), '']
-    if study.kind == 'sensitivity' and 'sensitivity.parameter' in table:
-        effects = sensitivity_effects(table)
+    if effects is not None:
         if not effects.empty:
             tornado_figure(effects, study_dir / 'tornado.png')
             lines += ['## Sensitivity (one at a time)', '', '![tornado charts](tornado.png)', '',

@@ -41,6 +41,10 @@ def test_bite_force_map_equals_find_capacity_at_the_same_postures(tmp_path):
     assert (out / 'bite_force_map.png').stat().st_size > 10_000
     for value in table['capacity_N']:
         assert f'{value:.1f}' in report  # the heat map's table
+    best = table.loc[table['capacity_N'].idxmax()]  # the findings, first, name the largest capacity and where
+    assert (f'capacity {best["capacity_N"]:.0f} N at opening {best["grid.opening_mm"]:.0f} mm, deviation '
+            f'{best["grid.deviation_mm"]:.0f} mm') in report
+    assert report.index('## Findings') < report.index('## Bite-force capacity map')
 
 
 def test_sensitivity_effects_are_the_outputs_range_over_each_sweep(tmp_path):
@@ -65,5 +69,8 @@ def test_sensitivity_effects_are_the_outputs_range_over_each_sweep(tmp_path):
     stretch = effects[(effects['parameter'] == 'model.scar_pre_stretch_m') & (effects['output'] == 'RSP peak (%)')]
     values = [peaks_ for peaks_ in table[table['sensitivity.parameter'] != 'bounds.RSM']['RSP_peak_pct']]
     assert stretch['range'].iloc[0] == pytest.approx(max(values) - min(values), abs=1e-12)
-    write_study_report(out)
+    report = write_study_report(out).read_text()
     assert (out / 'tornado.png').stat().st_size > 10_000
+    rdi = effects[effects['output'] == 'RDI peak (%)']
+    top = rdi.loc[rdi['range'].idxmax()]
+    assert f'{top["task"]}: RDI peak (%): {top["parameter"]} (range {top["range"]:.2f}' in report
