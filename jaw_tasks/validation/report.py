@@ -21,6 +21,15 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from jaw_tasks.analysis.findings import (
+    FINDINGS_CSS,
+    INFO,
+    WARNING,
+    Finding,
+    FindingGroup,
+    findings_html,
+    findings_markdown,
+)
 from jaw_tasks.analysis.report_tables import Table
 from jaw_tasks.validation.compare import (
     Trace,
@@ -121,18 +130,37 @@ def agreement_tables(runs: tuple[RunResult, ...]) -> list[Table]:
     return tables
 
 
+def within_thresholds(rms_mm: float, force_correlation: float) -> bool:
+    """Whether a run agrees: incisor RMS within :data:`RMS_THRESHOLD_MM`, force correlation (if any) at least :data:`CORRELATION_THRESHOLD`."""
+    return rms_mm <= RMS_THRESHOLD_MM and not (np.isfinite(force_correlation) and force_correlation < CORRELATION_THRESHOLD)
+
+
 def summary_table(runs: tuple[RunResult, ...], notes: dict[str, str]) -> Table:
     """One row per run: incisor RMS, correlations, whether it is within the thresholds, explanation."""
     rows = []
     for run in runs:
         rms, r_inc, r_force = summary_row(run)
-        ok = rms <= RMS_THRESHOLD_MM and not (np.isfinite(r_force) and r_force < CORRELATION_THRESHOLD)
+        ok = within_thresholds(rms, r_force)
         rows.append((run.name, _fmt(rms), _fmt(r_inc, 3), _fmt(r_force, 3), 'yes' if ok else 'no',
                      notes.get(run.name, '')))
     rows.append(('rightchew', '–', '–', '–', '–', 'inputs only: its .raw outputs are empty (never recorded)'))
     return _flat_table('Agreement with ArtiSynth (intact jaw)',
                        ('run', 'incisor RMS distance mm', 'incisor correlation', 'force/excitation correlation',
                         'within 1 mm / 0.9', 'explanation'), rows)
+
+
+def validation_findings(runs: tuple[RunResult, ...], notes: dict[str, str]) -> list[FindingGroup]:
+    """One line per run: incisor RMS distance and correlations against ArtiSynth, within the thresholds or why not."""
+    lines = []
+    for run in runs:
+        rms, r_inc, r_force = summary_row(run)
+        ok = within_thresholds(rms, r_force)
+        verdict = (f'within {RMS_THRESHOLD_MM:g} mm / {CORRELATION_THRESHOLD:g}' if ok else
+                   f'outside {RMS_THRESHOLD_MM:g} mm / {CORRELATION_THRESHOLD:g}: {notes.get(run.name, "unexplained")}')
+        lines.append(Finding(f'{run.name}: incisor RMS distance {_fmt(rms)} mm, correlation {_fmt(r_inc, 3)}, '
+                             f'force/excitation correlation {_fmt(r_force, 3)}; {verdict}', INFO if ok else WARNING,
+                             {'rms_mm': rms, 'incisor_correlation': r_inc, 'force_correlation': r_force}))
+    return [FindingGroup('Agreement with ArtiSynth (intact jaw)', tuple(lines))]
 
 
 def explanation_table(measured: tuple[tuple[Explanation, float, float], ...]) -> Table:
@@ -175,7 +203,7 @@ def _img(path: Path, caption: str) -> str:
 
 _CSS = ('body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin:1em 0}'
         'th,td{border:1px solid #bbb;padding:2px 6px;text-align:right}thead th{background:#eee;text-align:center}'
-        'tbody th{text-align:left}img{max-width:100%}')
+        'tbody th{text-align:left}img{max-width:100%}' + FINDINGS_CSS)
 _TITLE = 'jaw_lab vs ArtiSynth: the intact jaw reference runs'
 
 
@@ -209,13 +237,14 @@ def write_validation_report(out_dir: Path, progress: Callable[[str], None] = pri
                        ('muscle', 'jaw_lab', 'ArtiSynth'),
                        [(m, _fmt(a, 3), _fmt(b, 3)) for m, (a, b) in pattern.items()])
     tables.insert(2 if measured else 1, peak)
-    md = [f'# {_TITLE}', '', 'Set-ups, sources and thresholds: `docs/validation.md`.', '']
+    findings = validation_findings(runs, notes)
+    md = [f'# {_TITLE}', '', findings_markdown(findings), 'Set-ups, sources and thresholds: `docs/validation.md`.', '']
     md += [t.markdown() for t in tables]
     for run, paths in figures:
         md += [f'## {run.name}', '', f'Set-up: {run.setup}.', ''] + [f'* {n}' for n in run.notes] + ['']
         md += [f'![{run.name} {k}]({p.name})' for k, p in enumerate(paths)] + ['']
     html_parts = [(f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{_TITLE}</title><style>{_CSS}</style>'
-                  f'</head><body><h1>{_TITLE}</h1>')] + [t.html() for t in tables]
+                  f'</head><body><h1>{_TITLE}</h1>'), findings_html(findings)] + [t.html() for t in tables]
     for run, paths in figures:
         html_parts += [f'<h2>{html.escape(run.name)}</h2><p>Set-up: {html.escape(run.setup)}.</p><ul>']
         html_parts += [f'<li>{html.escape(n)}</li>' for n in run.notes] + ['</ul>']

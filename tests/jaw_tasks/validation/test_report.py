@@ -33,6 +33,8 @@ def test_report_files_hold_the_measured_agreement(tmp_path):
     assert d['column'] == 'distance' and d['rms'] == pytest.approx(distance_rms(run.traces[0]))
     md = result.markdown.read_text()
     assert f'| incisorForce | {distance_rms(run.traces[0]):.2f} |' in md and '| rightchew |' in md
+    finding = f'- incisorForce: incisor RMS distance {distance_rms(run.traces[0]):.2f} mm'  # first, in the findings
+    assert finding in md.replace('- ⚠ ', '- ') and md.index('## Findings') < md.index('| incisorForce |')
     assert '![incisorForce 0](incisorForce_0.png)' in md and (tmp_path / 'v' / 'incisorForce_0.png').stat().st_size
     assert result.html.read_text().count('data:image/png;base64,') == 4  # incisorForce 1 + inverse 3 traces
     with pytest.raises(FileExistsError, match='not empty'):
