@@ -3,7 +3,8 @@
 :func:`write_comparison` reads both folders (:func:`jaw_tasks.analysis.compare.load_experiments`),
 builds the findings (:func:`comparison_findings`: each folder's state and problems, the fit to the
 paper's Table 2, the capacities side by side; on top of both pages) and the tables
-(:func:`~jaw_tasks.analysis.compare.comparison_tables`) and writes, into a new or empty folder: ``compare.md`` (the figure as a relative link), ``compare.html`` (the figure embedded),
+(:func:`~jaw_tasks.analysis.compare.comparison_tables`) and writes, into a new or empty folder:
+``compare.md`` (the figure as a relative link), ``compare.html`` (the figure embedded),
 ``hinge_columns.png`` (Table 2's five columns: the paper's activations next to A's and B's) and
 ``summary.json`` (every number, and ``status``). Each file is written under a temporary name and
 renamed when complete.

@@ -10,6 +10,7 @@ compact cards, so the findings of several runs fit in the first screen of the pa
 from __future__ import annotations
 
 import html
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -81,7 +82,7 @@ def findings_json(groups: Sequence[FindingGroup]) -> dict[str, list[dict[str, ob
 
 def number(value: float, digits: int) -> str:
     """``value`` with ``digits`` decimals, never ``-0.0`` (a rounded zero keeps no sign); ``–`` if not finite."""
-    if value != value or value in (float('inf'), float('-inf')):
+    if not math.isfinite(value):
         return '–'
     text = f'{value:.{digits}f}'
     return text[1:] if text.startswith('-') and float(text) == 0 else text

@@ -2,9 +2,9 @@
 
 The paper's 13 activations (Stavness et al. 2010, Section 2.2) in three groups, each with its line
 style: the closers (solid), the lateral pterygoids (dash-dot) and the openers (dashed). No two
-muscles share a colour (their CIELAB distance is at least 25), so a trace reads by colour alone and its group by its line style. The
-intact jaw's left muscles that the hemimandibulectomy removed (``LAT``, ``LSM``, ...) take their
-right counterpart's colour, dotted.
+muscles share a colour (their CIELAB distance is at least 25), so a trace reads by colour alone
+and its group by its line style. The intact jaw's left muscles that the hemimandibulectomy
+removed (``LAT``, ``LSM``, ...) take their right counterpart's colour, dotted.
 """
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ PHASES = ('start', 'peak', 'end')
 
 @dataclass(frozen=True)
 class Table:
-    """A table with column groups: ``groups`` (label, span) over ``columns``; ``rows`` of text; ``note`` below the title."""
+    """A table: ``groups`` (label, span) over ``columns``; ``rows`` of text; ``note``, a line below the title."""
 
     title: str
     groups: tuple[tuple[str, int], ...]

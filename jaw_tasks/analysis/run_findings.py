@@ -145,7 +145,8 @@ def saturation_finding(series: TimeSeries, threshold: float = SATURATED) -> Find
         j = int(np.argmax(peak))
         return Finding(f'no muscle saturated ({limit}); highest {series.activation_names[j]} '
                        f'{number(100 * peak[j], 1)} %', INFO, {'highest_pct': 100 * float(peak[j])})
-    parts, values = [], {}
+    parts: list[str] = []
+    values: dict[str, float] = {}
     for name, spans_of in spans.items():
         total = sum(s.end_s - s.start_s for s in spans_of)
         parts.append(f'{name} {number(spans_of[0].start_s, 3)}–{number(spans_of[-1].end_s, 3)} s'

@@ -14,7 +14,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -105,7 +104,7 @@ def plot_run_summary(series: TimeSeries, out_png: Path, title: str) -> FigureDat
 
     ax_main.set_title(f'{title}', fontsize=10, loc='left')
     ax_error.set_title('tracking (shaded: incisor left its target)', fontsize=9)
-    ax_act.set_title(f'muscles above 1 % (bars above 100 %: saturated)', fontsize=9)
+    ax_act.set_title('muscles above 1 % (bars above 100 %: saturated)', fontsize=9)
     for ax in (ax_main, ax_error, ax_act):
         ax.set_xlabel('time (s)')
         ax.grid(True, lw=0.3)

@@ -182,7 +182,8 @@ def write_study_report(study_dir: Path) -> Path:
     counts = table['status'].value_counts().to_dict()
     grids = capacity_grids(table) if study.kind == 'bite_force_map' and 'grid.opening_mm' in table else {}
     effects = sensitivity_effects(table) if study.kind == 'sensitivity' and 'sensitivity.parameter' in table else None
-    lines = [f'# Study {study.name} ({study.kind})', '', findings_markdown(study_findings(study, table, grids, effects)),
+    findings = study_findings(study, table, grids, effects)
+    lines = [f'# Study {study.name} ({study.kind})', '', findings_markdown(findings),
              f'{len(table)} of {len(study.runs)} runs in the table: {counts.get("ok", 0)} ok, '
              f'{counts.get("failed", 0)} failed. Table: `results.parquet` '
              f"(`pandas.read_parquet('{study_dir / 'results.parquet'}')`).", '']

@@ -131,8 +131,9 @@ def agreement_tables(runs: tuple[RunResult, ...]) -> list[Table]:
 
 
 def within_thresholds(rms_mm: float, force_correlation: float) -> bool:
-    """Whether a run agrees: incisor RMS within :data:`RMS_THRESHOLD_MM`, force correlation (if any) at least :data:`CORRELATION_THRESHOLD`."""
-    return rms_mm <= RMS_THRESHOLD_MM and not (np.isfinite(force_correlation) and force_correlation < CORRELATION_THRESHOLD)
+    """Whether a run agrees: incisor RMS within the threshold, force correlation (if any) at least its threshold."""
+    weak = np.isfinite(force_correlation) and force_correlation < CORRELATION_THRESHOLD
+    return rms_mm <= RMS_THRESHOLD_MM and not weak
 
 
 def summary_table(runs: tuple[RunResult, ...], notes: dict[str, str]) -> Table:

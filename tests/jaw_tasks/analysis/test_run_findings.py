@@ -115,7 +115,8 @@ def test_qp_and_status_findings_count_the_recorded_diagnostics(runs, reported) -
         assert finding.values['non_optimal_steps'] == sum(s != 'optimal' for s in statuses)
         assert finding.level == (PROBLEM if finding.values['non_optimal_steps'] else INFO)
         status = run.findings[0]
-        assert status.level == INFO and status.text == f'complete: {len(statuses)} steps, {runs[name].task.duration_s:.3f} s'
+        duration_s = runs[name].task.duration_s
+        assert status.level == INFO and status.text == f'complete: {len(statuses)} steps, {duration_s:.3f} s'
 
 
 def test_capacity_findings_put_the_paper_s_target_beside_the_capacity(reported) -> None:
