@@ -114,6 +114,10 @@ def status_finding(series: TimeSeries, incomplete: str, errors: tuple[NodeError,
     return Finding(f'complete: {series.n} steps, {number(end_s - float(series["t_s"][0]), 3)} s', INFO, values)
 
 
+def _small_mm(value_mm: float) -> str:
+    return f'{value_mm:.3f} mm' if value_mm >= 0.001 else 'below 0.001 mm'
+
+
 def tracking_finding(series: TimeSeries, tolerance_m: float = TRACKING_TOLERANCE_M,
                      threshold: float = SATURATED) -> Finding:
     """Where the incisor left its target, by how much, and the muscles saturated while it was away."""
@@ -125,7 +129,7 @@ def tracking_finding(series: TimeSeries, tolerance_m: float = TRACKING_TOLERANCE
               'tolerance_mm': M_TO_MM * tolerance_m}
     if not away:
         return Finding(f'tracked: incisor within {M_TO_MM * tolerance_m:g} mm of its target throughout '
-                       f'(largest {values["max_error_mm"]:.3g} mm at {number(t[worst], 3)} s)', INFO, values)
+                       f'(largest {_small_mm(values["max_error_mm"])} at {number(t[worst], 3)} s)', INFO, values)
     first = away[0]
     act = series['activation'][first.first:worst + 1] if worst >= first.first else series['activation'][first.first:]
     saturated = [n for j, n in enumerate(series.activation_names) if (act[:, j] >= threshold).any()]

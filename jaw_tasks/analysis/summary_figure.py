@@ -21,6 +21,7 @@ from jaw_tasks.analysis.muscle_styles import in_legend_order, muscle_style
 from jaw_tasks.analysis.report_figures import (
     AXIS_COLORS,
     DPI,
+    LEGEND_OUTSIDE,
     FigureData,
     incisor_curves_mm,
     muscles_that_matter,
@@ -41,9 +42,8 @@ from jaw_tasks.core.timeseries import TimeSeries
 SUMMARY_SIZE_IN = (14.0, 3.3)
 #: The panels' rectangles (left, bottom, width, height; figure fractions), each leaving room at its
 #: right for its legend.
-PANELS = ((0.045, 0.15, 0.235, 0.73), (0.395, 0.15, 0.225, 0.73), (0.735, 0.15, 0.19, 0.73))
-_LEGEND = {'loc': 'upper left', 'bbox_to_anchor': (1.01, 1.0), 'borderaxespad': 0.0, 'fontsize': 7,
-           'handlelength': 2.6, 'columnspacing': 0.8}
+PANELS = ((0.055, 0.15, 0.225, 0.73), (0.395, 0.15, 0.225, 0.73), (0.735, 0.15, 0.19, 0.73))
+_LEGEND = {**LEGEND_OUTSIDE, 'handlelength': 2.6}
 
 
 def _first_panel(ax: Any, series: TimeSeries) -> dict[str, Any]:
