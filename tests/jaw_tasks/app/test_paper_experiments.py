@@ -137,6 +137,7 @@ def test_experiments_end_to_end(tmp_path: Path) -> None:
     assert lines[0].startswith('[1/12') and str(result.report.html) in lines[-1]
     text = result.report.markdown.read_text()
     assert 'Bite-force capacity' in text and 'clench_ip_capacity' in text
+    assert "capacity search: paper's clench target (N), not a capacity" in text  # relabelled: a target
     findings = json.loads(result.report.summary_json.read_text())['findings']['Bite-force capacity per posture']
     assert [f['values']['capacity_N'] for f in findings if 'capacity_N' in f['values']] == [
         c.capacity_N for c in result.capacities]
