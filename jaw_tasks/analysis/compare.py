@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from jaw_tasks.analysis.findings import number
 from jaw_tasks.analysis.report import hold_from_s
 from jaw_tasks.analysis.report_tables import Table
 from jaw_tasks.analysis.series import series_from_bag
@@ -112,9 +113,9 @@ def load_experiments(folder: Path, label: str) -> Experiments:
 
 
 def _num(value: float | None, digits: int = 1, signed: bool = False) -> str:
-    if value is None or not np.isfinite(value):
-        return '–'
-    return f'{value:+.{digits}f}' if signed else f'{value:.{digits}f}'
+    """``value`` rounded (never ``-0.0``), with its sign if ``signed``; ``–`` for none."""
+    text = '–' if value is None else number(value, digits)
+    return f'+{text}' if signed and text[0] not in '-–' else text
 
 
 def _diff(a: float | None, b: float | None) -> float | None:
