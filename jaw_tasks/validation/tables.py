@@ -3,14 +3,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
 
+from jaw_tasks.analysis.findings import number
 from jaw_tasks.analysis.report_tables import Table
 
 
 def fmt(x: float, digits: int = 2) -> str:
-    """``x`` with ``digits`` decimals, or an en dash when it is not finite (NaN: not measured)."""
-    return '–' if not np.isfinite(x) else f'{x:.{digits}f}'
+    """``x`` with ``digits`` decimals (never ``-0.0``), or an en dash when it is not finite (NaN: not measured)."""
+    return number(x, digits)
 
 
 def flat_table(title: str, columns: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> Table:

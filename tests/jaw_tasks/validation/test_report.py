@@ -7,6 +7,7 @@ from jaw_tasks.app.cli import main
 from jaw_tasks.validation.compare import (
     distance_rms,
 )
+from jaw_tasks.validation.report import RERUN_FINDINGS
 from jaw_tasks.validation.runs_inverse import inverse
 from jaw_tasks.validation.runs_passive import incisor_force
 
@@ -34,6 +35,8 @@ def test_report_files_hold_the_measured_agreement(tmp_path):
     assert d['column'] == 'distance' and d['rms'] == pytest.approx(distance_rms(run.traces[0]))
     md = result.markdown.read_text()
     assert f'| incisorForce | {distance_rms(run.traces[0]):.2f} |' in md and '| rightchew |' in md
+    finding = f'- incisorForce: incisor RMS distance {distance_rms(run.traces[0]):.2f} mm'  # first, in the findings
+    assert finding in md.replace('- ⚠ ', '- ') and md.index('## Findings') < md.index('| incisorForce |')
     assert '![incisorForce 0](incisorForce_0.png)' in md and (tmp_path / 'v' / 'incisorForce_0.png').stat().st_size
     assert result.html.read_text().count('data:image/png;base64,') == 4  # incisorForce 1 + inverse 3 traces
     with pytest.raises(FileExistsError, match='not empty'):
@@ -55,9 +58,9 @@ def test_report_opens_with_the_findings_against_artisynths_reruns(tmp_path):
     first_section = next(line for line in md if line.startswith('## '))
     assert first_section == '## Findings'
     numbers = json.loads((tmp_path / 'v' / 'agreement.json').read_text())
-    findings = numbers['artisynth_findings']
-    assert findings and all(f'* {line}' in md for line in findings)
+    findings = [f['text'] for f in numbers['findings'][RERUN_FINDINGS]]
+    assert findings and all(f'- {line}' in md for line in findings)
     assert 'hemi open_to_close' in numbers and 'stiffness (BackwardEuler step)' in numbers
     excitation = numbers['hemi open_to_close']['open_to_close: excitation']
     assert max(a['max_abs'] for a in excitation) == pytest.approx(100.0, abs=0.01)  # pp: RSP at the openers' release
-    assert '<h2>Findings</h2>' in result.html.read_text()
+    assert '<h2 id="findings">Findings</h2>' in result.html.read_text()
