@@ -82,7 +82,7 @@ def _contents(runs: Sequence[RunReport]) -> str:
 
 def report_html(runs: Sequence[RunReport], findings: Sequence[FindingGroup], tables: Sequence[Table],
                 paper: FigureData, replay: str = '') -> str:
-    """The whole ``report.html``; ``replay``: the 3D replay section (:func:`jaw_tasks.analysis.replay3d.replay_section`)."""
+    """The whole ``report.html``; ``replay``: the 3D replay section (``replay3d.replay_section``)."""
     parts = [f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{TITLE}</title>'
              f'<style>{REPORT_CSS}</style></head><body><h1>{TITLE}</h1>', _contents(runs), findings_html(findings),
              '<h2 id="runs">Runs</h2>'] + [run_section_html(r) for r in runs]

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-
 from jaw_tasks.analysis.findings import number
 from jaw_tasks.analysis.report_tables import Table
 
