@@ -55,7 +55,7 @@ inverse_controller:
       w_l1: 0.0
       w_damping: 0.0
       chase_time_s: 0.0
-      solver: daqp
+      solver: active_set             # active_set (compiled, in the node's one kernel call) | daqp | osqp | osqp_refined
       failure_policy: raise
       bounds: ''                     # 'NAME:LOWER:UPPER,...', e.g. 'RSM:0:0.3,LSM:0:0'
       max_target_displacement_m: 0.05

@@ -34,11 +34,12 @@ controller:                     # the tracking QP (paper Eq. 11)
   w_l1: 0.0
   w_damping: 0.0
   chase_time_s: 0.0             # 0: one step (the paper's finite differences)
-  solver: daqp                  # daqp | osqp | osqp_refined | active_set
+  solver: active_set            # active_set (compiled) | daqp | osqp | osqp_refined
   failure_policy: raise         # raise | hold_previous
   bounds: {}                    # e.g. {RSP: [0.0, 0.0]} for a missing muscle
   max_target_displacement_m: 0.05
   max_target_force_N: 1000.0
 controller_model: null          # null: same as model; a model mapping for mismatch studies
-kernel: fused                   # fused (one compiled call per step) | compiled (the whole run in one call;
-                                # solver active_set) | reference (step by step); same solver: same bits
+kernel: compiled                # compiled (the whole run in one call; solver active_set, rigid contact) |
+                                # fused (one compiled call per step; any solver) | reference (step by step);
+                                # same solver: same bits

@@ -54,8 +54,9 @@ class ControllerConfig:
     chase_time_s : float
         Time constant ``T`` of the position correction ``v* = v_t + (x_t - x) / T``, s;
         0 means one step (the paper's finite-difference scheme).
-    solver : {'daqp', 'osqp', 'osqp_refined', 'active_set'}
-        QP backend (``jaw_inverse.qp.registry``).
+    solver : {'active_set', 'daqp', 'osqp', 'osqp_refined'}
+        QP backend (``jaw_inverse.qp.registry``). ``active_set`` (the default) is compiled and runs
+        inside the fused and compiled kernels; it agrees with ``daqp`` to about 2e-8 in activations.
     failure_policy : {'raise', 'hold_previous'}
         On a failed QP solve: raise :class:`~jaw_inverse.errors.SolverError`, or apply the
         previous activations and report the step as ``held`` in the diagnostics.
@@ -76,7 +77,7 @@ class ControllerConfig:
     w_l1: float = 0.0
     w_damping: float = 0.0
     chase_time_s: float = 0.0
-    solver: Literal['daqp', 'osqp', 'osqp_refined', 'active_set'] = 'daqp'
+    solver: Literal['daqp', 'osqp', 'osqp_refined', 'active_set'] = 'active_set'
     failure_policy: Literal['raise', 'hold_previous'] = 'raise'
     bounds: dict[str, tuple[float, ...]] = field(default_factory=dict)
     max_target_displacement_m: float = 0.05

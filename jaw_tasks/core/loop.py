@@ -39,12 +39,14 @@ class RunConfig:
         The tracking QP.
     controller_model : ModelConfig, optional
         The controller's own model (defaults to the patient's; differ for mismatch studies).
-    kernel : {'reference', 'fused', 'compiled'}
+    kernel : {'compiled', 'fused', 'reference'}
+        'compiled' (the default): :func:`run_task` runs every step of the task in one compiled call
+        (:mod:`jaw_tasks.core.compiled_loop`; needs ``controller.solver='active_set'``, the default,
+        and rigid contact, and refuses anything else by name; the same rows as 'fused' bit for bit;
+        :meth:`Run.step` takes the fused step);
         'fused': the simulator step and the controller's QP build are one compiled call each
-        (:mod:`jaw_sim.fused`, :mod:`jaw_inverse.fused`; same results bit for bit, ~3x faster);
-        'compiled': :func:`run_task` runs every step of the task in one compiled call
-        (:mod:`jaw_tasks.core.compiled_loop`; needs ``controller.solver='active_set'`` and rigid
-        contact; the same rows as 'fused' bit for bit; :meth:`Run.step` takes the fused step);
+        (:mod:`jaw_sim.fused`, :mod:`jaw_inverse.fused`; any QP backend, e.g. ``daqp``, and compliant
+        contact; same results as 'reference' bit for bit, ~3x faster);
         'reference': the step-by-step implementation they are tested against.
     """
 
@@ -52,7 +54,7 @@ class RunConfig:
     model: ModelConfig = field(default_factory=ModelConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     controller_model: ModelConfig | None = None
-    kernel: Literal['reference', 'fused', 'compiled'] = 'fused'
+    kernel: Literal['reference', 'fused', 'compiled'] = 'compiled'
 
     def __post_init__(self) -> None:
         check_range('h_s', self.h_s, 0.0, 0.01, lo_open=True)
@@ -60,11 +62,12 @@ class RunConfig:
         if self.kernel == 'compiled':
             if self.controller.solver != 'active_set':
                 raise ConfigError(f"kernel: 'compiled' solves the QP in the kernel and needs controller.solver "
-                                  f"'active_set'; got {self.controller.solver!r}")
+                                  f"'active_set'; got {self.controller.solver!r} (use kernel 'fused' for it)")
             for name, model in (('model', self.model), ('controller_model', self.controller_model)):
                 if model is not None and model.contact_compliance_per_kg > 0.0:
                     raise ConfigError(f"kernel: 'compiled' has rigid contact only; {name}.contact_compliance_per_kg "
-                                      f"is {model.contact_compliance_per_kg!r} (allowed: 0 with this kernel)")
+                                      f"is {model.contact_compliance_per_kg!r} (allowed: 0 with this kernel; "
+                                      f"kernel 'fused' has compliant contact)")
 
 
 class Run:

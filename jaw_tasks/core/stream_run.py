@@ -150,7 +150,7 @@ def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArr
     ip = posture('IP')
     monitor = PlausibilityMonitor(run.model, ip.R, ip.p_m, limits)
     guard = TargetGuard(monitor)
-    compensator = LatencyCompensator(run.controller.model, h, fused=run.config.kernel == 'fused')
+    compensator = LatencyCompensator(run.controller.model, h, fused=run.config.kernel != 'reference')
     com_b = run.model.com_body_m
     report = StreamReport(task.stream.counts, int(late.sum()), 0, monitor.counts)
     delivered = np.zeros(run.model.n_activations)

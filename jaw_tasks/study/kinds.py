@@ -17,6 +17,7 @@ import numpy as np
 
 from jaw_sim.config import check_choice, check_range
 from jaw_sim.errors import ConfigError
+from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.study.noise import MAX_TARGET_NOISE_M
 from jaw_tasks.study.spec import (
     KINDS,
@@ -35,7 +36,7 @@ from jaw_tasks.study.spec import (
     unflatten,
 )
 
-COMMON_KEYS = ('study', 'kind', 'seed', 'h_s', 'controllers', 'save_series')
+COMMON_KEYS = ('study', 'kind', 'seed', 'h_s', 'kernel', 'controllers', 'save_series')
 KIND_KEYS = {'runs': ('patients', 'tasks'), 'bite_force_map': ('patients', 'grid'),
              'sensitivity': ('baseline', 'parameters', 'tasks')}
 #: Sections of a patient whose fields become override columns, and where they go.
@@ -100,7 +101,7 @@ def _tasks(where: str, entries: Any) -> list[TaskSpec]:
     return [spec for i, entry in enumerate(entries) for spec in parse_task(f'{where}[{i}]', entry)]
 
 
-def _configs(where: str, h_s: float, patient: dict[str, Any], controller: dict[str, Any]) -> dict[str, Any]:
+def _configs(where: str, h_s: float, kernel: str, patient: dict[str, Any], controller: dict[str, Any]) -> dict[str, Any]:
     """The full run configuration of a patient x controller (patient bounds merged into the controller's)."""
     nested = unflatten({**patient, **controller})
     model = nested.get('model', {})
@@ -109,7 +110,8 @@ def _configs(where: str, h_s: float, patient: dict[str, Any], controller: dict[s
     bounds = {**settings.get('bounds', {}), **nested.get('bounds', {})}
     if bounds:
         settings['bounds'] = bounds
-    return resolved_config(where, h_s, model, {**model, **controller_model} if controller_model else None, settings)
+    return resolved_config(where, h_s, model, {**model, **controller_model} if controller_model else None, settings,
+                           kernel)
 
 
 def _sensitivity_patients(where: str, spec: Mapping[str, Any], rng: np.random.Generator) -> list[tuple[str, dict]]:
@@ -163,6 +165,7 @@ def expand_study(spec: Mapping[str, Any], where: str = 'study') -> Study:
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f'{where}.seed: expected an integer >= 0, got {seed!r}')
     h_s = check_range(f'{where}.h_s', spec.get('h_s', 1e-3), 0.0, 0.01, lo_open=True)
+    kernel = spec.get('kernel', RunConfig.kernel)
     save_series = spec.get('save_series', True)
     if not isinstance(save_series, bool):
         raise ConfigError(f'{where}.save_series: expected true or false, got {save_series!r}')
@@ -181,7 +184,7 @@ def expand_study(spec: Mapping[str, Any], where: str = 'study') -> Study:
         noise = check_range(f'{where}: patient {patient!r}.target_noise_m', overrides.get('target_noise_m', 0.0), 0.0,
                             MAX_TARGET_NOISE_M)
         for ctrl, ctrl_overrides in controllers:
-            base = _configs(f'{where}: patient {patient!r}, controller {ctrl!r}', h_s,
+            base = _configs(f'{where}: patient {patient!r}, controller {ctrl!r}', h_s, kernel,
                             {k: v for k, v in overrides.items() if not k.startswith('sensitivity.')
                              and k != 'target_noise_m'}, ctrl_overrides)
             for task in tasks:

@@ -230,9 +230,14 @@ def run_hash(config: Mapping[str, Any], task: TaskSpec, labels: tuple[str, ...],
 
 
 def resolved_config(where: str, h_s: float, model: dict[str, Any], controller_model: dict[str, Any] | None,
-                    controller: dict[str, Any]) -> dict[str, Any]:
-    """The full run configuration as plain data, validated (every default spelled out)."""
-    mapping = {'h_s': h_s, 'model': model, 'controller': controller, 'controller_model': controller_model}
+                    controller: dict[str, Any], kernel: str = RunConfig.kernel) -> dict[str, Any]:
+    """The full run configuration as plain data, validated (every default spelled out).
+
+    ``kernel`` is :attr:`RunConfig.kernel`: the default ``'compiled'`` needs the ``active_set`` solver
+    and rigid contact; a study of other solvers or compliant contact states ``kernel: fused``.
+    """
+    mapping = {'h_s': h_s, 'model': model, 'controller': controller, 'controller_model': controller_model,
+               'kernel': kernel}
     config = dataclass_from_mapping(RunConfig, mapping, where)
     plain = asdict(config)
     return json.loads(json.dumps(plain, default=list))  # tuples -> lists, as YAML would give them

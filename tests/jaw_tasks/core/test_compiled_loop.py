@@ -186,11 +186,12 @@ def test_a_qp_iteration_limit_mid_run_gives_the_reference_status() -> None:
 
 
 def test_settings_the_kernel_does_not_compute_are_refused_by_name() -> None:
-    with pytest.raises(ConfigError, match=r"needs controller.solver 'active_set'; got 'daqp'"):
-        RunConfig(kernel='compiled')
-    with pytest.raises(ConfigError, match=r'model.contact_compliance_per_kg is 0.001'):
-        RunConfig(kernel='compiled', model=ModelConfig(contact_compliance_per_kg=1e-3),
-                  controller=ControllerConfig(solver='active_set'))
+    # The default kernel is 'compiled': another backend or compliant contact names the kernel that has it.
+    with pytest.raises(ConfigError, match=r"needs controller.solver 'active_set'; got 'daqp' \(use kernel 'fused'"):
+        RunConfig(controller=ControllerConfig(solver='daqp'))
+    with pytest.raises(ConfigError, match=r"model.contact_compliance_per_kg is 0.001 .*kernel 'fused' has compliant"):
+        RunConfig(model=ModelConfig(contact_compliance_per_kg=1e-3))
+    assert RunConfig(kernel='fused', controller=ControllerConfig(solver='daqp')).controller.solver == 'daqp'
     for change, field in (('point', r'StepTarget.points'), ('measured', r'StepTarget.frame_point_m')):
         with pytest.raises(InputError, match=rf'{field}\) \(step 200\) is not computed'):
             run_task(altered(change), config('compiled'))

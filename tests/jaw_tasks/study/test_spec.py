@@ -72,12 +72,23 @@ def test_hash_is_the_content():
     ({'tasks': ['chew']}, r"tasks\[0\].task: 'chew' is not allowed"),
     ({'tasks': [{'task': 'clench_ip', 'bite_force_N': -3}]}, r'tasks\[0\].bite_force_N: -3.0 is out of range'),
     ({'seed': -1}, r'seed: expected an integer >= 0, got -1'),
+    ({'controllers': [{'name': 'd', 'settings': {'solver': 'daqp'}}]},
+     r"controller 'd'.kernel: 'compiled' .* got 'daqp' \(use kernel 'fused' for it\)"),
+    ({'kernel': 'fast'}, r"kernel: 'fast' is not allowed"),
     ({'patients': [{'name': 'p', 'bounds': {'RDI': [0.0, 1.5]}}]},
      r'controller.bounds\[RDI\]\[1\]: 1.5 is out of range'),
 ])
 def test_bad_specs_name_the_field_and_value(change, message):
     with pytest.raises(ConfigError, match=message):
         expand_study(tiny_spec(**change))
+
+
+def test_a_study_of_daqp_states_the_fused_kernel():
+    study = expand_study(tiny_spec(kernel='fused', controllers=[{'name': 'd', 'settings': {'solver': 'daqp'}}]))
+    config = study.runs[0].run_config()
+    assert (config.kernel, config.controller.solver) == ('fused', 'daqp')
+    default = expand_study(tiny_spec()).runs[0].run_config()
+    assert (default.kernel, default.controller.solver) == ('compiled', 'active_set')
 
 
 def test_load_study_names_the_file(tmp_path):
