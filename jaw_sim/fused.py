@@ -115,6 +115,35 @@ def step_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, seg
     return out
 
 
+
+@jit
+def settle_kernel(R, com, v, w, t, h, mass, static, a, active, unilateral, lo, hi, max_steps, speed_tol):  # type: ignore[no-untyped-def]
+    """Steps of :func:`step_kernel` with activations ``a`` until the speed ``|twist|`` is below ``speed_tol``.
+
+    Returns ``(R, com, v, w, t, active, settled, status)``: the state (``t`` advanced by ``h`` per
+    step, as :meth:`FusedSimulator.step` advances it) and active set after the last step, whether the
+    speed fell below ``speed_tol``, and the last step's status (:data:`STEP_OK`, ...).
+    """
+    points_b, lines, scars, body, cons_b, segs, seg_offset, landmarks_b, activation_map, offsets = static
+    nl, nc = lines.shape[0], cons_b.shape[0]
+    base = offsets[-1]
+    pose = base + 6 + 2 * nc + nl
+    for _ in range(max_steps):
+        out = step_kernel(R, com, v, w, h, mass, points_b, lines, scars, body, cons_b, segs, seg_offset,
+                          landmarks_b, activation_map, offsets, a, active, unilateral, lo, hi)
+        status = int(out[pose + 12])
+        if status != STEP_OK:
+            return R, com, v, w, t, active, False, status
+        u = out[base:base + 6].copy()
+        active = out[base + 6 + nc:base + 6 + 2 * nc] > 0.5
+        R = out[pose:pose + 9].copy().reshape(3, 3)
+        com = out[pose + 9:pose + 12].copy()
+        v, w = u[:3].copy(), u[3:].copy()
+        t = t + h
+        if math.sqrt(np.dot(u, u)) < speed_tol:
+            return R, com, v, w, t, active, True, STEP_OK
+    return R, com, v, w, t, active, False, STEP_OK
+
 class FusedSimulator(Simulator):
     """A :class:`~jaw_sim.simulator.Simulator` whose step is one compiled call (same results to rounding).
 
@@ -137,6 +166,40 @@ class FusedSimulator(Simulator):
         """Compile the step kernels now, the fused one included (a throwaway copy steps; this one is unchanged)."""
         super().warm_up()
         FusedSimulator(self.model, self.h_s, self._state).step(np.zeros(self.model.n_activations))
+
+    def settle(self, speed_tol: float, max_steps: int) -> bool:
+        """Step with zero activations until the speed is below ``speed_tol`` (m/s and rad/s combined).
+
+        All steps in one compiled call (:func:`settle_kernel`): the steps of :meth:`step` with zero
+        activations, the same arithmetic, without the records. Returns whether the speed fell below
+        ``speed_tol`` within ``max_steps``; the state is that after the last step taken.
+
+        Raises
+        ------
+        SimulationError
+            A step failed (as :meth:`step` raises it), or the model has compliant contact (not in the kernel).
+        """
+        if self._compliance > 0.0:
+            raise SimulationError(f'settle: compliant contact (contact_compliance_per_kg = {self._compliance!r}) '
+                                  'is not in the compiled step; step the model instead')
+        state, h = self._state, self.h_s
+        zero = np.zeros(self.model.n_activations)
+        try:
+            R, com, v, w, t, active, settled, status = settle_kernel(
+                state.R, state.com_m, state.v_m_s, state.omega_rad_s, state.t_s, h, self.model.mass_kg,
+                self.evaluator._static,
+                zero, self._active, self.unilateral, -ACTIVATION_TOLERANCE, 1.0 + ACTIVATION_TOLERANCE, max_steps,
+                speed_tol)
+        except np.linalg.LinAlgError as err:
+            raise SimulationError(f't = {state.t_s:.6f} s: KKT system is singular ({err})') from err
+        self._state = JawState(R, com, v, w, t)
+        self._active = active
+        self._evaluation = None
+        if status != STEP_OK:
+            what = 'unilateral constraint set did not settle' if status == STEP_UNSETTLED else \
+                'non-finite velocity after the step'
+            raise SimulationError(f't = {self._state.t_s:.6f} s: {what}')
+        return bool(settled)
 
     def step(self, activations: Array, loads: Sequence[PointLoad] = ()) -> StepRecord:
         """Advance one step; see :meth:`jaw_sim.simulator.Simulator.step` (same record, same errors).

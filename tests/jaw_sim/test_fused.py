@@ -1,4 +1,4 @@
-"""jaw_sim.fused: the one-call simulator step against the reference step, from any state, with loads."""
+"""jaw_sim.fused: the one-call simulator step against the reference step, from any state, with loads; settling."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 from jaw_sim.errors import SimulationError
 from jaw_sim.fused import FusedSimulator
 from jaw_sim.loads import PointLoad
-from jaw_sim.model import build_model
+from jaw_sim.model import ModelConfig, build_model
 from jaw_sim.simulator import Simulator
 from jaw_tasks.core.loop import Run, RunConfig
 from jaw_tasks.core.tasks import make_task
@@ -58,3 +58,27 @@ def test_fused_simulator_refuses_what_the_reference_refuses() -> None:
         for cls in (Simulator, FusedSimulator):
             with pytest.raises(SimulationError, match=message):
                 cls(model, 1e-3).step(bad)
+
+
+def test_settle_is_the_reference_steps_until_at_rest() -> None:
+    """``settle`` takes the reference's zero-activation steps in one call and stops at the same step."""
+    model = build_model()
+    reference, fused = Simulator(model, 1e-3), FusedSimulator(model, 1e-3)
+    steps = 0
+    while np.linalg.norm(reference.state.twist) >= 1e-9 or steps == 0:
+        reference.step(np.zeros(model.n_activations))
+        steps += 1
+    assert fused.settle(1e-9, 30_000)
+    assert fused.state.t_s == reference.state.t_s and steps > 1000  # the same number of steps, a real settling
+    for mine, theirs in zip(fused.state, reference.state):
+        assert np.array_equal(mine, theirs)
+    assert np.array_equal(fused._active, reference._active)
+    short = FusedSimulator(model, 1e-3)
+    assert not short.settle(1e-9, 100)  # not at rest after 0.1 s: reported, the state is the 100th step's
+    assert short.state.t_s == pytest.approx(0.1)
+
+
+def test_settle_refuses_compliant_contact_by_name() -> None:
+    soft = FusedSimulator(build_model(ModelConfig(contact_compliance_per_kg=1e-3)), 1e-3)
+    with pytest.raises(SimulationError, match='settle: compliant contact'):
+        soft.settle(1e-9, 10)
