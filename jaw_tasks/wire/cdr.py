@@ -15,6 +15,7 @@ length (including the NUL), the bytes and a NUL; sequences a uint32 count and th
 from __future__ import annotations
 
 import struct
+import threading
 from collections.abc import Iterable
 
 import numpy as np
@@ -166,12 +167,67 @@ class FixedLayout:
 
     def unpack(self, data: bytes) -> tuple[int, list[tuple[float, ...]]] | None:
         """Stamp (ns) and the doubles of each slot, or None if ``data`` has another shape."""
-        if not isinstance(data, (bytes, bytearray)):
-            data = bytes(data)  # e.g. a memoryview
-        if len(data) != len(self.template) or not all(data.startswith(part, a) for a, part in self._constant):
-            return None  # (startswith compares in place, without copying slices)
+        if not self.matches(data):
+            return None
         sec, nanosec = _TIME.unpack_from(data, self.time_offset)
         return sec * 1_000_000_000 + nanosec, [fmt.unpack_from(data, offset) for offset, fmt in self._slots]
+
+    def matches(self, data: bytes) -> bool:
+        """Whether ``data`` has this layout's shape (length and constant parts: strings, sizes, padding)."""
+        if not isinstance(data, (bytes, bytearray)):
+            data = bytes(data)  # e.g. a memoryview
+        if len(data) != len(self.template):
+            return False
+        for start, part in self._constant:
+            if not data.startswith(part, start):  # compares in place, without copying a slice
+                return False
+        return True
+
+    def stamp_ns(self, data: bytes) -> int:
+        """The stamp (ns) of a message that :meth:`matches` this layout."""
+        sec, nanosec = _TIME.unpack_from(data, self.time_offset)
+        return sec * 1_000_000_000 + nanosec
+
+    def slot_array(self, data: bytes, slot: int) -> Array:
+        """The doubles of slot ``slot`` of a message that :meth:`matches` this layout, as a new array."""
+        offset, fmt = self._slots[slot]
+        return np.frombuffer(data, dtype='<f8', count=fmt.size // 8, offset=offset).copy()
+
+
+class FixedMessage:
+    """A preallocated message of a :class:`FixedLayout`: constant slots written once, the others per message.
+
+    The per-step encoders (:mod:`jaw_tasks.wire.messages`) hold one per message shape: :meth:`pack`
+    writes the stamp and the varying slots into the message's own buffer with ``struct.pack_into`` and
+    returns a copy of it, instead of copying the template and writing every slot (the NaN slots of
+    a JointState too). Measured in one run (loaded machine): an activations JointState of 13
+    muscles 2.6 µs against 8.9 µs. Calls from several threads are serialised by a lock.
+
+    Parameters
+    ----------
+    layout : FixedLayout
+        The message's shape.
+    constant : mapping of slot index to values
+        Slots that hold the same doubles in every message (e.g. NaN), written now.
+    """
+
+    def __init__(self, layout: FixedLayout, constant: dict[int, Array | list[float] | tuple[float, ...]]) -> None:
+        self.layout = layout
+        self._buf = bytearray(layout.template)
+        for index, values in constant.items():
+            offset, fmt = layout._slots[index]
+            fmt.pack_into(self._buf, offset, *values)
+        self._varying = [slot for index, slot in enumerate(layout._slots) if index not in constant]
+        self._lock = threading.Lock()
+
+    def pack(self, t_ns: int, *arrays: Array | list[float] | tuple[float, ...]) -> bytes:
+        """The message with stamp ``t_ns`` and one array of doubles per varying slot (in slot order)."""
+        buf = self._buf
+        with self._lock:
+            _TIME.pack_into(buf, self.layout.time_offset, *divmod(t_ns, 1_000_000_000))
+            for (offset, fmt), values in zip(self._varying, arrays):
+                fmt.pack_into(buf, offset, *(values.tolist() if isinstance(values, np.ndarray) else values))
+            return bytes(buf)
 
 
 class CdrReader:

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from jaw_sim.rotations import matrix_from_quaternion_xyzw, quaternion_xyzw
 from jaw_sim.simulator import StepRecord
 from jaw_sim.state import JawState
-from jaw_tasks.wire.cdr import CdrError, CdrReader, CdrWriter, FixedLayout
+from jaw_tasks.wire.cdr import CdrError, CdrReader, CdrWriter, FixedLayout, FixedMessage
 
 Array = NDArray[np.float64]
 
@@ -148,6 +148,27 @@ def _joint_layout(names: tuple[str, ...]) -> FixedLayout:
     return w.layout(t, [(w.doubles_slot(len(names)), len(names)) for _ in range(3)])
 
 
+@lru_cache(maxsize=1)
+def _clock_message() -> FixedMessage:
+    return FixedMessage(_clock_layout(), {})
+
+
+@lru_cache(maxsize=1)
+def _odometry_message() -> FixedMessage:
+    return FixedMessage(_odometry_layout(), {})
+
+
+@lru_cache(maxsize=1)
+def _pose_message() -> FixedMessage:
+    return FixedMessage(_pose_layout(), {})
+
+
+@lru_cache(maxsize=64)
+def _joint_message(names: tuple[str, ...], nan_slots: tuple[int, ...]) -> FixedMessage:
+    """The preallocated JointState of ``names`` whose slots ``nan_slots`` (0 position, 1 velocity, 2 effort) are NaN."""
+    return FixedMessage(_joint_layout(names), {slot: [math.nan] * len(names) for slot in nan_slots})
+
+
 def _pose_values(R: Array, p_m: Array) -> list[float]:
     return [*p_m.tolist(), *quaternion_xyzw(R).tolist()]
 
@@ -159,12 +180,12 @@ def _pose_of(values: tuple[float, ...] | Array) -> tuple[Array, Array]:
 
 def clock_cdr(t_ns: int) -> bytes:
     """``/clock`` at ``t_ns``."""
-    return _clock_layout().pack(t_ns)
+    return _clock_message().pack(t_ns)
 
 
 def odometry_cdr(state: JawState, com_body_m: Array, t_ns: int) -> bytes:
     """``/jaw/state`` of ``state``: body-frame pose, CoM velocity and angular velocity in skull axes."""
-    return _odometry_layout().pack(t_ns, _pose_values(state.R, state.com_m - state.R @ com_body_m),
+    return _odometry_message().pack(t_ns, _pose_values(state.R, state.com_m - state.R @ com_body_m),
                                    [*state.v_m_s.tolist(), *state.omega_rad_s.tolist()])
 
 
@@ -187,7 +208,7 @@ def state_from_cdr(data: bytes, com_body_m: Array) -> tuple[int, JawState]:
 
 def pose_cdr(R: Array, p_m: Array, t_ns: int) -> bytes:
     """``/jaw/target_pose``: target body-frame pose at ``t_ns``."""
-    return _pose_layout().pack(t_ns, _pose_values(R, p_m))
+    return _pose_message().pack(t_ns, _pose_values(R, p_m))
 
 
 def pose_values_from_cdr(data: bytes) -> tuple[int, str, tuple[float, ...]]:
@@ -245,8 +266,7 @@ def joint_state_from_cdr(data: bytes) -> JointStateData:
 
 def forces_cdr(forces_N: Mapping[str, float], t_ns: int) -> bytes:
     """``/jaw/target_constraint_forces``: effort = target force (N) per constraint; position, velocity NaN."""
-    nan = [math.nan] * len(forces_N)
-    return joint_state_cdr(list(forces_N), t_ns, nan, nan, list(forces_N.values()))
+    return _joint_message(tuple(forces_N), (0, 1)).pack(t_ns, list(forces_N.values()))
 
 
 def forces_from_cdr(data: bytes, likely_names: Sequence[str] = ()) -> tuple[int, dict[str, float]]:
@@ -265,16 +285,14 @@ def forces_from_cdr(data: bytes, likely_names: Sequence[str] = ()) -> tuple[int,
 
 def activations_cdr(names: Sequence[str], activations: Array, t_ns: int) -> bytes:
     """``/jaw/activations``: position = activation in [0, 1]; velocity, effort NaN."""
-    nan = [math.nan] * len(names)
-    return joint_state_cdr(names, t_ns, activations, nan, nan)
+    return _joint_message(tuple(names), (1, 2)).pack(t_ns, activations)
 
 
 def activations_from_cdr(data: bytes, names: Sequence[str]) -> tuple[int, Array]:
     """Stamp (ns) and activations in the order ``names``; CdrError if the names differ."""
-    fast = _joint_layout(tuple(names)).unpack(data)
-    if fast is not None:  # the layout holds the names: they match
-        t_ns, (position, _, _) = fast
-        return t_ns, np.array(position)
+    layout = _joint_layout(tuple(names))
+    if layout.matches(data):  # the layout holds the names: they match
+        return layout.stamp_ns(data), layout.slot_array(data, 0)
     msg = joint_state_from_cdr(data)
     if msg.names != list(names):
         raise CdrError(f'activations: names {msg.names} differ from the model\'s {list(names)}')
@@ -283,10 +301,11 @@ def activations_from_cdr(data: bytes, names: Sequence[str]) -> tuple[int, Array]
 
 def muscles_cdr(record: StepRecord, line_names: Sequence[str], t_ns: int) -> bytes:
     """``/jaw/muscles``: position = length (m), velocity = lengthening rate (m/s), effort = tension (N)."""
-    return joint_state_cdr(line_names, t_ns, record.muscle_length_m, record.muscle_rate_m_s, record.muscle_tension_N)
+    return _joint_message(tuple(line_names), ()).pack(t_ns, record.muscle_length_m, record.muscle_rate_m_s,
+                                                      record.muscle_tension_N)
 
 
 def constraints_cdr(record: StepRecord, constraint_names: Sequence[str], t_ns: int) -> bytes:
     """``/jaw/constraint_forces``: effort = force (N, compression > 0), position = violation (m); velocity NaN."""
-    return joint_state_cdr(constraint_names, t_ns, record.constraint_violation_m,
-                           [math.nan] * len(constraint_names), record.constraint_force_N)
+    return _joint_message(tuple(constraint_names), (1,)).pack(t_ns, record.constraint_violation_m,
+                                                              record.constraint_force_N)

@@ -47,8 +47,14 @@ def _sample_messages():
     clock.clock.sec, clock.clock.nanosec = stamp['sec'], stamp['nanosec']
     empty = JointState()
     empty.header = odom.header
+    activations = JointState(name=names, position=[0.1, 0.2, 0.3], velocity=[math.nan] * 3, effort=[math.nan] * 3)
+    activations.header = odom.header
+    bite = JointState(name=['RBITE'], position=[math.nan], velocity=[math.nan], effort=[12.5])
+    bite.header = odom.header
     return [
         (JointState, m.forces_cdr({}, t_ns), empty),
+        (JointState, m.activations_cdr(names, np.array([0.1, 0.2, 0.3]), t_ns), activations),
+        (JointState, m.forces_cdr({'RBITE': 12.5}, t_ns), bite),
         (Clock, m.clock_cdr(t_ns), clock),
         (Odometry, m.odometry_cdr(state, com_b, t_ns), odom),
         (PoseStamped, m.pose_cdr(R, p, t_ns), pose),
@@ -121,11 +127,11 @@ def test_fixed_layout_unpacks_only_its_own_shape() -> None:
 def test_cdr_round_trips() -> None:
     for cls, ours, _ in _sample_messages()[1:]:
         assert m.cdr_stamp_ns(f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}', ours) == 1_234_567_891
-    _, odom, _ = _sample_messages()[2]
+    _, odom, _ = _sample_messages()[4]
     t_ns, state = m.state_from_cdr(odom, np.array([0.01, 0.02, -0.03]))
     assert t_ns == 1_234_567_891
     np.testing.assert_allclose(state.v_m_s, [0.1, 0.2, 0.3])
-    joints = m.joint_state_from_cdr(_sample_messages()[4][1])
+    joints = m.joint_state_from_cdr(_sample_messages()[6][1])
     assert joints.names == ['RAT', 'LDI', 'RMY'] and joints.effort.tolist() == [1.0, 2.0, 3.5]
     bite, none = m.forces_cdr({'RBITE': 12.5}, 7), m.forces_cdr({}, 9)
     for likely in ((), ('RBITE',), ('RTMJ', 'RBITE')):  # the fast path, or the general decoder
@@ -135,4 +141,44 @@ def test_cdr_round_trips() -> None:
     assert (d.t_ns, d.level, d.name, d.message, d.values) == (7, diag.ERROR, 'n', 'bad', {'a': '1'})
     from jaw_tasks.wire.cdr import CdrError
     with pytest.raises(CdrError, match='more bytes expected'):
-        m.joint_state_from_cdr(_sample_messages()[4][1][:-3])
+        m.joint_state_from_cdr(_sample_messages()[6][1][:-3])
+
+
+def test_preallocated_encoders_equal_the_general_encoder_and_keep_what_they_returned() -> None:
+    """Each per-step encoder fills its own buffer: the bytes equal a fresh general encoding, message after message."""
+    from jaw_sim.fused import FusedSimulator
+    from jaw_sim.model import build_model
+
+    model = build_model()
+    sim = FusedSimulator(model, 1e-3)
+    rng = np.random.default_rng(3)
+    nan_a, nan_c = [math.nan] * model.n_activations, [math.nan] * len(model.constraint_names)
+    sent: list[tuple[bytes, bytes]] = []
+    for k in range(3):
+        a = rng.uniform(0.0, 1.0, model.n_activations)
+        record = sim.step(a)
+        t_ns = 1_000_000 * k + 7
+        pairs = [
+            (m.activations_cdr(model.activation_names, a, t_ns),
+             m.joint_state_cdr(model.activation_names, t_ns, a, nan_a, nan_a)),
+            (m.muscles_cdr(record, model.line_names, t_ns),
+             m.joint_state_cdr(model.line_names, t_ns, record.muscle_length_m, record.muscle_rate_m_s,
+                               record.muscle_tension_N)),
+            (m.constraints_cdr(record, model.constraint_names, t_ns),
+             m.joint_state_cdr(model.constraint_names, t_ns, record.constraint_violation_m, nan_c,
+                               record.constraint_force_N)),
+            (m.forces_cdr({'RBITE': float(a[0])}, t_ns), m.joint_state_cdr(['RBITE'], t_ns, [math.nan], [math.nan],
+                                                                           [float(a[0])])),
+            (m.clock_cdr(t_ns), m._clock_layout().pack(t_ns)),
+            (m.odometry_cdr(sim.state, model.com_body_m, t_ns),
+             m._odometry_layout().pack(t_ns, m._pose_values(sim.state.R, sim.state.com_m - sim.state.R @ model.com_body_m),
+                                       [*sim.state.v_m_s.tolist(), *sim.state.omega_rad_s.tolist()])),
+        ]
+        for ours, general in pairs:
+            assert ours == general
+        sent.append((pairs[0][0], bytes(pairs[0][1])))
+    assert len({ours for ours, _ in sent}) == 3  # three different messages, each as it was returned
+    for ours, general in sent:
+        assert ours == general
+        t_ns, decoded = m.activations_from_cdr(ours, model.activation_names)
+        assert np.array_equal(decoded, m.joint_state_from_cdr(general).position) and t_ns % 1_000_000 == 7
