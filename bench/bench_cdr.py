@@ -11,7 +11,10 @@ with ``jaw_tasks.wire.messages``, with rosbags (``Typestore.serialize_cdr`` / ``
 ROS 2 Jazzy store) and with rclpy (``serialize_message`` / ``deserialize_message``). It first checks
 that all three produce the same message (rosbags' bytes equal ours; rclpy's decode to the same
 values), then prints µs per call (median of ``--repeats`` interleaved batches) and each library's
-time as a multiple of ours.
+time as a multiple of ours. Then the per-step codecs (preallocated messages,
+:class:`jaw_tasks.wire.cdr.FixedMessage`; the compiled state codec, :mod:`jaw_tasks.wire.state_kernels`)
+against the general path they replaced (a copy of the template with every slot written; numpy in
+Python), in the same run.
 """
 from __future__ import annotations
 
@@ -144,6 +147,49 @@ def _per_call_us(fn: Callable[[], Any], n: int) -> float:
     return (time.perf_counter() - start) / n * 1e6
 
 
+def _general_codecs() -> dict[str, tuple[Callable[[], Any], Callable[[], Any]]]:
+    """The per-step codecs (ours, and the general path they replaced: template copy, every slot, numpy in Python)."""
+    from jaw_sim.state import JawState  # noqa: PLC0415
+
+    com_b = np.array([0.01, 0.02, -0.03])
+    state = JawState(R, P_M + R @ com_b, np.array([0.1, 0.2, 0.3]), np.array([-1.0, 2.0, -3.0]), T_NS * 1e-9)
+    nan = [float('nan')] * len(NAMES)
+    activations, odometry = m.activations_cdr(NAMES, ACTIVATIONS, T_NS), m.odometry_cdr(state, com_b, T_NS)
+
+    def general_activations_back() -> Any:
+        t_ns, (position, _, _) = m._joint_layout(tuple(NAMES)).unpack(activations)  # type: ignore[misc]
+        return t_ns, np.array(position)
+
+    def general_state_back() -> Any:
+        t_ns, (pose, twist) = m._odometry_layout().unpack(odometry)  # type: ignore[misc]
+        R_back, p = m._pose_of(pose)
+        return JawState(R_back, p + R_back @ com_b, np.array(twist[:3]), np.array(twist[3:]), t_ns * 1e-9)
+
+    return {
+        'activations encode': (lambda: m.activations_cdr(NAMES, ACTIVATIONS, T_NS),
+                               lambda: m._joint_layout(tuple(NAMES)).pack(T_NS, ACTIVATIONS, nan, nan)),
+        'activations decode': (lambda: m.activations_from_cdr(activations, NAMES), general_activations_back),
+        'state encode': (lambda: m.odometry_cdr(state, com_b, T_NS), lambda: m._odometry_layout().pack(
+            T_NS, m._pose_values(state.R, state.com_m - state.R @ com_b),
+            [*state.v_m_s.tolist(), *state.omega_rad_s.tolist()])),
+        'state decode': (lambda: m.state_from_cdr(odometry, com_b), general_state_back),
+    }
+
+
+def print_per_step_codecs(repeats: int, calls: int) -> None:
+    """The per-step codecs against the general path they replaced, interleaved, µs per call."""
+    codecs = _general_codecs()
+    samples: dict[tuple[str, int], list[float]] = {}
+    for _ in range(repeats):
+        for kind, pair in codecs.items():
+            for i, fn in enumerate(pair):
+                samples.setdefault((kind, i), []).append(_per_call_us(fn, calls))
+    print(f'\n{"per-step codec (13 activations, Odometry)":34}{"preallocated":>16}{"general":>10}{"x ours":>8}')
+    for kind in codecs:
+        ours, general = (statistics.median(samples[(kind, i)]) for i in (0, 1))
+        print(f'{kind:34}{ours:>14.1f}µs{general:>8.1f}µs{general / ours:>7.1f}x')
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--repeats', type=int, default=15, help='interleaved batches per row (median)')
@@ -166,6 +212,7 @@ def main() -> None:
             ours = us['jaw_tasks.wire']
             print(f'{label + " " + direction:34}{ours:>14.1f}µs{us["rosbags"]:>8.1f}µs{us["rosbags"] / ours:>7.1f}x'
                   f'{us["rclpy"]:>8.1f}µs{us["rclpy"] / ours:>7.1f}x')
+    print_per_step_codecs(args.repeats, args.calls)
 
 
 if __name__ == '__main__':

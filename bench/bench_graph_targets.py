@@ -4,14 +4,14 @@ Run from the checkout (DDS stays in shared memory, in a ROS domain of this run's
 
     python bench/bench_graph_targets.py [--rounds 3] [--pair-steps 2000] [--realtime-runs 5] [--realtime-s 5]
 
-**Target 2** (graph lock-step, recording everything, markers at 30 Hz: step time at most 3x a
-minimal rclpy lock-step pair, in one process and across processes). Each round runs the yardstick
+**Target 2** (graph lock-step, recording everything, markers at 30 Hz: step time at most 6x a
+minimal rclpy lock-step pair in one process and 3x across processes, issue 23). Each round runs the yardstick
 (:mod:`jaw_tasks.ros.lockstep_pair`: two nodes exchanging a ``/jaw/state``-sized and a
 ``/jaw/activations``-sized message per step on the graph's executor, nothing else) and the graph
 (REST->OPEN, h = 1 ms, 500 steps, ``jaw-lab run`` defaults), each in one process and with one
 process per node (both placed as ``jaw-lab run --processes`` places them), the pair just before and
 just after the graph. Prints per round and the medians: µs per step of each, the ratio of the
-graph's to the mean of the pair's two (target <= 3) and the graph's steps/s (old targets >= 2,000
+graph's to the mean of the pair's two (target <= 6, <= 3) and the graph's steps/s (old targets >= 2,000
 and >= 1,000). Step times are from the first step to the last (start-up excluded).
 
 **Target 3** (real time at h = 1 ms: at most 1 % late steps in one process, 2 % with one process per
@@ -46,8 +46,9 @@ from jaw_tasks.core.loop import RunConfig  # noqa: E402
 from jaw_tasks.ros.graph import run_graph  # noqa: E402
 from jaw_tasks.ros.lockstep_pair import run_pair  # noqa: E402
 
-#: Issue 14: graph step time over the pair's; late steps (%) in real time; old steps/s targets.
-RATIO_TARGET = 3.0
+#: Graph step time over the pair's (issue 23: <= 6x in one process, <= 3x per node); late steps (%) in
+#: real time; issue 14's old steps/s targets.
+RATIO_TARGET = {False: 6.0, True: 3.0}
 LATE_TARGET_PERCENT = {False: 1.0, True: 2.0}
 RATE_TARGET = {False: 2000.0, True: 1000.0}
 MODES = {False: 'one process', True: 'one process per node'}
@@ -95,10 +96,10 @@ def lock_step(rounds: int, pair_steps: int) -> None:
     print()
     for processes, rows in ratios.items():
         pair_us, graph_us, ratio = (statistics.median(r[i] for r in rows) for i in range(3))
-        verdict = 'met' if ratio <= RATIO_TARGET else 'NOT met'
+        verdict = 'met' if ratio <= RATIO_TARGET[processes] else 'NOT met'
         rate_verdict = 'met' if 1e6 / graph_us >= RATE_TARGET[processes] else 'NOT met'
         print(f'median, {MODES[processes]:22s}: pair {pair_us:.1f} us, graph {graph_us:.0f} us, ratio {ratio:.1f} '
-              f'(target <= {RATIO_TARGET:g}: {verdict}); graph {1e6 / graph_us:.0f} steps/s '
+              f'(target <= {RATIO_TARGET[processes]:g}: {verdict}); graph {1e6 / graph_us:.0f} steps/s '
               f'(old target >= {RATE_TARGET[processes]:.0f}: {rate_verdict})')
 
 

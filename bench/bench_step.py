@@ -12,6 +12,12 @@ rounds so that the machine's speed changes hit every row alike:
   of a task in one compiled call; per step its in-kernel wall time of the whole step: state as
   received, target checks, controller, QP, simulator, row);
 * the ratio of each to the yardstick, median over rounds;
+* the default path (``RunConfig()``: ``kernel='compiled'``, ``active_set``) as ``jaw-lab run
+  rest_to_open --no-ros`` runs it: its marginal step (the loop's wall time per step) and its set-up
+  (task with its REST posture, ``Run``, the loop's arguments and targets) for the model of a
+  previous run (REST cached) and for a new ``ModelConfig`` (REST settled), each against the yardstick
+  of its round and against the run's own loop (target: set-up <= the loop); and, once, the first run
+  in a fresh process (numba loading its cached kernels), phase by phase;
 * the whole ``run_task`` per step in thread CPU time (set-up, target sampling, steps, rows, series) of
   the fused path and of the compiled loop, and the target sampling it includes.
 
@@ -24,6 +30,8 @@ loop's activations against daqp and BVLS on the compiled loop's own problems.
 """
 from __future__ import annotations
 
+import json
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -44,6 +52,7 @@ from jaw_inverse.qp.registry import make_solver
 from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import check_target
 from jaw_sim.fused import step_kernel
+from jaw_sim.model import ModelConfig
 from jaw_sim.kernels import integrate, linear_response, prepare_step, solve_kkt_split
 from jaw_sim.so3_kernels import through_quaternion
 from jaw_tasks.core.compiled_loop import CompiledLoop, _sample_by_calls, sample_targets
@@ -116,6 +125,70 @@ def time_closed_loop(kernel: str, solver: str, problems: list | None = None) -> 
 
 
 COMPILED = 'compiled loop (active_set)'
+DEFAULT_TASK = 'rest_to_open'
+#: A fresh process's first default run, phase by phase (printed as JSON by a child process).
+FIRST_RUN = """
+import json, time
+t0 = time.perf_counter()
+from jaw_tasks.core.compiled_loop import CompiledLoop
+from jaw_tasks.core.loop import Run, RunConfig
+from jaw_tasks.core.tasks import make_task
+t1 = time.perf_counter()
+task = make_task('rest_to_open')
+run = Run(task, RunConfig())
+loop = CompiledLoop(run, task.n_steps(run.config.h_s))
+t2 = time.perf_counter()
+loop.advance(1)
+t3 = time.perf_counter()
+loop.advance(loop.n)
+t4 = time.perf_counter()
+print(json.dumps({'imports': t1 - t0, 'setup': t2 - t1, 'first_step': t3 - t2, 'loop': t4 - t3, 'n': loop.n - 1}))
+"""
+
+
+def time_default_run(model_config: ModelConfig) -> tuple[float, float, int]:
+    """CPU s of the default ``run_task``'s set-up and of its loop, and its steps, for REST->OPEN.
+
+    Set-up: what :func:`run_task` does before the first step (the task with its REST posture,
+    ``Run``, the compiled loop's arguments and sampled targets); loop: every step (one compiled call).
+    Thread CPU time, as for the whole runs below: on a loaded machine the wall time of a 10-40 ms
+    phase is mostly waiting for a CPU.
+    """
+    t0 = time.thread_time()
+    task = make_task(DEFAULT_TASK, model_config)
+    run = Run(task, RunConfig(model=model_config))
+    loop = CompiledLoop(run, task.n_steps(run.config.h_s))
+    t1 = time.thread_time()
+    loop.advance(loop.n)
+    t2 = time.thread_time()
+    loop.series()
+    return t1 - t0, t2 - t1, loop.n
+
+
+def first_run_in_a_fresh_process() -> dict[str, float]:
+    """Phases of the first default run in a new Python process (numba loads its cached kernels), s."""
+    out = subprocess.run([sys.executable, '-c', FIRST_RUN], check=True, capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1])
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def print_default_path(samples: list[dict[str, tuple[float, float, int]]], yard: list[float]) -> None:
+    """The default path's marginal step and set-up, each as a ratio to the same round's yardstick."""
+    print(f'{"default run_task (RunConfig()), REST->OPEN":44}{"value":>10}{"x MuJoCo":>10}{"x loop":>8}'
+          f'{"target":>10}')
+    loop_us = [1e6 * s['same model'][1] / s['same model'][2] for s in samples]
+    print(f'{"marginal step (loop CPU / steps), µs":44}{np.median(loop_us):>10.1f}'
+          f'{np.median([u / y for u, y in zip(loop_us, yard)]):>10.1f}{"":>8}{"<= 5x":>10}')
+    for label in ('same model', 'new ModelConfig'):  # CPU ms
+        setup_us = [1e6 * s[label][0] for s in samples]
+        per_loop = [s[label][0] / s['same model'][1] for s in samples]
+        print(f'{"set-up, " + label + ", ms":44}{1e-3 * np.median(setup_us):>10.2f}'
+              f'{np.median([u / y for u, y in zip(setup_us, yard)]):>10.0f}{np.median(per_loop):>8.2f}'
+              f'{"<= 1 loop":>10}')
+    first = first_run_in_a_fresh_process()
+    print(f'{"first run in a fresh process: set-up, wall ms":44}{1e3 * first["setup"]:>10.1f}{"":>10}'
+          f'{first["setup"] / first["loop"]:>8.1f}  (imports {1e3 * first["imports"]:.0f} ms, first step '
+          f'{1e3 * first["first_step"]:.0f} ms: numba loads the cached kernels once per process)')
 
 
 def compiled_run(name: str) -> CompiledLoop:
@@ -328,8 +401,13 @@ def main() -> None:
     yard, rows = [], {label: [] for label in (*PATHS, COMPILED)}
     problems: list = []
     whole: dict[str, list[tuple[float, float]]] = {'fused': [], 'compiled': []}
+    default: list[dict[str, tuple[float, float, int]]] = []
+    time_default_run(ModelConfig())  # the REST of the default model cached, as from a previous run
     for r in range(ROUNDS):
         yard.append(time_mujoco(model, data))
+        # a model configuration no run has used (its REST settles), then the default one again (cached)
+        default.append({'new ModelConfig': time_default_run(ModelConfig(muscle_damping_Ns_per_m=1.0 + 1e-3 * (r + 1))),
+                        'same model': time_default_run(ModelConfig())})
         for label, (kernel, solver) in PATHS.items():
             rows[label].append(time_closed_loop(kernel, solver, problems if r == 0 and kernel == 'fused'
                                                 and solver == 'daqp' else None))
@@ -339,6 +417,8 @@ def main() -> None:
     ys = float(np.median(yard))
     print(f'MuJoCo yardstick: mj_step, 1 free body + 14 muscles (nu={model.nu}, ntendon={model.ntendon}): '
           f'{ys:.1f} µs median over {ROUNDS} rounds ({min(yard):.1f}..{max(yard):.1f})')
+    print_default_path(default, yard)
+    print()
     print(f'{"closed-loop step (compute + step), µs":40}{"step":>8}{"compute":>9}{"QP":>7}{"x MuJoCo":>10}'
           f'{"target":>8}')
     for label, samples in rows.items():

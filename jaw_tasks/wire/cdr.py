@@ -188,6 +188,10 @@ class FixedLayout:
         sec, nanosec = _TIME.unpack_from(data, self.time_offset)
         return sec * 1_000_000_000 + nanosec
 
+    def slot_offset(self, slot: int) -> int:
+        """Byte offset of slot ``slot``'s first double."""
+        return self._slots[slot][0]
+
     def slot_array(self, data: bytes, slot: int) -> Array:
         """The doubles of slot ``slot`` of a message that :meth:`matches` this layout, as a new array."""
         offset, fmt = self._slots[slot]

@@ -32,6 +32,7 @@ from jaw_sim.rotations import matrix_from_quaternion_xyzw, quaternion_xyzw
 from jaw_sim.simulator import StepRecord
 from jaw_sim.state import JawState
 from jaw_tasks.wire.cdr import CdrError, CdrReader, CdrWriter, FixedLayout, FixedMessage
+from jaw_tasks.wire.state_kernels import ODOMETRY_DOUBLES, odometry_values, state_of_values
 
 Array = NDArray[np.float64]
 
@@ -185,23 +186,25 @@ def clock_cdr(t_ns: int) -> bytes:
 
 def odometry_cdr(state: JawState, com_body_m: Array, t_ns: int) -> bytes:
     """``/jaw/state`` of ``state``: body-frame pose, CoM velocity and angular velocity in skull axes."""
-    return _odometry_message().pack(t_ns, _pose_values(state.R, state.com_m - state.R @ com_body_m),
-                                   [*state.v_m_s.tolist(), *state.omega_rad_s.tolist()])
+    values = odometry_values(np.ascontiguousarray(state.R), state.com_m, state.v_m_s, state.omega_rad_s,
+                             com_body_m).tolist()
+    return _odometry_message().pack(t_ns, values[:7], values[7:])
 
 
 def state_from_cdr(data: bytes, com_body_m: Array) -> tuple[int, JawState]:
     """Stamp (ns) and JawState of a ``/jaw/state`` message (``com = p + R com_body``)."""
-    fast = _odometry_layout().unpack(data)
-    if fast is not None:
-        t_ns, (pose, twist) = fast
-    else:
-        r = CdrReader(data)
-        t_ns = r.time()
-        r.string()
-        r.string()
-        pose = tuple(r.doubles(7))
-        r.skip_doubles(36)
-        twist = tuple(r.doubles(6))
+    layout = _odometry_layout()
+    if layout.matches(data):
+        block = np.frombuffer(data, dtype='<f8', count=ODOMETRY_DOUBLES, offset=layout.slot_offset(0))
+        t_ns = layout.stamp_ns(data)
+        return t_ns, JawState(*state_of_values(block, com_body_m), t_ns * 1e-9)
+    r = CdrReader(data)  # another frame id or child frame: the general reader
+    t_ns = r.time()
+    r.string()
+    r.string()
+    pose = tuple(r.doubles(7))
+    r.skip_doubles(36)
+    twist = tuple(r.doubles(6))
     R, p = _pose_of(pose)
     return t_ns, JawState(R, p + R @ com_body_m, np.array(twist[:3]), np.array(twist[3:]), t_ns * 1e-9)
 
