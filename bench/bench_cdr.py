@@ -149,7 +149,7 @@ def _per_call_us(fn: Callable[[], Any], n: int) -> float:
 
 def _general_codecs() -> dict[str, tuple[Callable[[], Any], Callable[[], Any]]]:
     """The per-step codecs (ours, and the general path they replaced: template copy, every slot, numpy in Python)."""
-    from jaw_sim.state import JawState  # noqa: PLC0415
+    from jaw_sim.state import JawState
 
     com_b = np.array([0.01, 0.02, -0.03])
     state = JawState(R, P_M + R @ com_b, np.array([0.1, 0.2, 0.3]), np.array([-1.0, 2.0, -3.0]), T_NS * 1e-9)

@@ -52,8 +52,8 @@ from jaw_inverse.qp.registry import make_solver
 from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import check_target
 from jaw_sim.fused import step_kernel
-from jaw_sim.model import ModelConfig
 from jaw_sim.kernels import integrate, linear_response, prepare_step, solve_kkt_split
+from jaw_sim.model import ModelConfig
 from jaw_sim.so3_kernels import through_quaternion
 from jaw_tasks.core.compiled_loop import CompiledLoop, _sample_by_calls, sample_targets
 from jaw_tasks.core.loop import Run, RunConfig, run_task

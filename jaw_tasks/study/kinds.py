@@ -101,7 +101,8 @@ def _tasks(where: str, entries: Any) -> list[TaskSpec]:
     return [spec for i, entry in enumerate(entries) for spec in parse_task(f'{where}[{i}]', entry)]
 
 
-def _configs(where: str, h_s: float, kernel: str, patient: dict[str, Any], controller: dict[str, Any]) -> dict[str, Any]:
+def _configs(where: str, h_s: float, kernel: str, patient: dict[str, Any],
+             controller: dict[str, Any]) -> dict[str, Any]:
     """The full run configuration of a patient x controller (patient bounds merged into the controller's)."""
     nested = unflatten({**patient, **controller})
     model = nested.get('model', {})

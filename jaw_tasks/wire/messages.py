@@ -197,7 +197,8 @@ def state_from_cdr(data: bytes, com_body_m: Array) -> tuple[int, JawState]:
     if layout.matches(data):
         block = np.frombuffer(data, dtype='<f8', count=ODOMETRY_DOUBLES, offset=layout.slot_offset(0))
         t_ns = layout.stamp_ns(data)
-        return t_ns, JawState(*state_of_values(block, com_body_m), t_ns * 1e-9)
+        R, com, v, w = state_of_values(block, com_body_m)
+        return t_ns, JawState(R, com, v, w, t_ns * 1e-9)
     r = CdrReader(data)  # another frame id or child frame: the general reader
     t_ns = r.time()
     r.string()

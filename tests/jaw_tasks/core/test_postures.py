@@ -1,4 +1,4 @@
-"""jaw_tasks.core.postures: REST is the zero-activation equilibrium of the data, depends on the scar, is cached per model."""
+"""jaw_tasks.core.postures: REST is the zero-activation equilibrium of the data, depends on the scar, is cached."""
 from __future__ import annotations
 
 import numpy as np

@@ -157,6 +157,7 @@ def test_preallocated_encoders_equal_the_general_encoder_and_keep_what_they_retu
     for k in range(3):
         a = rng.uniform(0.0, 1.0, model.n_activations)
         record = sim.step(a)
+        state = sim.state
         t_ns = 1_000_000 * k + 7
         pairs = [
             (m.activations_cdr(model.activation_names, a, t_ns),
@@ -170,9 +171,9 @@ def test_preallocated_encoders_equal_the_general_encoder_and_keep_what_they_retu
             (m.forces_cdr({'RBITE': float(a[0])}, t_ns), m.joint_state_cdr(['RBITE'], t_ns, [math.nan], [math.nan],
                                                                            [float(a[0])])),
             (m.clock_cdr(t_ns), m._clock_layout().pack(t_ns)),
-            (m.odometry_cdr(sim.state, model.com_body_m, t_ns),
-             m._odometry_layout().pack(t_ns, m._pose_values(sim.state.R, sim.state.com_m - sim.state.R @ model.com_body_m),
-                                       [*sim.state.v_m_s.tolist(), *sim.state.omega_rad_s.tolist()])),
+            (m.odometry_cdr(state, model.com_body_m, t_ns),
+             m._odometry_layout().pack(t_ns, m._pose_values(state.R, state.com_m - state.R @ model.com_body_m),
+                                       [*state.v_m_s.tolist(), *state.omega_rad_s.tolist()])),
         ]
         for ours, general in pairs:
             assert ours == general
