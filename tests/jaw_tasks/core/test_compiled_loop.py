@@ -215,3 +215,23 @@ def test_capacity_trials_with_the_compiled_loop_are_the_fused_ones(bite_force_N:
     else:
         assert compiled.series is None and fused.reason.split(' ')[0] in ('bite', 'incisor')
 
+
+
+@pytest.mark.parametrize('task_name', TASKS)
+def test_the_default_path_agrees_with_the_former_default_fused_daqp(task_name: str) -> None:
+    """``RunConfig()`` (compiled loop, active_set) against the former default (fused, daqp), whole runs.
+
+    The QPs are ill-conditioned (cond(P) ~ 1e10): two exact solvers differ per problem by up to
+    ~2e-8 (REST->OPEN) and ~2e-7 (clench) in activation, as daqp and BVLS do (bench_step.py); the
+    closed loop keeps that size (it does not grow) and the movement is the same to rounding.
+    """
+    default = RunConfig()
+    assert (default.kernel, default.controller.solver) == ('compiled', 'active_set')
+    new = run_task(make_task(task_name))
+    old = run_task(make_task(task_name), RunConfig(kernel='fused', controller=ControllerConfig(solver='daqp')))
+    tolerance = {'rest_to_open': 1e-7, 'clench_dev15': 1e-6}[task_name]
+    assert np.abs(new['activation'] - old['activation']).max() < tolerance
+    assert np.abs(new['incisor_m'] - old['incisor_m']).max() < 1e-12  # m
+    assert np.abs(new['constraint_force_N'] - old['constraint_force_N']).max() < 1e-4  # N, of a 50 N bite
+    assert new['held'].sum() == old['held'].sum() == 0
+    assert np.abs(new['activation']).max() > 0.05  # muscles work: not two runs of zeros
