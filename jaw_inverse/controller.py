@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -87,9 +87,17 @@ class TrackingController:
         Weights, preset, bounds and solver; defaults to the paper's.
     """
 
+    #: Whether this class computes :attr:`ControllerConfig.extensions` (one-sided constraints,
+    #: activation dynamics): only :class:`jaw_inverse.extended.ExtendedController` does.
+    computes_extensions: ClassVar[bool] = False
+
     def __init__(self, model: JawModel, h_s: float, config: ControllerConfig | None = None) -> None:
         self.model = model
         self.config = config = config or ControllerConfig()
+        if config.extensions and not self.computes_extensions:
+            raise ControllerConfigError(
+                f'{", ".join(config.extensions)}: {type(self).__name__} solves the paper\'s bilateral QP over '
+                f'activations; use jaw_inverse.extended.make_controller (ExtendedController)')
         self.h_s = h_s
         self._predictor = Simulator(model, h_s)
         n = model.n_activations

@@ -22,9 +22,19 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from jaw_inverse.activation import (
+    THELEN_ACTIVATION_TIME_CONSTANT_S,
+    THELEN_DEACTIVATION_TIME_CONSTANT_S,
+    ActivationDynamics,
+)
 from jaw_inverse.errors import ControllerConfigError
 from jaw_sim.config import check_choice, check_range
 from jaw_sim.errors import ConfigError
+from jaw_sim.model_config import BITE_PLANES
+
+#: Constraints that ``unilateral_constraints`` may name (those of either model variant; one absent
+#: from a model, such as a bite plane outside clenches, is not in its QP).
+ONE_SIDED_CANDIDATES = ('RTMJ', 'RPOST', 'LTMJ', 'LPOST', *BITE_PLANES)
 
 PRESET_SCALES = {
     # preset: (translational velocity scale, angular velocity scale, impulse scale)
@@ -66,6 +76,15 @@ class ControllerConfig:
         Targets moving the incisor (or a targeted point) further than this from IP are refused, m.
     max_target_force_N : float
         Largest allowed constraint-force target magnitude, N.
+    unilateral_constraints : tuple of str
+        Constraints the QP treats as one-sided (push, never pull; may open), e.g.
+        ``('RTMJ', 'RPOST', 'RBITE')``; the others are bilateral as in the paper
+        (:mod:`jaw_inverse.extended`; needs ``solver='daqp'``).
+    activation_dynamics : {'none', 'first_order'}
+        ``'first_order'``: the QP's variables are excitations, the activations follow the
+        Thelen/Winters first-order dynamics (:mod:`jaw_inverse.activation`).
+    activation_time_constant_s, deactivation_time_constant_s : float
+        Its time constants, s, in (0, 1] (defaults: OpenSim's Thelen2003Muscle, 15 and 50 ms).
     """
 
     preset: Literal['paper', 'normalized'] = 'paper'
@@ -81,6 +100,10 @@ class ControllerConfig:
     bounds: dict[str, tuple[float, ...]] = field(default_factory=dict)
     max_target_displacement_m: float = 0.05
     max_target_force_N: float = 1000.0
+    unilateral_constraints: tuple[str, ...] = ()
+    activation_dynamics: Literal['none', 'first_order'] = 'none'
+    activation_time_constant_s: float = THELEN_ACTIVATION_TIME_CONSTANT_S
+    deactivation_time_constant_s: float = THELEN_DEACTIVATION_TIME_CONSTANT_S
 
     def __post_init__(self) -> None:
         try:
@@ -93,6 +116,10 @@ class ControllerConfig:
             check_range('w_l2', self.w_l2, 0.0, lo_open=True)
             check_range('max_target_displacement_m', self.max_target_displacement_m, 0.0, lo_open=True)
             check_range('max_target_force_N', self.max_target_force_N, 0.0, lo_open=True)
+            for i, name in enumerate(self.unilateral_constraints):
+                check_choice(f'unilateral_constraints[{i}]', name, ONE_SIDED_CANDIDATES)
+            check_choice('activation_dynamics', self.activation_dynamics, ('none', 'first_order'))
+            ActivationDynamics(self.activation_time_constant_s, self.deactivation_time_constant_s)
             for name, bound in self.bounds.items():
                 if len(bound) != 2:
                     raise ControllerConfigError(f'bounds[{name}]: expected (lower, upper), got {bound!r}')
@@ -100,3 +127,10 @@ class ControllerConfig:
                 check_range(f'bounds[{name}][1]', bound[1], lo, 1.0)
         except ConfigError as err:
             raise ControllerConfigError(str(err)) from None
+
+    @property
+    def extensions(self) -> tuple[str, ...]:
+        """The settings beyond the paper's QP that are on (one-sided constraints, activation dynamics)."""
+        on = (('unilateral_constraints', bool(self.unilateral_constraints)),
+              ('activation_dynamics', self.activation_dynamics != 'none'))
+        return tuple(name for name, is_on in on if is_on)

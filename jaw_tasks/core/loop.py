@@ -10,8 +10,8 @@ from typing import Literal
 
 import numpy as np
 
-from jaw_inverse.controller import ControlResult, TrackingController
-from jaw_inverse.fused import FusedController
+from jaw_inverse.controller import ControlResult
+from jaw_inverse.extended import ExtendedController, make_controller
 from jaw_inverse.settings import ControllerConfig
 from jaw_inverse.targets import StepTarget
 from jaw_sim.config import check_choice, check_range
@@ -61,6 +61,10 @@ class RunConfig:
             if self.controller.solver != 'active_set':
                 raise ConfigError(f"kernel: 'compiled' solves the QP in the kernel and needs controller.solver "
                                   f"'active_set'; got {self.controller.solver!r}")
+            if self.controller.extensions:
+                raise ConfigError(f"kernel: 'compiled' computes the paper's QP only; controller."
+                                  f"{', controller.'.join(self.controller.extensions)} need kernel 'fused' or "
+                                  f"'reference'")
             for name, model in (('model', self.model), ('controller_model', self.controller_model)):
                 if model is not None and model.contact_compliance_per_kg > 0.0:
                     raise ConfigError(f"kernel: 'compiled' has rigid contact only; {name}.contact_compliance_per_kg "
@@ -76,8 +80,7 @@ class Run:
         controller_model = build_model(task.model_config(config.controller_model or config.model))
         fused = config.kernel != 'reference'
         self.simulator = (FusedSimulator if fused else Simulator)(self.model, config.h_s, task.start.state(self.model))
-        self.controller = (FusedController if fused else TrackingController)(controller_model, config.h_s,
-                                                                             config.controller)
+        self.controller = make_controller(controller_model, config.h_s, config.controller, fused)
         self.builder = TimeSeriesBuilder(self.model.activation_names, self.model.line_names,
                                          self.model.constraint_names)
         self._incisor_b = self.model.body_points_m[self.model.point_index('lower_incisor')]
@@ -105,7 +108,15 @@ class Run:
             scar_force_N=record.scar_force_N, position_error_m=control.position_error_m,
             orientation_error_rad=control.orientation_error_rad, qp_status=control.solution.status,
             qp_iterations=control.solution.iterations, qp_solve_time_s=control.solution.solve_time_s,
-            compute_time_s=control.compute_time_s, held=float(control.held), late=float(late))
+            compute_time_s=control.compute_time_s, held=float(control.held), late=float(late),
+            **self._excitation_column())
+
+    def _excitation_column(self) -> dict[str, np.ndarray]:
+        """``excitation`` beside ``activation`` when the controller has activation dynamics, else nothing."""
+        controller = self.controller
+        if isinstance(controller, ExtendedController) and controller.dynamics is not None:
+            return {'excitation': controller.excitations.copy()}
+        return {}
 
     def step(self) -> tuple[StepRecord, ControlResult]:
         """One controller step and one simulator step.

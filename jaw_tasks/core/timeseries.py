@@ -35,7 +35,8 @@ class TimeSeries:
 
     ``columns`` holds :data:`SCALAR_COLUMNS` (N,; ``late`` is 1 where the step applied the previous
     step's activations because its answer came too late, real time only), :data:`VECTOR_COLUMNS` (N, k), and per-name
-    blocks: ``activation`` (N, n_act), ``muscle_length_m``, ``muscle_tension_N``,
+    blocks: ``activation`` (N, n_act; ``excitation`` beside it when the controller had activation
+    dynamics), ``muscle_length_m``, ``muscle_tension_N``,
     ``muscle_active_N`` (N, n_lines), ``constraint_force_N``, ``target_force_N`` (N, nc);
     ``qp_status`` is a list of strings.
     """
@@ -56,7 +57,8 @@ class TimeSeries:
 
     def blocks(self) -> dict[str, tuple[str, ...]]:
         """Per-name block columns and their component names."""
-        return {'activation': self.activation_names, 'muscle_length_m': self.line_names,
+        excitation = {'excitation': self.activation_names} if 'excitation' in self.columns else {}
+        return {'activation': self.activation_names, **excitation, 'muscle_length_m': self.line_names,
                 'muscle_tension_N': self.line_names, 'muscle_active_N': self.line_names,
                 'constraint_force_N': self.constraint_names, 'target_force_N': self.constraint_names}
 
@@ -86,6 +88,8 @@ class TimeSeries:
         series = cls(activation_names, line_names, constraint_names)
         with open(path, newline='', encoding='utf-8') as f:
             rows = list(csv.reader(f))
+        if rows and activation_names and f'excitation.{activation_names[0]}' in rows[0]:
+            series.columns['excitation'] = np.empty((0, len(activation_names)))  # the header has the block
         if not rows or rows[0] != series.header():
             raise TaskError(f'{path}: not a time series of this model (header differs)')
         values = np.array([[float(v) for v in r[:-1]] for r in rows[1:]]).reshape(len(rows) - 1, -1)

@@ -1,0 +1,266 @@
+r"""The paper's QP extended: one-sided constraints that only push, and excitation-activation dynamics.
+
+:class:`ExtendedController` is a :class:`~jaw_inverse.controller.TrackingController` for the two
+settings beyond the paper (:attr:`~jaw_inverse.settings.ControllerConfig.extensions`); the formulation
+is stated in ``docs/controller.md`` (section "One-sided constraints and activation dynamics").
+
+**One-sided constraints** (``unilateral_constraints``). Each one is, in a step, *engaged* (in the KKT
+system, its impulse ``lam_c = lam0_c + Hlam_c a`` must stay >= 0) or *open* (out of the KKT system,
+its predicted gap ``d_c + h G_c (u0 + Hu a)`` must stay >= 0). Both are linear inequalities in the
+activations from the same linearisation that gives the force targets, so every contact mode is one
+convex QP (:class:`~jaw_inverse.qp.inequality.InequalityQP`, solved by daqp). The step:
+
+1. the mode starts as the forward simulator's at the previous activations (its
+   active-set rule: open the most-pulling engaged constraint, else engage the most-penetrating open one), so
+   the previous activations are feasible in it;
+2. solve that mode's QP; a binding row with multiplier ``y_r < -MODE_TOLERANCE`` says the target would
+   pull an engaged contact (open it) or push an open one in (engage it): change the most negative one and
+   solve again; stop when no row asks, or when the change would return to a mode already solved (then
+   both modes meet at the current optimum, where the contact force and gap are both 0).
+
+Every accepted solution is consistent: engaged one-sided constraints push (``lam >= 0``), open ones
+do not penetrate. A mode whose QP is infeasible is reported (:class:`~jaw_inverse.errors.SolverError`
+or a held step, by ``failure_policy``), never replaced by a bilateral solve.
+
+**Activation dynamics** (``activation_dynamics='first_order'``). The muscles apply
+``a+ = f(a, u)`` (:mod:`jaw_inverse.activation`), strictly increasing in the excitation ``u``, so the
+QP over excitations ``u`` in ``[lb, ub]`` is the QP over ``a+`` in ``[f(a, lb), f(a, ub)]``; it is
+solved in ``a+`` (the box moves with ``a``; the motion and force terms are those of ``a+``, exactly) and
+the excitations are recovered by the exact inverse (:attr:`ExtendedController.excitations`).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from jaw_inverse.activation import ActivationDynamics
+from jaw_inverse.controller import ControlResult, TrackingController
+from jaw_inverse.errors import ControllerConfigError, SolverError
+from jaw_inverse.fused import FusedController
+from jaw_inverse.qp.inequality import DaqpInequalitySolver, InequalityQP
+from jaw_inverse.qp.problem import BoxQP, Solution
+from jaw_inverse.settings import ControllerConfig
+from jaw_inverse.targets import StepTarget, check_target
+from jaw_sim.errors import SimulationError
+from jaw_sim.evaluation import Evaluation
+from jaw_sim.kernels import linear_response
+from jaw_sim.model import JawModel
+from jaw_sim.simulator import Linearization
+from jaw_sim.state import JawState
+
+Array = NDArray[np.float64]
+Mask = NDArray[np.bool_]
+
+#: Engaged one-sided constraints push with at least this force, N, and open ones keep at least this
+#: gap, m: margins that keep the forward step's active set (exact zero thresholds) off its degenerate
+#: edge (force and gap both 0), where rounding alone would flip it.
+CONTACT_FORCE_MARGIN_N = 1e-3
+GAP_MARGIN_M = 1e-9
+#: A row multiplier below ``-MODE_TOLERANCE`` (in the scaled QP's cost units) changes a contact mode.
+MODE_TOLERANCE = 1e-9
+
+
+def make_controller(model: JawModel, h_s: float, config: ControllerConfig, fused: bool = True) -> TrackingController:
+    """The controller for ``config``: :class:`ExtendedController` when an extension is on, else the paper's.
+
+    Parameters
+    ----------
+    model, h_s, config
+        As :class:`~jaw_inverse.controller.TrackingController`.
+    fused : bool
+        Paper's QP only: :class:`~jaw_inverse.fused.FusedController` (True) or the reference class.
+    """
+    if config.extensions:
+        return ExtendedController(model, h_s, config)
+    return (FusedController if fused else TrackingController)(model, h_s, config)
+
+
+class ExtendedController(TrackingController):
+    """The tracking controller with one-sided constraints and/or activation dynamics (module docstring).
+
+    Parameters are those of :class:`~jaw_inverse.controller.TrackingController`.
+
+    Raises
+    ------
+    ControllerConfigError
+        One-sided constraints with a box-only solver
+        (``'active_set'``, ``'osqp'``, ``'osqp_refined'``) or with compliant contact.
+    """
+
+    computes_extensions = True
+
+    def __init__(self, model: JawModel, h_s: float, config: ControllerConfig | None = None) -> None:
+        super().__init__(model, h_s, config)
+        cfg, names = self.config, model.constraint_names
+        self.one_sided: Mask = np.array([n in cfg.unilateral_constraints for n in names], dtype=bool)
+        self._contacts = self.one_sided.any()
+        if self._contacts and cfg.solver != 'daqp':
+            raise ControllerConfigError(
+                f"unilateral_constraints: one-sided constraints are general linear inequalities, solved by "
+                f"solver 'daqp' only; {cfg.solver!r} solves box QPs")
+        if self._contacts and model.config.contact_compliance_per_kg > 0.0:
+            raise ControllerConfigError(
+                f'unilateral_constraints: one-sided constraints need rigid contact; the controller model has '
+                f'contact_compliance_per_kg = {model.config.contact_compliance_per_kg!r} (allowed: 0)')
+        self.dynamics = (ActivationDynamics(cfg.activation_time_constant_s, cfg.deactivation_time_constant_s)
+                         if cfg.activation_dynamics == 'first_order' else None)
+        self._inequality_solver = DaqpInequalitySolver()
+        self._engaged: Mask = ~self.one_sided
+        self._excitations = np.zeros(model.n_activations)
+        self._row_scale = np.where(self.one_sided, self._impulse_scale, self._v_scale / h_s)
+
+    @property
+    def excitations(self) -> Array:
+        """Excitations of the last step (the activations themselves without activation dynamics)."""
+        return self._excitations
+
+    @property
+    def engaged(self) -> Mask:
+        """Constraints in the KKT system in the last step (bilateral ones always)."""
+        return self._engaged
+
+    def warm_up(self) -> None:
+        """See :meth:`TrackingController.warm_up`; the contact mode and excitations are kept too."""
+        engaged, excitations = self._engaged, self._excitations
+        super().warm_up()
+        self._engaged, self._excitations = engaged, excitations
+
+    def reset(self, activations: Array | None = None) -> None:
+        """Forget the previous step; one-sided constraints start open, as in the simulator."""
+        super().reset(activations)
+        self._engaged = ~self.one_sided
+
+    def _linearize(self, ev: Evaluation, engaged: Mask) -> Linearization:
+        """The affine response with the constraints ``engaged`` in the KKT system."""
+        try:
+            u, lam = linear_response(ev.M_hat, ev.G, ev.rhs_free, ev.g, ev.A, self.h_s, engaged)
+        except np.linalg.LinAlgError as err:
+            raise SimulationError(f't = {ev.state.t_s:.6f} s: KKT system is singular ({err})') from err
+        return Linearization(u[:, 0], u[:, 1:], lam[:, 0], lam[:, 1:], self.h_s, self.model.constraint_names,
+                             engaged.copy())
+
+    def _box(self) -> tuple[Array, Array]:
+        """Bounds of this step's QP variables: the activations reachable from the previous ones."""
+        if self.dynamics is None:
+            return self.lower, self.upper
+        return self.dynamics.reachable(self._previous, self.lower, self.upper, self.h_s)
+
+    def _rows(self, ev: Evaluation, lin: Linearization, engaged: Mask) -> tuple[Array, Array]:
+        """Rows ``C a >= c_lb`` of the one-sided constraints: push if engaged, no penetration if open."""
+        idx = np.flatnonzero(self.one_sided)
+        h = self.h_s
+        gap_rows = h * (ev.G[idx] @ lin.Hu)
+        gap_lb = -(ev.violation_m[idx] + h * (ev.G[idx] @ lin.u0))
+        on = engaged[idx][:, None]
+        C = np.where(on, lin.Hlam[idx], gap_rows)
+        c_lb = np.where(on[:, 0], h * CONTACT_FORCE_MARGIN_N - lin.lam0[idx], gap_lb + GAP_MARGIN_M)
+        s = self._row_scale[idx]
+        return s[:, None] * C, s * c_lb
+
+    def consistent_mode(self, ev: Evaluation, activations: Array, engaged: Mask) -> Mask:
+        """The contact mode of the forward step with ``activations``, from ``engaged`` (the simulator's rule)."""
+        engaged = engaged.copy()
+        for _ in range(2 * int(self.one_sided.sum()) + 1):
+            lin = self._linearize(ev, engaged)
+            lam = lin.impulses(activations)
+            gap = ev.violation_m + self.h_s * (ev.G @ lin.velocity(activations))
+            pulling = engaged & self.one_sided & (lam < 0.0)
+            penetrating = ~engaged & (gap < 0.0)
+            if pulling.any():
+                engaged[int(np.argmin(np.where(pulling, lam, np.inf)))] = False
+            elif penetrating.any():
+                engaged[int(np.argmin(np.where(penetrating, gap, np.inf)))] = True
+            else:
+                return engaged
+        raise SimulationError(f't = {ev.state.t_s:.6f} s: one-sided constraint set did not settle')
+
+    def _solve_mode(self, state: JawState, target: StepTarget, ev: Evaluation, lower: Array, upper: Array,
+                    engaged: Mask) -> tuple[InequalityQP, Solution, Linearization, float, float]:
+        """The QP of one contact mode, solved."""
+        lin = self._linearize(ev, engaged)
+        box, position_error, orientation_error = self.build_problem(state, target, lin)
+        problem = InequalityQP(box.P, box.q, lower, upper, *self._rows(ev, lin, engaged))
+        return problem, self._inequality_solver.solve(problem), lin, position_error, orientation_error
+
+    def _solve_modes(self, state: JawState, target: StepTarget, ev: Evaluation, lower: Array,
+                     upper: Array) -> tuple[InequalityQP, Solution, Linearization, float, float]:
+        """The mode search of the module docstring; returns the accepted (or the failed) mode's QP."""
+        idx = [int(c) for c in np.flatnonzero(self.one_sided)]
+        engaged = self.consistent_mode(ev, self._previous, self._engaged)
+        solved: dict[bytes, tuple[InequalityQP, Solution, Linearization, float, float]] = {}
+        while True:
+            result = solved[engaged.tobytes()] = self._solve_mode(state, target, ev, lower, upper, engaged)
+            solution = result[1]
+            if not solution.found:
+                flips = [c for c in idx if self._flipped(engaged, c).tobytes() not in solved]
+                if not flips:
+                    return result
+                engaged = self._flipped(engaged, flips[0])
+                continue
+            y = solution.extras['row_multipliers']
+            worst = int(np.argmin(y))
+            change = self._flipped(engaged, idx[worst])
+            if y[worst] >= -MODE_TOLERANCE:
+                self._engaged = engaged
+                return result
+            if change.tobytes() in solved:  # both modes ask for the other: the kink, take the engaged one
+                kept = engaged if engaged[idx[worst]] else change
+                self._engaged = kept
+                return solved[kept.tobytes()]
+            engaged = change
+
+    @staticmethod
+    def _flipped(engaged: Mask, constraint: int) -> Mask:
+        """``engaged`` with ``constraint`` engaged if it was open and open if it was engaged."""
+        out = engaged.copy()
+        out[constraint] = not engaged[constraint]
+        return out
+
+    def compute(self, state: JawState, target: StepTarget) -> ControlResult:
+        """Excitations and activations for the step from ``state`` towards ``target``.
+
+        See :meth:`TrackingController.compute`; the QP is the module docstring's.
+
+        Raises
+        ------
+        SolverError
+            A contact mode's QP failed (infeasible included) and ``failure_policy`` is ``'raise'``.
+        """
+        start = time.perf_counter()
+        cfg = self.config
+        check_target(target, self.model.constraint_names, max_displacement_m=cfg.max_target_displacement_m,
+                     max_force_N=cfg.max_target_force_N, reference_point_m=self._incisor_b)
+        self._predictor.reset(state)
+        ev = self._predictor.evaluate()
+        lower, upper = self._box()
+        problem: BoxQP
+        if self._contacts:
+            problem, solution, lin, position_error, orientation_error = self._solve_modes(
+                state, target, ev, lower, upper)
+        else:
+            lin = self._linearize(ev, self._engaged)
+            box, position_error, orientation_error = self.build_problem(state, target, lin)
+            problem = BoxQP(box.P, box.q, lower, upper)
+            solution = self._solver.solve(problem, warm_start=self._last_x)
+        held = not solution.found
+        if held:
+            if cfg.failure_policy == 'raise':
+                raise SolverError(f't = {state.t_s:.6f} s: QP solve failed with status {solution.status!r} '
+                                  f'({solution.solver}, {solution.iterations} iterations)', solution)
+            activations = self._previous.copy()
+        else:
+            activations = solution.x.clip(lower, upper)
+            self._last_x = solution.x
+        self._excitations = (activations if self.dynamics is None else
+                             self.dynamics.excitation(self._previous, activations, self.h_s).clip(self.lower,
+                                                                                                 self.upper))
+        self._previous = activations
+        forces = lin.impulses(activations) / self.h_s
+        force_error = np.zeros(forces.shape)
+        for name, xi in target.constraint_forces_N.items():
+            i = lin.constraint_names.index(name)
+            force_error[i] = forces[i] - xi
+        return ControlResult(activations, solution, problem, held, position_error, orientation_error,
+                             lin.velocity(activations), forces, force_error, time.perf_counter() - start)
