@@ -5,22 +5,22 @@ settings beyond the paper (:attr:`~jaw_inverse.settings.ControllerConfig.extensi
 is stated in ``docs/controller.md`` (section "One-sided constraints and activation dynamics").
 
 **One-sided constraints** (``unilateral_constraints``). Each one is, in a step, *engaged* (in the KKT
-system, its impulse ``lam_c = lam0_c + Hlam_c a`` must stay >= 0) or *open* (out of the KKT system,
+system; its impulse ``lam_c = lam0_c + Hlam_c a`` must stay >= 0) or *open* (out of the KKT system;
 its predicted gap ``d_c + h G_c (u0 + Hu a)`` must stay >= 0). Both are linear inequalities in the
 activations from the same linearisation that gives the force targets, so every contact mode is one
-convex QP (:class:`~jaw_inverse.qp.inequality.InequalityQP`, solved by daqp). The step:
+convex QP (:class:`~jaw_inverse.qp.inequality.InequalityQP`, solved by daqp). For one contact the two
+sets are complementary (open, ``gap = -h D lam_engaged`` with ``D > 0``), so the modes' feasible sets
+cover the activations: the step's problem is the QP with complementarity constraints over all of them,
+and it is solved exactly by enumerating the ``2^k`` modes of the ``k`` one-sided constraints of the
+model and taking the optimal solution of the lowest objective (the QP's, with the least-squares constants
+that depend on the mode through ``u0`` and ``lam0``). A multiplier test would not do: an engaged mode's
+optimum can be interior (pushing) while opening would track better (the condyle held on the wall).
 
-1. the mode starts as the forward simulator's at the previous activations (its
-   active-set rule: open the most-pulling engaged constraint, else engage the most-penetrating open one), so
-   the previous activations are feasible in it;
-2. solve that mode's QP; a binding row with multiplier ``y_r < -MODE_TOLERANCE`` says the target would
-   pull an engaged contact (open it) or push an open one in (engage it): change the most negative one and
-   solve again; stop when no row asks, or when the change would return to a mode already solved (then
-   both modes meet at the current optimum, where the contact force and gap are both 0).
-
-Every accepted solution is consistent: engaged one-sided constraints push (``lam >= 0``), open ones
-do not penetrate. A mode whose QP is infeasible is reported (:class:`~jaw_inverse.errors.SolverError`
-or a held step, by ``failure_policy``), never replaced by a bilateral solve.
+Every solution is consistent: engaged one-sided constraints push with at least
+:data:`CONTACT_FORCE_MARGIN_N`, open ones keep at least :data:`GAP_MARGIN_M`, so the forward step
+(same model) takes the same contact mode. If no mode's QP is optimal the failure is reported
+(:class:`~jaw_inverse.errors.SolverError` or a held step, by ``failure_policy``), never replaced by a
+bilateral solve.
 
 **Activation dynamics** (``activation_dynamics='first_order'``). The muscles apply
 ``a+ = f(a, u)`` (:mod:`jaw_inverse.activation`), strictly increasing in the excitation ``u``, so the
@@ -30,6 +30,7 @@ the excitations are recovered by the exact inverse (:attr:`ExtendedController.ex
 """
 from __future__ import annotations
 
+import itertools
 import time
 
 import numpy as np
@@ -58,8 +59,6 @@ Mask = NDArray[np.bool_]
 #: edge (force and gap both 0), where rounding alone would flip it.
 CONTACT_FORCE_MARGIN_N = 1e-3
 GAP_MARGIN_M = 1e-9
-#: A row multiplier below ``-MODE_TOLERANCE`` (in the scaled QP's cost units) changes a contact mode.
-MODE_TOLERANCE = 1e-9
 
 
 def make_controller(model: JawModel, h_s: float, config: ControllerConfig, fused: bool = True) -> TrackingController:
@@ -118,7 +117,7 @@ class ExtendedController(TrackingController):
 
     @property
     def engaged(self) -> Mask:
-        """Constraints in the KKT system in the last step (bilateral ones always)."""
+        """Constraints in the KKT system in the chosen mode of the last step (bilateral ones always)."""
         return self._engaged
 
     def warm_up(self) -> None:
@@ -159,64 +158,51 @@ class ExtendedController(TrackingController):
         s = self._row_scale[idx]
         return s[:, None] * C, s * c_lb
 
-    def consistent_mode(self, ev: Evaluation, activations: Array, engaged: Mask) -> Mask:
-        """The contact mode of the forward step with ``activations``, from ``engaged`` (the simulator's rule)."""
-        engaged = engaged.copy()
-        for _ in range(2 * int(self.one_sided.sum()) + 1):
-            lin = self._linearize(ev, engaged)
-            lam = lin.impulses(activations)
-            gap = ev.violation_m + self.h_s * (ev.G @ lin.velocity(activations))
-            pulling = engaged & self.one_sided & (lam < 0.0)
-            penetrating = ~engaged & (gap < 0.0)
-            if pulling.any():
-                engaged[int(np.argmin(np.where(pulling, lam, np.inf)))] = False
-            elif penetrating.any():
-                engaged[int(np.argmin(np.where(penetrating, gap, np.inf)))] = True
-            else:
-                return engaged
-        raise SimulationError(f't = {ev.state.t_s:.6f} s: one-sided constraint set did not settle')
+    def _mode_constant(self, lin: Linearization, target: StepTarget, motion: tuple[Array, Array] | None) -> float:
+        """The constant ``w/2 ||b||^2`` of the least-squares terms that :meth:`build_problem` leaves out.
 
-    def _solve_mode(self, state: JawState, target: StepTarget, ev: Evaluation, lower: Array, upper: Array,
-                    engaged: Mask) -> tuple[InequalityQP, Solution, Linearization, float, float]:
-        """The QP of one contact mode, solved."""
-        lin = self._linearize(ev, engaged)
-        box, position_error, orientation_error = self.build_problem(state, target, lin)
-        problem = InequalityQP(box.P, box.q, lower, upper, *self._rows(ev, lin, engaged))
-        return problem, self._inequality_solver.solve(problem), lin, position_error, orientation_error
+        It depends on the contact mode through ``u0`` and ``lam0``, so modes are compared with it added.
+        ``motion``: the stacked motion rows and desired velocities of the step (None: no movement target).
+        """
+        cfg = self.config
+        constant = 0.0
+        terms: list[tuple[Array, Array, float]] = []
+        if motion is not None:
+            J, desired = motion
+            terms.append((J @ lin.Hu, desired - J @ lin.u0, cfg.w_motion))
+        if target.constraint_forces_N:
+            idx = self._rows_of(tuple(target.constraint_forces_N), lin.constraint_names)
+            xi = np.array(list(target.constraint_forces_N.values()), dtype=float)
+            s = self._impulse_scale
+            terms.append((s * lin.Hlam[idx], s * (self.h_s * xi - lin.lam0[idx]), cfg.w_force))
+        for H, b, weight in terms:
+            norm2 = float(np.sum(H * H)) if self._normalize else 0.0
+            constant += 0.5 * (weight / norm2 if norm2 > 0.0 else weight) * float(b @ b)
+        return constant
 
     def _solve_modes(self, state: JawState, target: StepTarget, ev: Evaluation, lower: Array,
                      upper: Array) -> tuple[InequalityQP, Solution, Linearization, float, float]:
-        """The mode search of the module docstring; returns the accepted (or the failed) mode's QP."""
-        idx = [int(c) for c in np.flatnonzero(self.one_sided)]
-        engaged = self.consistent_mode(ev, self._previous, self._engaged)
-        solved: dict[bytes, tuple[InequalityQP, Solution, Linearization, float, float]] = {}
-        while True:
-            result = solved[engaged.tobytes()] = self._solve_mode(state, target, ev, lower, upper, engaged)
-            solution = result[1]
-            if not solution.found:
-                flips = [c for c in idx if self._flipped(engaged, c).tobytes() not in solved]
-                if not flips:
-                    return result
-                engaged = self._flipped(engaged, flips[0])
-                continue
-            y = solution.extras['row_multipliers']
-            worst = int(np.argmin(y))
-            change = self._flipped(engaged, idx[worst])
-            if y[worst] >= -MODE_TOLERANCE:
-                self._engaged = engaged
-                return result
-            if change.tobytes() in solved:  # both modes ask for the other: the kink, take the engaged one
-                kept = engaged if engaged[idx[worst]] else change
-                self._engaged = kept
-                return solved[kept.tobytes()]
-            engaged = change
-
-    @staticmethod
-    def _flipped(engaged: Mask, constraint: int) -> Mask:
-        """``engaged`` with ``constraint`` engaged if it was open and open if it was engaged."""
-        out = engaged.copy()
-        out[constraint] = not engaged[constraint]
-        return out
+        """Every contact mode's QP (module docstring); the optimal one of the lowest objective, or a failed one."""
+        rows, desired, _, _ = self._motion_rows(state, target)
+        motion = (np.vstack(rows), np.concatenate(desired)) if rows else None  # copies of the frame buffers
+        idx = np.flatnonzero(self.one_sided)
+        results, objectives, modes = [], [], []
+        for open_set in itertools.product((False, True), repeat=len(idx)):
+            engaged = np.ones(len(self.one_sided), dtype=bool)
+            engaged[idx] = ~np.array(open_set, dtype=bool)
+            lin = self._linearize(ev, engaged)
+            box, position_error, orientation_error = self.build_problem(state, target, lin)
+            problem = InequalityQP(box.P, box.q, lower, upper, *self._rows(ev, lin, engaged))
+            solution = self._inequality_solver.solve(problem)
+            x = solution.x
+            results.append((problem, solution, lin, position_error, orientation_error))
+            modes.append(engaged)
+            objectives.append(float(0.5 * x @ problem.P @ x + problem.q @ x) + self._mode_constant(lin, target, motion)
+                              if solution.found else np.inf)
+        best = int(np.argmin(objectives))  # the all-engaged mode's failure if none is optimal
+        if np.isfinite(objectives[best]):
+            self._engaged = modes[best]
+        return results[best]
 
     def compute(self, state: JawState, target: StepTarget) -> ControlResult:
         """Excitations and activations for the step from ``state`` towards ``target``.

@@ -3,6 +3,7 @@
 Position moves along the straight line with the quintic profile
 ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` (zero velocity and acceleration at both ends);
 orientation moves along the geodesic ``R(t) = exp(s log(R1 R0^T)) R0`` with the same profile.
+:class:`ChainedTrajectory` runs such legs one after the other (a hinge opening, then a translation).
 """
 from __future__ import annotations
 
@@ -51,6 +52,41 @@ class PoseTrajectory:
         :func:`jaw_sim.rotations.through_quaternion`), so the library and the ROS graph give the
         controller bit-identical targets.
         """
-        R0, p0 = self.pose_at(t_s)
-        R1, p1 = self.pose_at(t_s + h_s)
-        return frame_target_between(through_quaternion(R0), p0, through_quaternion(R1), p1, h_s)
+        return _frame_target(self, t_s, h_s)
+
+
+@dataclass(frozen=True)
+class ChainedTrajectory:
+    """Quintic legs one after the other, each at rest at its ends (the pose held after the last).
+
+    Parameters
+    ----------
+    legs : tuple of PoseTrajectory
+        Each leg starts at the posture the previous one ends at.
+    """
+
+    legs: tuple[PoseTrajectory, ...]
+
+    @property
+    def duration_s(self) -> float:
+        """Sum of the legs' durations, s."""
+        return sum(leg.duration_s for leg in self.legs)
+
+    def pose_at(self, t_s: float) -> tuple[Array, Array]:
+        """Target pose ``(R, p_m)`` at time ``t_s``: the pose of the leg running at ``t_s``."""
+        for leg in self.legs[:-1]:
+            if t_s < leg.duration_s:
+                return leg.pose_at(t_s)
+            t_s -= leg.duration_s
+        return self.legs[-1].pose_at(t_s)
+
+    def frame_target(self, t_s: float, h_s: float) -> FrameTarget:
+        """As :meth:`PoseTrajectory.frame_target`."""
+        return _frame_target(self, t_s, h_s)
+
+
+def _frame_target(trajectory: PoseTrajectory | ChainedTrajectory, t_s: float, h_s: float) -> FrameTarget:
+    """Pose of ``trajectory`` at ``t_s`` and its finite-difference velocity over ``[t_s, t_s + h_s]``."""
+    R0, p0 = trajectory.pose_at(t_s)
+    R1, p1 = trajectory.pose_at(t_s + h_s)
+    return frame_target_between(through_quaternion(R0), p0, through_quaternion(R1), p1, h_s)
