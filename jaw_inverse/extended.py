@@ -108,7 +108,6 @@ class ExtendedController(TrackingController):
         self._inequality_solver = DaqpInequalitySolver()
         self._engaged: Mask = ~self.one_sided
         self._excitations = np.zeros(model.n_activations)
-        self._row_scale = np.where(self.one_sided, self._impulse_scale, self._v_scale / h_s)
 
     @property
     def excitations(self) -> Array:
@@ -155,7 +154,7 @@ class ExtendedController(TrackingController):
         on = engaged[idx][:, None]
         C = np.where(on, lin.Hlam[idx], gap_rows)
         c_lb = np.where(on[:, 0], h * CONTACT_FORCE_MARGIN_N - lin.lam0[idx], gap_lb + GAP_MARGIN_M)
-        s = self._row_scale[idx]
+        s = np.where(on[:, 0], self._impulse_scale, self._v_scale / h)  # impulses in the preset's units, gaps as speeds
         return s[:, None] * C, s * c_lb
 
     def _mode_constant(self, lin: Linearization, target: StepTarget, motion: tuple[Array, Array] | None) -> float:
