@@ -101,6 +101,9 @@ def run_command(args: argparse.Namespace) -> int:
             raise InputError(f'--clock-period-steps: {args.clock_period_steps} is not a whole number >= 1')
         if args.no_ros and (args.processes or args.realtime):
             raise InputError('--processes and --realtime need the ROS graph (drop --no-ros)')
+        if not args.no_ros:
+            from jaw_tasks.ros.graph import check_graph_config  # noqa: PLC0415 - rclpy only for the graph
+            check_graph_config(config)
         out = prepare_out_dir(args.out or default_out_dir(args.task), overwrite=args.overwrite)
     except (*PROJECT_ERRORS, OSError) as err:
         return report_error('run', err, debug=debug, code=EXIT_BAD_INPUT)

@@ -31,7 +31,7 @@ from jaw_sim.model import build_model
 from jaw_tasks.analysis.series import series_from_bag
 from jaw_tasks.bag.reader import BagContents, read_bag
 from jaw_tasks.bag.status import mark_bag
-from jaw_tasks.core.errors import BagError, GraphError, TaskError
+from jaw_tasks.core.errors import BagError, GraphError, InputError, TaskError
 from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.outputs import COMPLETE, INCOMPLETE
 from jaw_tasks.core.tasks import Task, make_task
@@ -151,6 +151,19 @@ def graph_parameters(task_name: str, task: Task, run_config: RunConfig, bag_path
     }
 
 
+def check_graph_config(run_config: RunConfig) -> None:
+    """Refuse what the graph does not carry: activation dynamics (no topic records the excitations yet).
+
+    Raises
+    ------
+    InputError
+        ``controller.activation_dynamics`` is not ``'none'`` (run it in the library: ``--no-ros``).
+    """
+    if run_config.controller.activation_dynamics != 'none':
+        raise InputError(f"controller.activation_dynamics: {run_config.controller.activation_dynamics!r} runs in the "
+                         f"library only (--no-ros): the graph has no topic for the excitations; allowed here: 'none'")
+
+
 def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes: bool = False,
               realtime: bool = False, task_options: dict[str, float] | None = None,
               marker_rate_hz: float = 30.0, activation_timeout_s: float = 10.0,
@@ -205,11 +218,13 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
     Raises
     ------
     TaskError
-        Unknown task or option. ``GraphError`` if a process cannot be started.
+        Unknown task or option. ``GraphError`` if a process cannot be started. ``InputError``: see
+        :func:`check_graph_config`.
     KeyboardInterrupt
         SIGINT or SIGTERM came after the task had ended (the bag is closed and marked complete);
         one during the run ends it early instead (``exit_status`` 130).
     """
+    check_graph_config(run_config)
     task = make_task(task_name, run_config.model, **(task_options or {}))
     task.n_steps(run_config.h_s)  # InputError if the run would have no step
     out_dir = Path(out_dir)

@@ -42,7 +42,7 @@ from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 
 from jaw_inverse.errors import InverseError, TargetError
-from jaw_inverse.fused import FusedController
+from jaw_inverse.extended import make_controller
 from jaw_inverse.settings import ControllerConfig
 from jaw_sim.errors import ConfigError
 from jaw_sim.model import BITE_PLANES, ModelConfig, build_model
@@ -76,7 +76,7 @@ class InverseControllerNode(GraphNodeBase):
         self.h_s, self.lock_step = s.h_s, s.lock_step
         self.model = build_model(self.declare_settings(ModelConfig, 'model'))
         config = self.declare_settings(ControllerConfig, 'controller', read_only=False)
-        self.controller = FusedController(self.model, self.h_s, config)
+        self.controller = make_controller(self.model, self.h_s, config)
         self.controller.warm_up()  # compile before the graph starts: the first answer is then on time
         #: ``target_stream``: targets interpolated from a sampled stream (motion capture) at its own rate.
         self.stream, self.ahead = declare_stream_targeting(self, self.model, self.h_s, self.lock_step,
@@ -106,7 +106,7 @@ class InverseControllerNode(GraphNodeBase):
             return SetParametersResult(successful=True)
         try:
             config = config_from_parameters(self, 'controller', ControllerConfig, changed)
-            controller = FusedController(self.model, self.h_s, config)
+            controller = make_controller(self.model, self.h_s, config)
         except (ConfigError, InverseError) as err:
             return SetParametersResult(successful=False, reason=str(err))
         controller.reset(self.controller.previous_activations)
