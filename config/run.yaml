@@ -39,6 +39,10 @@ controller:                     # the tracking QP (paper Eq. 11)
   bounds: {}                    # e.g. {RSP: [0.0, 0.0]} for a missing muscle
   max_target_displacement_m: 0.05
   max_target_force_N: 1000.0
+  unilateral_constraints: []    # one-sided (push only, may open): any of RTMJ RPOST LTMJ LPOST RBITE LBITE; solver daqp
+  activation_dynamics: none     # none | first_order (QP over excitations; Thelen/Winters, docs/model.md)
+  activation_time_constant_s: 0.015
+  deactivation_time_constant_s: 0.05
 controller_model: null          # null: same as model; a model mapping for mismatch studies
 kernel: fused                   # fused (one compiled call per step) | compiled (the whole run in one call;
                                 # solver active_set) | reference (step by step); same solver: same bits
