@@ -12,8 +12,10 @@ from pathlib import Path
 from jaw_tasks.app.commands_run import add_overwrite, default_out_dir, load_run_config
 from jaw_tasks.app.errors import EXIT_FAILED, EXIT_OK
 
-#: ``jaw-lab experiments --tasks`` choices (``jaw_tasks.app.paper_experiments``: MOVEMENTS + CLENCHES).
-EXPERIMENT_TASKS = ('rest_to_open', 'open_to_close', 'clench_dev15', 'clench_dev10', 'clench_ip')
+#: ``jaw-lab experiments --tasks`` choices (``jaw_tasks.app.paper_experiments``: MOVEMENTS + CLENCHES +
+#: CONTACT_TASKS).
+EXPERIMENT_TASKS = ('rest_to_open', 'open_to_close', 'clench_dev15', 'clench_dev10', 'clench_ip', 'wide_open',
+                    'clench_release')
 #: ``--open-loop`` fails (exit 1) above this incisor deviation, m.
 OPEN_LOOP_TOLERANCE_M = 1e-6
 
@@ -82,7 +84,9 @@ def add_experiments(sub: argparse._SubParsersAction) -> None:
     """Register ``experiments``."""
     p = sub.add_parser('experiments', help="run the paper's experiments through the ROS graph and report them",
                        description="REST->OPEN, OPEN->CLOSE, and the clenches at DEV15, DEV10 and IP at their "
-                       "bite-force capacity and at the paper's target, one bag each, then the combined report.")
+                       "bite-force capacity and at the paper's target, then beyond the paper wide_open and "
+                       "clench_release with bilateral and with one-sided constraints, one bag each, then the "
+                       "combined report.")
     p.add_argument('--out', type=Path, help='output folder (default: out/experiments-<UTC date-time>); '
                    'must not exist or be empty')
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')

@@ -8,8 +8,11 @@ per run into ``out_dir/<label>/bag``:
    loop (:func:`jaw_tasks.core.capacity.find_capacity`), then a clench at the capacity and one at the
    paper's target;
 
+3. beyond the paper (issue 27): ``wide_open`` and ``clench_release``, each with the paper's bilateral
+   constraints and with one-sided ones (:func:`jaw_tasks.core.one_sided.one_sided`);
+
 and writes the combined report (:func:`jaw_tasks.analysis.report.write_report`) into ``out_dir/report``,
-with the capacity search as an extra table.
+with the capacity search and the one-sided runs' contact forces as extra tables.
 """
 from __future__ import annotations
 
@@ -18,6 +21,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from jaw_tasks.analysis.report import ReportResult, write_report
 from jaw_tasks.analysis.report_tables import Table
 from jaw_tasks.app.errors import EXIT_INTERRUPTED, describe
@@ -25,6 +30,7 @@ from jaw_tasks.core.capacity import Capacity, CapacityCriteria, find_capacity
 from jaw_tasks.core.errors import InputError, TaskError
 from jaw_tasks.core.goals import missed_goals
 from jaw_tasks.core.loop import RunConfig
+from jaw_tasks.core.one_sided import one_sided
 from jaw_tasks.core.outputs import (
     COMPLETE,
     INCOMPLETE,
@@ -34,9 +40,12 @@ from jaw_tasks.core.outputs import (
 )
 from jaw_tasks.core.summary import summarize
 from jaw_tasks.core.tasks import make_task
+from jaw_tasks.core.timeseries import TimeSeries
 
 MOVEMENTS = ('rest_to_open', 'open_to_close')
 CLENCHES = ('clench_dev15', 'clench_dev10', 'clench_ip')
+#: Beyond the paper: tasks whose contacts must open, run bilateral and one-sided.
+CONTACT_TASKS = ('wide_open', 'clench_release')
 #: Wall-time limit of one graph run, s.
 GRAPH_TIMEOUT_S = 300.0
 #: A shortened clench ramps its force over at most this fraction of its duration.
@@ -91,6 +100,27 @@ def capacity_table(capacities: Sequence[Capacity]) -> Table:
                  (('capacity', len(columns) - 1),), columns, tuple(rows))
 
 
+def contact_table(runs: dict[str, TimeSeries]) -> Table:
+    """Per run: the smallest force of each constraint, when it first carried none, and the incisor error."""
+    rows = []
+    for label, series in runs.items():
+        force = series['constraint_force_N']
+        error_mm = 1e3 * np.linalg.norm(series['incisor_m'] - series['target_incisor_m'], axis=1)
+        cells = []
+        for name in ('RTMJ', 'RPOST', 'RBITE'):
+            if name not in series.constraint_names:
+                cells += ['–', '–']
+                continue
+            column = force[:, series.constraint_names.index(name)]
+            late = np.flatnonzero((column == 0.0) & (series['t_s'] >= 0.1))  # after the start's settling
+            cells += [f'{column.min():.2f}', f'{series["t_s"][late[0]]:.3f}' if late.size else 'never']
+        rows.append((label, *cells, f'{error_mm.max():.2f}', f'{error_mm[-1]:.2f}'))
+    columns = ('run', 'RTMJ min (N)', 'RTMJ opens (s)', 'RPOST min (N)', 'RPOST opens (s)', 'RBITE min (N)',
+               'RBITE opens (s)', 'incisor error max (mm)', 'end (mm)')
+    return Table('Beyond the paper: bilateral vs one-sided joints, wall and bite plane (force < 0: pulling)',
+                 (('contact', len(columns) - 1),), columns, tuple(rows))
+
+
 def _default_progress(message: str) -> None:
     print(message, flush=True)
 
@@ -116,7 +146,8 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
     overwrite : bool
         Replace an earlier jaw-lab output in ``out_dir``.
     tasks : sequence of str, optional
-        Only these of :data:`MOVEMENTS` and :data:`CLENCHES` (default: all), in that order.
+        Only these of :data:`MOVEMENTS`, :data:`CLENCHES` and :data:`CONTACT_TASKS` (default: all), in
+        that order.
     duration_s : float, optional
         Shorten every run (and capacity trial) to this length, s; a clench's force ramp to at
         most :data:`SHORT_RAMP_FRACTION` of it (default: the paper's durations). For a quick look.
@@ -131,17 +162,19 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
     """
     from jaw_tasks.ros.graph import run_graph  # noqa: PLC0415 - rclpy only when the graph runs
 
-    unknown = sorted(set(tasks or ()) - set(MOVEMENTS + CLENCHES))
+    every = MOVEMENTS + CLENCHES + CONTACT_TASKS
+    unknown = sorted(set(tasks or ()) - set(every))
     if unknown:
-        raise InputError(f'tasks: unknown {unknown}; the experiments have {list(MOVEMENTS + CLENCHES)}')
+        raise InputError(f'tasks: unknown {unknown}; the experiments have {list(every)}')
     movements = [t for t in MOVEMENTS if tasks is None or t in tasks]
     clenches = [t for t in CLENCHES if tasks is None or t in tasks]
+    contacts = [t for t in CONTACT_TASKS if tasks is None or t in tasks]
     config = config or RunConfig()
-    for name in movements + clenches:  # refuse a bad duration before anything is written
+    for name in movements + clenches + contacts:  # refuse a bad duration before anything is written
         make_task(name, config.model, **task_options(name, duration_s)).n_steps(config.h_s)
     out_dir = prepare_out_dir(Path(out_dir), overwrite=overwrite)
     write_status(out_dir, INCOMPLETE, STARTED_REASON)
-    n_stages = len(movements) + 3 * len(clenches) + 1
+    n_stages = len(movements) + 3 * len(clenches) + 2 * len(contacts) + 1
     stage = 0
     started = time.perf_counter()
 
@@ -158,15 +191,16 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
 
     warnings: dict[str, list[str]] = {}
 
-    def graph(label: str, task_name: str, options: dict[str, float], capacity_N: float | None = None) -> None:
+    def graph(label: str, task_name: str, options: dict[str, float], capacity_N: float | None = None,
+              run_config: RunConfig = config) -> TimeSeries | None:
         announce(f'{label}: ROS graph run')
         try:
-            run = run_graph(task_name, config, out_dir / label, processes=processes, task_options=options,
+            run = run_graph(task_name, run_config, out_dir / label, processes=processes, task_options=options,
                             timeout_s=GRAPH_TIMEOUT_S)
         except TaskError as err:
             failures.append(f'{label}: {err}')
             progress(f'    failed: {err}')
-            return
+            return None
         bags[label] = run.bag_path
         if run.exit_status == EXIT_INTERRUPTED:  # the graph caught the SIGINT; stop here as well
             raise KeyboardInterrupt
@@ -176,12 +210,13 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
         else:
             progress(f'    {run.steps} steps in {run.wall_time_s:.1f} s')
         if run.series is not None:
-            task = make_task(task_name, config.model, **options)
+            task = make_task(task_name, run_config.model, **options)
             missed = missed_goals(summarize(run.series, hold_from_s=task.force_ramp_s if task.is_clench else None),
                                   capacity_N=capacity_N)
             warnings.update({label: missed} if missed else {})
             for warning in missed:
                 progress(f'    WARNING: {warning}')
+        return run.series
 
     capacities: list[Capacity] = []
     try:
@@ -201,9 +236,14 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
                 announce(f'{name}: no force held, no capacity run')
                 failures.append(f'{name}: not even the smallest force was held')
             graph(f'{name}_paper', name, options, capacity.capacity_N)
+        contact_runs: dict[str, TimeSeries] = {}
+        for name in contacts:
+            for kind, run_config in (('bilateral', config), ('one_sided', one_sided(config))):
+                series = graph(f'{name}_{kind}', name, task_options(name, duration_s), run_config=run_config)
+                contact_runs.update({f'{name}_{kind}': series} if series is not None else {})
         announce('report')
-        report = write_report(list(bags.values()), out_dir / 'report', labels=list(bags),
-                              tables=[capacity_table(capacities)])
+        tables = [capacity_table(capacities)] + ([contact_table(contact_runs)] if contact_runs else [])
+        report = write_report(list(bags.values()), out_dir / 'report', labels=list(bags), tables=tables)
     except BaseException as err:  # marked, then raised on: jaw_tasks.app.errors prints it
         write_status(out_dir, INCOMPLETE, f'{describe(err)} during stage {stage}/{n_stages} ({phase})',
                      bags={k: str(v) for k, v in bags.items()}, failures=failures)

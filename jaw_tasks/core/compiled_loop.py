@@ -22,7 +22,7 @@ Measured: see ``bench/bench_step.py`` and docs/performance.md.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -126,7 +126,7 @@ def _force_columns(run: Run, times: Array, names: tuple[str, ...],
 def _sample_compiled(run: Run, n: int) -> SampledTargets:
     """:func:`sample_targets` for a plain :class:`Task` (one compiled call)."""
     task, h = run.task, run.config.h_s
-    trajectory = task.trajectory
+    trajectory = cast(PoseTrajectory, task.trajectory)  # sample_targets checked the type
     times, R, p, v, w = np.empty(n), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     bite_N, quaternion, target_incisor = np.zeros(n), np.empty((n, 4)), np.empty((n, 3))
     sample_task_targets(run.simulator.state.t_s, h, trajectory.duration_s, trajectory._rotation,  # type: ignore[attr-defined]

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from jaw_tasks.app.commands_analysis import EXPERIMENT_TASKS
-from jaw_tasks.app.paper_experiments import CLENCHES, MOVEMENTS, run_experiments
+from jaw_tasks.app.paper_experiments import CLENCHES, CONTACT_TASKS, MOVEMENTS, run_experiments
 from jaw_tasks.bag.reader import BagError, read_bag
 from jaw_tasks.bag.status import bag_mark
 from jaw_tasks.core.errors import TaskError
@@ -59,7 +59,22 @@ def interrupt_experiments(out: Path, args: list[str], trigger: str,
 
 
 def test_cli_task_choices_are_the_experiments() -> None:
-    assert EXPERIMENT_TASKS == MOVEMENTS + CLENCHES
+    assert EXPERIMENT_TASKS == MOVEMENTS + CLENCHES + CONTACT_TASKS
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_contact_section_runs_bilateral_and_one_sided_through_the_graph(tmp_path: Path) -> None:
+    result = run_experiments(tmp_path / 'exp', progress=lambda _: None, tasks=['clench_release'], duration_s=0.45)
+    assert result.ok, result.failures
+    assert list(result.bags) == ['clench_release_bilateral', 'clench_release_one_sided']
+    rows = {line.split('|')[1].strip(): [c.strip() for c in line.split('|')[2:-1]]
+            for line in result.report.markdown.read_text().splitlines() if line.startswith('| clench_release_')}
+    bilateral, one_sided = rows['clench_release_bilateral'], rows['clench_release_one_sided']
+    assert bilateral[5] == 'never' and float(bilateral[-1]) > 1.0  # the bilateral bite plane holds the teeth shut
+    assert float(one_sided[4]) >= 0.0 and 0.29 <= float(one_sided[5]) <= 0.31  # released at 0.3 s, then apart
+    assert float(one_sided[-1]) < 0.01
+    assert float(one_sided[0]) >= 0.0 and float(one_sided[2]) >= 0.0  # the joint and the wall push only
 
 
 @pytest.mark.ros
@@ -126,7 +141,8 @@ def test_experiments_end_to_end(tmp_path: Path) -> None:
     result = run_experiments(tmp_path / 'exp', progress=lines.append)
     assert result.ok, result.failures
     assert list(result.bags) == ['rest_to_open', 'open_to_close'] + [
-        f'{name}_{kind}' for name in ('clench_dev15', 'clench_dev10', 'clench_ip') for kind in ('capacity', 'paper')]
+        f'{name}_{kind}' for name in ('clench_dev15', 'clench_dev10', 'clench_ip') for kind in ('capacity', 'paper')] + [
+        f'{name}_{kind}' for name in CONTACT_TASKS for kind in ('bilateral', 'one_sided')]
     assert [r.label for r in result.report.runs] == list(result.bags)
     for found in result.capacities:
         paper_N = make_task(found.task_name).bite_force_N
@@ -134,7 +150,7 @@ def test_experiments_end_to_end(tmp_path: Path) -> None:
         bite = {r.label: r.summary for r in result.report.runs}[f'{found.task_name}_capacity']['bite_force_N']
         assert bite['target'] == pytest.approx(found.capacity_N)
         assert bite['hold_max_abs_error'] <= 0.02 * found.capacity_N  # held through the graph too
-    assert lines[0].startswith('[1/12') and str(result.report.html) in lines[-1]
+    assert lines[0].startswith('[1/16') and str(result.report.html) in lines[-1]
     text = result.report.markdown.read_text()
     assert 'Bite-force capacity' in text and 'clench_ip_capacity' in text
     with pytest.raises(TaskError, match='not empty'):
