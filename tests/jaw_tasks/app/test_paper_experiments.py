@@ -140,9 +140,10 @@ def test_experiments_end_to_end(tmp_path: Path) -> None:
     lines: list[str] = []
     result = run_experiments(tmp_path / 'exp', progress=lines.append)
     assert result.ok, result.failures
-    assert list(result.bags) == ['rest_to_open', 'open_to_close'] + [
-        f'{name}_{kind}' for name in ('clench_dev15', 'clench_dev10', 'clench_ip') for kind in ('capacity', 'paper')] + [
-        f'{name}_{kind}' for name in CONTACT_TASKS for kind in ('bilateral', 'one_sided')]
+    clenches = [f'{name}_{kind}' for name in ('clench_dev15', 'clench_dev10', 'clench_ip')
+                for kind in ('capacity', 'paper')]
+    contacts = [f'{name}_{kind}' for name in CONTACT_TASKS for kind in ('bilateral', 'one_sided')]
+    assert list(result.bags) == ['rest_to_open', 'open_to_close', *clenches, *contacts]
     assert [r.label for r in result.report.runs] == list(result.bags)
     for found in result.capacities:
         paper_N = make_task(found.task_name).bite_force_N
