@@ -128,7 +128,8 @@ class ReleasedClench(Task):
 
     def bite_target_N(self, t_s: float) -> float:
         """Bite-force target at ``t_s``, N: the clench's ramp times the release's."""
-        return super().bite_target_N(t_s) * (1.0 - quintic((t_s - self.release_s) / self.force_ramp_s))
+        # quintic(1 - x) = 1 - quintic(x), written so that it is never negative
+        return super().bite_target_N(t_s) * quintic(1.0 - (t_s - self.release_s) / self.force_ramp_s)
 
 
 def wide_open(model_config: ModelConfig, duration_s: float | None = None) -> Task:
