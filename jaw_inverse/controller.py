@@ -222,23 +222,42 @@ class TrackingController:
         SolverError
             The QP failed and ``failure_policy`` is ``'raise'`` (the message gives the status).
         """
+        start = self._start_step(state, target)
+        lin = self._predictor.linearize()
+        problem, position_error, orientation_error = self.build_problem(state, target, lin)
+        solution = self._solver.solve(problem, warm_start=self._last_x)
+        activations, held = self._accept(state, solution, self.lower, self.upper)
+        return self._result(start, target, lin, problem, solution, activations, held, position_error,
+                            orientation_error)
+
+    def _start_step(self, state: JawState, target: StepTarget) -> float:
+        """Check ``target`` (TargetError if it is bad), put the predictor at ``state``; the start time, s."""
         start = time.perf_counter()
         cfg = self.config
         check_target(target, self.model.constraint_names, max_displacement_m=cfg.max_target_displacement_m,
                      max_force_N=cfg.max_target_force_N, reference_point_m=self._incisor_b)
         self._predictor.reset(state)
-        lin = self._predictor.linearize()
-        problem, position_error, orientation_error = self.build_problem(state, target, lin)
-        solution = self._solver.solve(problem, warm_start=self._last_x)
-        held = not solution.found
-        if held:
-            if cfg.failure_policy == 'raise':
+        return start
+
+    def _accept(self, state: JawState, solution: Solution, lower: Array, upper: Array) -> tuple[Array, bool]:
+        """The step's activations: the solution clipped to ``[lower, upper]``, or by ``failure_policy``.
+
+        Raises
+        ------
+        SolverError
+            The solve failed and ``failure_policy`` is ``'raise'``.
+        """
+        if not solution.found:
+            if self.config.failure_policy == 'raise':
                 raise SolverError(f't = {state.t_s:.6f} s: QP solve failed with status {solution.status!r} '
                                   f'({solution.solver}, {solution.iterations} iterations)', solution)
-            activations = self._previous.copy()
-        else:
-            activations = solution.x.clip(self.lower, self.upper)
-            self._last_x = solution.x
+            return self._previous.copy(), True
+        self._last_x = solution.x
+        return solution.x.clip(lower, upper), False
+
+    def _result(self, start: float, target: StepTarget, lin: Linearization, problem: BoxQP, solution: Solution,
+                activations: Array, held: bool, position_error: float, orientation_error: float) -> ControlResult:
+        """Remember ``activations`` as the previous ones and report the step (predicted twist and forces)."""
         self._previous = activations
         forces = lin.impulses(activations) / self.h_s
         force_error = np.zeros(forces.shape)

@@ -31,19 +31,18 @@ the excitations are recovered by the exact inverse (:attr:`ExtendedController.ex
 from __future__ import annotations
 
 import itertools
-import time
 
 import numpy as np
 from numpy.typing import NDArray
 
 from jaw_inverse.activation import ActivationDynamics
 from jaw_inverse.controller import ControlResult, TrackingController
-from jaw_inverse.errors import ControllerConfigError, SolverError
+from jaw_inverse.errors import ControllerConfigError
 from jaw_inverse.fused import FusedController
 from jaw_inverse.qp.inequality import DaqpInequalitySolver, InequalityQP
 from jaw_inverse.qp.problem import BoxQP, Solution
 from jaw_inverse.settings import ControllerConfig
-from jaw_inverse.targets import StepTarget, check_target
+from jaw_inverse.targets import StepTarget
 from jaw_sim.errors import SimulationError
 from jaw_sim.evaluation import Evaluation
 from jaw_sim.kernels import linear_response
@@ -213,11 +212,7 @@ class ExtendedController(TrackingController):
         SolverError
             A contact mode's QP failed (infeasible included) and ``failure_policy`` is ``'raise'``.
         """
-        start = time.perf_counter()
-        cfg = self.config
-        check_target(target, self.model.constraint_names, max_displacement_m=cfg.max_target_displacement_m,
-                     max_force_N=cfg.max_target_force_N, reference_point_m=self._incisor_b)
-        self._predictor.reset(state)
+        start = self._start_step(state, target)
         ev = self._predictor.evaluate()
         lower, upper = self._box()
         problem: BoxQP
@@ -229,23 +224,9 @@ class ExtendedController(TrackingController):
             box, position_error, orientation_error = self.build_problem(state, target, lin)
             problem = BoxQP(box.P, box.q, lower, upper)
             solution = self._solver.solve(problem, warm_start=self._last_x)
-        held = not solution.found
-        if held:
-            if cfg.failure_policy == 'raise':
-                raise SolverError(f't = {state.t_s:.6f} s: QP solve failed with status {solution.status!r} '
-                                  f'({solution.solver}, {solution.iterations} iterations)', solution)
-            activations = self._previous.copy()
-        else:
-            activations = solution.x.clip(lower, upper)
-            self._last_x = solution.x
+        activations, held = self._accept(state, solution, lower, upper)
         self._excitations = (activations if self.dynamics is None else
                              self.dynamics.excitation(self._previous, activations, self.h_s).clip(self.lower,
                                                                                                  self.upper))
-        self._previous = activations
-        forces = lin.impulses(activations) / self.h_s
-        force_error = np.zeros(forces.shape)
-        for name, xi in target.constraint_forces_N.items():
-            i = lin.constraint_names.index(name)
-            force_error[i] = forces[i] - xi
-        return ControlResult(activations, solution, problem, held, position_error, orientation_error,
-                             lin.velocity(activations), forces, force_error, time.perf_counter() - start)
+        return self._result(start, target, lin, problem, solution, activations, held, position_error,
+                            orientation_error)
