@@ -7,10 +7,14 @@ import pytest
 from jaw_inverse.settings import ControllerConfig
 from jaw_tasks.core.compiled_loop import _sample_by_calls, _sample_compiled
 from jaw_tasks.core.loop import Run, RunConfig
-from jaw_tasks.core.tasks import TASKS, make_task
+from jaw_tasks.core.tasks import TASKS, Task, make_task
+from jaw_tasks.core.trajectories import PoseTrajectory
+
+#: The tasks the compiled sampler computes (a plain Task on one quintic leg); the others are sampled by calls.
+PLAIN_TASKS = sorted(n for n in TASKS if type(make_task(n)) is Task and type(make_task(n).trajectory) is PoseTrajectory)
 
 
-@pytest.mark.parametrize('task_name', sorted(TASKS))
+@pytest.mark.parametrize('task_name', PLAIN_TASKS)
 def test_compiled_sampler_gives_the_task_targets_bit_for_bit(task_name: str) -> None:
     task = make_task(task_name, bite_force_N=80.0, force_ramp_s=0.15) if task_name.startswith('clench') \
         else make_task(task_name)
