@@ -1,23 +1,27 @@
 """jaw_tasks.ros.graph with one-sided constraints: the graph equals the library loop; activation dynamics refused."""
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from jaw_inverse.settings import ControllerConfig
-from jaw_sim.model import ModelConfig
+from jaw_tasks.app.commands_run import load_run_config
 from jaw_tasks.core.errors import InputError
 from jaw_tasks.core.loop import RunConfig, run_task
 from jaw_tasks.core.tasks import make_task
 from jaw_tasks.ros.graph import run_graph
+from tests.support.paths import REPO_ROOT
 from tests.support.ros_graph_cases import assert_series_equal
 
-ONE_SIDED = RunConfig(model=dataclasses.replace(ModelConfig(), joint='unilateral', bite_planes_unilateral=True),
-                      controller=ControllerConfig(unilateral_constraints=('RTMJ', 'RPOST', 'RBITE')))
+ONE_SIDED = load_run_config(REPO_ROOT / 'config' / 'one_sided.yaml')  # the shipped run configuration
 RELEASE = {'duration_s': 0.45}  # clench_release in half time: released by 0.3 s, teeth apart after
+
+
+def test_the_shipped_configuration_is_one_sided_in_plant_and_inverse() -> None:
+    assert ONE_SIDED.model.joint == 'unilateral' and ONE_SIDED.model.bite_planes_unilateral
+    assert ONE_SIDED.controller.unilateral_constraints == ('RTMJ', 'RPOST', 'RBITE')
 
 
 @pytest.mark.ros
