@@ -33,7 +33,8 @@ from jaw_tasks.core.outputs import (
 )
 
 #: Task names (``jaw_tasks.core.tasks.TASKS``), listed here so that ``jaw-lab --help`` stays fast.
-TASK_NAMES = ('clench_dev10', 'clench_dev15', 'clench_ip', 'open_to_close', 'rest_to_open')
+TASK_NAMES = ('clench_dev10', 'clench_dev15', 'clench_ip', 'clench_release', 'open_to_close', 'rest_to_open',
+              'wide_open')
 
 
 def add_run(sub: argparse._SubParsersAction) -> None:
