@@ -34,7 +34,8 @@ from jaw_tasks.core.outputs import (
 )
 
 #: Task names (``jaw_tasks.core.tasks.TASKS``), listed here so that ``jaw-lab --help`` stays fast.
-TASK_NAMES = ('clench_dev10', 'clench_dev15', 'clench_ip', 'open_to_close', 'rest_to_open')
+TASK_NAMES = ('clench_dev10', 'clench_dev15', 'clench_ip', 'clench_release', 'open_to_close', 'rest_to_open',
+              'wide_open')
 
 
 def add_run(sub: argparse._SubParsersAction) -> None:
@@ -105,6 +106,9 @@ def run_command(args: argparse.Namespace) -> int:
             raise InputError('--processes and --realtime need the ROS graph (drop --no-ros)')
         if args.no_ros and args.foxglove is not None:
             raise InputError('--foxglove needs the ROS graph (drop --no-ros)')
+        if not args.no_ros:
+            from jaw_tasks.ros.graph import check_graph_config  # noqa: PLC0415 - rclpy only for the graph
+            check_graph_config(config)
         out = prepare_out_dir(args.out or default_out_dir(args.task), overwrite=args.overwrite)
     except (*PROJECT_ERRORS, OSError) as err:
         return report_error('run', err, debug=debug, code=EXIT_BAD_INPUT)
