@@ -9,7 +9,8 @@ inverse_controller:
     target_stream: false             # /jaw/target_pose is a sampled stream at its own rate (motion capture)
     stream:                          # with target_stream (docs/motion_capture.md)
       horizon_s: 0.03                # longest extrapolation past the newest sample, s
-      delay_s: 0.0                   # read the stream this much in the past, s
+      delay_s: -1.0                  # read the stream this much in the past, s (-1: real time one measured sample interval, lock-step 0)
+      blend_s: 0.02                  # real time: a late sample's correction of an extrapolated target blended in over this, s
       point: lower_incisor           # body point interpolated and tracked
       rotation_weight_m: 0.0         # rotation against translation, m/rad (0: the preset's)
       monitor: stop                  # plausibility monitor: stop (ERROR), hold (last plausible target) or off

@@ -33,10 +33,13 @@ class StreamTracking(NamedTuple):
     samples: int
 
 
-def stream_tracking(contents: BagContents, model: JawModel, point: str = 'lower_incisor') -> StreamTracking:
+def stream_tracking(contents: BagContents, model: JawModel, point: str = 'lower_incisor',
+                    delay_s: float = 0.0) -> StreamTracking:
     """Incisor tracking errors of the states in ``contents`` against the recorded target stream.
 
-    ``point`` is the body point interpolated between samples (as the controller's ``stream.point``).
+    ``point`` is the body point interpolated between samples (as the controller's ``stream.point``);
+    ``delay_s`` the delay the controller read the stream with (``stream_delay_s`` in its
+    diagnostics), s: each state is compared with the stream that much earlier, as it was tracked.
 
     Raises
     ------
@@ -44,7 +47,7 @@ def stream_tracking(contents: BagContents, model: JawModel, point: str = 'lower_
         No state or no target sample in the bag, or it lacks samples the controller used.
     """
     incisor_b = model.body_points_m[model.point_index('lower_incisor')]
-    stream = TargetStream(horizon_s=1.0, point_m=model.body_points_m[model.point_index(point)])
+    stream = TargetStream(horizon_s=1.0, delay_s=delay_s, point_m=model.body_points_m[model.point_index(point)])
     samples = sorted((pose_from_cdr(r.data) for r in contents.records.get(TARGET_POSE, ())), key=lambda s: s[0])
     for t_ns, R, p in samples:
         stream.add(t_ns * 1e-9, R, p)

@@ -4,8 +4,12 @@
 position and an axis-angle orientation probe, or the position probe's data file with
 ``--orientation-probe`` and ``--point``) through the graph with ``mocap_source`` (lock-step by
 default, ``--realtime`` on the wall clock), writes the bag in ``--out`` and prints the tracking
-summary: steps, samples sent, dropouts, stream events, late steps, incisor error against the
-stream (interpolated at each step). ``export`` writes a recorded run's jaw pose and landmarks
+summary: steps, samples sent, dropouts, stream events, late steps, the controller's answer rate,
+incisor error against the stream (interpolated at each step, as delayed as the controller read
+it), and how the run ended; ``--out``/summary.json says the same (``complete``, or ``incomplete``
+with the reason: the controller or its monitor stopped it, a node failed, interrupted). Exit 0
+complete, 1 stopped or failed, 2 bad input, 130 interrupted (Ctrl-C, SIGTERM). ``export`` writes a
+recorded run's jaw pose and landmarks
 (incisor, condyles, molars) at ``--rate-hz`` as C3D, TRC or CSV.
 """
 from __future__ import annotations
@@ -14,10 +18,13 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from jaw_inverse.errors import InverseError
 from jaw_sim.errors import JawSimError
+from jaw_tasks.app.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED
 from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.outputs import INCOMPLETE
 
 #: Body points a tracking file's pose positions may refer to (jaw_tasks.io.recording.POSE_POINTS).
 POINTS = ('body_origin', 'lower_incisor', 'right_condyle', 'left_condyle')
@@ -52,6 +59,12 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--config', type=Path, help='YAML run configuration (h_s, model, controller)')
     p.add_argument('--h-s', type=float, help='time step, s')
     p.add_argument('--realtime', action='store_true', help='on the wall clock (default: lock-step on /clock)')
+    p.add_argument('--delay-s', type=float, default=None, metavar='S',
+                   help='track the stream this much in the past, s, so that its targets are interpolated '
+                        '(default: with --realtime one sample interval, measured from the stream; lock-step 0)')
+    p.add_argument('--blend-s', type=float, default=None, metavar='S',
+                   help='with --realtime: blend the correction a late sample makes to an extrapolated target in '
+                        'over this time, s (default 0.02; 0: at once)')
     p.add_argument('--measure-latency', action='store_true', help='with --realtime: the controller answers for the '
                    'step at which its activations will be applied, by the lag it measures (experimental; off)')
     p.add_argument('--monitor', default='stop', choices=('stop', 'hold', 'off'),
@@ -83,36 +96,96 @@ def add_export(sub: argparse._SubParsersAction) -> None:
 def stream_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab stream``."""
     from jaw_tasks.app.commands_run import load_run_config  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.core.outputs import STARTED_REASON, write_status  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.ros.node_settings import MEASURED_DELAY, StreamSettings  # noqa: PLC0415 - loaded when run
     from jaw_tasks.ros.stream_graph import run_stream_graph  # noqa: PLC0415 - rclpy only when needed
 
     out = args.out or Path('out') / f'stream-{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}'
     options = {'format': args.format, 'length_unit': args.length_unit, 'angle_unit': args.angle_unit,
                'frame': args.frame, 'point': args.point, 'probe_rate_hz': args.probe_rate_hz,
                'orientation_probe': str(args.orientation_probe.resolve()) if args.orientation_probe else None}
+    started: list[bool] = []
+
+    def start() -> None:  # the input is accepted, the graph starts: a killed run stays marked
+        write_status(out, INCOMPLETE, STARTED_REASON, file=str(args.file))
+        started.append(True)
+
     try:
-        run = run_stream_graph(args.file, out, load_run_config(args.config, args.h_s), realtime=args.realtime,
+        config = load_run_config(args.config, args.h_s)
+        limits = _named_values(args.monitor_limit, '--monitor-limit')
+        delay_s = MEASURED_DELAY if args.delay_s is None else _checked('--delay-s', args.delay_s)
+        blend_s = StreamSettings.blend_s if args.blend_s is None else _checked('--blend-s', args.blend_s)
+        run = run_stream_graph(args.file, out, config, on_start=start, realtime=args.realtime,
                                initial_posture=args.posture, point=args.track_point, read_options=options,
+                               delay_s=delay_s, blend_s=blend_s,
                                processes=args.processes, pin_cpus=not args.no_pin_cpus,
                                measure_latency=args.measure_latency, monitor=args.monitor,
-                               monitor_limits=_named_values(args.monitor_limit, '--monitor-limit'),
-                               rotation_weight_m=args.rotation_weight_m)
-    except (TaskError, JawSimError, InverseError) as err:
-        print(f'error: {err}', file=sys.stderr)
-        return 2
+                               monitor_limits=limits, rotation_weight_m=args.rotation_weight_m)
+    except (TaskError, JawSimError, InverseError, OSError, KeyboardInterrupt) as err:
+        interrupted = isinstance(err, KeyboardInterrupt)
+        reason = ('interrupted (Ctrl-C or SIGTERM) before the graph ran' if interrupted else
+                  f'{err.filename}: {err.strerror}' if isinstance(err, OSError) else f'refused: {err}')
+        if started:
+            write_status(out, INCOMPLETE, reason, file=str(args.file))
+        print(f'jaw-lab stream: {reason}', file=sys.stderr)
+        return EXIT_INTERRUPTED if interrupted else EXIT_FAILED if isinstance(err, OSError) else EXIT_BAD_INPUT
+    _print_stream_run(run)
+    _write_stream_summary(out, args.file, run)
+    return run.exit_status or (EXIT_INTERRUPTED if run.interrupted_late else 0)
+
+
+def _checked(option: str, value_s: float) -> float:
+    """``value_s`` if it is a time in [0, 1] s, else a TaskError naming ``option`` and the range."""
+    if not 0.0 <= value_s <= 1.0:
+        raise TaskError(f'{option} {value_s!r}: a time in [0, 1] s')
+    return value_s
+
+
+def _print_stream_run(run: Any) -> None:
+    """The summary of a :class:`~jaw_tasks.ros.stream_graph.StreamGraphRun` on stdout, its errors on stderr."""
+    ending = run.ending
     print(f'bag: {run.bag_path}')
     print(f'steps {run.steps}, late {run.late_steps}; samples {run.samples}: sent {run.sent}, dropouts {run.dropouts}; '
           f'stream events {run.stream_events}')
+    if ending is not None and ending.states_sent:
+        print(f'controller answered {ending.states_answered} of {ending.states_sent} states '
+              f'({100 * ending.answer_rate:.1f} %; the others were stale and dropped)')
     print(f'answers latency-compensated (for a later step than their state): {run.compensated_steps}')
     if run.tracking is not None:
         e = run.tracking.error_m * 1e3
-        print(f'incisor error against the stream: mean {e.mean():.4f} mm, max {e.max():.4f} mm')
+        delayed = f' (read {1e3 * run.delay_s:.1f} ms in the past, as tracked)' if run.delay_s else ''
+        print(f'incisor error against the stream{delayed}: mean {e.mean():.4f} mm, max {e.max():.4f} mm')
     if run.sample_age_s:
         ages = sorted(run.sample_age_s)
         print(f'newest sample when answered: {1e3 * ages[len(ages) // 2]:+.1f} ms '
               f'(median; negative = ahead of the step)')
+    if ending is not None and not ending.complete:
+        at = f' at t = {ending.stopped_at_s:.3f} s' if ending.stopped_at_s is not None else ''
+        print(f'the run ended early ({ending.ending}{at}): {ending.reason}', file=sys.stderr)
     for error in run.errors:
         print(f'error: {error}', file=sys.stderr)
-    return 1 if run.errors else 0
+
+
+def _write_stream_summary(out: Path, file: Path, run: Any) -> None:
+    """``out/summary.json`` of a stream run: complete, or incomplete with the reason; the counts in SI units."""
+    from jaw_tasks.core.outputs import COMPLETE, write_status  # noqa: PLC0415 - loaded when run
+
+    ending = run.ending
+    content: dict[str, Any] = {'file': str(file), 'bag': str(run.bag_path), 'exit_status': run.exit_status,
+                               'delay_s': run.delay_s, 'stream_events': run.stream_events,
+                               **(ending.as_dict() if ending is not None else {})}
+    if run.tracking is not None:
+        content.update(incisor_error_mean_m=float(run.tracking.error_m.mean()),
+                       incisor_error_max_m=float(run.tracking.error_m.max()))
+    if run.exit_status == 0 and not run.interrupted_late:
+        write_status(out, COMPLETE, **content)
+        return
+    reason = ('interrupted (Ctrl-C or SIGTERM)' + ('; the bag is complete' if run.interrupted_late else '')
+              if run.exit_status == EXIT_INTERRUPTED or run.interrupted_late
+              else '; '.join(run.errors) or (ending.reason if ending is not None else 'the run failed'))
+    if ending is not None and ending.stopped_at_s is not None and not run.interrupted_late:
+        reason = f'{ending.ending} at t = {ending.stopped_at_s:.6f} s: {reason}'
+    write_status(out, INCOMPLETE, reason, **content)
 
 
 def _named_values(items: list[str], option: str) -> dict[str, float]:

@@ -17,7 +17,8 @@ step waits ``realtime_wait_s`` (from the due time, or from when the state went o
 later), then holds the previous activations and counts as late (:attr:`~StepPacer.late_steps`).
 At most one step per tick, never a burst: rclpy's EventsExecutor runs a due timer before messages
 already queued, so a burst would step past answers that have arrived. Before the first answer,
-waiting longer than ``timeout_s`` is overdue.
+waiting longer than ``timeout_s`` is overdue. :meth:`~StepPacer.would_hold` says, without counting,
+whether a tick would take a late step (the simulator then first looks whether the controller stopped).
 """
 from __future__ import annotations
 
@@ -106,6 +107,14 @@ class StepPacer:
             return False
         self.late_steps += not self.fresh
         return True
+
+    def would_hold(self, now_s: float) -> bool:
+        """Real time: whether a tick at ``now_s`` would take a late step (the previous activations held).
+
+        Counts nothing: the simulator asks it before :meth:`on_tick` to look for a stop first.
+        """
+        due = self.due_s
+        return not self.fresh and now_s >= max(due, self._sent_s) + self.realtime_wait_s
 
     def overdue(self, now_s: float) -> bool:
         """Whether the answer awaited at ``now_s`` is later than ``timeout_s`` (real time: only the first)."""

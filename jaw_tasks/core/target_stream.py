@@ -15,7 +15,17 @@ condyle off the joint; interpolating the condyle's (or the incisor's) position d
 
 ``delay_s`` reads the stream that much in the past: a live stream's newest sample is older than
 now, so a delay of about one sample interval turns extrapolation into interpolation at the cost
-of that delay in tracking. Positions are of the body-frame origin in the skull frame, m.
+of that delay in tracking. ``delay_s=None`` measures it: the median of the stream's first
+:data:`MEASURED_INTERVALS` sample intervals (:attr:`TargetStream.interval_s`; 15 ms for a 67 Hz
+stream), the median of those seen so far until then.
+
+``blend_s`` (> 0) makes the targets :meth:`~TargetStream.frame_target` serves continuous when a
+new sample (or a new delay) changes the reading: the pose served then is kept, and the
+difference to the new reading (rotation vector and position of ``point_m``) is blended out
+linearly over ``blend_s``. So a sample that arrives after the stream was extrapolated corrects the
+target over ``blend_s``, not within one step. A stream whose samples are all there before it is
+read (the library loop, lock-step) never changes its reading, and is served exactly as read.
+Positions are of the body-frame origin in the skull frame, m.
 """
 from __future__ import annotations
 
@@ -38,6 +48,8 @@ Array = NDArray[np.float64]
 #: What a step's target came from: between two samples, past the last (within the horizon),
 #: held after the horizon, or held at the first sample before the stream began.
 EVENTS = ('interpolated', 'extrapolated', 'held', 'before_first')
+#: Sample intervals whose median is the stream's measured interval (``delay_s=None``).
+MEASURED_INTERVALS = 5
 
 
 class StreamPose(NamedTuple):
@@ -55,16 +67,25 @@ class TargetStream:
     ----------
     horizon_s : float
         Longest extrapolation past the newest sample, s; later the pose is held.
-    delay_s : float
-        The stream is read at ``t - delay_s``, s.
+    delay_s : float or None
+        The stream is read at ``t - delay_s``, s; None: one sample interval, measured (module doc).
     point_m : (3,), optional
         Body point (body frame, m) whose position is interpolated linearly (default: the origin).
+    blend_s : float
+        Time over which a change of the reading is blended out, s (0: none; module doc).
     """
 
-    def __init__(self, horizon_s: float = 0.03, delay_s: float = 0.0, point_m: Array | None = None) -> None:
+    def __init__(self, horizon_s: float = 0.03, delay_s: float | None = 0.0, point_m: Array | None = None,
+                 blend_s: float = 0.0) -> None:
         self.horizon_s = check_range('horizon_s', horizon_s, 0.0, 1.0)
-        self.delay_s = check_range('delay_s', delay_s, 0.0, 1.0)
+        #: The delay is the measured sample interval.
+        self.measures_delay = delay_s is None
+        self.delay_s = 0.0 if delay_s is None else check_range('delay_s', delay_s, 0.0, 1.0)
+        self.blend_s = check_range('blend_s', blend_s, 0.0, 1.0)
         self.point_m = np.zeros(3) if point_m is None else np.asarray(point_m, dtype=float)
+        self._intervals: list[float] = []  # the first MEASURED_INTERVALS sample intervals, s
+        self._reading: tuple[float, float] | None = None  # (newest stamp, delay) of the last frame target
+        self._offset: tuple[float, Array, Array] | None = None  # blend start, rotation vector, position (m)
         self._t: list[float] = []
         self._R: list[Array] = []
         self._x: list[Array] = []  # positions of point_m
@@ -100,46 +121,82 @@ class TargetStream:
         R = through_quaternion(R)  # orthonormal, as it crosses a pose message
         if self._t:
             self._log.append(log_so3(R @ self._R[-1].T))
+            if len(self._intervals) < MEASURED_INTERVALS:
+                self._intervals.append(float(t_s) - self._t[-1])
+                if self.measures_delay:
+                    self.delay_s = float(np.median(self._intervals))
         self._t.append(float(t_s))
         self._R.append(R)
         self._x.append(R @ self.point_m + p_m)
         return True
 
+    @property
+    def interval_s(self) -> float | None:
+        """The stream's sample interval: the median of its first :data:`MEASURED_INTERVALS`, s (None until then)."""
+        return float(np.median(self._intervals)) if len(self._intervals) == MEASURED_INTERVALS else None
+
     def pose_at(self, t_s: float) -> StreamPose:
-        """The stream at ``t_s - delay_s`` (without counting)."""
+        """The stream at ``t_s - delay_s`` (without counting; never blended)."""
         if not self._t:
             raise TaskError('target stream: no sample yet')
-        t = t_s - self.delay_s
-        k = bisect.bisect_right(self._t, t) - 1
-        if k < 0:
-            return self._pose(self._R[0], self._x[0], 'before_first')
-        if k < len(self._t) - 1:
-            s = (t - self._t[k]) / (self._t[k + 1] - self._t[k])
-            return self._pose(exp_so3(s * self._log[k]) @ self._R[k], self._x[k] + s * (self._x[k + 1] - self._x[k]),
-                              'interpolated')
-        if len(self._t) == 1:
-            return self._pose(self._R[-1], self._x[-1], 'held')
-        ahead = t - self._t[-1]
-        s = min(ahead, self.horizon_s) / (self._t[-1] - self._t[-2])
-        return self._pose(exp_so3(s * self._log[-1]) @ self._R[-1], self._x[-1] + s * (self._x[-1] - self._x[-2]),
-                          'extrapolated' if ahead <= self.horizon_s else 'held')
+        R, x, event = self._read(t_s - self.delay_s, len(self._t))
+        return StreamPose(R, x - R @ self.point_m, event)
 
-    def _pose(self, R: Array, x_m: Array, event: str) -> StreamPose:
-        return StreamPose(R, x_m - R @ self.point_m, event)
+    def _read(self, t: float, n: int) -> tuple[Array, Array, str]:
+        """Rotation, position of ``point_m`` (m) and case at ``t`` from the first ``n`` samples."""
+        k = bisect.bisect_right(self._t, t, 0, n) - 1
+        if k < 0:
+            return self._R[0], self._x[0], 'before_first'
+        if k < n - 1:
+            s = (t - self._t[k]) / (self._t[k + 1] - self._t[k])
+            R = exp_so3(s * self._log[k]) @ self._R[k]
+            return R, self._x[k] + s * (self._x[k + 1] - self._x[k]), 'interpolated'
+        if n == 1:
+            return self._R[0], self._x[0], 'held'
+        ahead = t - self._t[n - 1]
+        s = min(ahead, self.horizon_s) / (self._t[n - 1] - self._t[n - 2])
+        return (exp_so3(s * self._log[n - 2]) @ self._R[n - 1], self._x[n - 1] + s * (self._x[n - 1] - self._x[n - 2]),
+                'extrapolated' if ahead <= self.horizon_s else 'held')
+
+    def _served(self, t_s: float) -> tuple[Array, Array, str]:
+        """The reading at ``t_s`` with the blend offset in effect (rotation, position of ``point_m``, case)."""
+        R, x, event = self._read(t_s - self.delay_s, len(self._t))
+        if self._offset is None:
+            return R, x, event
+        start, rotation, shift = self._offset
+        w = max(0.0, 1.0 - (t_s - start) / self.blend_s)
+        return exp_so3(w * rotation) @ R, x + w * shift, event
+
+    def _blend_change(self, t_s: float) -> None:
+        """Start a blend at ``t_s`` if the reading changed since the last frame target (new sample or delay)."""
+        reading = (self._t[-1], self.delay_s)
+        if self.blend_s > 0 and self._reading is not None and reading != self._reading:
+            newest, delay = self._reading
+            R_old, x_old, _ = self._read(t_s - delay, bisect.bisect_right(self._t, newest))
+            if self._offset is not None:  # the served pose then: the old reading with the old offset at t_s
+                start, rotation, shift = self._offset
+                w = max(0.0, 1.0 - (t_s - start) / self.blend_s)
+                R_old, x_old = exp_so3(w * rotation) @ R_old, x_old + w * shift
+            R_new, x_new, _ = self._read(t_s - self.delay_s, len(self._t))
+            self._offset = (t_s, log_so3(R_old @ R_new.T), x_old - x_new)
+        self._reading = reading
 
     def frame_target(self, t_s: float, h_s: float, count: bool = True) -> FrameTarget:
         """Frame target of the step ``[t_s, t_s + h_s]``: the stream at ``t_s`` and its velocity over the step.
 
-        Counts the step's case (that of ``t_s``) unless ``count`` is False.
+        Served blended (module doc). Counts the step's case (that of ``t_s``) unless ``count`` is False.
         """
-        here, after = self.pose_at(t_s), self.pose_at(t_s + h_s)
-        self.counts[here.event] += count
-        self.last_event = here.event
-        return frame_target_between(here.R, here.p_m, after.R, after.p_m, h_s)
+        if not self._t:
+            raise TaskError('target stream: no sample yet')
+        self._blend_change(t_s)
+        (R0, x0, event), (R1, x1, _) = self._served(t_s), self._served(t_s + h_s)
+        self.counts[event] += count
+        self.last_event = event
+        return frame_target_between(R0, x0 - R0 @ self.point_m, R1, x1 - R1 @ self.point_m, h_s)
 
     def forget_before(self, t_s: float) -> None:
         """Drop samples no longer needed to read the stream at ``t_s`` or later (keeps two)."""
-        k = bisect.bisect_right(self._t, t_s - self.delay_s) - 2
+        k = bisect.bisect_right(self._t, t_s - self.delay_s - self.blend_s) - 2  # a blend reads the old samples
         if k > 0:
             del self._t[:k], self._R[:k], self._x[:k], self._log[:k]
 
@@ -201,11 +258,12 @@ class StreamTargeting:
     def diagnostics(self) -> tuple[bool, dict[str, str]]:
         """Whether the latest step's target was not interpolated (a WARN), and the values to report.
 
-        The values are ``stream_event``, ``sample_age_s`` (step time minus newest stamp) and the
-        counts ``stream.<case>``.
+        The values are ``stream_event``, ``sample_age_s`` (step time minus newest stamp),
+        ``stream_delay_s`` (the delay read with, s) and the counts ``stream.<case>``.
         """
         values = {'stream_event': self.stream.last_event,
-                  'sample_age_s': repr(self.sample_age_s[-1]) if self.sample_age_s else 'nan'}
+                  'sample_age_s': repr(self.sample_age_s[-1]) if self.sample_age_s else 'nan',
+                  'stream_delay_s': repr(self.stream.delay_s)}
         values.update({f'stream.{k}': str(v) for k, v in sorted(self.stream.counts.items())})
         if self.guard is not None:
             values.update({f'monitor.{k}': str(v) for k, v in sorted(self.guard.monitor.counts.items())})

@@ -87,7 +87,7 @@ class GraphRun:
         Wall time of the run, s.
     late_steps : int
         Real time: steps the simulator took without fresh activations (it held the previous
-        ones), from its last ``/jaw/simulator/diagnostics``; 0 in lock-step.
+        ones): the late-step marks in the bag; 0 in lock-step.
     stepping_time_s : float
         Wall time from the simulator's first step to its last, s (its last diagnostics; 0 if
         none): ``(steps - 1) / stepping_time_s`` is the graph's step rate without start-up.
@@ -254,12 +254,12 @@ def _rejected_frames(contents: BagContents) -> int:
 
 
 def simulator_report(contents: BagContents) -> tuple[int, float]:
-    """Late steps and stepping wall time (s) in the simulator's last diagnostics message (0, 0.0 if none)."""
+    """Late steps (the bag's late-step marks) and stepping wall time, s (the last simulator diagnostics; 0.0: none)."""
+    late = len(contents.records.get(m.SIM_LATE_STEPS, ()))
     records = contents.records.get(m.SIM_DIAGNOSTICS, ())
     if not records:
-        return 0, 0.0
-    values = diagnostics_from_cdr(records[-1].data).values
-    return int(values.get('late_steps', 0)), float(values.get('stepping_wall_time_s', 0.0))
+        return late, 0.0
+    return late, float(diagnostics_from_cdr(records[-1].data).values.get('stepping_wall_time_s', 0.0))
 
 
 def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,

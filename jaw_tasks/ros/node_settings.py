@@ -111,6 +111,10 @@ class ControllerSettings:
     target_stream: bool = setting(False)
 
 
+#: ``stream.delay_s`` that means one sample interval, measured from the stream (real time).
+MEASURED_DELAY = -1.0
+
+
 @dataclass(frozen=True)
 class StreamSettings:
     """How the controller reads a sampled target stream (``stream.*``, with ``target_stream: true``).
@@ -120,7 +124,11 @@ class StreamSettings:
     horizon_s : float
         Longest extrapolation past the newest sample, s; past it the target is held.
     delay_s : float
-        Read the stream this much in the past, s.
+        Read the stream this much in the past, s; -1 (default): in real time one sample interval,
+        measured from the stream (jaw_tasks.core.target_stream), in lock-step 0.
+    blend_s : float
+        Real time: a new sample's correction of an extrapolated target is blended in over this
+        time, s (0: applied at once).
     point : str
         Body point interpolated between samples, at which the frame target's translation is measured.
     rotation_weight_m : float
@@ -152,7 +160,8 @@ class StreamSettings:
     """
 
     horizon_s: float = setting(0.03, float_range=(0.0, 1.0))
-    delay_s: float = setting(0.0, float_range=(0.0, 1.0))
+    delay_s: float = setting(MEASURED_DELAY, float_range=(MEASURED_DELAY, 1.0))
+    blend_s: float = setting(0.02, float_range=(0.0, 1.0))
     point: str = setting('lower_incisor', choices=POSE_POINTS)
     rotation_weight_m: float = setting(0.0, float_range=(0.0, 10.0))
     monitor: str = setting('stop', choices=MONITOR_ACTIONS)

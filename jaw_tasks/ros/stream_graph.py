@@ -9,14 +9,18 @@ covered the recording, and returns the counts and the tracking errors
 paced on ``/clock``, the run is deterministic; real time: the source on the wall clock.
 :func:`run_live_graph` is the real-time graph relaying a live driver.
 
-Both modes read the outcome the same way: steps and late steps from the simulator's last
-diagnostics in the bag, stream events and sample ages from the controller's, the source's counts
-from its ``summary()`` (in process mode from its exit report).
+Both modes read the outcome the same way, from the bag: how the run ended, its steps, late steps
+and the controller's answer rate (:func:`jaw_tasks.analysis.run_ending.run_ending`), stream events
+and sample ages from the controller's diagnostics, the source's counts from its ``summary()`` (in
+process mode from its exit report). The bag is marked complete or incomplete with the reason
+(:func:`jaw_tasks.bag.status.mark_bag`), and ``exit_status`` is 0 (complete), 1 (a node failed or
+the controller stopped the run) or 130 (interrupted).
 """
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,16 +28,20 @@ from typing import Any
 import yaml
 
 from jaw_sim.model import build_model
+from jaw_tasks.analysis.run_ending import RunEnding, run_ending
 from jaw_tasks.analysis.stream_tracking import StreamTracking, stream_tracking
 from jaw_tasks.bag.reader import BagContents, read_bag
+from jaw_tasks.bag.status import mark_bag
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import RunConfig
+from jaw_tasks.core.outputs import COMPLETE, INCOMPLETE
 from jaw_tasks.io.source import RecordedSource
 from jaw_tasks.ros.env import (
     apply_loopback_defaults,
 )
-from jaw_tasks.ros.graph import ProcessRun, run_processes, simulator_report
+from jaw_tasks.ros.graph import EXIT_INTERRUPTED, ProcessRun, run_processes
 from jaw_tasks.ros.in_process import run_in_process
+from jaw_tasks.ros.node_settings import MEASURED_DELAY, StreamSettings
 from jaw_tasks.ros.parameters import parameter_overrides
 from jaw_tasks.ros.stream_parameters import checked_monitor_limits
 from jaw_tasks.wire import messages as m
@@ -51,7 +59,11 @@ class StreamGraphRun:
     controller's view of the stream's latency; negative in lock-step, where the sample after the
     step is held). ``relayed_ages_s``: live, each driver sample's age on arrival at the relay
     (its transport latency). ``samples``/``sent`` live: samples relayed. ``compensated_steps``:
-    answers given for a later step than their state's (latency compensation).
+    answers given for a later step than their state's (latency compensation). ``ending``: how it
+    ended, read from the bag (steps, late steps, stop, answer rate). ``exit_status``: 0 complete,
+    1 failed or stopped, 130 interrupted (``interrupted_late``: a stop signal after the run had
+    ended, whose bag is complete). ``delay_s``: the delay the controller read the stream with, s
+    (the errors in ``tracking`` are against the stream read so).
     """
 
     bag_path: Path
@@ -69,11 +81,17 @@ class StreamGraphRun:
     wall_time_s: float
     relayed_ages_s: tuple[float, ...] = ()
     compensated_steps: int = 0
+    ending: RunEnding | None = None
+    exit_status: int = 0
+    interrupted_late: bool = False
+    delay_s: float = 0.0
 
 
 def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfig | None = None, *,
-                     realtime: bool = False, initial_posture: str = 'REST', point: str = 'lower_incisor',
-                     read_options: dict[str, Any] | None = None, horizon_s: float = 0.03, delay_s: float = 0.0,
+                     on_start: Callable[[], None] | None = None, realtime: bool = False,
+                     initial_posture: str = 'REST', point: str = 'lower_incisor',
+                     read_options: dict[str, Any] | None = None, horizon_s: float = 0.03,
+                     delay_s: float = MEASURED_DELAY, blend_s: float = StreamSettings.blend_s,
                      timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True,
                      compensate_latency: bool = True, actuation_delay_steps: int = 0,
                      measure_latency: bool = False, monitor: str = 'stop',
@@ -83,14 +101,17 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
 
     Parameters
     ----------
+    on_start : callable, optional
+        Called once every input is accepted, just before the graph starts (``out_dir`` exists then).
     realtime : bool
         Simulator on the wall clock and the source paced on it (default: lock-step on ``/clock``).
     point : str
         Body point interpolated and tracked (the controller's ``stream.point``).
     read_options : dict, optional
         ``format``, ``length_unit``, ``angle_unit``, ``frame``, ``point`` of the file.
-    horizon_s, delay_s : float
-        The controller's ``stream.horizon_s`` and ``stream.delay_s``.
+    horizon_s, delay_s, blend_s : float
+        The controller's ``stream.horizon_s``, ``stream.delay_s`` (default -1: in real time one
+        sample interval, measured from the stream; 0 in lock-step) and ``stream.blend_s`` (real time).
     processes : bool
         One process per node, as ``ros2 run`` starts them (default: one process).
     pin_cpus : bool
@@ -141,7 +162,7 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
         'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), **lock},
         'inverse_controller': {'use_sim_time': True, 'h_s': h, **lock, 'target_stream': True,
                                'stream.point': point, 'stream.horizon_s': horizon_s, 'stream.delay_s': delay_s,
-                               'stream.rotation_weight_m': rotation_weight_m,
+                               'stream.blend_s': blend_s, 'stream.rotation_weight_m': rotation_weight_m,
                                **latency, **parameter_overrides('model', config.controller_model or config.model),
                                **parameter_overrides('controller', config.controller)},
         'mocap_source': {'use_sim_time': True, 'file': str(path), 'pace': 'wall' if realtime else 'clock',
@@ -152,6 +173,8 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
                       'marker_rate_hz': 0.0, 'clock_period_s': clock_period_s,
                       'actuation_delay_steps': actuation_delay_steps},
     }
+    if on_start is not None:
+        on_start()
     return _finish(params, timeout_s, bag_path, model, point, processes, pin_cpus)
 
 
@@ -205,35 +228,35 @@ def _finish(params: dict[str, dict[str, Any]], timeout_s: float, bag_path: Path,
         run = _run(params, timeout_s)
     errors = list(run.errors)
     contents = read_bag(bag_path, allow_truncated=True)
+    counts, ages, compensated, delay = _controller_report(contents)
     try:
-        tracking = stream_tracking(contents, model, point)
+        tracking = stream_tracking(contents, model, point, delay_s=delay)
     except TaskError as err:
         errors.append(str(err))
         tracking = None
     source = run.summaries.get('mocap_source', {})
-    late_steps, _ = simulator_report(contents)
-    steps, counts, ages, compensated = _controller_report(contents)
-    return StreamGraphRun(bag_path, steps, late_steps, int(source.get('samples', 0)), int(source.get('sent', 0)),
-                          int(source.get('dropouts', 0)), run.published,
+    ending = run_ending(contents)
+    status = EXIT_INTERRUPTED if run.interrupted else 1 if errors or not ending.complete else 0
+    why = 'interrupted' if run.interrupted else '; '.join(errors) or ending.reason
+    if (bag_path / 'metadata.yaml').exists():
+        mark_bag(bag_path, COMPLETE if status == 0 else INCOMPLETE, why)
+    return StreamGraphRun(bag_path, ending.steps, ending.late_steps, int(source.get('samples', 0)),
+                          int(source.get('sent', 0)), int(source.get('dropouts', 0)), run.published,
                           {t.name: contents.message_count(t.name) for t in contents.topics}, tuple(errors), tracking,
-                          counts, ages, time.monotonic() - start, tuple(source.get('relayed_ages_s', ())), compensated)
+                          counts, ages, time.monotonic() - start, tuple(source.get('relayed_ages_s', ())), compensated,
+                          ending, status, run.stopped_late, delay)
 
 
-def _controller_report(contents: BagContents) -> tuple[int, dict[str, int], tuple[float, ...], int]:
-    """Steps, stream events, per-answer sample ages (s) and compensated answers recorded in the bag.
+def _controller_report(contents: BagContents) -> tuple[dict[str, int], tuple[float, ...], int, float]:
+    """Stream events, per-answer sample ages (s), compensated answers and the delay (s) recorded in the bag.
 
-    Steps: the simulator's last diagnostics or the muscle messages (one per step), whichever counts
-    more: a run stopped by the controller ends without a final simulator diagnostics, so its last
-    periodic one counts only the steps up to then. Stream events: the controller's last answer.
+    Stream events and the delay: the controller's last answer (a failed one carries no counts).
     """
-    sim = contents.records.get(m.SIM_DIAGNOSTICS, ())
-    steps = max(int(diagnostics_from_cdr(sim[-1].data).values['steps']) if sim else 0,
-                len(contents.records.get(m.MUSCLES, ())))
     answers = [diagnostics_from_cdr(r.data).values for r in contents.records.get(m.DIAGNOSTICS, ())]
-    last = next((v for v in reversed(answers) if 'stream_event' in v), {})  # a failed answer carries no counts
+    last = next((v for v in reversed(answers) if 'stream_event' in v), {})
     counts = {k.removeprefix('stream.'): int(v) for k, v in last.items() if k.startswith('stream.')}
     ages = tuple(float(v['sample_age_s']) for v in answers if v.get('sample_age_s', 'nan') != 'nan')
-    return steps, counts, ages, int(last.get('latency.compensated_steps', 0))
+    return counts, ages, int(last.get('latency.compensated_steps', 0)), float(last.get('stream_delay_s', 0.0))
 
 
 def _run(params: dict[str, dict[str, Any]], timeout_s: float) -> ProcessRun:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from jaw_sim.config import check_choice
+from jaw_sim.config import check_choice, check_range
 from jaw_sim.model import JawModel
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.latency import AnswerAhead
@@ -15,7 +15,7 @@ from jaw_tasks.core.plausibility import (
 )
 from jaw_tasks.core.postures import posture
 from jaw_tasks.core.target_stream import StreamTargeting, TargetStream
-from jaw_tasks.ros.node_settings import MONITOR_ACTIONS, StreamSettings
+from jaw_tasks.ros.node_settings import MEASURED_DELAY, MONITOR_ACTIONS, StreamSettings
 from jaw_tasks.ros.nodes.base import GraphNodeBase
 
 #: The monitor's limits (fields of PlausibilityLimits besides its action): ``stream.monitor_<name>``.
@@ -40,12 +40,19 @@ def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, l
     the frame target's translation is measured; ``stream.rotation_weight_m`` weighs rotation
     against translation (m/rad; 0: the preset's ratio).
 
+    ``stream.delay_s`` and ``stream.blend_s`` (:class:`~jaw_tasks.core.target_stream.TargetStream`):
+    the default delay (:data:`~jaw_tasks.ros.node_settings.MEASURED_DELAY`) is the measured sample
+    interval in real time and 0 in lock-step; the blend applies in real time only (lock-step never
+    extrapolates, and stays the library loop's bit for bit).
+
     Raises
     ------
     ConfigError
-        ``stream.monitor`` or ``stream.point`` is not one of its choices, or a limit is not > 0.
+        ``stream.monitor`` or ``stream.point`` is not one of its choices, a limit is not > 0, or
+        ``stream.delay_s`` is neither -1 nor in [0, 1].
     """
     s = node.declare_settings(StreamSettings, 'stream')  # refuses a monitor or point not among the choices
+    delay = stream_delay_s(s.delay_s, lock_step)
     if not on:
         return None, None
     guard = None
@@ -56,8 +63,21 @@ def declare_stream_targeting(node: GraphNodeBase, model: JawModel, h_s: float, l
     measure = s.measure_latency and not lock_step
     ahead = (AnswerAhead(model, h_s, delay_steps=s.actuation_delay_steps, measure=measure, wait_s=s.step_wait_s)
              if s.compensate_latency and (s.actuation_delay_steps or measure) else None)
-    return StreamTargeting(TargetStream(s.horizon_s, s.delay_s, b), h_s, lock_step, b, s.rotation_weight_m or None,
-                           guard), ahead
+    stream = TargetStream(s.horizon_s, delay, b, blend_s=0.0 if lock_step else s.blend_s)
+    return StreamTargeting(stream, h_s, lock_step, b, s.rotation_weight_m or None, guard), ahead
+
+
+def stream_delay_s(delay_s: float, lock_step: bool) -> float | None:
+    """The :class:`~jaw_tasks.core.target_stream.TargetStream` delay of ``stream.delay_s`` (None: measured).
+
+    Raises
+    ------
+    ConfigError
+        Neither :data:`~jaw_tasks.ros.node_settings.MEASURED_DELAY` (-1) nor in [0, 1] s.
+    """
+    if delay_s == MEASURED_DELAY:
+        return 0.0 if lock_step else None
+    return check_range('stream.delay_s (-1: one measured sample interval)', delay_s, 0.0, 1.0)
 
 
 def monitor_limits(settings: StreamSettings) -> PlausibilityLimits:

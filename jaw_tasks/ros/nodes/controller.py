@@ -9,8 +9,18 @@ The targets are paired with the states by :class:`jaw_tasks.core.target_pairing.
 the pose samples stamped ``t_i`` and ``t_{i+1}`` and, if its model has a bite plane, the force
 target stamped ``t_{i+1}``; the frame target is then exactly the library's. Force targets act on
 bite planes only, so without one no force target is awaited, and one that arrives is an error (the
-streamer publishes them only for a model with a bite plane). Real time: answers every state at once
-with the latest targets; any publisher of ``/jaw/target_pose`` (motion capture) works.
+streamer publishes them only for a model with a bite plane). Real time: answers the newest state at
+once with the latest targets; any publisher of ``/jaw/target_pose`` (motion capture) works.
+
+**The newest state only** (:class:`jaw_tasks.core.state_answers.StateAnswers`): in real time the
+state reader keeps one message (a newer state replaces one not yet taken), a state not newer than
+the newest seen is dropped, and the counts (``states_sent``, ``states_answered``,
+``states_dropped``, ``answer_rate``) go with every answer's diagnostics. In lock-step every state is
+answered in order (the same counts, nothing dropped).
+
+**A stop is published**: every failure (a failed solve, the plausibility monitor, a refused force
+target, too many bad frames) ends with an ERROR on ``/jaw/inverse/diagnostics`` naming it, stamped
+with the state it stopped at; the simulator reads it and stops too.
 Every target frame is checked (:class:`jaw_tasks.wire.validation.TargetPoseGuard`): a bad one is
 rejected with a warning, counted (``rejected_frames`` in the diagnostics, WARN) and the previous
 target held; more than ``max_bad_target_frames`` in a row end the run.
@@ -26,12 +36,19 @@ With ``target_stream``, each answer is for the step at which its activations wil
 time): the state there is predicted with the controller's model and that step's target tracked;
 the answer is still stamped with its state's time.
 
+**The chase time follows the stream rate**: in real time with ``target_stream`` and
+``controller.chase_time_s: 0`` (one step), the QP is rebuilt once the stream's sample interval is
+measured (:attr:`jaw_tasks.core.target_stream.TargetStream.interval_s`) with that interval as its
+chase time (``chase_time_s`` in the diagnostics): at one step, a 1 ms chase of a 15 ms stream asks
+for each sample's correction within one step.
+
 ``controller.*`` parameters can change while running (validated; the QP is rebuilt). Every
 callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
 """
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -48,6 +65,7 @@ from jaw_sim.errors import ConfigError
 from jaw_sim.model import BITE_PLANES, ModelConfig, build_model
 from jaw_sim.state import JawState
 from jaw_tasks.core.plausibility import PlausibilityError
+from jaw_tasks.core.state_answers import StateAnswers
 from jaw_tasks.core.target_pairing import StampedTargets
 from jaw_tasks.ros.env import run_node
 from jaw_tasks.ros.node_settings import ControllerSettings
@@ -81,6 +99,8 @@ class InverseControllerNode(GraphNodeBase):
         #: ``target_stream``: targets interpolated from a sampled stream (motion capture) at its own rate.
         self.stream, self.ahead = declare_stream_targeting(self, self.model, self.h_s, self.lock_step,
                                                            s.target_stream)
+        #: Real time, a stream, chase time one step: the chase time becomes the measured sample interval.
+        self.chase_follows_stream = self.stream is not None and not self.lock_step
         #: Lock-step: wait for a force target each step (the model has a bite plane to apply it to).
         self.awaits_force_targets = any(name in BITE_PLANES for name in self.model.constraint_names)
         self.targets = StampedTargets(self.h_s, lock_step=self.lock_step, awaits_forces=self.awaits_force_targets)
@@ -89,8 +109,12 @@ class InverseControllerNode(GraphNodeBase):
         self.held_steps = self.failed_steps = 0
         self._force_names: tuple[str, ...] = ()  # those of the last force target (the decoder's fast path)
         self._state: tuple[int, JawState] | None = None
+        self.answers = StateAnswers(self.h_s)
+        self._state_ns = 0  # stamp of the newest state (that of a stop)
         qos = subscriber_qos(self.lock_step)
-        self.create_subscription(Odometry, m.STATE, self.on_state, qos, raw=True)
+        # real time: only the newest state is kept (a newer one replaces one not yet taken)
+        self.create_subscription(Odometry, m.STATE, self.on_state, qos if self.lock_step else
+                                 subscriber_qos(False, depth=1), raw=True)
         self.readers.subscribe(m.TARGET_POSE, PoseStamped, qos)
         self.readers.subscribe(m.TARGET_FORCES, JointState, qos)
         self._retry = self.create_timer(TARGET_RETRY_S, self._answer, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -105,21 +129,30 @@ class InverseControllerNode(GraphNodeBase):
         if not changed:
             return SetParametersResult(successful=True)
         try:
-            config = config_from_parameters(self, 'controller', ControllerConfig, changed)
-            controller = FusedController(self.model, self.h_s, config)
+            self._rebuild(config_from_parameters(self, 'controller', ControllerConfig, changed))
         except (ConfigError, InverseError) as err:
             return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _rebuild(self, config: ControllerConfig) -> None:
+        """A new QP with ``config`` (chase time: the stream's interval if it follows it), from the last activations."""
+        interval = self.stream.stream.interval_s if self.stream is not None else None
+        if self.chase_follows_stream and config.chase_time_s == 0 and interval is not None:
+            config = replace(config, chase_time_s=interval)
+        controller = FusedController(self.model, self.h_s, config)
         controller.reset(self.controller.previous_activations)
         self.controller = controller
-        return SetParametersResult(successful=True)
 
     def on_state(self, data: bytes) -> None:
         """Keep the state; answer it when the targets are there (a bad state is rejected with a warning)."""
         try:
-            self._state = check_state(data, self.model.com_body_m)
+            state = check_state(data, self.model.com_body_m)
         except MessageRejectedError as err:
             self.get_logger().warning(f'rejected {err}')
             return
+        if not self.answers.offer(state[0] * 1e-9):  # stale: an answer to it would come too late
+            return
+        self._state, self._state_ns = state, state[0]
         if self.ahead is not None:
             self.ahead.state_received(self._state[0] * 1e-9, time.monotonic())
         self._answer()
@@ -129,6 +162,7 @@ class InverseControllerNode(GraphNodeBase):
 
         A refused force target, or too many bad pose frames in a row, is the node's error.
         """
+        measured = self.stream is not None and self.stream.stream.interval_s is not None
         for _, data in self.readers.take(m.TARGET_POSE):
             checked = self._pose_guard.check(data)
             if checked.rejection is not None:
@@ -148,6 +182,9 @@ class InverseControllerNode(GraphNodeBase):
                 self.fail(str(err))
                 return
             self._force_names = tuple(forces)
+        if (not measured and self.chase_follows_stream and self.stream is not None
+                and self.stream.stream.interval_s is not None and self.controller.config.chase_time_s == 0):
+            self._rebuild(self.controller.config)  # the stream's interval is known now: the chase time follows
 
     @property
     def rejected_frames(self) -> int:
@@ -191,20 +228,31 @@ class InverseControllerNode(GraphNodeBase):
         except (InverseError, PlausibilityError) as err:
             self.failed_steps += 1
             self.fail(f't = {state.t_s:.6f} s: {err}')
-            self.publish(m.DIAGNOSTICS, controller_diagnostics_cdr(
-                None, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps,
-                constraint_names=names, error=str(err)))
             return
         self.held_steps += control.held
         self.publish(m.ACTIVATIONS, m.activations_cdr(self.model.activation_names, control.activations, t_ns))
-        warn, extra = self.stream.diagnostics() if self.stream is not None else (False, None)
-        if self.ahead is not None and extra is not None:
+        self.answers.answered()
+        warn, extra = self.stream.diagnostics() if self.stream is not None else (False, {})
+        extra.update(self.answers.diagnostics())
+        if self.stream is not None:
+            extra['chase_time_s'] = repr(self.controller.config.chase_time_s or self.h_s)
+        if self.ahead is not None and self.stream is not None:
             self.ahead.answered(t_ns * 1e-9, control.activations, time.monotonic())
             extra.update(self.ahead.diagnostics())
         self.publish(m.DIAGNOSTICS, controller_diagnostics_cdr(
             control, t_ns, held_steps=self.held_steps, failed_steps=self.failed_steps, constraint_names=names,
             rejected_frames=self.rejected_frames, rejection=self._rejection, extra=extra, warn=warn))
         self._rejection = ''
+
+    def fail(self, error: str) -> None:
+        """Stop on ``error``; the first one is published as an ERROR stamped with the newest state (the stop)."""
+        first = self.error is None
+        super().fail(error)
+        if first:
+            self.publish(m.DIAGNOSTICS, controller_diagnostics_cdr(
+                None, self._state_ns, held_steps=self.held_steps, failed_steps=self.failed_steps,
+                constraint_names=self.model.constraint_names, error=error, rejected_frames=self.rejected_frames,
+                extra=self.answers.diagnostics()))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -8,6 +8,14 @@ classes: :class:`jaw_tasks.core.pacing.StepPacer` (when to step),
 :class:`jaw_tasks.core.latency.ActuationDelay` (``actuation_delay_steps``, a known delay in lock-step) and
 :class:`jaw_tasks.core.diagnostics_periods.DiagnosticsPeriods` (``/jaw/simulator/diagnostics`` every
 ``diagnostics_period_s``, at the end and on an error). Topics and parameters: ``docs/nodes.md``.
+
+**A stop stops it.** The simulator reads the controller's ``/jaw/inverse/diagnostics`` (polled,
+the newest only): an ERROR there is the controller's (or its plausibility monitor's) stop. It is
+looked for before every step that would hold the previous activations (real time) and by the
+watchdog (lock-step, where no step is taken without an answer anyway), so the simulator takes at
+most the one step it may already have begun, then stops with ``stopped_at_s`` and the reason.
+Every ending (finished, failed, stopped, interrupted) publishes a final
+``/jaw/simulator/diagnostics`` with ``final: true`` and ``ending``.
 Every callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
 """
 from __future__ import annotations
@@ -35,7 +43,7 @@ from jaw_tasks.ros.nodes.simulator_markers import SimulatorMarkers
 from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.cdr import CdrError
-from jaw_tasks.wire.diagnostics import ERROR, OK, WARN, diagnostics_cdr
+from jaw_tasks.wire.diagnostics import ERROR, OK, WARN, diagnostics_cdr, diagnostics_from_cdr
 
 #: Real time: wall-clock ticks per step (see :class:`jaw_tasks.core.pacing.StepPacer`).
 REALTIME_TICKS_PER_STEP = 4
@@ -68,6 +76,10 @@ class SimulatorNode(GraphNodeBase):
             self.add_publisher(topic, cls, PUBLISHER_QOS)
         self._sub = self.create_subscription(JointState, m.ACTIVATIONS, self.on_activations,
                                              subscriber_qos(s.lock_step), raw=True)
+        self.readers.subscribe(m.DIAGNOSTICS, DiagnosticArray, subscriber_qos(s.lock_step, depth=1))
+        #: Why the graph stopped this simulator before its end (the controller's stop), or None.
+        self.stop_reason: str | None = None
+        self._final_published = False
         self._activations = np.zeros(self.model.n_activations)
         self._activations_ns = -1  # stamp of the activations kept (-1: none received)
         self._delay = ActuationDelay(s.actuation_delay_steps, self._activations) if s.actuation_delay_steps else None
@@ -93,7 +105,8 @@ class SimulatorNode(GraphNodeBase):
     @property
     def done(self) -> bool:
         """True after ``duration_s`` or an error."""
-        return self.error is not None or (self.n_steps is not None and self.steps >= self.n_steps)
+        return (self.error is not None or self.stop_reason is not None
+                or (self.n_steps is not None and self.steps >= self.n_steps))
 
     def _on_set(self, params: list) -> object:
         from rcl_interfaces.msg import SetParametersResult  # noqa: PLC0415
@@ -105,11 +118,39 @@ class SimulatorNode(GraphNodeBase):
     def fail(self, error: str) -> None:
         """Stop on ``error``: log it and publish it as an ERROR diagnostic."""
         super().fail(error)
-        self.publish(m.SIM_DIAGNOSTICS, self._diagnostics(ERROR, error))
+        self._publish_final(ERROR, error, 'failed')
 
-    def _diagnostics(self, level: int, message: str) -> bytes:
+    def _diagnostics(self, level: int, message: str, ending: str = '') -> bytes:
         values = self.periods.values(self.pacer, time.monotonic())
+        if ending:
+            values.update(final=True, ending=ending, stopped_at_s=repr(self.simulator.state.t_s))
         return diagnostics_cdr('simulator', level, message, m.to_ns(self.simulator.state.t_s), values)
+
+    def _publish_final(self, level: int, message: str, ending: str) -> None:
+        """The final ``/jaw/simulator/diagnostics`` (once): ``final``, ``ending`` and the time stepped to."""
+        if not self._final_published:
+            self._final_published = True
+            self.publish(m.SIM_DIAGNOSTICS, self._diagnostics(level, message, ending))
+
+    def controller_stopped(self) -> bool:
+        """Whether the controller has stopped (an ERROR on its diagnostics); then this simulator stops too."""
+        taken = self.readers.take(m.DIAGNOSTICS)
+        if not taken:
+            return False
+        status = diagnostics_from_cdr(taken[-1][1])
+        if status.level != ERROR:
+            return False
+        self.stop_reason = (f'the controller stopped at t = {status.t_ns * 1e-9:.6f} s: {status.message}')
+        self.get_logger().warning(f'stopped at t = {self.simulator.state.t_s:.6f} s: {self.stop_reason}')
+        self._publish_final(ERROR, f'stopped: {self.stop_reason}', 'stopped')
+        return True
+
+    def finish(self) -> None:
+        """Publish the final diagnostics if no ending did (the graph was stopped: interrupted), then wait for acks."""
+        if not self._final_published and self._started:
+            self._publish_final(WARN, f'stopped at t = {self.simulator.state.t_s:.6f} s before the end: the graph '
+                                      'was stopped (interrupted or ended by the runner)', 'interrupted')
+        super().finish()
 
     def _periodic_diagnostics(self) -> None:
         """Every ``diagnostics_period_s`` of sim time: the counters so far (WARN if the period had late steps)."""
@@ -144,7 +185,7 @@ class SimulatorNode(GraphNodeBase):
         if self.markers:
             self.markers.on_step(record, t_ns)
         if self.done:
-            self.publish(m.SIM_DIAGNOSTICS, self._diagnostics(OK, 'finished'))
+            self._publish_final(OK, 'finished', 'finished')
         elif self._diagnostics_every and self.steps % self._diagnostics_every == 0:
             self._periodic_diagnostics()
 
@@ -192,6 +233,8 @@ class SimulatorNode(GraphNodeBase):
                 self.fail(f'no controller on {m.ACTIVATIONS}, fewer than {self.min_subscribers} subscribers '
                           f'on {m.STATE} or (lock-step with markers) no {m.TARGET_POSE} after start_timeout_s = '
                           f'{self.settings.start_timeout_s} s')
+        elif self.controller_stopped():
+            return
         elif self.pacer.overdue(now):
             self.fail(f'lock-step: no {m.ACTIVATIONS} for t = {self.simulator.state.t_s:.6f} s within '
                       f'activation_timeout_s = {self.pacer.timeout_s} s')
@@ -204,6 +247,8 @@ class SimulatorNode(GraphNodeBase):
         if self.pacer.overdue(now):
             self.fail(f'real time: no {m.ACTIVATIONS} for the first state within activation_timeout_s = '
                       f'{self.pacer.timeout_s} s')
+        elif self.pacer.would_hold(now) and self.controller_stopped():
+            return
         elif self.pacer.on_tick(now):
             self._step()
 
