@@ -11,10 +11,17 @@ the controller answers for the step at which its activations will be applied (af
 the next one; with a fixed delay: ``delay_steps`` ahead): it predicts that state with its own
 model and the activations in effect (:class:`jaw_tasks.core.latency.LatencyCompensator`) and
 tracks that step's target. :func:`burst_pattern` makes such patterns.
+
+With ``feed``, the samples arrive as in real time instead of being there from the start: each is
+added to the task's stream when the simulation reaches its stamp plus ``arrival_latency_s`` (the
+first one at the start, as the graph's controller waits for it), so the controller extrapolates
+past the newest sample, or reads the stream a delay in the past, and blends a late sample's
+correction in, as the real-time controller node does (:class:`~jaw_tasks.core.target_stream.TargetStream`).
 """
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -114,7 +121,8 @@ def burst_pattern(n_steps: int, late_fraction: float = 0.2, max_burst: int = 32,
 
 def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArray[np.bool_] | None = None,
                compensate_latency: bool = False, delay_steps: int = 0,
-               limits: PlausibilityLimits | None = None) -> tuple[TimeSeries, StreamReport]:
+               limits: PlausibilityLimits | None = None, feed: Sequence[tuple[float, Array, Array]] | None = None,
+               arrival_latency_s: float = 0.0) -> tuple[TimeSeries, StreamReport]:
     """Run ``task`` in the library, with late answers at the steps flagged in ``late``.
 
     Parameters
@@ -131,6 +139,11 @@ def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArr
         Fixed delay between each answer and its application, steps (0: none; not with ``late``).
     limits : PlausibilityLimits, optional
         Monitor limits (default limits if None); ``action='stop'`` ends the run with ``report.error``.
+    feed : sequence of (t_s, R, p_m), optional
+        Samples that arrive during the run (in time order) into ``task.stream``, which then starts
+        empty (see the module docstring).
+    arrival_latency_s : float
+        With ``feed``: a sample arrives this long after its stamp, s.
 
     Returns
     -------
@@ -154,8 +167,12 @@ def run_stream(task: StreamTask, config: RunConfig | None = None, *, late: NDArr
     com_b = run.model.com_body_m
     report = StreamReport(task.stream.counts, int(late.sum()), 0, monitor.counts)
     delivered = np.zeros(run.model.n_activations)
+    arriving = deque(feed or ())
+    check_range('arrival_latency_s', arrival_latency_s, 0.0, 1.0)
     for i in range(n):
         state = run.simulator.state
+        while arriving and (not len(task.stream) or arriving[0][0] + arrival_latency_s <= state.t_s + 1e-12):
+            task.stream.add(*arriving.popleft())
         target, violation, stop = guard.check(state, task.target(state.t_s, h))
         report.held_target_steps = guard.held_steps
         if stop and violation is not None:  # the guard stops only on a violation

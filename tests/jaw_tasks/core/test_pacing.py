@@ -182,3 +182,16 @@ def test_real_time_stale_answer_after_a_fresh_one_makes_the_step_late() -> None:
     assert sim.answer(1.125, for_step=0) is Answer.KEEP and not sim.pacer.fresh  # e.g. a second controller
     assert sim.ticks(1.1875, 1.3125) == [1.3125]
     assert sim.pacer.late_steps == 1
+
+
+def test_would_hold_says_without_counting_whether_the_tick_takes_a_late_step() -> None:
+    """Real time, no answer after the first: every tick's would_hold equals 'this tick steps late'."""
+    sim = Sim()
+    assert not sim.pacer.would_hold(100.0)  # before the first answer nothing is due
+    sim.answer(0.0, for_step=0)  # starts the wall clock; step 0 is taken at once
+    for k in range(1, 64):
+        now = k / 16
+        late_before, expected = sim.pacer.late_steps, sim.pacer.would_hold(now)
+        assert sim.pacer.late_steps == late_before  # asking counts nothing
+        assert sim.tick(now) == expected and sim.pacer.late_steps == late_before + expected
+    assert sim.pacer.late_steps > 10
