@@ -1,0 +1,91 @@
+"""The controller node answers the newest state only: a backlog of 50 states, a stale one, then a new one.
+
+A real :class:`~jaw_tasks.ros.nodes.controller.InverseControllerNode` (real time, a target stream)
+and a publisher node in one context. The 50 states (t = 0..49 ms) and a target sample are
+published and acknowledged by the controller's reader before the controller is spun at all, so
+what it then does is decided by its reader and its logic, not by timing: it answers t = 49 ms,
+once, and counts 49 states dropped; a stale state (t = 10 ms) gets no answer; t = 50 ms does.
+"""
+from __future__ import annotations
+
+import pytest
+
+from jaw_sim.model import build_model
+from jaw_tasks.core.postures import posture
+from jaw_tasks.wire import messages as m
+from jaw_tasks.wire.diagnostics import diagnostics_from_cdr
+
+H_NS = 1_000_000
+
+
+@pytest.mark.ros
+def test_a_backlog_of_states_is_answered_by_the_newest_and_the_others_are_counted_dropped() -> None:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+
+    from jaw_tasks.ros.env import make_executor, wait_for_acks
+    from jaw_tasks.ros.nodes.controller import InverseControllerNode
+    from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
+
+    model = build_model()
+    rest = posture('REST')
+    state = rest.state(model)
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        controller = InverseControllerNode(context=context, parameter_overrides=[
+            Parameter('lock_step', value=False), Parameter('target_stream', value=True)])
+        source = Node('test_source', context=context)
+        states = source.create_publisher(Odometry, m.STATE, PUBLISHER_QOS)
+        targets = source.create_publisher(PoseStamped, m.TARGET_POSE, PUBLISHER_QOS)
+        answers: list[int] = []
+        diagnostics: list[dict[str, str]] = []
+        source.create_subscription(JointState, m.ACTIVATIONS, lambda d: answers.append(m.cdr_stamp_ns(
+            'sensor_msgs/msg/JointState', d)), subscriber_qos(False), raw=True)
+        source.create_subscription(DiagnosticArray, m.DIAGNOSTICS, lambda d: diagnostics.append(
+            diagnostics_from_cdr(d).values), subscriber_qos(False), raw=True)
+        source_exec, controller_exec = make_executor(context=context), make_executor(context=context)
+        source_exec.add_node(source)
+
+        def spin_until(condition, what: str) -> None:  # noqa: ANN001
+            for _ in range(2000):  # 2000 rounds of up to 10 ms: generous under any load, never a pass by timing
+                if condition():
+                    return
+                controller_exec.spin_once(timeout_sec=0.005)
+                source_exec.spin_once(timeout_sec=0.005)
+            raise AssertionError(f'no {what}')
+
+        def publish_states(stamps: range) -> None:
+            for k in stamps:
+                states.publish(m.odometry_cdr(state, model.com_body_m, k * H_NS))
+            assert wait_for_acks([states, targets], timeout_s=30.0)  # in the controller's reader before it spins
+
+        while states.get_subscription_count() < 1 or targets.get_subscription_count() < 1:
+            source_exec.spin_once(timeout_sec=0.01)
+        targets.publish(m.pose_cdr(rest.R, rest.p_m, 0))
+        publish_states(range(50))
+        controller_exec.add_node(controller)
+        spin_until(lambda: answers and diagnostics, 'answer to the backlog')
+        for _ in range(20):  # anything still queued would be answered now
+            controller_exec.spin_once(timeout_sec=0.005)
+            source_exec.spin_once(timeout_sec=0.005)
+        assert answers == [49 * H_NS]
+        assert controller.answers.answered_states == 1 and controller.answers.dropped_states == 49
+        assert diagnostics[-1]['states_sent'] == '50' and diagnostics[-1]['states_dropped'] == '49'
+        assert float(diagnostics[-1]['answer_rate']) == 1 / 50
+        publish_states(range(10, 11))  # stale: older than the one answered
+        spin_until(lambda: controller.answers.stale_states == 1, 'stale state taken')
+        publish_states(range(50, 51))
+        spin_until(lambda: len(answers) == 2, 'answer to the new state')
+        assert answers == [49 * H_NS, 50 * H_NS] and controller.answers.stale_states == 1
+        assert controller.answers.sent_states == 51 and controller.answers.answered_states == 2
+        controller.destroy_node()
+        source.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
