@@ -61,9 +61,10 @@ class RunEnding:
         return self.ending == 'finished'
 
     def as_dict(self) -> dict[str, object]:
-        """Plain values (summary.json): SI units, ``None`` for a time that does not apply."""
+        """Plain values (summary.json; ``reason`` as ``ending_message``): SI units, ``None`` where none applies."""
         return {'steps': self.steps, 'late_steps': self.late_steps, 'ending': self.ending,
-                'stopped_at_s': self.stopped_at_s, 'reason': self.reason, 'controller_stop': self.controller_stop,
+                'stopped_at_s': self.stopped_at_s, 'ending_message': self.reason,
+                'controller_stop': self.controller_stop,
                 'states_sent': self.states_sent, 'states_answered': self.states_answered,
                 'answer_rate': None if math.isnan(self.answer_rate) else self.answer_rate}
 

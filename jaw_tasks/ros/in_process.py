@@ -4,7 +4,8 @@ The one-process mode of :func:`jaw_tasks.ros.graph.run_graph` (simulator, contro
 recorder) and of :func:`jaw_tasks.ros.stream_graph.run_stream_graph` (the same with a
 ``mocap_source``) share it: build the nodes with their parameters, spin until the simulator is done
 or a node fails (or the timeout, or SIGINT/SIGTERM), give the target source a grace period to
-publish its last targets, stop the publishers, let the recorder drain, destroy everything.
+publish its last targets, stop the publishers, let the recorder drain, destroy everything. When
+a node fails, the simulator gets up to :data:`STOP_GRACE_S` to read the stop and end by itself.
 """
 from __future__ import annotations
 
@@ -14,6 +15,10 @@ from typing import Any, NamedTuple
 
 from jaw_tasks.ros.domain import ensure_domain
 from jaw_tasks.ros.env import StopSignal, apply_loopback_defaults, make_executor, spin_until
+
+#: Wall time the simulator may take to read a node's stop and stop itself (its final diagnostics
+#: then say so), s; it looks every 20 ms.
+STOP_GRACE_S = 5.0
 
 
 class InProcessRun(NamedTuple):
@@ -83,6 +88,8 @@ def run_in_process(classes: Mapping[str, Any], params: Mapping[str, Mapping[str,
             def failed() -> bool:
                 return any(n.error for n in nodes.values())
             spin_until(executor, lambda: sim.done or failed(), stop, timeout_s)  # type: ignore[arg-type]
+            if failed() and not sim.done and not stop.requested:  # the simulator stops itself on a stop it reads
+                spin_until(executor, lambda: sim.done, stop, STOP_GRACE_S)  # type: ignore[arg-type]
             if source_grace_s > 0 and sim.done and not failed():
                 spin_until(executor, lambda: nodes[source].done or failed(), stop,  # type: ignore[arg-type]
                            source_grace_s)

@@ -96,7 +96,7 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
                      compensate_latency: bool = True, actuation_delay_steps: int = 0,
                      measure_latency: bool = False, monitor: str = 'stop',
                      monitor_limits: dict[str, float] | None = None,
-                     rotation_weight_m: float = 0.0) -> StreamGraphRun:
+                     rotation_weight_m: float = 0.0, realtime_wait_s: float = 1e-3) -> StreamGraphRun:
     """Stream the tracking file ``path`` through the graph; bag in ``out_dir/bag`` (must not exist).
 
     Parameters
@@ -131,6 +131,9 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
     rotation_weight_m : float
         Rotation against translation in the frame target, m/rad (``stream.rotation_weight_m``; 0:
         the controller preset's ratio).
+    realtime_wait_s : float
+        Real time: how long the simulator waits for a due step's answer before it holds the
+        previous activations, s (its ``realtime_wait_s``; the controller's ``stream.step_wait_s``).
 
     Raises
     ------
@@ -156,7 +159,8 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
     bag_path = out / 'bag'
     lock = {'lock_step': not realtime}
     latency = {'stream.compensate_latency': compensate_latency, 'stream.actuation_delay_steps': actuation_delay_steps,
-               'stream.measure_latency': measure_latency, 'stream.monitor': monitor, **limits}
+               'stream.measure_latency': measure_latency, 'stream.step_wait_s': realtime_wait_s,
+               'stream.monitor': monitor, **limits}
     interval_s = 1.0 / source.recording.rate_hz if source.recording.rate_hz > 0 else h
     params: dict[str, dict[str, Any]] = {
         'recorder': {'use_sim_time': True, 'bag_path': str(bag_path), **lock},
@@ -171,7 +175,7 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
         'simulator': {'use_sim_time': True, 'h_s': h, **lock, **parameter_overrides('model', config.model),
                       'initial_posture': initial_posture, 'duration_s': n_steps * h, 'min_subscribers': 2,
                       'marker_rate_hz': 0.0, 'clock_period_s': clock_period_s,
-                      'actuation_delay_steps': actuation_delay_steps},
+                      'actuation_delay_steps': actuation_delay_steps, 'realtime_wait_s': realtime_wait_s},
     }
     if on_start is not None:
         on_start()

@@ -12,8 +12,9 @@ classes: :class:`jaw_tasks.core.pacing.StepPacer` (when to step),
 **A stop stops it.** The simulator reads the controller's ``/jaw/inverse/diagnostics`` (polled,
 the newest only): an ERROR there is the controller's (or its plausibility monitor's) stop. It is
 looked for before every step that would hold the previous activations (real time) and by the
-watchdog (lock-step, where no step is taken without an answer anyway), so the simulator takes at
-most the one step it may already have begun, then stops with ``stopped_at_s`` and the reason.
+watchdog every ``WATCHDOG_PERIOD_S`` (while a step waits for its answer; in lock-step no step is
+taken without one anyway), so no step is taken once the stop has arrived: the simulator stops
+with ``stopped_at_s`` and the reason.
 Every ending (finished, failed, stopped, interrupted) publishes a final
 ``/jaw/simulator/diagnostics`` with ``final: true`` and ``ending``.
 Every callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
@@ -140,14 +141,14 @@ class SimulatorNode(GraphNodeBase):
         status = diagnostics_from_cdr(taken[-1][1])
         if status.level != ERROR:
             return False
-        self.stop_reason = (f'the controller stopped at t = {status.t_ns * 1e-9:.6f} s: {status.message}')
+        self.stop_reason = f'the controller stopped: {status.message}'
         self.get_logger().warning(f'stopped at t = {self.simulator.state.t_s:.6f} s: {self.stop_reason}')
         self._publish_final(ERROR, f'stopped: {self.stop_reason}', 'stopped')
         return True
 
     def finish(self) -> None:
         """Publish the final diagnostics if no ending did (the graph was stopped: interrupted), then wait for acks."""
-        if not self._final_published and self._started:
+        if not self._final_published and self._started and not self.controller_stopped():
             self._publish_final(WARN, f'stopped at t = {self.simulator.state.t_s:.6f} s before the end: the graph '
                                       'was stopped (interrupted or ended by the runner)', 'interrupted')
         super().finish()
@@ -216,13 +217,11 @@ class SimulatorNode(GraphNodeBase):
         if self.markers:
             self.markers.publish_static()
         self._publish_state()
-        if not self.lock_step:
-            self._watchdog.cancel()
-            self._watchdog = self.create_timer(self.h_s / REALTIME_TICKS_PER_STEP, self.on_wall_tick,
-                                               clock=self._wall)
+        if not self.lock_step:  # the watchdog goes on: it looks for a stop while a step waits for its answer
+            self._ticks = self.create_timer(self.h_s / REALTIME_TICKS_PER_STEP, self.on_wall_tick, clock=self._wall)
 
     def on_watchdog(self) -> None:
-        """Start when the graph is ready; in lock-step, fail when an answer is overdue."""
+        """Start when the graph is ready; then stop if the controller stopped; lock-step: fail on an overdue answer."""
         if self.done:
             return
         now = time.monotonic()
@@ -235,7 +234,7 @@ class SimulatorNode(GraphNodeBase):
                           f'{self.settings.start_timeout_s} s')
         elif self.controller_stopped():
             return
-        elif self.pacer.overdue(now):
+        elif self.lock_step and self.pacer.overdue(now):
             self.fail(f'lock-step: no {m.ACTIVATIONS} for t = {self.simulator.state.t_s:.6f} s within '
                       f'activation_timeout_s = {self.pacer.timeout_s} s')
 

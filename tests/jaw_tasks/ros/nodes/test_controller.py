@@ -53,7 +53,7 @@ def test_a_backlog_of_states_is_answered_by_the_newest_and_the_others_are_counte
         source_exec, controller_exec = make_executor(context=context), make_executor(context=context)
         source_exec.add_node(source)
 
-        def spin_until(condition, what: str) -> None:  # noqa: ANN001
+        def spin_until(condition, what: str) -> None:
             for _ in range(2000):  # 2000 rounds of up to 10 ms: generous under any load, never a pass by timing
                 if condition():
                     return
