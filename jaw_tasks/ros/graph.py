@@ -78,7 +78,8 @@ class GraphRun:
     recorded : dict
         Messages per topic in the bag.
     steps : int
-        Simulator steps recorded (rows of ``series``).
+        Simulator steps recorded (``/jaw/muscles`` messages; in lock-step the rows of ``series``, in
+        real time more: a state the controller dropped as stale has no answer, hence no row).
     exit_status : int
         0 complete, 1 a node failed (``errors``), 130 interrupted.
     errors : tuple of str
@@ -243,7 +244,7 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
             mark_bag(bag_path, INCOMPLETE, str(err))
     status = status or (1 if errors else 0)
     return GraphRun(bag_path, series, published, {t.name: contents.message_count(t.name) for t in contents.topics},
-                    series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start,
+                    len(contents.records.get(m.MUSCLES, ())), status, tuple(errors), time.monotonic() - start,
                     *simulator_report(contents), _rejected_frames(contents))
 
 
