@@ -45,7 +45,6 @@ TESTED_ELSEWHERE: dict[str, tuple[str, ...]] = {
     'jaw_tasks/ros/qos': ('jaw_tasks/ros/test_graph.py', 'jaw_tasks/analysis/test_report.py'),
     'jaw_tasks/ros/stream_parameters': ('jaw_tasks/ros/test_stream_graph.py',),
     'jaw_tasks/ros/nodes/base': ('jaw_tasks/ros/test_graph.py', 'jaw_tasks/ros/test_graph_processes.py'),
-    'jaw_tasks/ros/nodes/controller': ('jaw_tasks/ros/test_graph.py', 'jaw_tasks/ros/test_graph_bad_frames.py'),
     'jaw_tasks/ros/nodes/simulator_markers': ('jaw_tasks/bag/test_writer_foxglove.py', 'jaw_tasks/ros/test_markers.py'),
     'jaw_tasks/ros/nodes/streamer': ('jaw_tasks/ros/test_graph.py', 'jaw_tasks/ros/test_graph_real_time.py'),
     'jaw_tasks/ros/nodes/mocap_source': ('jaw_tasks/ros/test_stream_graph.py',),
