@@ -115,7 +115,8 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
     processes : bool
         One process per node, as ``ros2 run`` starts them (default: one process).
     pin_cpus : bool
-        Process mode: the CPU placement of :func:`jaw_tasks.ros.graph.run_graph` (``pin_cpus``).
+        Process mode: the CPU placement of :func:`jaw_tasks.ros.graph.run_graph` (``pin_cpus``),
+        lock-step only as there (in real time the pair pinned to one CPU was late more often).
     compensate_latency : bool
         The controller's ``stream.compensate_latency`` (answer for the step the activations are
         applied at; :mod:`jaw_tasks.core.latency`).
@@ -179,7 +180,7 @@ def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfi
     }
     if on_start is not None:
         on_start()
-    return _finish(params, timeout_s, bag_path, model, point, processes, pin_cpus)
+    return _finish(params, timeout_s, bag_path, model, point, processes, pin_cpus and not realtime)
 
 
 def run_live_graph(input_topic: str, out_dir: str | Path, duration_s: float, run_config: RunConfig | None = None, *,
