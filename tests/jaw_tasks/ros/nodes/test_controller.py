@@ -1,10 +1,15 @@
-"""The controller node answers the newest state only: a backlog of 50 states, a stale one, then a new one.
+"""The controller node in real time: the newest state only, and the chase time of the stream's rate.
+
+Newest state: a backlog of 50 states, a stale one, then a new one.
 
 A real :class:`~jaw_tasks.ros.nodes.controller.InverseControllerNode` (real time, a target stream)
 and a publisher node in one context. The 50 states (t = 0..49 ms) and a target sample are
 published and acknowledged by the controller's reader before the controller is spun at all, so
 what it then does is decided by its reader and its logic, not by timing: it answers t = 49 ms,
 once, and counts 49 states dropped; a stale state (t = 10 ms) gets no answer; t = 50 ms does.
+
+Chase time: with ``controller.chase_time_s: 0`` the real-time controller answers at the chase time
+of the stream's measured interval once it has seen 6 samples (14, 15, 14, 16, 15 ms apart: 15 ms).
 """
 from __future__ import annotations
 
@@ -85,6 +90,57 @@ def test_a_backlog_of_states_is_answered_by_the_newest_and_the_others_are_counte
         spin_until(lambda: len(answers) == 2, 'answer to the new state')
         assert answers == [49 * H_NS, 50 * H_NS] and controller.answers.stale_states == 1
         assert controller.answers.sent_states == 51 and controller.answers.answered_states == 2
+        controller.destroy_node()
+        source.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.ros
+def test_the_real_time_chase_time_becomes_the_streams_measured_interval() -> None:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from jaw_tasks.ros.env import make_executor, wait_for_acks
+    from jaw_tasks.ros.nodes.controller import InverseControllerNode
+    from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
+
+    model = build_model()
+    rest = posture('REST')
+    state = rest.state(model)
+    stamps_ms = (0, 14, 29, 43, 59, 74)
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        controller = InverseControllerNode(context=context, parameter_overrides=[
+            Parameter('lock_step', value=False), Parameter('target_stream', value=True)])
+        source = Node('test_source', context=context)
+        states = source.create_publisher(Odometry, m.STATE, PUBLISHER_QOS)
+        targets = source.create_publisher(PoseStamped, m.TARGET_POSE, PUBLISHER_QOS)
+        diagnostics: list[dict[str, str]] = []
+        source.create_subscription(DiagnosticArray, m.DIAGNOSTICS, lambda d: diagnostics.append(
+            diagnostics_from_cdr(d).values), subscriber_qos(False), raw=True)
+        executor = make_executor(context=context)
+        executor.add_node(source)
+        while states.get_subscription_count() < 1 or targets.get_subscription_count() < 1:
+            executor.spin_once(timeout_sec=0.01)
+        executor.add_node(controller)
+        for k, t_ms in enumerate(stamps_ms):
+            targets.publish(m.pose_cdr(rest.R, rest.p_m, t_ms * H_NS))
+            assert wait_for_acks([targets], timeout_s=30.0)
+            states.publish(m.odometry_cdr(state, model.com_body_m, t_ms * H_NS))
+            for _ in range(2000):  # until the answer's diagnostics are back (a condition, not a delay)
+                if len(diagnostics) > k:
+                    break
+                executor.spin_once(timeout_sec=0.01)
+        assert [float(d['chase_time_s']) for d in diagnostics] == pytest.approx([1e-3] * 5 + [0.015], abs=1e-12)
+        assert controller.stream.stream.interval_s == controller.controller.config.chase_time_s
+        assert controller.controller.config.chase_time_s == pytest.approx(0.015, abs=1e-12)
         controller.destroy_node()
         source.destroy_node()
     finally:
