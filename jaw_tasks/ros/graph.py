@@ -41,7 +41,7 @@ from jaw_tasks.ros.env import (
     StopSignal,
     apply_loopback_defaults,
 )
-from jaw_tasks.ros.in_process import run_in_process
+from jaw_tasks.ros.in_process import STOP_GRACE_S, run_in_process
 from jaw_tasks.ros.parameters import parameter_overrides
 from jaw_tasks.ros.placement import CRITICAL_PAIR, batch_dds_threads, cpu_plan
 from jaw_tasks.wire import messages as m
@@ -321,7 +321,8 @@ def run_processes(params: Mapping[str, Mapping[str, Any]], params_file: Path, ti
     """Run the nodes of ``params`` (names of :data:`NODE_MODULES`) as one process each, to the end.
 
     The run ends when every node of ``ending`` has exited by itself (or a node failed, the timeout,
-    SIGINT/SIGTERM); then the nodes still running get SIGINT in the order: ``ending``, the others,
+    SIGINT/SIGTERM; a failed controller first gives the simulator :data:`~jaw_tasks.ros.in_process.STOP_GRACE_S`
+    to read its stop and exit); then the nodes still running get SIGINT in the order: ``ending``, the others,
     the recorder last (it drains its queues and closes the bag). ``params_file`` holds ``params``
     (``--params-file``); each node writes its exit report next to it. ``pin_cpus``: see
     :func:`run_graph`. The nodes share a ROS domain no other jaw_lab graph holds
@@ -353,6 +354,9 @@ def run_processes(params: Mapping[str, Mapping[str, Any]], params_file: Path, ti
                     for name in CRITICAL_PAIR:
                         batched |= batch_dds_threads(procs[name].pid, batched)
                 if any(p.poll() not in (None, 0) for p in procs.values()):
+                    controller = procs.get('inverse_controller')
+                    if controller is not None and controller.poll() not in (None, 0) and 'simulator' in procs:
+                        _await_exit(procs['simulator'], STOP_GRACE_S)  # it reads the stop and ends by itself
                     break
                 if deadline is not None and time.monotonic() > deadline:
                     errors.append(f'graph: timeout after {timeout_s} s')
@@ -381,6 +385,14 @@ def run_processes(params: Mapping[str, Mapping[str, Any]], params_file: Path, ti
             published[topic] = published.get(topic, 0) + count
         summaries[name] = report.get('summary') or {}
     return ProcessRun(published, errors, interrupted, stopped_late, summaries)
+
+
+def _await_exit(proc: subprocess.Popen[bytes], timeout_s: float) -> None:
+    """Wait up to ``timeout_s`` for ``proc`` to exit by itself."""
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        pass
 
 
 def _stop_process(proc: subprocess.Popen[bytes], timeout_s: float = 20.0) -> None:

@@ -5,7 +5,7 @@ recorder) and of :func:`jaw_tasks.ros.stream_graph.run_stream_graph` (the same w
 ``mocap_source``) share it: build the nodes with their parameters, spin until the simulator is done
 or a node fails (or the timeout, or SIGINT/SIGTERM), give the target source a grace period to
 publish its last targets, stop the publishers, let the recorder drain, destroy everything. When
-a node fails, the simulator gets up to :data:`STOP_GRACE_S` to read the stop and end by itself.
+the controller stops, the simulator gets up to :data:`STOP_GRACE_S` to read the stop and end by itself.
 """
 from __future__ import annotations
 
@@ -88,7 +88,9 @@ def run_in_process(classes: Mapping[str, Any], params: Mapping[str, Mapping[str,
             def failed() -> bool:
                 return any(n.error for n in nodes.values())
             spin_until(executor, lambda: sim.done or failed(), stop, timeout_s)  # type: ignore[arg-type]
-            if failed() and not sim.done and not stop.requested:  # the simulator stops itself on a stop it reads
+            controller = nodes.get('inverse_controller')
+            if controller is not None and controller.error and not sim.done and not stop.requested:
+                # the controller stopped: the simulator reads its stop and ends by itself
                 spin_until(executor, lambda: sim.done, stop, STOP_GRACE_S)  # type: ignore[arg-type]
             if source_grace_s > 0 and sim.done and not failed():
                 spin_until(executor, lambda: nodes[source].done or failed(), stop,  # type: ignore[arg-type]
