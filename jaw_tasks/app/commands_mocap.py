@@ -181,10 +181,7 @@ def _write_stream_summary(out: Path, file: Path, run: Any) -> None:
         write_status(out, COMPLETE, **content)
         return
     reason = ('interrupted (Ctrl-C or SIGTERM)' + ('; the bag is complete' if run.interrupted_late else '')
-              if run.exit_status == EXIT_INTERRUPTED or run.interrupted_late
-              else '; '.join(run.errors) or (ending.reason if ending is not None else 'the run failed'))
-    if ending is not None and ending.stopped_at_s is not None and not run.interrupted_late:
-        reason = f'{ending.ending} at t = {ending.stopped_at_s:.6f} s: {reason}'
+              if run.exit_status == EXIT_INTERRUPTED or run.interrupted_late else run.reason)
     write_status(out, INCOMPLETE, reason, **content)
 
 

@@ -63,7 +63,8 @@ class StreamGraphRun:
     ended, read from the bag (steps, late steps, stop, answer rate). ``exit_status``: 0 complete,
     1 failed or stopped, 130 interrupted (``interrupted_late``: a stop signal after the run had
     ended, whose bag is complete). ``delay_s``: the delay the controller read the stream with, s
-    (the errors in ``tracking`` are against the stream read so).
+    (the errors in ``tracking`` are against the stream read so). ``reason``: why the run is
+    incomplete ('' if complete), as the bag's mark says it.
     """
 
     bag_path: Path
@@ -85,6 +86,7 @@ class StreamGraphRun:
     exit_status: int = 0
     interrupted_late: bool = False
     delay_s: float = 0.0
+    reason: str = ''
 
 
 def run_stream_graph(path: str | Path, out_dir: str | Path, run_config: RunConfig | None = None, *,
@@ -243,13 +245,15 @@ def _finish(params: dict[str, dict[str, Any]], timeout_s: float, bag_path: Path,
     ending = run_ending(contents)
     status = EXIT_INTERRUPTED if run.interrupted else 1 if errors or not ending.complete else 0
     why = 'interrupted' if run.interrupted else '; '.join(errors) or ending.reason
+    if ending.stopped_at_s is not None and not run.interrupted:
+        why = f'{ending.ending} at t = {ending.stopped_at_s:.6f} s: {why}'
     if (bag_path / 'metadata.yaml').exists():
         mark_bag(bag_path, COMPLETE if status == 0 else INCOMPLETE, why)
     return StreamGraphRun(bag_path, ending.steps, ending.late_steps, int(source.get('samples', 0)),
                           int(source.get('sent', 0)), int(source.get('dropouts', 0)), run.published,
                           {t.name: contents.message_count(t.name) for t in contents.topics}, tuple(errors), tracking,
                           counts, ages, time.monotonic() - start, tuple(source.get('relayed_ages_s', ())), compensated,
-                          ending, status, run.stopped_late, delay)
+                          ending, status, run.stopped_late, delay, why if status else '')
 
 
 def _controller_report(contents: BagContents) -> tuple[dict[str, int], tuple[float, ...], int, float]:

@@ -105,7 +105,7 @@ class SimulatorNode(GraphNodeBase):
 
     @property
     def done(self) -> bool:
-        """True after ``duration_s`` or an error."""
+        """True after ``duration_s``, an error or the controller's stop."""
         return (self.error is not None or self.stop_reason is not None
                 or (self.n_steps is not None and self.steps >= self.n_steps))
 

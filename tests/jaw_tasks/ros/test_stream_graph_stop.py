@@ -69,7 +69,8 @@ def test_a_monitor_stop_in_lock_step_stops_the_simulator_and_is_reported(tmp_pat
     assert summary['status'] == 'incomplete' and summary['ending'] == 'stopped'
     assert summary['stopped_at_s'] == pytest.approx(stop_s) and 'max_incisor_speed_m_s' in summary['reason']
     assert summary['late_steps'] == 0 and summary['states_answered'] == summary['steps']  # each but the last
-    assert 'max_incisor_speed_m_s' in incomplete_reason(out / 'bag')  # what `jaw-lab report` shows
+    assert incomplete_reason(out / 'bag') == summary['reason']  # what `jaw-lab report` shows
+    assert summary['reason'].startswith(f'stopped at t = {stop_s:.6f} s: ')
 
 
 @pytest.mark.ros
