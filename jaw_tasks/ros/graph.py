@@ -42,7 +42,7 @@ from jaw_tasks.ros.env import (
     apply_loopback_defaults,
 )
 from jaw_tasks.ros.foxglove_relay import add_foxglove_view
-from jaw_tasks.ros.in_process import run_in_process
+from jaw_tasks.ros.in_process import STOP_GRACE_S, run_in_process
 from jaw_tasks.ros.parameters import parameter_overrides
 from jaw_tasks.ros.placement import CRITICAL_PAIR, batch_dds_threads, cpu_plan
 from jaw_tasks.wire import messages as m
@@ -80,7 +80,8 @@ class GraphRun:
     recorded : dict
         Messages per topic in the bag.
     steps : int
-        Simulator steps recorded (rows of ``series``).
+        Simulator steps recorded (``/jaw/muscles`` messages; in lock-step the rows of ``series``, in
+        real time more: a state the controller dropped as stale has no answer, hence no row).
     exit_status : int
         0 complete, 1 a node failed (``errors``), 130 interrupted.
     errors : tuple of str
@@ -89,7 +90,7 @@ class GraphRun:
         Wall time of the run, s.
     late_steps : int
         Real time: steps the simulator took without fresh activations (it held the previous
-        ones), from its last ``/jaw/simulator/diagnostics``; 0 in lock-step.
+        ones): the late-step marks in the bag; 0 in lock-step.
     stepping_time_s : float
         Wall time from the simulator's first step to its last, s (its last diagnostics; 0 if
         none): ``(steps - 1) / stepping_time_s`` is the graph's step rate without start-up.
@@ -264,7 +265,7 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
             mark_bag(bag_path, INCOMPLETE, str(err))
     status = status or (1 if errors else 0)
     return GraphRun(bag_path, series, published, {t.name: contents.message_count(t.name) for t in contents.topics},
-                    series.n if series is not None else 0, status, tuple(errors), time.monotonic() - start,
+                    len(contents.records.get(m.MUSCLES, ())), status, tuple(errors), time.monotonic() - start,
                     *simulator_report(contents), _rejected_frames(contents))
 
 
@@ -275,12 +276,12 @@ def _rejected_frames(contents: BagContents) -> int:
 
 
 def simulator_report(contents: BagContents) -> tuple[int, float]:
-    """Late steps and stepping wall time (s) in the simulator's last diagnostics message (0, 0.0 if none)."""
+    """Late steps (the bag's late-step marks) and stepping wall time, s (the last simulator diagnostics; 0.0: none)."""
+    late = len(contents.records.get(m.SIM_LATE_STEPS, ()))
     records = contents.records.get(m.SIM_DIAGNOSTICS, ())
     if not records:
-        return 0, 0.0
-    values = diagnostics_from_cdr(records[-1].data).values
-    return int(values.get('late_steps', 0)), float(values.get('stepping_wall_time_s', 0.0))
+        return late, 0.0
+    return late, float(diagnostics_from_cdr(records[-1].data).values.get('stepping_wall_time_s', 0.0))
 
 
 def _run_in_process(params: dict[str, dict[str, Any]], params_file: Path,
@@ -341,7 +342,8 @@ def run_processes(params: Mapping[str, Mapping[str, Any]], params_file: Path, ti
     """Run the nodes of ``params`` (names of :data:`NODE_MODULES`) as one process each, to the end.
 
     The run ends when every node of ``ending`` has exited by itself (or a node failed, the timeout,
-    SIGINT/SIGTERM); then the nodes still running get SIGINT in the order: ``ending``, the others,
+    SIGINT/SIGTERM; a failed controller first gives the simulator :data:`~jaw_tasks.ros.in_process.STOP_GRACE_S`
+    to read its stop and exit); then the nodes still running get SIGINT in the order: ``ending``, the others,
     the recorder last (it drains its queues and closes the bag). ``params_file`` holds ``params``
     (``--params-file``); each node writes its exit report next to it. ``pin_cpus``: see
     :func:`run_graph`. The nodes share a ROS domain no other jaw_lab graph holds
@@ -373,6 +375,9 @@ def run_processes(params: Mapping[str, Mapping[str, Any]], params_file: Path, ti
                     for name in CRITICAL_PAIR:
                         batched |= batch_dds_threads(procs[name].pid, batched)
                 if any(p.poll() not in (None, 0) for p in procs.values()):
+                    controller = procs.get('inverse_controller')
+                    if controller is not None and controller.poll() not in (None, 0) and 'simulator' in procs:
+                        _await_exit(procs['simulator'], STOP_GRACE_S)  # it reads the stop and ends by itself
                     break
                 if deadline is not None and time.monotonic() > deadline:
                     errors.append(f'graph: timeout after {timeout_s} s')
@@ -401,6 +406,14 @@ def run_processes(params: Mapping[str, Mapping[str, Any]], params_file: Path, ti
             published[topic] = published.get(topic, 0) + count
         summaries[name] = report.get('summary') or {}
     return ProcessRun(published, errors, interrupted, stopped_late, summaries)
+
+
+def _await_exit(proc: subprocess.Popen[bytes], timeout_s: float) -> None:
+    """Wait up to ``timeout_s`` for ``proc`` to exit by itself."""
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        pass
 
 
 def _stop_process(proc: subprocess.Popen[bytes], timeout_s: float = 20.0) -> None:
