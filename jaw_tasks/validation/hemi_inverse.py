@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from jaw_tasks.core.capacity import find_capacity
+from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.loop import Run, RunConfig, run_task
 from jaw_tasks.core.summary import muscle_forces_N
 from jaw_tasks.core.tasks import make_task
@@ -97,6 +98,8 @@ def hemi_run(task: str, duration_s: float | None = None, lead_s: float = H_S) ->
     """
     base = make_task(task)
     traj = base.trajectory
+    if not isinstance(traj, PoseTrajectory):
+        raise TaskError(f'hemi_run: {task!r} has legs; the paper\'s five tasks have one trajectory each')
     task_run = dataclasses.replace(base, trajectory=LeadingTrajectory(traj.start, traj.end, traj.duration_s, lead_s),
                                    duration_s=base.duration_s if duration_s is None else duration_s)
     return run_task(task_run, RunConfig(h_s=H_S))
