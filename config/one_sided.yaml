@@ -7,3 +7,4 @@ model:
 controller:
   unilateral_constraints: [RTMJ, RPOST, RBITE]   # the QP keeps them pushing or lets them open (solver daqp)
   solver: daqp
+kernel: fused                   # the one-sided QP runs in the fused loop (the compiled kernel has the paper's QP only)

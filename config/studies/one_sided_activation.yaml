@@ -11,6 +11,7 @@
 study: one_sided_activation
 kind: runs
 seed: 0
+kernel: fused   # the one-sided QP and activation dynamics run in the fused loop, with daqp (as measured)
 patients:
   - name: hemi
     model: {}
@@ -32,12 +33,13 @@ patients:
       bite_planes_unilateral: true
 controllers:
   - name: paper
+    settings: {solver: daqp}
   - name: one_sided
-    settings: {unilateral_constraints: [RTMJ, RPOST, RBITE]}
+    settings: {solver: daqp, unilateral_constraints: [RTMJ, RPOST, RBITE]}
   - name: paper_activation
-    settings: {activation_dynamics: first_order}
+    settings: {solver: daqp, activation_dynamics: first_order}
   - name: one_sided_activation
-    settings: {unilateral_constraints: [RTMJ, RPOST, RBITE], activation_dynamics: first_order}
+    settings: {solver: daqp, unilateral_constraints: [RTMJ, RPOST, RBITE], activation_dynamics: first_order}
 tasks:
   - rest_to_open
   - open_to_close
