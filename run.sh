@@ -4,7 +4,8 @@
 #   ./run.sh test [pytest options]   the test suite
 #   ./run.sh bench                   the benchmarks (tables)
 #   ./run.sh <jaw-lab subcommand>    any other jaw-lab command (run, report, replay, ...)
-# DDS stays in shared memory (no network) unless JAW_LAB_NETWORK_DISCOVERY=1 is set.
+# DDS stays in shared memory (no network) unless JAW_LAB_NETWORK_DISCOVERY=1 is set; without ROS_DOMAIN_ID
+# each graph claims a ROS domain no other jaw_lab process holds.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 venv="$here/.venv"
@@ -20,8 +21,8 @@ export AMENT_PREFIX_PATH="$venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 if [ "${JAW_LAB_NETWORK_DISCOVERY:-0}" != "1" ]; then
     export FASTDDS_BUILTIN_TRANSPORTS=SHM
     unset ROS_AUTOMATIC_DISCOVERY_RANGE ROS_LOCALHOST_ONLY
-    export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 100) + 1 ))}"
 fi
+# ROS_DOMAIN_ID stays as the caller left it: unset, every graph claims a domain of its own (jaw_tasks/ros/domain.py).
 export ROS_LOG_DIR="${ROS_LOG_DIR:-${TMPDIR:-/tmp}/ros_log}"
 cmd="${1:-experiments}"
 [ $# -gt 0 ] && shift

@@ -13,7 +13,7 @@ import base64
 import html
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +31,8 @@ from jaw_tasks.analysis.report import REPORT_CSS
 from jaw_tasks.analysis.report_tables import Table
 from jaw_tasks.core.errors import InputError
 from jaw_tasks.core.observations import COLUMNS, load_hinge_observations
-from jaw_tasks.core.outputs import COMPLETE, INCOMPLETE, prepare_out_dir, write_status, write_text_atomic
+from jaw_tasks.core.output_paths import check_out_dir, output_folder
+from jaw_tasks.core.outputs import COMPLETE, INCOMPLETE, write_status, write_text_atomic
 
 FIGURE = 'hinge_columns.png'
 _TITLE = 'Two experiments side by side'
@@ -73,20 +74,32 @@ def write_comparison(a_dir: Path, b_dir: Path, out_dir: Path, *, labels: Sequenc
     labels : sequence of 2 str, optional
         Names of A and B in the tables (default: :func:`default_labels`).
     overwrite : bool
-        Replace an earlier jaw-lab output in ``out_dir``.
+        Replace an earlier comparison in ``out_dir`` once the new one is complete
+        (:func:`jaw_tasks.core.output_paths.output_folder`).
 
     Raises
     ------
     InputError
         A folder is not an experiments folder; ``labels`` are not two different names of letters,
-        digits, ``_.-`` and spaces; ``out_dir`` is not empty (without ``overwrite``).
+        digits, ``_.-`` and spaces; ``out_dir`` is refused (checked before the folders are read).
     """
     names = tuple(labels) if labels is not None else default_labels(a_dir, b_dir)
     if len(names) != 2 or names[0] == names[1] or not all(re.fullmatch(r'[\w .-]{1,40}', n) for n in names):
         raise InputError(f'compare: --labels must be two different names (letters, digits, _ . - and spaces, '
                          f'at most 40 characters), got {list(names)}')
+    check_out_dir(out_dir, 'compare', overwrite=overwrite, inputs=(a_dir, b_dir))
     a, b = load_experiments(a_dir, names[0]), load_experiments(b_dir, names[1])
-    out_dir = prepare_out_dir(Path(out_dir), overwrite=overwrite)
+    with output_folder(out_dir, 'compare', overwrite=overwrite, inputs=(a_dir, b_dir)) as folder:
+        result = _write_files(a, b, names, folder.path)
+        if result.ok:
+            folder.commit()
+    move = folder.relocated
+    return replace(result, markdown=move(result.markdown), html=move(result.html),
+                   summary_json=move(result.summary_json), figure=move(result.figure))
+
+
+def _write_files(a: Experiments, b: Experiments, names: tuple[str, ...], out_dir: Path) -> ComparisonResult:
+    """The comparison of ``a`` and ``b`` written into the existing folder ``out_dir``."""
     write_status(out_dir, INCOMPLETE, 'the comparison is being written (or its writer was stopped)')
     tables = comparison_tables(a, b)
     figure = plot_hinge_columns(a, b, out_dir / FIGURE)

@@ -38,7 +38,7 @@ import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -63,10 +63,10 @@ from jaw_tasks.analysis.series import series_from_bag
 from jaw_tasks.bag.status import incomplete_reason
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.goals import missed_goals
+from jaw_tasks.core.output_paths import OutputFolder, output_folder
 from jaw_tasks.core.outputs import (
     COMPLETE,
     INCOMPLETE,
-    prepare_out_dir,
     write_status,
     write_text_atomic,
 )
@@ -203,13 +203,14 @@ def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] |
         Draw the paper's postures (the slowest figure) in a forked process while the bags are
         read. Forking is safe only in a process that has not started DDS (``jaw-lab report``).
     overwrite : bool
-        Replace an earlier jaw-lab output in ``out_dir`` (see :func:`jaw_tasks.core.outputs.prepare_out_dir`).
+        Replace an earlier report in ``out_dir``, once the new one has read every bag
+        (:func:`jaw_tasks.core.output_paths.output_folder`; an input is never deleted).
 
     Raises
     ------
     TaskError
         ``labels`` do not match ``bags`` or are not unique, file-name-safe names; ``InputError`` if
-        ``out_dir`` is not empty (without ``overwrite``) or cannot be written.
+        ``out_dir`` is refused (:func:`jaw_tasks.core.output_paths.check_out_dir`).
     """
     out_dir = Path(out_dir)
     bags = [Path(b) for b in bags]
@@ -217,7 +218,25 @@ def write_report(bags: Sequence[Path], out_dir: Path, *, labels: Sequence[str] |
     if len(labels) != len(bags) or len(set(labels)) != len(labels) or any(
             not re.fullmatch(r'[A-Za-z0-9_.-]+', label) for label in labels):
         raise TaskError(f'report: labels {labels} must be unique file-name-safe names, one per bag')
-    prepare_out_dir(out_dir, overwrite=overwrite)
+    with output_folder(out_dir, 'report', overwrite=overwrite, inputs=bags) as folder:
+        result = _write_files(bags, labels, folder.path, tables, warn, fork)
+        if result.ok:
+            folder.commit()
+    return _relocated(result, folder)
+
+
+def _relocated(result: ReportResult, folder: OutputFolder) -> ReportResult:
+    """``result`` with its paths where the files are once ``folder`` is committed or kept."""
+    move = folder.relocated
+    runs = tuple(replace(r, figures=tuple(replace(f, path=move(f.path)) for f in r.figures)) for r in result.runs)
+    return replace(result, markdown=move(result.markdown), html=move(result.html),
+                   summary_json=move(result.summary_json), runs=runs,
+                   figures=tuple(replace(f, path=move(f.path)) for f in result.figures))
+
+
+def _write_files(bags: list[Path], labels: list[str], out_dir: Path, tables: Sequence[Table],
+                 warn: Callable[[str], None], fork: bool) -> ReportResult:
+    """The report files of ``bags`` written into the existing folder ``out_dir``."""
     write_status(out_dir, INCOMPLETE, 'the report is being written (or its writer was stopped)')
     runs: list[RunReport] = []
     errors: dict[Path, str] = {}

@@ -11,6 +11,8 @@ from pathlib import Path
 
 from jaw_tasks.app.commands_run import add_overwrite, default_out_dir, load_run_config
 from jaw_tasks.app.errors import EXIT_FAILED, EXIT_OK
+from jaw_tasks.app.preflight import require_ros
+from jaw_tasks.core.output_paths import check_out_dir
 
 #: ``jaw-lab experiments --tasks`` choices (``jaw_tasks.app.paper_experiments``: MOVEMENTS + CLENCHES).
 EXPERIMENT_TASKS = ('rest_to_open', 'open_to_close', 'clench_dev15', 'clench_dev10', 'clench_ip')
@@ -36,10 +38,15 @@ def report_command(args: argparse.Namespace) -> int:
 
     if len(args.bags) == 1 and is_study_dir(args.bags[0]):
         return study_report_command(argparse.Namespace(study_dir=args.bags[0]))
+    from jaw_tasks.bag.reader import check_bag_path  # noqa: PLC0415 - mcap only when needed
+
+    out = args.out or default_out_dir('report')
+    for bag in args.bags:
+        check_bag_path(bag)
+    check_out_dir(out, 'report', overwrite=args.overwrite, inputs=args.bags)
     from jaw_tasks.analysis.report import write_report  # noqa: PLC0415 - matplotlib only when needed
 
-    result = write_report(args.bags, args.out or default_out_dir('report'), fork=True,  # no DDS threads here
-                          overwrite=args.overwrite)
+    result = write_report(args.bags, out, fork=True, overwrite=args.overwrite)  # fork: no DDS threads here
     incomplete = [r.label for r in result.runs if r.incomplete]
     print(f'wrote {result.html} and {result.markdown} ({len(result.runs)} of {len(args.bags)} bags'
           + (f'; incomplete runs: {", ".join(incomplete)}' if incomplete else '') + ')')
@@ -64,6 +71,11 @@ def add_replay(sub: argparse._SubParsersAction) -> None:
 
 def replay_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab replay``."""
+    from jaw_tasks.bag.reader import check_bag_path  # noqa: PLC0415 - mcap only when needed
+
+    check_bag_path(args.bag)
+    if not args.open_loop:
+        require_ros(alternative='--open-loop')
     from jaw_tasks.ros.replay import open_loop, replay  # noqa: PLC0415 - rclpy only when needed
 
     if args.open_loop:
@@ -98,6 +110,7 @@ def add_experiments(sub: argparse._SubParsersAction) -> None:
 
 def experiments_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab experiments``."""
+    require_ros(alternative='')
     from jaw_tasks.app.paper_experiments import run_experiments  # noqa: PLC0415 - rclpy only when needed
 
     result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes,
@@ -128,10 +141,11 @@ def add_compare(sub: argparse._SubParsersAction) -> None:
 
 def compare_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab compare``."""
+    out = args.out or default_out_dir('compare')
+    check_out_dir(out, 'compare', overwrite=args.overwrite, inputs=(args.run_a, args.run_b))
     from jaw_tasks.analysis.compare_report import write_comparison  # noqa: PLC0415 - matplotlib only when needed
 
-    result = write_comparison(args.run_a, args.run_b, args.out or default_out_dir('compare'), labels=args.labels,
-                              overwrite=args.overwrite)
+    result = write_comparison(args.run_a, args.run_b, out, labels=args.labels, overwrite=args.overwrite)
     for problem in result.problems:
         print(f'problem: {problem}', file=sys.stderr)
     print(f'wrote {result.html} and {result.markdown}')

@@ -5,6 +5,7 @@ import argparse
 from pathlib import Path
 
 from jaw_tasks.app.errors import EXIT_OK
+from jaw_tasks.core.output_paths import check_writable_dir
 
 
 def add_bag(sub: argparse._SubParsersAction) -> None:
@@ -22,8 +23,11 @@ def add_bag(sub: argparse._SubParsersAction) -> None:
 
 def repair_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab bag repair``."""
+    from jaw_tasks.bag.reader import check_bag_path  # noqa: PLC0415 - mcap only when needed
     from jaw_tasks.bag.repair import repair_bag  # noqa: PLC0415 - mcap only when needed
 
+    check_bag_path(args.bag)
+    check_writable_dir(args.bag, 'BAG')
     result = repair_bag(args.bag)
     if not result.repaired:
         print(f'{result.folder}: closed and readable ({result.messages} messages); nothing to repair')

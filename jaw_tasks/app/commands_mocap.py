@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 from jaw_inverse.errors import InverseError
 from jaw_sim.errors import JawSimError
+from jaw_tasks.app.commands_run import add_overwrite, default_out_dir
+from jaw_tasks.app.preflight import require_ros
 from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.output_paths import check_out_dir, check_out_file, output_folder, replaced_file
 
 #: Body points a tracking file's pose positions may refer to (jaw_tasks.io.recording.POSE_POINTS).
 POINTS = ('body_origin', 'lower_incisor', 'right_condyle', 'left_condyle')
@@ -28,7 +30,8 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('stream', help='drive the graph from a tracking file (C3D, TRC, CSV, ArtiSynth probes)',
                        description=__doc__.splitlines()[0])
     p.add_argument('file', type=Path, help='tracking file (.c3d, .trc, .csv; ArtiSynth probes .art, .txt, .raw)')
-    p.add_argument('--out', type=Path, help='output folder (default: out/stream-<UTC date-time>)')
+    p.add_argument('--out', type=Path, help='output folder (default: out/stream-<UTC date-time>); must not exist '
+                   'or be empty')
     p.add_argument('--format', default='auto', choices=('auto', 'c3d', 'trc', 'csv', 'probe'),
                    help='file format (default: by suffix; .art, .probes, .txt, .raw are ArtiSynth probes)')
     p.add_argument('--length-unit', choices=('m', 'cm', 'mm'),
@@ -64,6 +67,7 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--processes', action='store_true', help='one process per node, as `ros2 run` would')
     p.add_argument('--no-pin-cpus', action='store_true', help='with --processes: leave the CPU placement of the '
                    'node processes to the scheduler (as `jaw-lab run --processes --no-pin-cpus`)')
+    add_overwrite(p)
     p.set_defaults(func=stream_command)
 
 
@@ -77,29 +81,39 @@ def add_export(sub: argparse._SubParsersAction) -> None:
         group.add_argument(f'--{fmt}', type=Path, metavar='FILE', help=f'write a .{fmt} file')
     p.add_argument('--rate-hz', type=float, default=100.0, help='sample rate of the file, Hz (default 100)')
     p.add_argument('--length-unit', default='mm', choices=('m', 'cm', 'mm'), help='length unit of the file')
+    p.add_argument('--overwrite', action='store_true', help='replace an existing file (default: refuse it)')
     p.set_defaults(func=export_command)
 
 
 def stream_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab stream``."""
     from jaw_tasks.app.commands_run import load_run_config  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.core.config_check import check_run_config  # noqa: PLC0415 - loaded when run
+
+    out = args.out or default_out_dir('stream')
+    config = load_run_config(args.config, args.h_s)
+    require_ros()
+    check_out_dir(out, 'stream', overwrite=args.overwrite, inputs=(args.file,))
+    check_run_config(config, str(args.config or 'stream'))
     from jaw_tasks.ros.stream_graph import run_stream_graph  # noqa: PLC0415 - rclpy only when needed
 
-    out = args.out or Path('out') / f'stream-{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}'
     options = {'format': args.format, 'length_unit': args.length_unit, 'angle_unit': args.angle_unit,
                'frame': args.frame, 'point': args.point, 'probe_rate_hz': args.probe_rate_hz,
                'orientation_probe': str(args.orientation_probe.resolve()) if args.orientation_probe else None}
     try:
-        run = run_stream_graph(args.file, out, load_run_config(args.config, args.h_s), realtime=args.realtime,
-                               initial_posture=args.posture, point=args.track_point, read_options=options,
-                               processes=args.processes, pin_cpus=not args.no_pin_cpus,
-                               measure_latency=args.measure_latency, monitor=args.monitor,
-                               monitor_limits=_named_values(args.monitor_limit, '--monitor-limit'),
-                               rotation_weight_m=args.rotation_weight_m)
+        with output_folder(out, 'stream', overwrite=args.overwrite, inputs=(args.file,)) as folder:
+            run = run_stream_graph(args.file, folder.path, config, realtime=args.realtime,
+                                   initial_posture=args.posture, point=args.track_point, read_options=options,
+                                   processes=args.processes, pin_cpus=not args.no_pin_cpus,
+                                   measure_latency=args.measure_latency, monitor=args.monitor,
+                                   monitor_limits=_named_values(args.monitor_limit, '--monitor-limit'),
+                                   rotation_weight_m=args.rotation_weight_m)
+            if not run.errors:
+                folder.commit()
     except (TaskError, JawSimError, InverseError) as err:
         print(f'error: {err}', file=sys.stderr)
         return 2
-    print(f'bag: {run.bag_path}')
+    print(f'bag: {folder.relocated(run.bag_path)}')
     print(f'steps {run.steps}, late {run.late_steps}; samples {run.samples}: sent {run.sent}, dropouts {run.dropouts}; '
           f'stream events {run.stream_events}')
     print(f'answers latency-compensated (for a later step than their state): {run.compensated_steps}')
@@ -133,13 +147,15 @@ def export_command(args: argparse.Namespace) -> int:
     import numpy as np  # noqa: PLC0415 - loaded when run
 
     from jaw_sim.model import build_model  # noqa: PLC0415 - loaded when run
-    from jaw_tasks.bag.reader import read_bag  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.bag.reader import check_bag_path, read_bag  # noqa: PLC0415 - loaded when run
     from jaw_tasks.io.export import recording_from_poses  # noqa: PLC0415 - loaded when run
     from jaw_tasks.io.formats import write_tracking  # noqa: PLC0415 - loaded when run
     from jaw_tasks.wire.messages import STATE, quaternion_xyzw, state_from_cdr  # noqa: PLC0415 - loaded when run
 
     path = args.c3d or args.trc or args.csv
     fmt = 'c3d' if args.c3d else 'trc' if args.trc else 'csv'
+    check_bag_path(args.bag)
+    check_out_file(path, overwrite=args.overwrite, inputs=(args.bag,), option=f'--{fmt}')
     try:
         model = build_model()
         states = sorted((state_from_cdr(r.data, model.com_body_m) for r in read_bag(args.bag).records.get(STATE, ())),
@@ -150,7 +166,8 @@ def export_command(args: argparse.Namespace) -> int:
         q = np.array([quaternion_xyzw(s.R) for _, s in states])
         p = np.array([s.body_origin_m(model.com_body_m) for _, s in states])
         recording = recording_from_poses(t, q, p, model, args.rate_hz, source=args.bag.name)
-        write_tracking(recording, path, fmt, length_unit=args.length_unit)
+        with replaced_file(path) as partial:
+            write_tracking(recording, partial, fmt, length_unit=args.length_unit)
     except (TaskError, JawSimError) as err:
         print(f'error: {err}', file=sys.stderr)
         return 2

@@ -7,6 +7,7 @@ paper-style summary table.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from dataclasses import asdict
@@ -23,12 +24,14 @@ from jaw_tasks.app.errors import (
     is_interrupt,
     report_error,
 )
+from jaw_tasks.app.preflight import make_task_checked, require_ros
+from jaw_tasks.core.config_check import check_run_config
 from jaw_tasks.core.errors import InputError
+from jaw_tasks.core.output_paths import OutputFolder, check_out_dir, output_folder
 from jaw_tasks.core.outputs import (
     COMPLETE,
     INCOMPLETE,
     STARTED_REASON,
-    prepare_out_dir,
     write_status,
 )
 
@@ -78,39 +81,53 @@ def default_out_dir(name: str) -> Path:
 
 
 def add_overwrite(parser: argparse.ArgumentParser) -> None:
-    """Add ``--overwrite`` (empty an earlier jaw-lab output folder given as ``--out``)."""
-    parser.add_argument('--overwrite', action='store_true', help='replace the contents of --out if it is an '
-                        'earlier jaw-lab output folder (default: refuse a non-empty folder)')
+    """Add ``--overwrite`` (replace an earlier output of the same sub-command, once the new one is complete)."""
+    parser.add_argument('--overwrite', action='store_true', help='replace --out if it is an earlier output of this '
+                        'sub-command, once the new one is complete (default: refuse an existing output)')
 
 
 def run_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab run``; returns the exit code (0 ok, 1 a run failed, 2 bad input, 130 interrupted)."""
-    from jaw_tasks.core.goals import missed_goals  # noqa: PLC0415 - loaded when run
-    from jaw_tasks.core.loop import run_task  # noqa: PLC0415 - loaded when run
-    from jaw_tasks.core.summary import format_summary, summarize  # noqa: PLC0415 - loaded when run
-    from jaw_tasks.core.tasks import make_task  # noqa: PLC0415 - loaded when run
-
     debug = bool(getattr(args, 'debug', False))
+    out = args.out or default_out_dir(args.task)
     try:
         config = load_run_config(args.config, args.h_s)
         options = {k: v for k, v in (('bite_force_N', args.bite_force_N), ('duration_s', args.duration_s))
                    if v is not None}
-        task = make_task(args.task, config.model, **options)
+        task = make_task_checked(args.task, config.model, options, TASK_NAMES)
         task.n_steps(config.h_s)  # InputError if the run would have no step
         if args.clock_period_steps is not None and args.clock_period_steps < 1:
             raise InputError(f'--clock-period-steps: {args.clock_period_steps} is not a whole number >= 1')
         if args.no_ros and (args.processes or args.realtime):
             raise InputError('--processes and --realtime need the ROS graph (drop --no-ros)')
-        out = prepare_out_dir(args.out or default_out_dir(args.task), overwrite=args.overwrite)
+        if not args.no_ros:
+            require_ros()
+        check_out_dir(out, 'run', overwrite=args.overwrite)
+        check_run_config(config, str(args.config or 'run'))
     except (*PROJECT_ERRORS, OSError) as err:
         return report_error('run', err, debug=debug, code=EXIT_BAD_INPUT)
+    with output_folder(out, 'run', overwrite=args.overwrite) as folder:  # InputError (exit 2) if locked
+        return _run_into(folder, args, task, config, options)
+
+
+def _run_into(folder: OutputFolder, args: argparse.Namespace, task: Any, config: Any,
+              options: dict[str, float]) -> int:
+    """Run ``task`` writing into ``folder``; commit it when the run is complete; returns the exit code."""
+    from jaw_tasks.core.goals import missed_goals  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.core.loop import run_task  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.core.summary import format_summary, summarize  # noqa: PLC0415 - loaded when run
+
+    debug = bool(getattr(args, 'debug', False))
+    out = folder.path
     write_status(out, INCOMPLETE, STARTED_REASON, task=task.name)
     started = time.perf_counter()
     bag: Path | None = out / 'bag'
+    domain: dict[str, Any] = {}
     try:
         if args.no_ros:
             series, bag = run_task(task, config), None
         else:
+            claimed = not os.environ.get('ROS_DOMAIN_ID', '').strip()
             from jaw_tasks.ros.graph import (  # noqa: PLC0415 - loaded when run
                 CLOCK_PERIOD_STEPS,
                 LOOKAHEAD_STEPS,
@@ -127,6 +144,7 @@ def run_command(args: argparse.Namespace) -> int:
                 print(f'jaw-lab run: {task.name}: {reason}; bag kept at {graph.bag_path}', file=sys.stderr)
                 return graph.exit_status or EXIT_FAILED
             series, bag = graph.series, graph.bag_path
+            domain = {'ros_domain': {'id': int(os.environ['ROS_DOMAIN_ID']), 'claimed': claimed}}
             if graph.rejected_frames:
                 print(f'jaw-lab run: warning: {graph.rejected_frames} bad /jaw/target_pose frames were rejected '
                       '(the previous target held; reasons in the controller log)', file=sys.stderr)
@@ -145,11 +163,13 @@ def run_command(args: argparse.Namespace) -> int:
         write_status(out, INCOMPLETE, reason, task=task.name, bag=bag)
         return report_error('run', err, debug=debug, message=f'{task.name}: {reason}')
     warnings = missed_goals(summary)
+    bag = folder.final_path(bag) if bag is not None else None
     write_status(out, COMPLETE, task=task.name, warnings=warnings, summary=summary, wall_time_s=wall,
-                 config=asdict(config), bag=bag)
+                 config=asdict(config), bag=bag, **domain)
+    folder.commit()
     print(format_summary(summary, f'{task.name} ({series.n} steps, {wall:.2f} s wall)'))
     for warning in warnings:
         print(f'WARNING: {warning}')
         print(f'jaw-lab run: warning: {task.name}: {warning}', file=sys.stderr)
-    print(f'wrote {out}/timeseries.csv, {out}/summary.json' + (f', bag {bag}' if bag else ''))
+    print(f'wrote {folder.final}/timeseries.csv, {folder.final}/summary.json' + (f', bag {bag}' if bag else ''))
     return 0

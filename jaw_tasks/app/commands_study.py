@@ -11,7 +11,12 @@ from pathlib import Path
 from jaw_sim.config import load_yaml
 from jaw_sim.errors import ConfigError
 from jaw_tasks.app.commands_run import default_out_dir
-from jaw_tasks.core.errors import TaskError
+from jaw_tasks.app.preflight import require_ros
+from jaw_tasks.core.errors import InputError, TaskError
+from jaw_tasks.core.output_paths import check_out_dir, check_writable_dir
+
+#: Files of which a folder written by ``jaw-lab study`` has at least one (a study resumes only such a folder).
+STUDY_FILES = ('study.yaml', 'results.parquet', 'fit.json')
 
 
 def add_study(sub: argparse._SubParsersAction) -> None:
@@ -47,6 +52,9 @@ def study_command(args: argparse.Namespace) -> int:
         print(f'error: {err}', file=sys.stderr)
         return 2
     out = args.out or default_out_dir(f'study-{study.name}')
+    check_study_out(out)
+    if args.record:
+        require_ros(alternative='no --record')
     try:
         result = run_study(study, out, scheduler=args.scheduler, workers=args.workers, source=args.spec,
                            show_progress=not args.quiet, record=args.record)
@@ -62,6 +70,23 @@ def study_command(args: argparse.Namespace) -> int:
     return 1 if result.n_failed else 0
 
 
+def check_study_out(out: Path) -> None:
+    """Refuse ``out`` as a study folder before the study starts: a non-study folder, a place that cannot be written.
+
+    Raises
+    ------
+    InputError
+        ``out`` is a non-empty folder with none of :data:`STUDY_FILES`, or cannot be written.
+    """
+    if out.is_dir() and any(out.iterdir()):
+        if not any((out / name).exists() for name in STUDY_FILES):
+            raise InputError(f'--out {out}: not a study folder (none of {", ".join(STUDY_FILES)}); a study resumes '
+                             'only its own folder; choose another --out')
+        check_writable_dir(out, '--out')
+    else:
+        check_out_dir(out, 'study')
+
+
 def fit_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab study`` of a ``kind: fit`` study (calibration, :mod:`jaw_tasks.study.fit`)."""
     from jaw_tasks.study.fit import dask_map, load_fit_spec, run_fit_study  # noqa: PLC0415 - dask only when needed
@@ -74,6 +99,7 @@ def fit_command(args: argparse.Namespace) -> int:
         print(f'error: {err}', file=sys.stderr)
         return 2
     out = args.out or default_out_dir(f'study-{spec.name}')
+    check_study_out(out)
     client, cluster = dask_client(args.scheduler, args.workers)
     try:
         run_fit_study(spec, out, dask_map(client))
@@ -102,6 +128,7 @@ def study_report_command(args: argparse.Namespace) -> int:
     from jaw_tasks.study.fit_report import write_fit_report  # noqa: PLC0415
     from jaw_tasks.study.report import write_study_report  # noqa: PLC0415 - matplotlib only when needed
 
+    check_writable_dir(args.study_dir, 'STUDY_DIR')
     try:
         fit = (args.study_dir / 'fit.json').exists()
         print(f'report: {write_fit_report(args.study_dir) if fit else write_study_report(args.study_dir)}')

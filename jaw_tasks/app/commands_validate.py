@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from jaw_tasks.app.commands_run import default_out_dir
+from jaw_tasks.core.output_paths import check_out_dir
 
 
 def add_validate(sub: argparse._SubParsersAction) -> None:
@@ -27,9 +28,7 @@ def add_validate(sub: argparse._SubParsersAction) -> None:
 def validate_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab validate``."""
     out = args.out or default_out_dir('validate')
-    if out.exists() and any(out.iterdir()):  # before the heavy imports (write_validation_report checks again)
-        print(f'error: {out}: output folder is not empty; choose a new or empty one', file=sys.stderr)
-        return 2
+    check_out_dir(out, 'validate')  # before the heavy imports and the runs (write_validation_report checks again)
     from jaw_tasks.validation.report import write_validation_report  # noqa: PLC0415 - matplotlib and the runs: when run
 
     try:

@@ -15,21 +15,22 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from jaw_tasks.analysis.report import ReportResult, write_report
 from jaw_tasks.analysis.report_tables import Table
 from jaw_tasks.app.errors import EXIT_INTERRUPTED, describe
 from jaw_tasks.core.capacity import Capacity, CapacityCriteria, find_capacity
+from jaw_tasks.core.config_check import check_run_config
 from jaw_tasks.core.errors import InputError, TaskError
 from jaw_tasks.core.goals import missed_goals
 from jaw_tasks.core.loop import RunConfig
+from jaw_tasks.core.output_paths import check_out_dir, output_folder
 from jaw_tasks.core.outputs import (
     COMPLETE,
     INCOMPLETE,
     STARTED_REASON,
-    prepare_out_dir,
     write_status,
 )
 from jaw_tasks.core.summary import summarize
@@ -114,7 +115,7 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
     criteria : CapacityCriteria
         When a clench counts as held in the capacity search.
     overwrite : bool
-        Replace an earlier jaw-lab output in ``out_dir``.
+        Replace an earlier ``jaw-lab experiments`` output in ``out_dir``.
     tasks : sequence of str, optional
         Only these of :data:`MOVEMENTS` and :data:`CLENCHES` (default: all), in that order.
     duration_s : float, optional
@@ -124,13 +125,13 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
     ``out_dir/summary.json`` says ``incomplete`` from the start until every run finished, and
     then names the stage at which an interruption or a failure stopped the experiments.
 
+    An earlier output in ``out_dir`` (``overwrite``) is replaced only when every run finished.
+
     Raises
     ------
     InputError
-        ``out_dir`` exists and is not empty (without ``overwrite``), or cannot be written.
+        ``out_dir`` is refused (:func:`jaw_tasks.core.output_paths.check_out_dir`).
     """
-    from jaw_tasks.ros.graph import run_graph  # noqa: PLC0415 - rclpy only when the graph runs
-
     unknown = sorted(set(tasks or ()) - set(MOVEMENTS + CLENCHES))
     if unknown:
         raise InputError(f'tasks: unknown {unknown}; the experiments have {list(MOVEMENTS + CLENCHES)}')
@@ -139,7 +140,23 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
     config = config or RunConfig()
     for name in movements + clenches:  # refuse a bad duration before anything is written
         make_task(name, config.model, **task_options(name, duration_s)).n_steps(config.h_s)
-    out_dir = prepare_out_dir(Path(out_dir), overwrite=overwrite)
+    check_out_dir(Path(out_dir), 'experiments', overwrite=overwrite)
+    check_run_config(config)
+    with output_folder(Path(out_dir), 'experiments', overwrite=overwrite) as folder:
+        result = _run_stages(folder.path, progress, config, processes, criteria, movements, clenches, duration_s)
+        if result.ok:
+            folder.commit()
+    move = folder.relocated
+    report = replace(result.report, markdown=move(result.report.markdown), html=move(result.report.html))
+    return replace(result, report=report, bags={k: move(v) for k, v in result.bags.items()})
+
+
+def _run_stages(out_dir: Path, progress: Callable[[str], None], config: RunConfig, processes: bool,
+                criteria: CapacityCriteria, movements: Sequence[str], clenches: Sequence[str],
+                duration_s: float | None) -> ExperimentsResult:
+    """The stages of :func:`run_experiments` writing into the existing folder ``out_dir``."""
+    from jaw_tasks.ros.graph import run_graph  # noqa: PLC0415 - rclpy only when the graph runs
+
     write_status(out_dir, INCOMPLETE, STARTED_REASON)
     n_stages = len(movements) + 3 * len(clenches) + 1
     stage = 0

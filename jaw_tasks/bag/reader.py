@@ -25,7 +25,7 @@ from mcap.exceptions import (
 from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from jaw_tasks.core.errors import BagError
+from jaw_tasks.core.errors import BagError, InputError
 
 if TYPE_CHECKING:
     from collections.abc import Mapping
@@ -146,6 +146,29 @@ def read_bag(path: Path | str, *, allow_truncated: bool = False) -> BagContents:
                        truncated=bool(problems), problem='; '.join(problems) or None,
                        serialized_metadata=next((s.metadata for s in scans if s.metadata),
                                                 None))
+
+
+#: The first bytes of every MCAP file.
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+
+
+def check_bag_path(path: Path | str) -> None:
+    """Refuse ``path`` as a command's input bag before anything runs: missing, no bag, or not MCAP.
+
+    Raises
+    ------
+    InputError
+        ``path`` is neither a bag folder (``metadata.yaml`` or ``*.mcap``) nor an MCAP file, or a
+        file it names does not start as MCAP does; the message names the path.
+    """
+    try:
+        files = _mcap_files(Path(path))
+    except BagError as err:
+        raise InputError(str(err)) from None
+    for file in files:
+        with open(file, 'rb') as handle:
+            if handle.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+                raise InputError(f'{file}: not an MCAP file (no MCAP magic at its start)')
 
 
 def _mcap_files(path: Path) -> list[Path]:

@@ -1,8 +1,6 @@
-"""Output folders that are never overwritten, nor half-written silently.
+"""What an output folder holds: files never half-written, ``summary.json`` saying whether the run finished.
 
-* :func:`prepare_out_dir` refuses a non-empty folder unless told ``overwrite`` (and then only an
-  earlier jaw-lab output, one with ``summary.json``), and turns an unwritable place into an
-  :class:`~jaw_tasks.core.errors.InputError` naming the path.
+* the folders themselves are checked, locked and replaced by :mod:`jaw_tasks.core.output_paths`;
 * :func:`write_text_atomic` writes a file under a temporary name and renames it when complete,
   so a reader sees the old file or the new one, never a part.
 * :func:`write_status` records in ``summary.json`` whether the run in the folder is ``complete``,
@@ -13,55 +11,14 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 from pathlib import Path
 from typing import Any
-
-from jaw_tasks.core.errors import InputError
 
 SUMMARY_FILE = 'summary.json'
 COMPLETE = 'complete'
 INCOMPLETE = 'incomplete'
 #: Reason recorded when a run starts; it stays if the process is killed.
 STARTED_REASON = 'the run started and has not finished (still running, or killed)'
-
-
-def prepare_out_dir(out: Path, *, overwrite: bool = False) -> Path:
-    """Create the output folder ``out``; refuse a non-empty one unless ``overwrite``.
-
-    Parameters
-    ----------
-    out : Path
-        The folder.
-    overwrite : bool
-        Empty a non-empty ``out`` first. Only an earlier jaw-lab output folder (it has
-        ``summary.json``) is emptied; any other non-empty folder is refused.
-
-    Raises
-    ------
-    InputError
-        ``out`` is a file, is not empty (and not ``overwrite``), or cannot be created.
-    """
-    out = Path(out)
-    try:
-        if out.exists() and not out.is_dir():
-            raise InputError(f'--out {out}: exists and is not a folder')
-        if out.is_dir() and any(out.iterdir()):
-            if not overwrite:
-                raise InputError(f'--out {out}: output folder exists and is not empty; choose another '
-                                 '--out or add --overwrite')
-            if not (out / SUMMARY_FILE).exists():
-                raise InputError(f'--out {out}: --overwrite empties only an earlier jaw-lab output folder '
-                                 f'(with {SUMMARY_FILE}); this one has none')
-            for entry in out.iterdir():
-                shutil.rmtree(entry) if entry.is_dir() and not entry.is_symlink() else entry.unlink()
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / '.jaw_lab_write_test'
-        probe.write_bytes(b'')
-        probe.unlink()
-    except OSError as err:
-        raise InputError(f'--out {out}: cannot write there: {err.strerror or err}') from err
-    return out
 
 
 def write_text_atomic(path: Path, text: str) -> Path:

@@ -14,8 +14,9 @@ be a sweep:
 Grid axes are crossed; random fields are drawn together (one draw of every field per sample) and
 crossed with the grid. Study kinds (``runs``, ``bite_force_map``, ``sensitivity``) differ only in how
 they make the cohort and the tasks; see :mod:`jaw_tasks.study.kinds`. Every expanded run is
-validated by building its :class:`~jaw_tasks.core.loop.RunConfig`, so a bad value is refused before
-anything runs, with a message naming the patient, the dotted field and the value.
+validated by building its :class:`~jaw_tasks.core.loop.RunConfig`, its models and its controller
+(:func:`jaw_tasks.core.config_check.check_run_config`), so a bad value is refused before anything
+runs, with a message naming the patient, the dotted field and the value.
 """
 from __future__ import annotations
 
@@ -31,6 +32,7 @@ import numpy as np
 
 from jaw_sim.config import check_choice, check_range, dataclass_from_mapping, load_yaml
 from jaw_sim.errors import ConfigError
+from jaw_tasks.core.config_check import check_run_config
 from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.tasks import TASKS
 
@@ -234,6 +236,7 @@ def resolved_config(where: str, h_s: float, model: dict[str, Any], controller_mo
     """The full run configuration as plain data, validated (every default spelled out)."""
     mapping = {'h_s': h_s, 'model': model, 'controller': controller, 'controller_model': controller_model}
     config = dataclass_from_mapping(RunConfig, mapping, where)
+    check_run_config(config, where)
     plain = asdict(config)
     return json.loads(json.dumps(plain, default=list))  # tuples -> lists, as YAML would give them
 
