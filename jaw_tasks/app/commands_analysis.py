@@ -110,12 +110,15 @@ def add_experiments(sub: argparse._SubParsersAction) -> None:
 
 def experiments_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab experiments``."""
+    from jaw_tasks.core.config_check import check_run_config  # noqa: PLC0415 - the models when run
+
     require_ros(alternative='')
+    config = load_run_config(args.config)
+    check_run_config(config, str(args.config or 'experiments'))
     from jaw_tasks.app.paper_experiments import run_experiments  # noqa: PLC0415 - rclpy only when needed
 
-    result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes,
-                             config=load_run_config(args.config), overwrite=args.overwrite, tasks=args.tasks,
-                             duration_s=args.duration_s)
+    result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes, config=config,
+                             overwrite=args.overwrite, tasks=args.tasks, duration_s=args.duration_s)
     for failure in result.failures:
         print(f'failed: {failure}', file=sys.stderr)
     print(f'report: {result.report.html.resolve()} (Markdown: {result.report.markdown.resolve()})')

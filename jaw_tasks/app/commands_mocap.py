@@ -92,7 +92,7 @@ def stream_command(args: argparse.Namespace) -> int:
 
     out = args.out or default_out_dir('stream')
     config = load_run_config(args.config, args.h_s)
-    require_ros()
+    require_ros(alternative='')
     check_out_dir(out, 'stream', overwrite=args.overwrite, inputs=(args.file,))
     check_run_config(config, str(args.config or 'stream'))
     from jaw_tasks.ros.stream_graph import run_stream_graph  # noqa: PLC0415 - rclpy only when needed

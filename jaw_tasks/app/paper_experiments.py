@@ -22,7 +22,6 @@ from jaw_tasks.analysis.report import ReportResult, write_report
 from jaw_tasks.analysis.report_tables import Table
 from jaw_tasks.app.errors import EXIT_INTERRUPTED, describe
 from jaw_tasks.core.capacity import Capacity, CapacityCriteria, find_capacity
-from jaw_tasks.core.config_check import check_run_config
 from jaw_tasks.core.errors import InputError, TaskError
 from jaw_tasks.core.goals import missed_goals
 from jaw_tasks.core.loop import RunConfig
@@ -141,7 +140,6 @@ def run_experiments(out_dir: Path, progress: Callable[[str], None] = _default_pr
     for name in movements + clenches:  # refuse a bad duration before anything is written
         make_task(name, config.model, **task_options(name, duration_s)).n_steps(config.h_s)
     check_out_dir(Path(out_dir), 'experiments', overwrite=overwrite)
-    check_run_config(config)
     with output_folder(Path(out_dir), 'experiments', overwrite=overwrite) as folder:
         result = _run_stages(folder.path, progress, config, processes, criteria, movements, clenches, duration_s)
         if result.ok:

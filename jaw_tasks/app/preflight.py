@@ -29,7 +29,11 @@ def require_ros(alternative: str = '--no-ros') -> None:
     InputError
         rclpy is not installed.
     """
-    if importlib.util.find_spec('rclpy') is None:
+    try:
+        found = importlib.util.find_spec('rclpy') is not None
+    except (ImportError, ValueError):  # a finder that refuses it, or a module entry without a spec
+        found = False
+    if not found:
         instead = f' (or {alternative})' if alternative else ''
         raise InputError(f"the ROS graph needs `pip install 'jaw_lab[ros]'`{instead}; rclpy is not installed")
 

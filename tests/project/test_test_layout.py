@@ -28,6 +28,8 @@ TESTED_ELSEWHERE: dict[str, tuple[str, ...]] = {
     'jaw_tasks/core/goals': ('jaw_tasks/app/test_cli.py',),
     'jaw_tasks/core/loop': ('jaw_tasks/ros/test_graph.py', 'jaw_inverse/test_controller.py'),
     'jaw_tasks/core/outputs': ('jaw_tasks/app/test_cli.py',),
+    'jaw_tasks/core/config_check': ('jaw_tasks/app/test_cli_outputs.py',),
+    'jaw_tasks/app/preflight': ('jaw_tasks/app/test_cli_outputs.py',),
     'jaw_tasks/core/summary': ('jaw_tasks/core/test_observations.py', 'jaw_tasks/analysis/test_report.py'),
     'jaw_tasks/io/formats': ('jaw_tasks/io/test_export.py', 'jaw_tasks/ros/test_stream_graph.py'),
     'jaw_tasks/io/poses': ('jaw_tasks/io/test_export.py', 'jaw_tasks/core/test_tracking.py'),

@@ -17,8 +17,6 @@ from jaw_tasks.bag.status import bag_mark, incomplete_reason, mark_bag
 from jaw_tasks.core.goals import GoalBounds, missed_goals
 from jaw_tasks.core.outputs import (
     INCOMPLETE,
-    prepare_out_dir,
-    read_status,
     write_status,
 )
 from jaw_tasks.core.tasks import make_task
@@ -63,8 +61,8 @@ def test_duration_shorter_than_one_step_is_refused_before_running(capsys, tmp_pa
 def test_out_on_a_file_or_below_one_or_unwritable(capsys, tmp_path: Path) -> None:
     a_file = tmp_path / 'a_file'
     a_file.write_text('keep me')
-    for out, why in ((a_file, 'exists and is not a folder'), (a_file / 'sub', 'Not a directory'),
-                     (Path('/proc/jaw_lab_out'), 'cannot write there')):
+    for out, why in ((a_file, 'exists and is not a folder'), (a_file / 'sub', f'{a_file} is not a folder'),
+                     (Path('/proc/jaw_lab_out'), 'cannot write in /proc')):
         code, _, err = _jaw_lab(capsys, 'run', 'clench_ip', '--no-ros', '--out', str(out))
         line = _one_line(err)
         assert code == 2 and str(out) in line and why in line, line
@@ -76,10 +74,10 @@ def test_debug_prints_the_traceback(capsys, tmp_path: Path) -> None:
     assert code == 2 and 'Traceback' in err and err.strip().endswith('nan is not a finite number')
 
 
-def test_report_of_a_missing_bag_is_a_run_failure_in_one_line(capsys, tmp_path: Path) -> None:
+def test_report_of_a_missing_bag_is_refused_in_one_line(capsys, tmp_path: Path) -> None:
     code, _, err = _jaw_lab(capsys, 'report', str(tmp_path / 'nope'), '--out', str(tmp_path / 'r'))
-    assert code == 1 and 'Traceback' not in err and f'{tmp_path / "nope"}: no such bag folder or file' in err
-    assert read_status(tmp_path / 'r') == ('complete', '')  # the report itself was written, with the error
+    assert code == 2 and _one_line(err) == f'jaw-lab report: {tmp_path / "nope"}: no such bag folder or file'
+    assert not (tmp_path / 'r').exists()  # no empty "0 of 1 bags" report
 
 
 @pytest.mark.slow
@@ -87,7 +85,7 @@ def test_report_refuses_an_earlier_report_unless_overwrite(capsys, tmp_path: Pat
     out = tmp_path / 'report'
     assert _jaw_lab(capsys, 'report', str(bag), '--out', str(out))[0] == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    code, _, err = _jaw_lab(capsys, 'report', str(tmp_path / 'missing_bag'), '--out', str(out))
+    code, _, err = _jaw_lab(capsys, 'report', str(bag), '--out', str(out))
     line = _one_line(err)
     assert code == 2 and str(out) in line and 'not empty' in line and '--overwrite' in line
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # report.md and summary.json kept
@@ -97,13 +95,13 @@ def test_report_refuses_an_earlier_report_unless_overwrite(capsys, tmp_path: Pat
     assert not [p for p in out.iterdir() if p.name.endswith('.tmp')]
 
 
-def test_overwrite_empties_only_a_jaw_lab_output(tmp_path: Path) -> None:
+def test_overwrite_replaces_only_an_earlier_output_of_the_same_command(capsys, tmp_path: Path, bag: Path) -> None:
     other = tmp_path / 'thesis'
     other.mkdir()
     (other / 'chapter1.tex').write_text('precious')
-    with pytest.raises(Exception, match='--overwrite empties only an earlier jaw-lab output folder'):
-        prepare_out_dir(other, overwrite=True)
-    assert (other / 'chapter1.tex').read_text() == 'precious'
+    code, _, err = _jaw_lab(capsys, 'report', str(bag), '--out', str(other), '--overwrite')
+    assert code == 2 and '--overwrite replaces only an earlier `jaw-lab report` output' in _one_line(err)
+    assert [p.name for p in other.iterdir()] == ['chapter1.tex'] and (other / 'chapter1.tex').read_text() == 'precious'
 
 
 def test_run_marks_its_folder_complete_or_incomplete(capsys, tmp_path: Path) -> None:

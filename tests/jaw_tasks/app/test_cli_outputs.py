@@ -1,0 +1,205 @@
+"""Issue 25, items 1, 2, 8, 9, 10 and 13: no sub-command destroys data, bad input is refused (exit 2) first.
+
+Every case runs the real ``jaw-lab`` entry point (:func:`jaw_tasks.app.cli.main`) on the real file
+system and checks the exit code, the one line on stderr and, byte for byte, what is left on disk.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from jaw_tasks.app.cli import main
+from jaw_tasks.core.output_paths import MARKER_FILE, output_folder
+from jaw_tasks.core.tasks import make_task
+from jaw_tasks.io.formats import read_tracking
+from tests.support.paths import checkout_env
+from tests.support.report_cases import record_library_run
+from tests.support.study_cases import tiny_spec
+
+
+def _jaw_lab(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str]:
+    """The exit code and the one line ``jaw-lab`` printed on stderr (no traceback)."""
+    code = main(list(argv))
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert 'Traceback' not in err, err
+    return code, lines[-1] if lines else ''
+
+
+def _contents(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob('*')) if p.is_file()}
+
+
+@pytest.fixture(scope='module')
+def run_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A run folder as ``jaw-lab run`` leaves it: its marker, summary.json, timeseries.csv and the bag."""
+    out = tmp_path_factory.mktemp('runs') / 'run'
+    with output_folder(out, 'run') as folder:
+        record_library_run(make_task('clench_ip', duration_s=0.05, force_ramp_s=0.02), folder.path / 'bag')
+        (folder.path / 'summary.json').write_text('{"status": "complete"}')
+        (folder.path / 'timeseries.csv').write_text('t_s\n0.0\n')
+        folder.commit()
+    return out
+
+
+def test_report_overwrite_of_the_run_folder_it_reads_deletes_nothing(capsys, run_folder: Path) -> None:
+    before = _contents(run_folder)
+    code, line = _jaw_lab(capsys, 'report', str(run_folder / 'bag'), '--out', str(run_folder), '--overwrite')
+    assert code == 2 and line == (f'jaw-lab report: --out {run_folder}: holds the input {run_folder / "bag"} of this '
+                                  'command; choose another --out')
+    assert _contents(run_folder) == before
+
+
+@pytest.mark.slow
+def test_a_failing_report_leaves_the_earlier_report_intact(capsys, tmp_path: Path, run_folder: Path) -> None:
+    out = tmp_path / 'report'
+    assert _jaw_lab(capsys, 'report', str(run_folder / 'bag'), '--out', str(out))[0] == 0
+    good = _contents(out)
+    broken = tmp_path / 'broken_bag'
+    broken.mkdir()
+    mcap = next((run_folder / 'bag').glob('*.mcap'))
+    (broken / mcap.name).write_bytes(mcap.read_bytes()[:len(mcap.read_bytes()) // 2])  # an unclosed, cut file
+    code, line = _jaw_lab(capsys, 'report', str(broken), '--out', str(out), '--overwrite')
+    assert code == 1 and line.startswith(f'jaw-lab report: the earlier output in {out} is kept as it was')
+    assert _contents(out) == good
+    kept = [p for p in tmp_path.iterdir() if p.name.startswith('report.incomplete-')]
+    assert len(kept) == 1 and str(broken) in (kept[0] / 'report.md').read_text()
+    code, _ = _jaw_lab(capsys, 'report', str(run_folder / 'bag'), '--out', str(out), '--overwrite')
+    assert code == 0 and json.loads((out / MARKER_FILE).read_text()) == {'command': 'report'}
+
+
+@pytest.mark.parametrize('option', ['--c3d', '--trc', '--csv'])
+def test_export_refuses_an_existing_file_unless_overwrite(capsys, tmp_path: Path, run_folder: Path,
+                                                          option: str) -> None:
+    path = tmp_path / f'motion.{option[2:]}'
+    path.write_bytes(b'an unrelated file')
+    code, line = _jaw_lab(capsys, 'export', str(run_folder / 'bag'), option, str(path))
+    assert code == 2 and line == f'jaw-lab export: {option} {path}: exists; choose another file or add --overwrite'
+    assert path.read_bytes() == b'an unrelated file'
+    assert _jaw_lab(capsys, 'export', str(run_folder / 'bag'), option, str(path), '--overwrite')[0] == 0
+    assert read_tracking(path).n == 5  # 50 ms at 100 Hz, read back by the project's own reader
+    assert sorted(tmp_path.iterdir()) == [path]  # no partial file left
+    code, line = _jaw_lab(capsys, 'export', str(run_folder / 'bag'), option, str(tmp_path))
+    assert code == 2 and line == f'jaw-lab export: {option} {tmp_path}: is a folder; give a file name'
+
+
+@pytest.mark.parametrize('command', ['report', 'replay', 'export', 'bag'])
+@pytest.mark.parametrize('what', ['missing', 'not_a_bag', 'empty_folder'])
+def test_a_missing_or_non_bag_input_is_refused_before_anything_is_written(capsys, tmp_path: Path, command: str,
+                                                                          what: str) -> None:
+    given = tmp_path / what
+    if what == 'not_a_bag':
+        given.write_text('t_s,x\n0,1\n')
+    elif what == 'empty_folder':
+        given.mkdir()
+    argv = {'report': ['report', str(given), '--out', str(tmp_path / 'r')], 'replay': ['replay', str(given)],
+            'export': ['export', str(given), '--csv', str(tmp_path / 'r.csv')], 'bag': ['bag', 'repair', str(given)]}
+    code, line = _jaw_lab(capsys, *argv[command])
+    why = {'missing': f'{given}: no such bag folder or file',
+           'not_a_bag': f'{given}: not an MCAP file (no MCAP magic at its start)',
+           'empty_folder': f'{given}: neither metadata.yaml nor an .mcap file in the folder'}[what]
+    assert code == 2 and line == f'jaw-lab {"bag" if command == "bag" else command}: {why}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ([what] if what != 'missing' else [])
+
+
+def test_every_output_path_is_checked_before_anything_runs(capsys, tmp_path: Path) -> None:
+    user = tmp_path / 'my_folder'
+    user.mkdir()
+    (user / 'notes.txt').write_text('mine')
+    track = tmp_path / 'track.csv'
+    track.write_text('never read')
+    unwritable = '/proc/jaw_lab_out'
+    cases = [(['stream', str(track), '--out', str(user)], f'--out {user}: output folder exists and is not empty'),
+             (['stream', str(track), '--out', unwritable], f'--out {unwritable}: cannot write in /proc'),
+             (['validate', '--out', unwritable], f'--out {unwritable}: cannot write in /proc'),
+             (['validate', '--out', str(user)], f'--out {user}: output folder exists and is not empty'),
+             (['experiments', '--out', unwritable], f'--out {unwritable}: cannot write in /proc'),
+             (['compare', str(user), str(user), '--out', unwritable], f'--out {unwritable}: cannot write in /proc'),
+             (['study', str(track.with_name('s.yaml')), '--out', str(user)],
+              f'--out {user}: not a study folder (none of study.yaml, results.parquet, fit.json)'),
+             (['run', 'rest_to_open', '--no-ros', '--out', unwritable], f'--out {unwritable}: cannot write in /proc')]
+    track.with_name('s.yaml').write_text(yaml.safe_dump(tiny_spec()))
+    for argv, why in cases:
+        code, line = _jaw_lab(capsys, *argv)
+        assert code == 2 and line.startswith(f'jaw-lab {argv[0]}: {why}'), (argv, line)
+    assert _contents(user) == {'notes.txt': b'mine'}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['my_folder', 's.yaml', 'track.csv']
+
+
+def _bad_muscle_config(tmp_path: Path) -> Path:
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml.safe_dump({'controller': {'bounds': {'XYZ': [0.0, 0.5]}}}))
+    return path
+
+
+@pytest.mark.parametrize('argv', [['run', 'rest_to_open', '--no-ros'], ['run', 'rest_to_open'],
+                                  ['run', 'clench_ip', '--processes'], ['experiments']])
+def test_an_unknown_muscle_in_a_config_is_refused_before_anything_starts(capsys, tmp_path: Path,
+                                                                        argv: list[str]) -> None:
+    config = _bad_muscle_config(tmp_path)
+    code, line = _jaw_lab(capsys, *argv, '--config', str(config), '--out', str(tmp_path / 'out'))
+    assert code == 2 and line.startswith(f"jaw-lab {argv[0]}: {config}: controller.bounds: unknown muscle 'XYZ'")
+    assert not (tmp_path / 'out').exists()
+
+
+def test_an_unknown_muscle_in_one_study_run_refuses_the_study(capsys, tmp_path: Path) -> None:
+    spec = tiny_spec()
+    spec['patients'][1]['bounds'] = {'XYZ': [0.0, 0.3]}
+    path = tmp_path / 'study.yaml'
+    path.write_text(yaml.safe_dump(spec))
+    code, line = _jaw_lab(capsys, 'study', str(path), '--out', str(tmp_path / 'out'), '--quiet')
+    assert code == 2 and "controller.bounds: unknown muscle 'XYZ'" in line and 'stiff' in line
+    assert not (tmp_path / 'out').exists()
+
+
+def test_an_option_the_task_does_not_take_names_the_tasks_that_do(capsys, tmp_path: Path) -> None:
+    code, line = _jaw_lab(capsys, 'run', 'rest_to_open', '--no-ros', '--bite-force-N', '50',
+                          '--out', str(tmp_path / 'out'))
+    assert code == 2 and line == ('jaw-lab run: --bite-force-N: task rest_to_open does not take it; the tasks '
+                                  'that do: clench_dev10, clench_dev15, clench_ip')
+    assert not (tmp_path / 'out').exists()
+
+
+def test_a_second_run_into_a_locked_folder_is_refused_and_mixes_nothing(capsys, tmp_path: Path) -> None:
+    out = tmp_path / 'run'
+    with output_folder(out, 'run') as folder:  # the first run, still writing
+        (folder.path / 'summary.json').write_text('{"status": "incomplete"}')
+        code, line = _jaw_lab(capsys, 'run', 'rest_to_open', '--no-ros', '--duration-s', '0.01', '--out', str(out),
+                              '--overwrite')
+        assert code == 2 and f'--out {out}: another jaw-lab command (pid' in line
+        assert _contents(out) == {MARKER_FILE: b'{"command": "run"}', 'summary.json': b'{"status": "incomplete"}'}
+        folder.commit()
+    assert _jaw_lab(capsys, 'run', 'rest_to_open', '--no-ros', '--duration-s', '0.01', '--out', str(out),
+                    '--overwrite')[0] == 0
+    assert json.loads((out / 'summary.json').read_text())['status'] == 'complete'
+
+
+#: Runs ``jaw-lab`` in a Python where rclpy cannot be imported (as after ``pip install .`` without ``[ros]``).
+WITHOUT_RCLPY = ('import sys\n'
+                 'class NoRclpy:\n'
+                 '    @staticmethod\n'
+                 '    def find_spec(name, path=None, target=None):\n'
+                 '        if name.partition(".")[0] == "rclpy":\n'
+                 '            raise ModuleNotFoundError(f"No module named {name!r}", name=name)\n'
+                 'sys.meta_path.insert(0, NoRclpy)\n'
+                 'from jaw_tasks.app.cli import main\n'
+                 'sys.exit(main(sys.argv[1:]))\n')
+
+
+@pytest.mark.parametrize(('argv', 'instead'), [(['run', 'rest_to_open'], ' (or --no-ros)'),
+                                               (['stream', 'track.csv'], ''),
+                                               (['experiments'], '')])
+def test_without_the_ros_extra_the_graph_is_refused_before_anything_is_created(tmp_path: Path, argv: list[str],
+                                                                               instead: str) -> None:
+    (tmp_path / 'track.csv').write_text('never read')
+    done = subprocess.run([sys.executable, '-c', WITHOUT_RCLPY, *argv, '--out', 'out'], cwd=tmp_path,
+                          capture_output=True, text=True, env=checkout_env(), timeout=300)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.strip() == (f"jaw-lab {argv[0]}: the ROS graph needs `pip install 'jaw_lab[ros]'`{instead}; "
+                                   'rclpy is not installed')
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['track.csv']
