@@ -59,7 +59,7 @@ from jaw_tasks.analysis.report_tables import (
     muscle_tables,
     qp_table,
 )
-from jaw_tasks.analysis.series import series_from_bag
+from jaw_tasks.analysis.series import series_cut_at_end
 from jaw_tasks.bag.status import incomplete_reason
 from jaw_tasks.core.errors import TaskError
 from jaw_tasks.core.goals import missed_goals
@@ -168,13 +168,17 @@ def report_run(bag: Path, label: str, out_dir: Path) -> RunReport:
     TaskError
         The bag cannot be read or does not hold a run (BagError names the file).
     """
-    series = series_from_bag(bag)
+    series, cut = series_cut_at_end(bag)
+    incomplete = incomplete_reason(bag)
+    if cut:  # a run stopped in its last step(s): the complete steps, marked
+        truncated = f'truncated: the last {cut} of {series.n + cut} recorded steps lack messages; {series.n} reported'
+        incomplete = f'{incomplete}; {truncated}' if incomplete else truncated
     hold = hold_from_s(series)
     figures = (plot_incisor(series, out_dir / f'{label}_incisor.png', label),
                plot_muscles(series, out_dir / f'{label}_muscles.png', label),
                plot_start_end_postures(series, out_dir / f'{label}_postures.png'))
     summary = summarize(series, hold_from_s=hold)
-    return RunReport(label, bag, series, hold, summary, figures, incomplete_reason(bag), tuple(missed_goals(summary)))
+    return RunReport(label, bag, series, hold, summary, figures, incomplete, tuple(missed_goals(summary)))
 
 
 def _stderr(message: str) -> None:

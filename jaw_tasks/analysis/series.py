@@ -200,6 +200,30 @@ def series_from_bag(bag: Path | str | BagContents, model: JawModel | None = None
     return series
 
 
+def series_cut_at_end(bag: Path | str | BagContents, model: JawModel | None = None) -> tuple[TimeSeries, int]:
+    """The series of ``bag`` and how many of its last recorded steps were left out for lacking a message.
+
+    A run stopped in the middle of a step (killed, its bag repaired) records that step's
+    activations but not all of its state, muscles or diagnostics. Such steps at the end are left
+    out and counted; a step without all its messages anywhere else is an error, as in
+    :func:`series_from_bag`.
+
+    Raises
+    ------
+    BagError
+        As :func:`series_from_bag`, also for a step lacking a message before the last complete one.
+    """
+    contents = bag if isinstance(bag, BagContents) else read_bag(bag)
+    try:
+        return series_from_bag(contents, model), 0
+    except BagError as strict:
+        series = series_from_bag(contents, model, complete_steps_only=True)
+        _, rows_ns = _decode(contents, ACTIVATIONS, joint_state_from_cdr, _joint_stamp)
+        if not np.array_equal(np.round(series['t_s'] * 1e9).astype(np.int64), rows_ns[:series.n]):
+            raise strict from None  # a gap inside the run, not a cut at its end
+        return series, len(rows_ns) - series.n
+
+
 def _late_steps(contents: BagContents, rows_ns: NDArray[np.int64], h_ns: int) -> Array:
     """Per row: 1.0 if a ``/jaw/simulator/late_steps`` message marks the step, else 0.0.
 

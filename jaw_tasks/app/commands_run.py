@@ -22,6 +22,7 @@ from jaw_tasks.app.errors import (
     PROJECT_ERRORS,
     describe,
     is_interrupt,
+    one_line,
     report_error,
 )
 from jaw_tasks.app.preflight import make_task_checked, require_ros
@@ -32,6 +33,7 @@ from jaw_tasks.core.outputs import (
     COMPLETE,
     INCOMPLETE,
     STARTED_REASON,
+    naming,
     write_status,
 )
 
@@ -139,7 +141,8 @@ def _run_into(folder: OutputFolder, args: argparse.Namespace, task: Any, config:
                               lookahead_steps=max(LOOKAHEAD_STEPS, period), pin_cpus=not args.no_pin_cpus)
             if graph.exit_status != 0 or graph.series is None:
                 why = 'interrupted' if graph.exit_status == EXIT_INTERRUPTED else 'the graph failed'
-                reason = f'{why} (exit {graph.exit_status}): {"; ".join(graph.errors) or "incomplete run"}'
+                errors = '; '.join(map(one_line, graph.errors)) or 'incomplete run'  # a node's traceback as one line
+                reason = f'{why} (exit {graph.exit_status}): {errors}'
                 write_status(out, INCOMPLETE, reason, task=task.name, bag=graph.bag_path, steps=graph.steps)
                 print(f'jaw-lab run: {task.name}: {reason}; bag kept at {graph.bag_path}', file=sys.stderr)
                 return graph.exit_status or EXIT_FAILED
@@ -154,7 +157,12 @@ def _run_into(folder: OutputFolder, args: argparse.Namespace, task: Any, config:
                       f'"Real time"; try a larger --h-s)', file=sys.stderr)
         wall = time.perf_counter() - started
         summary = summarize(series, hold_from_s=task.force_ramp_s if task.is_clench else None)
-        series.to_csv(out / '.timeseries.csv.tmp').replace(out / 'timeseries.csv')
+        partial = out / '.timeseries.csv.tmp'
+        try:
+            series.to_csv(partial).replace(out / 'timeseries.csv')
+        except OSError as err:  # a full disk: name the file, leave no partial copy
+            partial.unlink(missing_ok=True)
+            raise naming(err, out / 'timeseries.csv') from err
     except (*PROJECT_ERRORS, OSError, KeyboardInterrupt, SystemError) as err:
         if isinstance(err, SystemError) and not is_interrupt(err):
             raise

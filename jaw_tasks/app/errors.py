@@ -42,6 +42,17 @@ def describe(err: BaseException) -> str:
     return str(err) or type(err).__name__
 
 
+def one_line(message: str) -> str:
+    """``message`` as one line: of a multi-line one (a node's traceback), its first line and its last.
+
+    A traceback's last line names the exception and its message; the first says who reported it.
+    """
+    lines = [line.strip() for line in message.strip().splitlines() if line.strip()]
+    if len(lines) <= 1:
+        return lines[0] if lines else ''
+    return f'{lines[0]} ... {lines[-1]}'
+
+
 def exit_code(err: BaseException) -> int:
     """The exit code of a command that ended with ``err``."""
     if is_interrupt(err):

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from jaw_tasks.analysis.report import ReportResult, write_report
 from jaw_tasks.analysis.report_tables import Table
-from jaw_tasks.app.errors import EXIT_INTERRUPTED, describe
+from jaw_tasks.app.errors import EXIT_INTERRUPTED, describe, one_line
 from jaw_tasks.core.capacity import Capacity, CapacityCriteria, find_capacity
 from jaw_tasks.core.errors import InputError, TaskError
 from jaw_tasks.core.goals import missed_goals
@@ -186,8 +186,9 @@ def _run_stages(out_dir: Path, progress: Callable[[str], None], config: RunConfi
         if run.exit_status == EXIT_INTERRUPTED:  # the graph caught the SIGINT; stop here as well
             raise KeyboardInterrupt
         if run.exit_status != 0:
-            failures.append(f'{label}: exit status {run.exit_status}: {"; ".join(run.errors)}')
-            progress(f'    failed: {"; ".join(run.errors)}')
+            errors = '; '.join(map(one_line, run.errors))  # a node's traceback as one line
+            failures.append(f'{label}: exit status {run.exit_status}: {errors}')
+            progress(f'    failed: {errors}')
         else:
             progress(f'    {run.steps} steps in {run.wall_time_s:.1f} s')
         if run.series is not None:

@@ -10,6 +10,7 @@ a metadata record ``rosbag2`` whose ``serialized_metadata`` is the bag metadata
 
 from __future__ import annotations
 
+import contextlib
 import os
 from importlib.metadata import version
 from importlib.util import find_spec
@@ -242,8 +243,11 @@ class BagWriter:
         if not (type(log_time_ns) is int and type(publish_time_ns) is int and type(sequence) is int
                 and 0 <= log_time_ns < 2**64 and 0 <= publish_time_ns < 2**64 and 0 <= sequence < 2**32):
             _refuse_times(topic, log_time_ns, publish_time_ns, sequence)
-        writer.add_message(entry.channel_id, log_time_ns, bytes(data), publish_time_ns,
-                           sequence)
+        try:
+            writer.add_message(entry.channel_id, log_time_ns, bytes(data), publish_time_ns, sequence)
+        except OSError as err:  # mcap wrote a full chunk: a full disk
+            msg = f'{self.mcap_path}: cannot write: {err.strerror or err}'
+            raise RecorderError(msg) from err
         self._counts[topic] = count
         self._start_ns = min(self._start_ns, log_time_ns)
         self._end_ns = max(self._end_ns, log_time_ns)
@@ -266,14 +270,19 @@ class BagWriter:
         Raises
         ------
         RecorderError
-            If the writer is not open.
+            If the writer is not open, or the file cannot be written (a full disk); the message
+            names the file.
         """
         writer = self._require_open()
-        writer.flush()
-        if self._file is not None:
-            if fsync:
-                os.fsync(self._file.fileno())
-            self._file_pos = self._file.tell()
+        try:
+            writer.flush()
+            if self._file is not None:
+                if fsync:
+                    os.fsync(self._file.fileno())
+                self._file_pos = self._file.tell()
+        except OSError as err:
+            msg = f'{self.mcap_path}: cannot write: {err.strerror or err}'
+            raise RecorderError(msg) from err
         self._chunk_messages = 0
 
     def close(self) -> None:
@@ -293,12 +302,15 @@ class BagWriter:
             writer.flush()
             writer.add_metadata('rosbag2', {'serialized_metadata': _dump(metadata)})
             writer.finish()
-        except (OSError, McapError) as err:
-            msg = f'cannot finish bag {self.folder}: {err}'
-            raise RecorderError(msg) from err
-        finally:
             if self._file is not None:
                 self._file.close()
+        except (OSError, McapError) as err:
+            if self._file is not None:
+                with contextlib.suppress(OSError):  # the error is the one raised below
+                    self._file.close()
+            reason = err.strerror if isinstance(err, OSError) and err.strerror else err
+            msg = f'cannot finish bag {self.folder}: {self.mcap_path.name}: {reason}'
+            raise RecorderError(msg) from err
         tmp = self.folder / 'metadata.yaml.tmp'
         try:
             tmp.write_text(_dump({'rosbag2_bagfile_information': metadata}), encoding='utf-8')

@@ -64,6 +64,7 @@ def _serve(conn: Connection) -> None:
         conn.send((_FAILED, str(err)))
         return
     conn.send((_READY, None))
+    reported = False
     try:
         while True:
             try:
@@ -83,10 +84,15 @@ def _serve(conn: Connection) -> None:
                     writer.close()
                     conn.send((_DONE, writer.message_count))
                     return
-    except RecorderError as err:
+    except RecorderError as err:  # a full disk too: the message names the file
         conn.send((_FAILED, str(err)))
+        reported = True
     finally:
-        writer.close()
+        try:
+            writer.close()
+        except RecorderError as err:
+            if not reported:  # the parent is gone: nobody else says it
+                print(f'bag writer: {err}', file=sys.stderr)
 
 
 class BagWriterProcess:

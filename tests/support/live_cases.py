@@ -55,4 +55,8 @@ def run_live_driver_case(out_dir: Path, processes: bool) -> StreamGraphRun:
                               body_in_rigid_body=tuple(seven(registration)), horizon_s=0.1, processes=processes)
     finally:
         driver.terminate()
-        driver.wait(timeout=10)
+        try:
+            driver.wait(timeout=120)  # a guard: on a busy machine its shutdown took more than 10 s
+        except subprocess.TimeoutExpired:
+            driver.kill()
+            driver.wait()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from jaw_sim.model import ModelConfig, build_model
-from jaw_tasks.analysis.series import series_from_bag
+from jaw_tasks.analysis.series import series_cut_at_end, series_from_bag
 from jaw_tasks.core.errors import BagError
 from jaw_tasks.core.tasks import make_task
 from tests.support.report_cases import (
@@ -61,6 +61,20 @@ def test_series_from_bag_names_the_file_of_a_bag_missing_a_step(tmp_path: Path) 
     kept = np.flatnonzero(np.abs(run.series['t_s'] - 0.007) > 1e-9)
     assert partial.n == run.series.n - 1 == len(kept)
     np.testing.assert_allclose(partial['muscle_tension_N'], run.series['muscle_tension_N'][kept], atol=EXACT)
+
+
+def test_a_run_cut_in_its_last_step_gives_its_complete_steps_and_the_count_cut(tmp_path: Path) -> None:
+    """Issue 25 item 12: the activations of the last step recorded, its muscles not (killed mid-step)."""
+    task = make_task('clench_ip', duration_s=0.02, force_ramp_s=0.01)
+    cut = record_library_run(task, tmp_path / 'cut', skip={'/jaw/muscles': 19})
+    series, n_cut = series_cut_at_end(cut.bag)
+    assert (series.n, n_cut) == (19, 1) and cut.series.n == 20
+    np.testing.assert_allclose(series['muscle_tension_N'], cut.series['muscle_tension_N'][:19], rtol=0, atol=EXACT)
+    whole, none_cut = series_cut_at_end(record_library_run(task, tmp_path / 'whole').bag)
+    assert (whole.n, none_cut) == (20, 0)
+    gap = record_library_run(task, tmp_path / 'gap', skip={'/jaw/muscles': 7})
+    with pytest.raises(BagError, match=r'/jaw/muscles at t = 0\.007000 s'):  # a gap inside the run stays an error
+        series_cut_at_end(gap.bag)
 
 
 def test_a_clench_bag_without_force_targets_is_refused(tmp_path: Path) -> None:

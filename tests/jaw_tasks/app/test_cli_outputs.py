@@ -8,13 +8,16 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 import yaml
 
 from jaw_tasks.app.cli import main
+from jaw_tasks.bag.status import incomplete_reason
 from jaw_tasks.core.output_paths import MARKER_FILE, output_folder
+from jaw_tasks.core.outputs import COMPLETE, INCOMPLETE, STARTED_REASON, read_status, write_status
 from jaw_tasks.core.tasks import make_task
 from jaw_tasks.io.formats import read_tracking
 from tests.support.paths import checkout_env
@@ -203,3 +206,59 @@ def test_without_the_ros_extra_the_graph_is_refused_before_anything_is_created(t
     assert done.stderr.strip() == (f"jaw-lab {argv[0]}: the ROS graph needs `pip install 'jaw_lab[ros]'`{instead}; "
                                    'rclpy is not installed')
     assert sorted(p.name for p in tmp_path.iterdir()) == ['track.csv']
+
+
+@pytest.mark.slow
+def test_a_bag_cut_in_its_last_step_is_reported_with_its_complete_steps_and_marked(capsys, tmp_path: Path) -> None:
+    """Issue 25 item 12: a run stopped in its last step (its activations recorded, its muscles not)."""
+    task = make_task('clench_ip', duration_s=0.05, force_ramp_s=0.02)
+    bag = record_library_run(task, tmp_path / 'cut', skip={'/jaw/muscles': 49}).bag
+    code = main(['report', str(bag), '--out', str(tmp_path / 'report')])
+    assert code == 0 and 'incomplete runs: cut' in capsys.readouterr().out
+    mark = 'INCOMPLETE: truncated: the last 1 of 50 recorded steps lack messages; 49 reported'
+    assert mark in (tmp_path / 'report' / 'report.md').read_text()
+    run = json.loads((tmp_path / 'report' / 'summary.json').read_text())['runs']['cut']
+    assert run['n_steps'] == 49 and run['incomplete'].startswith('truncated')
+
+
+def test_a_full_disk_still_marks_summary_json_incomplete_and_names_the_file(tmp_path: Path) -> None:
+    """Issue 25 item 11, the writer's side: the temporary copy lands on /dev/full (the kernel's ENOSPC)."""
+    write_status(tmp_path, INCOMPLETE, STARTED_REASON, task='rest_to_open')
+    (tmp_path / '.summary.json.tmp').symlink_to('/dev/full')
+    write_status(tmp_path, INCOMPLETE, 'disk full: bag_0.mcap', task='rest_to_open')
+    assert read_status(tmp_path) == (INCOMPLETE, 'disk full: bag_0.mcap')  # written in the earlier file's place
+    assert not (tmp_path / '.summary.json.tmp').exists()  # the partial copy removed
+    (tmp_path / '.summary.json.tmp').symlink_to('/dev/full')
+    with pytest.raises(OSError, match='No space left on device') as err:
+        write_status(tmp_path, COMPLETE)  # a complete status is never written half
+    assert err.value.filename == str(tmp_path / 'summary.json')
+    assert read_status(tmp_path) == (INCOMPLETE, 'disk full: bag_0.mcap')
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path) -> Iterator[Path]:
+    """A 2 MB tmpfs (needs the right to mount, as root in a container)."""
+    mount = tmp_path / 'small_disk'
+    mount.mkdir()
+    if subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=2m', 'tmpfs', str(mount)], capture_output=True).returncode:
+        pytest.skip('cannot mount a tmpfs here; the /dev/full test covers the writer')
+    try:
+        yield mount
+    finally:
+        subprocess.run(['umount', str(mount)], check=True)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_run_that_fills_the_disk_says_so_in_one_line_and_stays_marked(small_disk: Path) -> None:
+    """Issue 25 item 11: 2 s of recording do not fit in 2 MB."""
+    out = small_disk / 'run'
+    done = subprocess.run([sys.executable, '-m', 'jaw_tasks.app.cli', 'run', 'rest_to_open', '--duration-s', '2',
+                           '--out', str(out)], capture_output=True, text=True, env=checkout_env(), timeout=900)
+    assert done.returncode == 1 and 'Traceback' not in done.stderr, done.stderr
+    problem = f'{out / "bag" / "bag_0.mcap"}: cannot write: No space left on device'
+    assert done.stderr.strip().splitlines()[-1].startswith('jaw-lab run: rest_to_open: the graph failed (exit 1): ')
+    assert problem in done.stderr.strip().splitlines()[-1]
+    status, reason = read_status(out)
+    assert status == INCOMPLETE and problem in reason
+    assert incomplete_reason(out / 'bag').startswith('its writer did not close the bag')

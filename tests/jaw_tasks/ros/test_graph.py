@@ -102,9 +102,13 @@ def test_force_target_without_a_bite_plane_is_an_error() -> None:
 @pytest.mark.ros
 @pytest.mark.parametrize('period', [1, 10])
 def test_streamer_on_the_critical_path_equals_library_loop(tmp_path: Path, period: int) -> None:
-    """Lookahead = clock period: the targets of the last step of each period come with the next tick."""
+    """Lookahead = clock period: the targets of the last step of each period come with the next tick.
+
+    Lock-step equality does not depend on the wall clock: the answer timeout is only a guard against
+    a dead controller, as long as the whole run's (the start-up of the nodes on a busy machine counts).
+    """
     run = run_graph('rest_to_open', RunConfig(), tmp_path, task_options=SHORT, marker_rate_hz=0.0,
-                    clock_period_steps=period, lookahead_steps=period, timeout_s=120)
+                    clock_period_steps=period, lookahead_steps=period, timeout_s=120, activation_timeout_s=120)
     assert run.exit_status == 0, run.errors
     assert run.recorded[m.CLOCK] == 100 // period  # t_0 .. t_99: the state after the last step is not published
     assert_series_equal(run.series, library('rest_to_open', SHORT), atol=1e-9)

@@ -14,6 +14,7 @@ import pytest
 import yaml
 
 from jaw_tasks.bag.reader import read_bag
+from jaw_tasks.core.errors import BagError
 from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.core.tasks import make_task
 from jaw_tasks.ros.domain import DOMAIN_IDS
@@ -107,25 +108,45 @@ def test_processes_graph_equals_library_loop(processes) -> None:
     assert_series_equal(processes.series, library('rest_to_open', SHORT), atol=1e-9)
 
 
+def _states_on_disk(mcap: Path) -> int:
+    """``/jaw/state`` messages in the complete chunks of the bag file being written (0 before its header)."""
+    try:
+        return read_bag(mcap, allow_truncated=True).message_count(m.STATE)
+    except BagError:
+        return 0
+
+
+#: The recorder is killed once this many states are on disk, whatever the machine's speed.
+KILL_AFTER_STATES = 100
+#: Only a hung process takes this long, s (a guard, not a measure of speed).
+HANG_GUARD_S = 600.0
+
+
 @pytest.mark.slow
 @pytest.mark.ros
 @pytest.mark.parametrize('writer_too', [False, True])
 def test_recorder_killed_with_sigkill_leaves_a_readable_bag(tmp_path: Path, writer_too: bool) -> None:
     """SIGKILL of the recorder: its writer process closes the bag with all it was sent. SIGKILL of
-    both: the bag is readable up to its last complete chunk."""
+    both: the bag is readable up to its last complete chunk.
+
+    The kill follows a condition seen in the bag (:data:`KILL_AFTER_STATES` states in complete
+    chunks), not a delay or a file size, so the bag holds at least those on any machine.
+    """
     procs = _start_nodes(tmp_path, {'duration_s': 20.0})
     mcap = tmp_path / 'bag' / 'bag_0.mcap'
     try:
-        deadline = time.monotonic() + 90
-        while (not mcap.exists() or mcap.stat().st_size < 200_000) and time.monotonic() < deadline:
-            time.sleep(0.1)
+        on_disk, hang_guard = 0, time.monotonic() + HANG_GUARD_S
+        while on_disk <= KILL_AFTER_STATES and procs['simulator'].poll() is None and time.monotonic() < hang_guard:
+            time.sleep(0.05)
+            on_disk = _states_on_disk(mcap)
+        assert procs['simulator'].poll() is None, 'the run ended before the recorder could be killed'
         (writer,) = _children(procs['recorder'].pid)
         procs['recorder'].kill()
         if writer_too:
             os.kill(writer, signal.SIGKILL)
         procs['recorder'].wait()
-        deadline = time.monotonic() + 30
-        while Path(f'/proc/{writer}').exists() and time.monotonic() < deadline:  # reparented: reaped by init
+        # reparented: reaped by init once it has closed the bag (or been killed)
+        while Path(f'/proc/{writer}').exists() and time.monotonic() < hang_guard:
             time.sleep(0.05)
     finally:
         _stop(procs)
@@ -133,7 +154,7 @@ def test_recorder_killed_with_sigkill_leaves_a_readable_bag(tmp_path: Path, writ
     contents = read_bag(tmp_path / 'bag', allow_truncated=writer_too)
     assert contents.truncated == writer_too
     stamps = [msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec for msg in decode_topic(contents, m.STATE)]
-    assert len(stamps) > 100
+    assert len(stamps) >= on_disk > KILL_AFTER_STATES  # what was on disk at the kill, and (writer alive) more
     assert stamps == [i * 1_000_000 for i in range(len(stamps))]  # a gap-free prefix of the run
 
 
