@@ -160,12 +160,14 @@ def run_live_graph(input_topic: str, out_dir: str | Path, duration_s: float, run
                    body_in_rigid_body: tuple[float, ...] | None = None, initial_posture: str = 'REST',
                    point: str = 'lower_incisor', horizon_s: float = 0.05, delay_s: float = 0.0,
                    timeout_s: float = 120.0, processes: bool = False, pin_cpus: bool = True,
-                   measure_latency: bool = False) -> StreamGraphRun:
+                   measure_latency: bool = False, activation_timeout_s: float = 10.0) -> StreamGraphRun:
     """The real-time graph tracking a live driver's ``geometry_msgs/PoseStamped`` on ``input_topic``.
 
     ``mocap_source`` relays it (registration ``tracker_to_skull``, ``body_in_rigid_body``: 7 values
     ``[x, y, z, qx, qy, qz, qw]`` each, identity by default) for ``duration_s`` of simulated time.
-    ``processes``, ``pin_cpus``, ``measure_latency``: as :func:`run_stream_graph`.
+    ``processes``, ``pin_cpus``, ``measure_latency``: as :func:`run_stream_graph`;
+    ``activation_timeout_s``: the simulator's wait for the first answer, s (as in
+    :func:`~jaw_tasks.ros.graph.run_graph`).
     """
     config = run_config or RunConfig()
     model = build_model(config.model)
@@ -187,7 +189,8 @@ def run_live_graph(input_topic: str, out_dir: str | Path, duration_s: float, run
                          **parameter_overrides('model', config.model)},
         'simulator': {'use_sim_time': True, 'h_s': h, 'lock_step': False, **parameter_overrides('model', config.model),
                       'initial_posture': initial_posture, 'duration_s': float(duration_s), 'min_subscribers': 2,
-                      'marker_rate_hz': 0.0, 'clock_period_s': CLOCK_PERIOD_STEPS * h},
+                      'marker_rate_hz': 0.0, 'clock_period_s': CLOCK_PERIOD_STEPS * h,
+                      'activation_timeout_s': float(activation_timeout_s)},
     }
     return _finish(params, timeout_s, bag_path, model, point, processes, pin_cpus)
 

@@ -38,8 +38,12 @@ def seven(t: RigidTransform) -> list[float]:
     return [*t.p_m.tolist(), *quaternion_xyzw(t.R).tolist()]
 
 
-def run_live_driver_case(out_dir: Path, processes: bool) -> StreamGraphRun:
-    """Start the driver process, run the live graph (one process, or one per node), stop the driver."""
+def run_live_driver_case(out_dir: Path, processes: bool, activation_timeout_s: float = 10.0) -> StreamGraphRun:
+    """Start the driver process, run the live graph (one process, or one per node), stop the driver.
+
+    ``activation_timeout_s``: the simulator's wait for the first answer (a test gives the nodes'
+    start-up on a busy machine as long as the run's timeout).
+    """
     ip = posture('IP')
     skull_to_tracker = RigidTransform(TRACKER_TO_SKULL.R.T, -TRACKER_TO_SKULL.R.T @ TRACKER_TO_SKULL.p_m)
     static = compose(skull_to_tracker, compose(RigidTransform(ip.R, ip.p_m), SPLINT_IN_BODY))  # the static trial
@@ -52,7 +56,8 @@ def run_live_driver_case(out_dir: Path, processes: bool) -> StreamGraphRun:
         config = RunConfig(h_s=H_S, controller=ControllerConfig(chase_time_s=0.03))  # chase ~ 3 sample intervals
         return run_live_graph('/tracker/jaw/pose', out_dir, DURATION_S, config,
                               tracker_to_skull=tuple(seven(TRACKER_TO_SKULL)),
-                              body_in_rigid_body=tuple(seven(registration)), horizon_s=0.1, processes=processes)
+                              body_in_rigid_body=tuple(seven(registration)), horizon_s=0.1, processes=processes,
+                              activation_timeout_s=activation_timeout_s)
     finally:
         driver.terminate()
         try:

@@ -6,6 +6,8 @@ system and checks the exit code, the one line on stderr and, byte for byte, what
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -262,3 +264,40 @@ def test_a_run_that_fills_the_disk_says_so_in_one_line_and_stays_marked(small_di
     status, reason = read_status(out)
     assert status == INCOMPLETE and problem in reason
     assert incomplete_reason(out / 'bag').startswith('its writer did not close the bag')
+
+
+def _child_running(parent: int, module: str) -> int | None:
+    """The pid of ``parent``'s child process running ``python -m module``, if there is one (Linux /proc)."""
+    children = Path(f'/proc/{parent}/task/{parent}/children')
+    for pid in (children.read_text().split() if children.exists() else ()):
+        try:
+            if module in Path(f'/proc/{pid}/cmdline').read_bytes().decode(errors='replace').split('\0'):
+                return int(pid)
+        except FileNotFoundError:  # it ended meanwhile
+            continue
+    return None
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_recorder_killed_during_start_up_gives_a_one_line_reason(tmp_path: Path) -> None:
+    """Issue 25 item 13: Ctrl-C reaches the recorder process while it imports (its traceback is many lines)."""
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([sys.executable, '-m', 'jaw_tasks.app.cli', 'run', 'rest_to_open', '--processes',
+                             '--duration-s', '0.05', '--out', str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=checkout_env())
+    try:
+        recorder = None
+        while recorder is None and proc.poll() is None:  # killed once seen, before it has opened its bag
+            recorder = _child_running(proc.pid, 'jaw_tasks.ros.nodes.recorder')
+        assert recorder is not None and not (out / 'bag').exists(), 'the recorder was not seen starting'
+        os.kill(recorder, signal.SIGINT)
+        _, stderr = proc.communicate(timeout=600)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 1, stderr
+    status, reason = read_status(out)
+    assert status == INCOMPLETE and '\n' not in reason and 'recorder' in reason, reason
+    assert stderr.strip().splitlines()[-1].startswith('jaw-lab run: rest_to_open: the graph failed (exit 1): ')

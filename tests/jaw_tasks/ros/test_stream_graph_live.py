@@ -29,7 +29,7 @@ def test_live_driver_with_jitter_drops_and_latency_is_relayed_counted_and_record
     (late steps, incisor error: 0.24-0.29 mm mean beside two busy loops) is measured by
     ``python bench/bench_live_driver.py``, not asserted here.
     """
-    run = run_live_driver_case(tmp_path / 'live', processes)
+    run = run_live_driver_case(tmp_path / 'live', processes, activation_timeout_s=120.0)
     assert run.steps == 150, run.errors
     # the only error a busy machine may cause: late steps let the jaw lag until the monitor stops it, as it should
     # (measured beside two busy loops: 118 and 149 of 150 steps late, one run stopped at 10.2 mm), and with
