@@ -232,7 +232,10 @@ def run_graph(task_name: str, run_config: RunConfig, out_dir: Path, *, processes
                  'interrupted' if interrupted else '; '.join(errors))
     if stopped_late:  # Ctrl-C after the run had ended (its bag is complete): stop here, before decoding
         raise KeyboardInterrupt
-    contents = read_bag(bag_path, allow_truncated=True)
+    try:
+        contents = read_bag(bag_path, allow_truncated=True)
+    except BagError as err:  # no bag at all: the recorder ended before it opened one (its error is in errors)
+        return GraphRun(bag_path, None, published, {}, 0, status or 1, (*errors, str(err)), time.monotonic() - start)
     model = build_model(task.model_config(run_config.model))
     try:
         series = series_from_bag(contents, model, run_config.h_s, complete_steps_only=True)

@@ -47,5 +47,7 @@ def test_live_driver_with_jitter_drops_and_latency_is_relayed_counted_and_record
     assert len(answered) >= len(diagnostics) - 1
     warned = sum(d.level == WARN for d in answered)  # each step not interpolated is a WARN
     assert warned == sum(d.values['stream_event'] != 'interpolated' for d in answered)
-    assert int(answered[-1].values['stream.extrapolated']) == run.stream_events.get('extrapolated', 0)
+    totals = [int(d.values['stream.extrapolated']) for d in diagnostics if 'stream.extrapolated' in d.values]
+    counted = run.stream_events.get('extrapolated', 0)
+    assert totals == sorted(totals) and (totals[-1] == counted if not run.errors else totals[-1] <= counted)
     assert np.isfinite(run.tracking.error_m).all()
