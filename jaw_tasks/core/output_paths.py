@@ -167,7 +167,8 @@ def output_folder(out: Path, command: str, *, overwrite: bool = False, inputs: S
     The folder is checked (:func:`check_out_dir`) again once it is locked. Write into the yielded
     :attr:`OutputFolder.path` and call :meth:`OutputFolder.commit` when the output is complete.
     If an earlier output was kept and the command ends without committing, its partial output is
-    moved to ``<out>.incomplete-<UTC date-time>`` and ``notice`` receives a line saying so.
+    moved to ``<out>.incomplete-<UTC date-time>`` and ``notice`` receives a line saying so. A
+    command that raises before writing anything leaves no folder behind (a refusal creates nothing).
 
     Raises
     ------
@@ -179,12 +180,19 @@ def output_folder(out: Path, command: str, *, overwrite: bool = False, inputs: S
     with _folder_lock(out, option):
         check_out_dir(out, command, overwrite=overwrite, inputs=inputs, option=option)
         staged = out.is_dir() and any(out.iterdir())
+        created = not out.exists()
         path = out.with_name(f'.{out.name}.jaw-lab-new-{os.getpid()}') if staged else out
         path.mkdir(parents=True, exist_ok=not staged)
         (path / MARKER_FILE).write_text(json.dumps({'command': command}), encoding='utf-8')
         folder = OutputFolder(out, path)
         try:
             yield folder
+        except BaseException:
+            if not staged and [p.name for p in path.iterdir()] == [MARKER_FILE]:  # refused before writing
+                (path / MARKER_FILE).unlink()
+                if created:
+                    path.rmdir()
+            raise
         finally:
             if folder.staged and not folder.committed:
                 kept = out.with_name(f'{out.name}.incomplete-{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}')

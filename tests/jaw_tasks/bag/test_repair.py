@@ -65,6 +65,6 @@ def test_a_killed_writers_bag_is_refused_then_repaired(tmp_path: Path, capsys: p
 
 def test_repair_of_something_that_is_not_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     (tmp_path / 'empty').mkdir()
-    assert main(['bag', 'repair', str(tmp_path / 'empty')]) == 1
+    assert main(['bag', 'repair', str(tmp_path / 'empty')]) == 2  # bad input, refused (issue 25 item 8)
     err = capsys.readouterr().err
     assert 'Traceback' not in err and f'{tmp_path / "empty"}: neither metadata.yaml nor an .mcap file' in err

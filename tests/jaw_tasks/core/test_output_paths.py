@@ -159,3 +159,16 @@ def test_an_output_file_is_refused_if_it_exists_and_replaced_whole(tmp_path: Pat
     with replaced_file(path) as partial:
         partial.write_bytes(b'new motion')
     assert path.read_bytes() == b'new motion' and sorted(tmp_path.iterdir()) == [path]
+
+
+def test_a_command_refused_before_writing_leaves_no_folder(tmp_path: Path) -> None:
+    out = tmp_path / 'run'
+    with pytest.raises(InputError, match='probe without its point'):
+        with output_folder(out, 'stream'):
+            raise InputError('probe without its point')
+    assert sorted(tmp_path.iterdir()) == []
+    with pytest.raises(InputError):
+        with output_folder(out, 'stream') as folder:
+            (folder.path / 'bag').mkdir()  # something written: kept, for the user to see
+            raise InputError('failed later')
+    assert sorted(p.name for p in out.iterdir()) == [MARKER_FILE, 'bag']
