@@ -258,11 +258,11 @@ def test_a_run_that_fills_the_disk_says_so_in_one_line_and_stays_marked(small_di
     done = subprocess.run([sys.executable, '-m', 'jaw_tasks.app.cli', 'run', 'rest_to_open', '--duration-s', '2',
                            '--out', str(out)], capture_output=True, text=True, env=checkout_env(), timeout=900)
     assert done.returncode == 1 and 'Traceback' not in done.stderr, done.stderr
-    problem = f'{out / "bag" / "bag_0.mcap"}: cannot write: No space left on device'
-    assert done.stderr.strip().splitlines()[-1].startswith('jaw-lab run: rest_to_open: the graph failed (exit 1): ')
-    assert problem in done.stderr.strip().splitlines()[-1]
+    line = done.stderr.strip().splitlines()[-1]  # the disk fills while the bag is written or as it is closed
+    assert line.startswith('jaw-lab run: rest_to_open: the graph failed (exit 1): ')
+    assert 'bag_0.mcap' in line and 'No space left on device' in line, line
     status, reason = read_status(out)
-    assert status == INCOMPLETE and problem in reason
+    assert status == INCOMPLETE and 'bag_0.mcap' in reason and 'No space left on device' in reason
     assert incomplete_reason(out / 'bag').startswith('its writer did not close the bag')
 
 
