@@ -11,6 +11,8 @@ from pathlib import Path
 
 from jaw_tasks.app.commands_run import add_overwrite, default_out_dir, load_run_config
 from jaw_tasks.app.errors import EXIT_FAILED, EXIT_OK
+from jaw_tasks.app.preflight import require_ros
+from jaw_tasks.core.output_paths import check_out_dir
 
 #: ``jaw-lab experiments --tasks`` choices (``jaw_tasks.app.paper_experiments``: MOVEMENTS + CLENCHES +
 #: CONTACT_TASKS).
@@ -38,10 +40,15 @@ def report_command(args: argparse.Namespace) -> int:
 
     if len(args.bags) == 1 and is_study_dir(args.bags[0]):
         return study_report_command(argparse.Namespace(study_dir=args.bags[0]))
+    from jaw_tasks.bag.reader import check_bag_path  # noqa: PLC0415 - mcap only when needed
+
+    out = args.out or default_out_dir('report')
+    for bag in args.bags:
+        check_bag_path(bag)
+    check_out_dir(out, 'report', overwrite=args.overwrite, inputs=args.bags)
     from jaw_tasks.analysis.report import write_report  # noqa: PLC0415 - matplotlib only when needed
 
-    result = write_report(args.bags, args.out or default_out_dir('report'), fork=True,  # no DDS threads here
-                          overwrite=args.overwrite)
+    result = write_report(args.bags, out, fork=True, overwrite=args.overwrite)  # fork: no DDS threads here
     from jaw_tasks.analysis.foxglove_layout import write_layout  # noqa: PLC0415
     for run in result.runs:  # beside each bag: its Foxglove layout
         print(f'Foxglove layout: {write_layout(run.bag, run.series.activation_names, run.series.constraint_names)}')
@@ -69,6 +76,11 @@ def add_replay(sub: argparse._SubParsersAction) -> None:
 
 def replay_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab replay``."""
+    from jaw_tasks.bag.reader import check_bag_path  # noqa: PLC0415 - mcap only when needed
+
+    check_bag_path(args.bag)
+    if not args.open_loop:
+        require_ros(alternative='--open-loop')
     from jaw_tasks.ros.replay import open_loop, replay  # noqa: PLC0415 - rclpy only when needed
 
     if args.open_loop:
@@ -105,11 +117,15 @@ def add_experiments(sub: argparse._SubParsersAction) -> None:
 
 def experiments_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab experiments``."""
+    from jaw_tasks.core.config_check import check_run_config  # noqa: PLC0415 - the models when run
+
+    require_ros(alternative='')
+    config = load_run_config(args.config)
+    check_run_config(config, str(args.config or 'experiments'))
     from jaw_tasks.app.paper_experiments import run_experiments  # noqa: PLC0415 - rclpy only when needed
 
-    result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes,
-                             config=load_run_config(args.config), overwrite=args.overwrite, tasks=args.tasks,
-                             duration_s=args.duration_s)
+    result = run_experiments(args.out or default_out_dir('experiments'), processes=args.processes, config=config,
+                             overwrite=args.overwrite, tasks=args.tasks, duration_s=args.duration_s)
     for failure in result.failures:
         print(f'failed: {failure}', file=sys.stderr)
     print(f'report: {result.report.html.resolve()} (Markdown: {result.report.markdown.resolve()})')
@@ -135,10 +151,11 @@ def add_compare(sub: argparse._SubParsersAction) -> None:
 
 def compare_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab compare``."""
+    out = args.out or default_out_dir('compare')
+    check_out_dir(out, 'compare', overwrite=args.overwrite, inputs=(args.run_a, args.run_b))
     from jaw_tasks.analysis.compare_report import write_comparison  # noqa: PLC0415 - matplotlib only when needed
 
-    result = write_comparison(args.run_a, args.run_b, args.out or default_out_dir('compare'), labels=args.labels,
-                              overwrite=args.overwrite)
+    result = write_comparison(args.run_a, args.run_b, out, labels=args.labels, overwrite=args.overwrite)
     for problem in result.problems:
         print(f'problem: {problem}', file=sys.stderr)
     print(f'wrote {result.html} and {result.markdown}')

@@ -17,15 +17,17 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
 from jaw_inverse.errors import InverseError
 from jaw_sim.errors import JawSimError
+from jaw_tasks.app.commands_run import add_overwrite, default_out_dir
 from jaw_tasks.app.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED
 from jaw_tasks.app.foxglove_option import add_foxglove_option
+from jaw_tasks.app.preflight import require_ros
 from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.output_paths import check_out_dir, check_out_file, output_folder, replaced_file
 from jaw_tasks.core.outputs import INCOMPLETE
 from jaw_tasks.io.recording import DEFAULT_MAX_GAP_S, DEFAULT_REFERENCE_POSTURE
 
@@ -38,7 +40,8 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('stream', help='drive the graph from a tracking file (C3D, TRC, CSV, ArtiSynth probes)',
                        description=__doc__.splitlines()[0])
     p.add_argument('file', type=Path, help='tracking file (.c3d, .trc, .csv; ArtiSynth probes .art, .txt, .raw)')
-    p.add_argument('--out', type=Path, help='output folder (default: out/stream-<UTC date-time>)')
+    p.add_argument('--out', type=Path, help='output folder (default: out/stream-<UTC date-time>); must not exist '
+                   'or be empty')
     p.add_argument('--format', default='auto', choices=('auto', 'c3d', 'trc', 'csv', 'probe'),
                    help='file format (default: by suffix; .art, .probes, .txt, .raw are ArtiSynth probes)')
     p.add_argument('--length-unit', choices=('m', 'cm', 'mm'),
@@ -82,6 +85,7 @@ def add_stream(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--no-pin-cpus', action='store_true', help='with --processes: leave the CPU placement of the '
                    'node processes to the scheduler (as `jaw-lab run --processes --no-pin-cpus`)')
     add_foxglove_option(p)
+    add_overwrite(p)
     p.set_defaults(func=stream_command)
 
 
@@ -162,48 +166,64 @@ def add_export(sub: argparse._SubParsersAction) -> None:
         group.add_argument(f'--{fmt}', type=Path, metavar='FILE', help=f'write a .{fmt} file')
     p.add_argument('--rate-hz', type=float, default=100.0, help='sample rate of the file, Hz (default 100)')
     p.add_argument('--length-unit', default='mm', choices=('m', 'cm', 'mm'), help='length unit of the file')
+    p.add_argument('--overwrite', action='store_true', help='replace an existing file (default: refuse it)')
     p.set_defaults(func=export_command)
 
 
 def stream_command(args: argparse.Namespace) -> int:
     """Execute ``jaw-lab stream``."""
     from jaw_tasks.app.commands_run import load_run_config  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.core.config_check import check_run_config  # noqa: PLC0415 - loaded when run
     from jaw_tasks.core.outputs import STARTED_REASON, write_status  # noqa: PLC0415 - loaded when run
-    from jaw_tasks.ros.node_settings import MEASURED_DELAY, StreamSettings  # noqa: PLC0415 - loaded when run
+
+    out = args.out or default_out_dir('stream')
+    config = load_run_config(args.config, args.h_s)
+    require_ros(alternative='')
+    check_out_dir(out, 'stream', overwrite=args.overwrite, inputs=(args.file,))
+    check_run_config(config, str(args.config or 'stream'))
+    from jaw_tasks.ros.node_settings import MEASURED_DELAY, StreamSettings  # noqa: PLC0415 - rclpy only when needed
     from jaw_tasks.ros.stream_graph import run_stream_graph  # noqa: PLC0415 - rclpy only when needed
 
-    out = args.out or Path('out') / f'stream-{time.strftime("%Y%m%d-%H%M%S", time.gmtime())}'
     started: list[bool] = []
-
-    def start() -> None:  # the input is accepted, the graph starts: a killed run stays marked
-        write_status(out, INCOMPLETE, STARTED_REASON, file=str(args.file))
-        started.append(True)
-
     try:
         options = _read_options(args)
-        config = load_run_config(args.config, args.h_s)
         limits = _named_values(args.monitor_limit, '--monitor-limit')
         delay_s = MEASURED_DELAY if args.delay_s is None else _checked('--delay-s', args.delay_s)
         blend_s = StreamSettings.blend_s if args.blend_s is None else _checked('--blend-s', args.blend_s)
-        run = run_stream_graph(args.file, out, config, on_start=start, realtime=args.realtime,
-                               initial_posture=args.posture, point=args.track_point, read_options=options,
-                               delay_s=delay_s, blend_s=blend_s,
-                               processes=args.processes, pin_cpus=not args.no_pin_cpus,
-                               measure_latency=args.measure_latency, monitor=args.monitor,
-                               monitor_limits=limits, rotation_weight_m=args.rotation_weight_m,
-                               foxglove_port=args.foxglove)
+        with output_folder(out, 'stream', overwrite=args.overwrite, inputs=(args.file,)) as folder:
+            def start() -> None:  # the input is accepted, the graph starts: a killed run stays marked
+                write_status(folder.path, INCOMPLETE, STARTED_REASON, file=str(args.file))
+                started.append(True)
+
+            try:
+                run = run_stream_graph(args.file, folder.path, config, on_start=start, realtime=args.realtime,
+                                       initial_posture=args.posture, point=args.track_point, read_options=options,
+                                       delay_s=delay_s, blend_s=blend_s,
+                                       processes=args.processes, pin_cpus=not args.no_pin_cpus,
+                                       measure_latency=args.measure_latency, monitor=args.monitor,
+                                       monitor_limits=limits, rotation_weight_m=args.rotation_weight_m,
+                                       foxglove_port=args.foxglove)
+            except (TaskError, JawSimError, InverseError, OSError, KeyboardInterrupt) as err:
+                if started:
+                    write_status(folder.path, INCOMPLETE, _failure_reason(err), file=str(args.file))
+                raise
+            _write_stream_summary(folder.path, args.file, run)
+            if run.exit_status == 0 and not run.interrupted_late:
+                folder.commit()
     except (TaskError, JawSimError, InverseError, OSError, KeyboardInterrupt) as err:
-        interrupted = isinstance(err, KeyboardInterrupt)
-        reason = ('interrupted (Ctrl-C or SIGTERM) before the graph ran' if interrupted else
-                  f'{err.filename}: {err.strerror}' if isinstance(err, OSError) else f'refused: {err}')
-        if started:
-            write_status(out, INCOMPLETE, reason, file=str(args.file))
-        print(f'jaw-lab stream: {reason}', file=sys.stderr)
-        return EXIT_INTERRUPTED if interrupted else EXIT_FAILED if isinstance(err, OSError) else EXIT_BAD_INPUT
-    _print_stream_run(run)
+        print(f'jaw-lab stream: {_failure_reason(err)}', file=sys.stderr)
+        return (EXIT_INTERRUPTED if isinstance(err, KeyboardInterrupt) else
+                EXIT_FAILED if isinstance(err, OSError) else EXIT_BAD_INPUT)
+    _print_stream_run(run, folder.relocated(run.bag_path))
     _print_source_report(run.source_report)
-    _write_stream_summary(out, args.file, run)
     return run.exit_status or (EXIT_INTERRUPTED if run.interrupted_late else 0)
+
+
+def _failure_reason(err: BaseException) -> str:
+    """Why a stream run did not run or finish: interrupted, a file that could not be written, or refused."""
+    if isinstance(err, KeyboardInterrupt):
+        return 'interrupted (Ctrl-C or SIGTERM) before the graph ran'
+    return f'{err.filename}: {err.strerror}' if isinstance(err, OSError) else f'refused: {err}'
 
 
 def _checked(option: str, value_s: float) -> float:
@@ -213,10 +233,10 @@ def _checked(option: str, value_s: float) -> float:
     return value_s
 
 
-def _print_stream_run(run: Any) -> None:
-    """The summary of a :class:`~jaw_tasks.ros.stream_graph.StreamGraphRun` on stdout, its errors on stderr."""
+def _print_stream_run(run: Any, bag: Path) -> None:
+    """The summary of a :class:`~jaw_tasks.ros.stream_graph.StreamGraphRun` (its bag now at ``bag``) on stdout."""
     ending = run.ending
-    print(f'bag: {run.bag_path}')
+    print(f'bag: {bag}')
     print(f'steps {run.steps}, late {run.late_steps}; samples {run.samples}: sent {run.sent}, dropouts {run.dropouts}; '
           f'stream events {run.stream_events}')
     if ending is not None and ending.states_sent:
@@ -275,7 +295,7 @@ def export_command(args: argparse.Namespace) -> int:
     import numpy as np  # noqa: PLC0415 - loaded when run
 
     from jaw_sim.model import build_model  # noqa: PLC0415 - loaded when run
-    from jaw_tasks.bag.reader import read_bag  # noqa: PLC0415 - loaded when run
+    from jaw_tasks.bag.reader import check_bag_path, read_bag  # noqa: PLC0415 - loaded when run
     from jaw_tasks.io.export import recording_from_poses  # noqa: PLC0415 - loaded when run
     from jaw_tasks.io.formats import write_tracking  # noqa: PLC0415 - loaded when run
     from jaw_tasks.io.registration import write_marker_coordinates  # noqa: PLC0415 - loaded when run
@@ -283,6 +303,10 @@ def export_command(args: argparse.Namespace) -> int:
 
     path = args.c3d or args.trc or args.csv
     fmt = 'c3d' if args.c3d else 'trc' if args.trc else 'csv'
+    check_bag_path(args.bag)
+    check_out_file(path, overwrite=args.overwrite, inputs=(args.bag,), option=f'--{fmt}')
+    if fmt == 'trc':  # the body coordinates written beside it: refused the same way
+        check_out_file(body_coordinates_path(path), overwrite=args.overwrite, inputs=(args.bag,), option='--trc')
     try:
         model = build_model()
         states = sorted((state_from_cdr(r.data, model.com_body_m) for r in read_bag(args.bag).records.get(STATE, ())),
@@ -293,12 +317,14 @@ def export_command(args: argparse.Namespace) -> int:
         q = np.array([quaternion_xyzw(s.R) for _, s in states])
         p = np.array([s.body_origin_m(model.com_body_m) for _, s in states])
         recording = recording_from_poses(t, q, p, model, args.rate_hz, source=args.bag.name)
-        write_tracking(recording, path, fmt, length_unit=args.length_unit)
+        with replaced_file(path) as partial:
+            write_tracking(recording, partial, fmt, length_unit=args.length_unit)
         body_file = body_coordinates_path(path) if fmt == 'trc' else None
         if body_file is not None and recording.marker_body_m is not None:
-            write_marker_coordinates(body_file, recording.marker_names, recording.marker_body_m,
-                                     length_unit=args.length_unit,
-                                     comment=f"jaw body-frame coordinates of {path.name}'s markers")
+            with replaced_file(body_file) as partial:
+                write_marker_coordinates(partial, recording.marker_names, recording.marker_body_m,
+                                         length_unit=args.length_unit,
+                                         comment=f"jaw body-frame coordinates of {path.name}'s markers")
     except (TaskError, JawSimError) as err:
         print(f'error: {err}', file=sys.stderr)
         return 2

@@ -1,8 +1,6 @@
-"""Output folders that are never overwritten, nor half-written silently.
+"""What an output folder holds: files never half-written, ``summary.json`` saying whether the run finished.
 
-* :func:`prepare_out_dir` refuses a non-empty folder unless told ``overwrite`` (and then only an
-  earlier jaw-lab output, one with ``summary.json``), and turns an unwritable place into an
-  :class:`~jaw_tasks.core.errors.InputError` naming the path.
+* the folders themselves are checked, locked and replaced by :mod:`jaw_tasks.core.output_paths`;
 * :func:`write_text_atomic` writes a file under a temporary name and renames it when complete,
   so a reader sees the old file or the new one, never a part.
 * :func:`write_status` records in ``summary.json`` whether the run in the folder is ``complete``,
@@ -11,13 +9,11 @@
 """
 from __future__ import annotations
 
+import errno
 import json
 import os
-import shutil
 from pathlib import Path
 from typing import Any
-
-from jaw_tasks.core.errors import InputError
 
 SUMMARY_FILE = 'summary.json'
 COMPLETE = 'complete'
@@ -26,59 +22,54 @@ INCOMPLETE = 'incomplete'
 STARTED_REASON = 'the run started and has not finished (still running, or killed)'
 
 
-def prepare_out_dir(out: Path, *, overwrite: bool = False) -> Path:
-    """Create the output folder ``out``; refuse a non-empty one unless ``overwrite``.
-
-    Parameters
-    ----------
-    out : Path
-        The folder.
-    overwrite : bool
-        Empty a non-empty ``out`` first. Only an earlier jaw-lab output folder (it has
-        ``summary.json``) is emptied; any other non-empty folder is refused.
+def write_text_atomic(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path`` through a temporary file renamed when complete; returns ``path``.
 
     Raises
     ------
-    InputError
-        ``out`` is a file, is not empty (and not ``overwrite``), or cannot be created.
+    OSError
+        Naming ``path`` (the temporary file is removed), e.g. when the disk is full.
     """
-    out = Path(out)
-    try:
-        if out.exists() and not out.is_dir():
-            raise InputError(f'--out {out}: exists and is not a folder')
-        if out.is_dir() and any(out.iterdir()):
-            if not overwrite:
-                raise InputError(f'--out {out}: output folder exists and is not empty; choose another '
-                                 '--out or add --overwrite')
-            if not (out / SUMMARY_FILE).exists():
-                raise InputError(f'--out {out}: --overwrite empties only an earlier jaw-lab output folder '
-                                 f'(with {SUMMARY_FILE}); this one has none')
-            for entry in out.iterdir():
-                shutil.rmtree(entry) if entry.is_dir() and not entry.is_symlink() else entry.unlink()
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / '.jaw_lab_write_test'
-        probe.write_bytes(b'')
-        probe.unlink()
-    except OSError as err:
-        raise InputError(f'--out {out}: cannot write there: {err.strerror or err}') from err
-    return out
-
-
-def write_text_atomic(path: Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file renamed when complete; returns ``path``."""
     path = Path(path)
     tmp = path.with_name(f'.{path.name}.tmp')
-    tmp.write_text(text, encoding='utf-8')
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text, encoding='utf-8')
+        os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise naming(err, path) from err
     return path
 
 
+def naming(err: OSError, path: Path) -> OSError:
+    """``err`` (e.g. "No space left on device" from a write, which names no file) as an OSError naming ``path``."""
+    return OSError(err.errno, err.strerror or str(err), str(path))
+
+
 def write_status(out: Path, status: str, reason: str = '', **content: Any) -> Path:
-    """Write ``out/summary.json`` with ``status`` (``complete`` or ``incomplete``), ``reason`` and ``content``."""
+    """Write ``out/summary.json`` with ``status`` (``complete`` or ``incomplete``), ``reason`` and ``content``.
+
+    On a full disk (no room for the temporary copy) an ``incomplete`` status is written over the
+    earlier ``summary.json`` in its place (its space reused), so that a run stopped by a full
+    disk is still marked; if even that fails, the OSError names the file.
+    """
     if status not in (COMPLETE, INCOMPLETE):
         raise ValueError(f'status must be {COMPLETE!r} or {INCOMPLETE!r}, got {status!r}')
     record = {'status': status, **({'reason': reason} if reason else {}), **content}
-    return write_text_atomic(Path(out) / SUMMARY_FILE, json.dumps(record, indent=2, default=str))
+    text = json.dumps(record, indent=2, default=str)
+    path = Path(out) / SUMMARY_FILE
+    try:
+        return write_text_atomic(path, text)
+    except OSError as err:
+        if err.errno != errno.ENOSPC or status != INCOMPLETE or not path.exists():
+            raise
+        try:
+            with open(path, 'r+', encoding='utf-8') as handle:  # the earlier summary's space
+                handle.truncate(0)
+                handle.write(json.dumps({'status': status, 'reason': reason}, indent=2))
+        except OSError as again:
+            raise naming(again, path) from err
+        return path
 
 
 def read_status(folder: Path) -> tuple[str, str] | None:
