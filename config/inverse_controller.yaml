@@ -61,3 +61,7 @@ inverse_controller:
       bounds: ''                     # 'NAME:LOWER:UPPER,...', e.g. 'RSM:0:0.3,LSM:0:0'
       max_target_displacement_m: 0.05
       max_target_force_N: 1000.0
+      unilateral_constraints: ''       # 'RTMJ,RPOST,RBITE': these push only (one-sided; solver daqp)
+      activation_dynamics: none        # none | first_order (refused in the graph: no excitation topic)
+      activation_time_constant_s: 0.015
+      deactivation_time_constant_s: 0.05

@@ -13,8 +13,8 @@ import json
 from dataclasses import asdict
 from typing import Any
 
-from jaw_inverse.controller import TrackingController
 from jaw_inverse.errors import ControllerConfigError
+from jaw_inverse.extended import make_controller
 from jaw_sim.model import JawModel, build_model
 from jaw_sim.model_config import ModelConfig
 from jaw_tasks.core.errors import InputError
@@ -41,7 +41,7 @@ def check_run_config(config: RunConfig, where: str = 'config') -> None:
     _model(config.model)  # ConfigError naming the field if the patient cannot be built
     model = _model(config.controller_model or config.model)
     try:
-        TrackingController(model, config.h_s, config.controller)
+        make_controller(model, config.h_s, config.controller, fused=False)  # as the run will build it
     except ControllerConfigError as err:
         raise InputError(f'{where}: controller.{err}') from None
 

@@ -52,6 +52,8 @@ SIM_DIAGNOSTICS = '/jaw/simulator/diagnostics'
 #: ``time_ref`` = the stamp of the activations the step applied instead (the newest answer it had).
 SIM_LATE_STEPS = '/jaw/simulator/late_steps'
 MARKERS = '/jaw/markers'
+#: ``mocap_source``'s diagnostics: dropouts, gaps, its registration and the summary at the end.
+MOCAP_DIAGNOSTICS = '/jaw/mocap/diagnostics'
 
 #: Every topic of the graph and its type.
 GRAPH_TOPICS: dict[str, str] = {
@@ -66,6 +68,7 @@ GRAPH_TOPICS: dict[str, str] = {
     SIM_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
     SIM_LATE_STEPS: 'sensor_msgs/msg/TimeReference',
     MARKERS: 'visualization_msgs/msg/MarkerArray',
+    MOCAP_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
 # --------------------------------------------------------------------------- time

@@ -46,8 +46,9 @@ def stepped(task_name: str, variant: str, constraints: tuple[str, ...], dynamics
     base = calibrated_axial() if variant == 'calibrated_axial' else ModelConfig(variant=variant)
     model = one_sided(base) if constraints else base
     task = make_task(task_name, model)
-    run = Run(task, RunConfig(model=model, controller=ControllerConfig(unilateral_constraints=constraints,
-                                                                       activation_dynamics=dynamics)))
+    run = Run(task, RunConfig(model=model, kernel='fused',
+                              controller=ControllerConfig(solver='daqp', unilateral_constraints=constraints,
+                                                          activation_dynamics=dynamics)))
     steps = []
     for _ in range(task.n_steps(run.config.h_s)):
         record, control = run.step()
@@ -185,7 +186,7 @@ def test_unknown_one_sided_constraint_and_the_compiled_loop_are_refused_by_name(
 
 def test_activation_dynamics_with_a_box_solver_runs_in_the_library():
     task = make_task('rest_to_open')
-    series = run_task(task, RunConfig(controller=ControllerConfig(activation_dynamics='first_order',
+    series = run_task(task, RunConfig(kernel='fused', controller=ControllerConfig(activation_dynamics='first_order',
                                                                   solver='active_set')))
     error_m = np.linalg.norm(series['incisor_m'] - series['target_incisor_m'], axis=1)
     assert error_m.max() < 1e-3 and 'excitation' in series.columns  # 0.68 mm: the activations lag

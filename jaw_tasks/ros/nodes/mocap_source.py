@@ -61,7 +61,7 @@ from jaw_tasks.ros.qos import PUBLISHER_QOS, subscriber_qos
 from jaw_tasks.wire import messages as m
 from jaw_tasks.wire.diagnostics import OK, WARN, diagnostics_cdr
 
-MOCAP_DIAGNOSTICS = '/jaw/mocap/diagnostics'
+MOCAP_DIAGNOSTICS = m.MOCAP_DIAGNOSTICS  # a graph topic: the recorder subscribes to it from the start
 #: Wall-clock period of the source's timer (matching, wall pacing), s.
 TICK_S = 0.001
 _IDENTITY7 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]

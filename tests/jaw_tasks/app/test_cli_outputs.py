@@ -88,7 +88,8 @@ def test_export_refuses_an_existing_file_unless_overwrite(capsys, tmp_path: Path
     assert path.read_bytes() == b'an unrelated file'
     assert _jaw_lab(capsys, 'export', str(run_folder / 'bag'), option, str(path), '--overwrite')[0] == 0
     assert read_tracking(path).n == 5  # 50 ms at 100 Hz, read back by the project's own reader
-    assert sorted(tmp_path.iterdir()) == [path]  # no partial file left
+    body = [path.with_suffix('.body.csv')] if option == '--trc' else []  # a TRC's markers' body coordinates
+    assert sorted(tmp_path.iterdir()) == sorted([path, *body])  # no partial file left
     code, line = _jaw_lab(capsys, 'export', str(run_folder / 'bag'), option, str(tmp_path))
     assert code == 2 and line == f'jaw-lab export: {option} {tmp_path}: is a folder; give a file name'
 
@@ -166,7 +167,7 @@ def test_an_option_the_task_does_not_take_names_the_tasks_that_do(capsys, tmp_pa
     code, line = _jaw_lab(capsys, 'run', 'rest_to_open', '--no-ros', '--bite-force-N', '50',
                           '--out', str(tmp_path / 'out'))
     assert code == 2 and line == ('jaw-lab run: --bite-force-N: task rest_to_open does not take it; the tasks '
-                                  'that do: clench_dev10, clench_dev15, clench_ip')
+                                  'that do: clench_dev10, clench_dev15, clench_ip, clench_release')
     assert not (tmp_path / 'out').exists()
 
 

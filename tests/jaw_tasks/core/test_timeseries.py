@@ -25,7 +25,7 @@ def test_excitations_round_trip_beside_the_activations(tmp_path):
     from jaw_inverse.settings import ControllerConfig
     from jaw_tasks.core.loop import RunConfig, run_task
     from jaw_tasks.core.timeseries import TimeSeries
-    config = RunConfig(controller=ControllerConfig(activation_dynamics='first_order'))
+    config = RunConfig(kernel='fused', controller=ControllerConfig(activation_dynamics='first_order'))
     series = run_task(make_task('rest_to_open', duration_s=0.02), config)
     path = series.to_csv(tmp_path / 'timeseries.csv')
     header = path.read_text().splitlines()[0].split(',')

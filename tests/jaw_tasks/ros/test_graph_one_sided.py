@@ -37,7 +37,7 @@ def test_one_sided_clench_release_in_the_graph_equals_the_library_loop(tmp_path:
 
 
 def test_activation_dynamics_is_refused_by_name_before_the_graph_starts(tmp_path: Path) -> None:
-    config = RunConfig(controller=ControllerConfig(activation_dynamics='first_order'))
+    config = RunConfig(kernel='fused', controller=ControllerConfig(activation_dynamics='first_order'))
     with pytest.raises(InputError, match=r"^controller\.activation_dynamics: 'first_order' runs in the library only"):
         run_graph('rest_to_open', config, tmp_path / 'run')
     assert not (tmp_path / 'run').exists()

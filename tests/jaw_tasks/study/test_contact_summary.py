@@ -16,9 +16,10 @@ from jaw_tasks.core.tasks import make_task
 from jaw_tasks.study.contact_summary import PAIRS, contact_table, main
 
 ONE_SIDED = ('RTMJ', 'RPOST', 'RBITE')
-CONTROLLERS = {'paper': ControllerConfig(), 'one_sided': ControllerConfig(unilateral_constraints=ONE_SIDED),
-               'paper_activation': ControllerConfig(activation_dynamics='first_order'),
-               'one_sided_activation': ControllerConfig(unilateral_constraints=ONE_SIDED,
+CONTROLLERS = {'paper': ControllerConfig(solver='daqp'),
+               'one_sided': ControllerConfig(solver='daqp', unilateral_constraints=ONE_SIDED),
+               'paper_activation': ControllerConfig(solver='daqp', activation_dynamics='first_order'),
+               'one_sided_activation': ControllerConfig(solver='daqp', unilateral_constraints=ONE_SIDED,
                                                         activation_dynamics='first_order')}
 
 
@@ -31,7 +32,7 @@ def study_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     for _, suffix, controller in PAIRS:
         model = one_sided_model(ModelConfig()) if suffix else ModelConfig()
         series = run_task(make_task('clench_ip', model, duration_s=0.06, force_ramp_s=0.03),
-                          RunConfig(model=model, controller=CONTROLLERS[controller]))
+                          RunConfig(model=model, controller=CONTROLLERS[controller], kernel='fused'))
         path = f'series/{controller}.csv'
         series.to_csv(root / path)
         common = {'patient': 'hemi' + suffix, 'controller': controller, 'status': 'ok', 'error': ''}
