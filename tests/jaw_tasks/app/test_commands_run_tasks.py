@@ -32,7 +32,7 @@ def test_cli_runs_a_one_sided_task_and_refuses_activation_dynamics_in_the_graph(
     assert 'constraint_force_N.RBITE' in header and 'excitation.RAT' not in header
     assert json.loads((out / 'summary.json').read_text())['status'] == 'complete'
     config = tmp_path / 'dynamics.yaml'
-    config.write_text('controller: {activation_dynamics: first_order}\n')
+    config.write_text('kernel: fused\ncontroller: {activation_dynamics: first_order}\n')
     assert main(['run', 'rest_to_open', '--config', str(config), '--out', str(tmp_path / 'graph')]) == 2
     assert "controller.activation_dynamics: 'first_order' runs in the library only" in capsys.readouterr().err
     assert not (tmp_path / 'graph').exists()
