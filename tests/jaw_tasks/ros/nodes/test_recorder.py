@@ -13,7 +13,7 @@ from jaw_tasks.wire import messages as m
 @pytest.mark.parametrize('which', ['one_process', pytest.param('processes', marks=pytest.mark.slow)])
 def test_every_published_message_is_in_the_bag(which: str, request: pytest.FixtureRequest) -> None:
     run = request.getfixturevalue(which)
-    assert set(run.published) == set(m.GRAPH_TOPICS)
+    assert set(run.published) == set(m.GRAPH_TOPICS) - {m.MOCAP_DIAGNOSTICS}  # a task's graph: no mocap_source
     for topic, count in run.published.items():
         assert run.recorded.get(topic, 0) == count, topic
     assert run.published[m.STATE] == run.published[m.ACTIVATIONS] == 100
