@@ -12,13 +12,20 @@ so the rows do not add up to the step time; the last line gives the wall time pe
 ``--processes`` each node runs in its own process (pinned as ``jaw-lab run --processes`` pins
 them), started through this script so that it is timed the same way, and each row also gives the
 CPU time of the node's process per step. ``--realtime`` times a real-time run (the simulator on the
-wall clock) instead of lock-step.
+wall clock) instead of lock-step. ``--stream`` runs the graph of ``jaw-lab stream`` instead (the
+controller tracking a sampled stream: REST->OPEN exported as a 67 Hz CSV, as
+``bench/bench_stream_realtime.py`` streams it). ``--profile N`` (with ``--processes``) also runs the
+controller and the simulator under :mod:`cProfile` and prints each one's N costliest functions (own
+time, µs per step; cProfile's overhead inflates the calls it counts, so read these as a ranking).
 """
 from __future__ import annotations
 
 import argparse
+import cProfile
 import importlib
+import pstats
 import json
+import os
 import sys
 import tempfile
 import time
@@ -44,6 +51,8 @@ from jaw_tasks.ros import graph  # noqa: E402
 #: The timer of the wrappers: wall time, or with ``--thread-time`` the CPU time of the calling thread
 #: (which leaves out the time other threads run while it is preempted, e.g. a woken subscriber).
 CLOCK = time.perf_counter
+#: ``--profile``: profile the nodes of :data:`PROFILED` (process mode).
+PROFILE = False
 #: Label -> [calls, total seconds].
 TOTALS: defaultdict[str, list[float]] = defaultdict(lambda: [0, 0.0])
 
@@ -85,13 +94,35 @@ def instrument() -> None:
     rclpy.publisher.Publisher.publish = timed_publish  # type: ignore[method-assign]
 
 
-def run_timed_node(module: str, totals_file: Path, ros_args: list[str]) -> int:
-    """Process mode: run node ``module`` with every callback and publish timed; write the totals."""
+#: Nodes run under cProfile with ``--profile``.
+PROFILED = ('inverse_controller', 'simulator')
+
+
+def run_timed_node(module: str, totals_file: Path, ros_args: list[str], profile: bool) -> int:
+    """Process mode: run node ``module`` with every callback and publish timed; write the totals.
+
+    With ``profile``, the node runs under cProfile and its statistics go beside the totals (``.prof``).
+    """
     instrument()
+    profiler = cProfile.Profile() if profile else None
     try:
-        return importlib.import_module(module).main([sys.argv[0], *ros_args])
+        if profiler is None:
+            return importlib.import_module(module).main([sys.argv[0], *ros_args])
+        return profiler.runcall(importlib.import_module(module).main, [sys.argv[0], *ros_args])
     finally:
         totals_file.write_text(json.dumps({'cpu_s': time.process_time(), 'totals': TOTALS}))
+        if profiler is not None:
+            profiler.dump_stats(str(totals_file.with_suffix('.prof')))
+
+
+def print_profile(prof_file: Path, steps: int, top: int) -> None:
+    """The ``top`` functions of a node's profile by own time: calls, µs per step own and cumulative."""
+    stats = pstats.Stats(str(prof_file))
+    rows = sorted(stats.stats.items(), key=lambda item: -item[1][2])[:top]  # type: ignore[attr-defined]
+    print(f'\nprofile of {prof_file.name.split(".")[0]} (own / cumulative us per step):')
+    for (file, line, name), (_, calls, own_s, cumulative_s, _) in rows:
+        where = f'{Path(file).parent.name}/{Path(file).name}:{line}' if line else file
+        print(f'  {own_s / steps * 1e6:8.1f} {cumulative_s / steps * 1e6:9.1f} {calls:8d}  {name} ({where})')
 
 
 def timed_node_command(node_command: Callable[[str, Path, Path], list[str]]) -> Callable[[str, Path, Path], list[str]]:
@@ -100,6 +131,7 @@ def timed_node_command(node_command: Callable[[str, Path, Path], list[str]]) -> 
         line = node_command(name, params_file, report_file)
         ros_args = line[line.index('--ros-args'):]
         timer = ['--thread-time'] if CLOCK is time.thread_time else []
+        timer += ['--profile', '1'] if PROFILE and name in PROFILED else []
         return [sys.executable, __file__, *timer, '--node', graph.NODE_MODULES[name], '--totals',
                 str(report_file.parent / f'{name}.totals.json'), *ros_args]
     return command
@@ -114,36 +146,53 @@ def main() -> None:
     parser.add_argument('--no-pin-cpus', action='store_true', help='process mode: leave the CPUs to the scheduler')
     parser.add_argument('--thread-time', action='store_true', help='time CPU time of the thread, not wall time')
     parser.add_argument('--realtime', action='store_true', help='real time (wall-clock stepping) instead of lock-step')
+    parser.add_argument('--stream', action='store_true', help='the jaw-lab stream graph (a 67 Hz recording)')
+    parser.add_argument('--profile', type=int, default=0, metavar='N',
+                        help='with --processes: print the N costliest functions of the controller and simulator')
     parser.add_argument('--node', help=argparse.SUPPRESS)
     parser.add_argument('--totals', type=Path, help=argparse.SUPPRESS)
     args, ros_args = parser.parse_known_args()
-    global CLOCK  # noqa: PLW0603 - one switch for all wrappers, set before any is made
+    global CLOCK, PROFILE  # noqa: PLW0603 - one switch for all wrappers, set before any is made
     CLOCK = time.thread_time if args.thread_time else time.perf_counter
+    PROFILE = args.profile > 0
     if args.node:
-        raise SystemExit(run_timed_node(args.node, args.totals, ros_args))
+        raise SystemExit(run_timed_node(args.node, args.totals, ros_args, PROFILE))
+    if args.profile and not args.processes:
+        parser.error('--profile needs --processes (one profile per node process)')
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         if args.processes:
             graph.node_command = timed_node_command(graph.node_command)  # type: ignore[assignment]
         else:
             instrument()
-        graph.run_graph('rest_to_open', RunConfig(), folder / 'warm', task_options={'duration_s': 0.05},
-                        processes=args.processes, pin_cpus=not args.no_pin_cpus, timeout_s=600)
-        TOTALS.clear()
-        run = graph.run_graph('rest_to_open', RunConfig(), folder / 'run', task_options={'duration_s': args.duration},
-                              marker_rate_hz=args.markers_hz, realtime=args.realtime,
-                              processes=args.processes, pin_cpus=not args.no_pin_cpus, timeout_s=600)
+        if args.stream:
+            run = stream_run(folder, args)
+        else:
+            graph.run_graph('rest_to_open', RunConfig(), folder / 'warm', task_options={'duration_s': 0.05},
+                            processes=args.processes, pin_cpus=not args.no_pin_cpus, timeout_s=600)
+            TOTALS.clear()
+            run = graph.run_graph('rest_to_open', RunConfig(), folder / 'run',
+                                  task_options={'duration_s': args.duration}, marker_rate_hz=args.markers_hz,
+                                  realtime=args.realtime, processes=args.processes, pin_cpus=not args.no_pin_cpus,
+                                  timeout_s=600)
+        if run.steps == 0:
+            raise SystemExit(f'graph run took no step: {run.errors}')
         cpu_s: dict[str, float] = {}
-        for totals_file in (folder / 'run').glob('*.totals.json'):
+        for prof_file in sorted((folder / 'run').rglob('*.totals.prof')):
+            print_profile(prof_file, run.steps, args.profile)
+        for totals_file in (folder / 'run').rglob('*.totals.json'):
             node = totals_file.name.split('.')[0]
             data = json.loads(totals_file.read_text())
             cpu_s[node] = data['cpu_s']
             TOTALS.update(data['totals'])
-    if run.exit_status != 0:
+    if run.exit_status != 0 and not args.stream:
         raise SystemExit(f'graph run failed: {run.errors}')
+    if args.stream:  # a real-time stream run may stop (the monitor): its costs up to the stop are still timed
+        print(f'stream run: exit {run.exit_status} {run.reason}; answer rate {run.ending.answer_rate}')
     where = 'one process per node' if args.processes else 'one process'
     pacing = f'real time, {run.late_steps} late steps' if args.realtime else 'lock-step'
-    print(f'REST->OPEN, h = 1 ms, markers {args.markers_hz:g} Hz, {where}, {pacing}, {run.steps} steps\n')
+    what = 'REST->OPEN streamed at 67 Hz' if args.stream else f'REST->OPEN, markers {args.markers_hz:g} Hz'
+    print(f'\n{what}, h = 1 ms, {where}, {pacing}, {run.steps} steps, load {os.getloadavg()[0]:.1f}\n')
     print(f'{"callback or publish":56s} {"calls":>7s} {"us/call":>9s} {"us/step":>9s}')
     for label, (calls, total_s) in sorted(TOTALS.items(), key=lambda item: -item[1][1]):
         print(f'{label:56s} {int(calls):7d} {total_s / calls * 1e6:9.1f} {total_s / run.steps * 1e6:9.1f}')
@@ -151,7 +200,22 @@ def main() -> None:
         print('\nCPU time of each node process per step (whole run, start-up included):')
         for node, seconds in sorted(cpu_s.items()):
             print(f'  {node:20s} {seconds / run.steps * 1e6:9.0f} us')
-    print(f'\nwall time per step (first to last step): {run.stepping_time_s / (run.steps - 1) * 1e6:.0f} us')
+    if not args.stream:
+        print(f'\nwall time per step (first to last step): {run.stepping_time_s / (run.steps - 1) * 1e6:.0f} us')
+
+
+def stream_run(folder: Path, args: argparse.Namespace) -> Any:
+    """The stream graph on a 67 Hz recording of REST->OPEN (once to compile in lock-step, once measured)."""
+    from bench_stream_realtime import default_recording  # noqa: PLC0415 - a sibling script: bench/ is on the path
+
+    from jaw_tasks.ros.stream_graph import run_stream_graph  # noqa: PLC0415
+
+    recording = default_recording(folder)
+    run_stream_graph(recording, folder / 'warm', processes=args.processes, pin_cpus=not args.no_pin_cpus,
+                     timeout_s=600)
+    TOTALS.clear()
+    return run_stream_graph(recording, folder / 'run', realtime=args.realtime, processes=args.processes,
+                            pin_cpus=not args.no_pin_cpus, timeout_s=600)
 
 
 if __name__ == '__main__':

@@ -19,9 +19,9 @@ from numpy.typing import NDArray
 from jaw_inverse.targets import FrameTarget, StepTarget
 from jaw_sim.config import check_choice, check_range
 from jaw_sim.model import JawModel
-from jaw_sim.rotations import log_so3
 from jaw_sim.state import JawState
 from jaw_tasks.core.errors import TaskError
+from jaw_tasks.core.plausibility_kernels import VALUES, monitor_values
 
 Array = NDArray[np.float64]
 
@@ -100,48 +100,33 @@ class PlausibilityMonitor:
         self._incisor_b = model.body_points_m[model.point_index('lower_incisor')]
         self._condyles_b = model.body_points_m[[model.point_index('right_condyle'), model.point_index('left_condyle')]]
         self._ip_condyles = self._condyles_b @ self._ip_R.T + self._ip_p
+        #: The limit of each of :data:`~jaw_tasks.core.plausibility_kernels.VALUES`.
+        self._bounds = np.array([getattr(self.limits, limit) for limit, _ in VALUES])
+        at_ip = JawState.from_pose(self._ip_R, self._ip_p, model.com_body_m)
+        self.check(at_ip, FrameTarget(self._ip_R, self._ip_p, np.zeros(3), np.zeros(3)))  # compile (cached) now
         #: Violations per limit name.
         self.counts: Counter[str] = Counter()
         self.first: Violation | None = None
 
-    def _joint_space(self, R: Array, p_m: Array, t_s: float, of: str) -> Violation | None:
-        lim = self.limits
-        rotation = float(np.linalg.norm(log_so3(R @ self._ip_R.T)))
-        if rotation > lim.max_rotation_rad:
-            return Violation('max_rotation_rad', rotation, lim.max_rotation_rad, t_s, of)
-        shift = float(np.linalg.norm(self._condyles_b @ R.T + p_m - self._ip_condyles, axis=1).max())
-        if shift > lim.max_condyle_shift_m:
-            return Violation('max_condyle_shift_m', shift, lim.max_condyle_shift_m, t_s, of)
-        return None
-
-    def _speeds(self, v_point_m_s: Array, omega_rad_s: Array, t_s: float, of: str) -> Violation | None:
-        lim = self.limits
-        speed, spin = float(np.linalg.norm(v_point_m_s)), float(np.linalg.norm(omega_rad_s))
-        if speed > lim.max_incisor_speed_m_s:
-            return Violation('max_incisor_speed_m_s', speed, lim.max_incisor_speed_m_s, t_s, of)
-        if spin > lim.max_angular_speed_rad_s:
-            return Violation('max_angular_speed_rad_s', spin, lim.max_angular_speed_rad_s, t_s, of)
-        return None
-
     def check(self, state: JawState, target: FrameTarget) -> Violation | None:
-        """The first limit that the target or the state exceeds (None if all hold); counted."""
-        lim = self.limits
-        com_b, t = self.model.com_body_m, state.t_s
-        incisor = state.point_m(self._incisor_b, com_b)
-        target_lever = target.R @ self._incisor_b
-        violation = (self._joint_space(target.R, target.p_m, t, 'target')
-                     or self._speeds(target.v_m_s + np.cross(target.omega_rad_s, target_lever), target.omega_rad_s,
-                                     t, 'target')
-                     or self._joint_space(state.R, state.body_origin_m(com_b), t, 'state')
-                     or self._speeds(state.v_m_s + np.cross(state.omega_rad_s, incisor - state.com_m),
-                                     state.omega_rad_s, t, 'state'))
-        if violation is None:
-            error = float(np.linalg.norm(target_lever + target.p_m - incisor))
-            if error > lim.max_tracking_error_m:
-                violation = Violation('max_tracking_error_m', error, lim.max_tracking_error_m, state.t_s, 'state')
-        if violation is not None:
-            self.counts[violation.limit] += 1
-            self.first = self.first or violation
+        """The first limit that the target or the state exceeds (None if all hold); counted.
+
+        Target first (rotation and condyle shift from IP, incisor and angular speed), then the state,
+        then the incisor's tracking error; the values come from one compiled call
+        (:func:`jaw_tasks.core.plausibility_kernels.monitor_values`).
+        """
+        values = monitor_values(target.R, target.p_m, target.v_m_s, target.omega_rad_s, state.R, state.com_m,
+                                state.v_m_s, state.omega_rad_s, self.model.com_body_m, self._incisor_b, self._ip_R,
+                                self._condyles_b, self._ip_condyles)
+        bounds = self._bounds
+        exceeded = np.flatnonzero(values > bounds)
+        if not len(exceeded):
+            return None
+        k = int(exceeded[0])
+        limit, of = VALUES[k]
+        violation = Violation(limit, float(values[k]), float(bounds[k]), state.t_s, of)
+        self.counts[violation.limit] += 1
+        self.first = self.first or violation
         return violation
 
 
