@@ -147,6 +147,25 @@ class TrackingController:
         self._previous = np.zeros(self.model.n_activations) if activations is None else np.asarray(activations, float)
         self._last_x = None
 
+    def _frame_reading(self, target: StepTarget) -> tuple[Array, Array, Array, Array]:
+        """How the frame rows read ``target.frame``: target position and velocity (m, m/s), the body point
+        measured relative to (COM offset, m) and the row scale.
+
+        At the origin by default; with ``frame_point_m`` (b) at that point: its target position and
+        velocity, and its offset from the COM in place of the origin's; ``rotation_weight_m`` sets
+        the rotation rows' scale.
+        """
+        frame = target.frame
+        assert frame is not None
+        scale, p_t, v_t, measured_com_b = self._frame_scale, frame.p_m, frame.v_m_s, self.model.com_body_m
+        if target.frame_point_m is not None:  # rows of the point b: its offset from the COM replaces the origin's
+            b = np.asarray(target.frame_point_m, dtype=float)
+            lever = frame.R @ b
+            p_t, v_t, measured_com_b = p_t + lever, v_t + np.cross(frame.omega_rad_s, lever), measured_com_b - b
+        if target.rotation_weight_m is not None:
+            scale = np.concatenate([scale[:3], np.full(3, self._v_scale * target.rotation_weight_m)])
+        return p_t, v_t, measured_com_b, scale
+
     def _motion_rows(self, state: JawState, target: StepTarget) -> tuple[list[Array], list[Array], float, float]:
         """Rows J (k x 6) and desired velocities v* (k,), scaled by the preset, per target.
 
@@ -158,13 +177,7 @@ class TrackingController:
         position_error = orientation_error = 0.0
         if target.frame is not None:
             frame = target.frame
-            scale, p_t, v_t, measured_com_b = self._frame_scale, frame.p_m, frame.v_m_s, com_b
-            if target.frame_point_m is not None:  # rows of the point b: its offset from the COM replaces the origin's
-                b = np.asarray(target.frame_point_m, dtype=float)
-                lever = frame.R @ b
-                p_t, v_t, measured_com_b = p_t + lever, v_t + np.cross(frame.omega_rad_s, lever), com_b - b
-            if target.rotation_weight_m is not None:
-                scale = np.concatenate([scale[:3], np.full(3, self._v_scale * target.rotation_weight_m)])
+            p_t, v_t, measured_com_b, scale = self._frame_reading(target)
             position_error, orientation_error = frame_rows(
                 state.R, state.com_m, measured_com_b, frame.R, p_t, v_t, frame.omega_rad_s, T,
                 scale, self._frame_J, self._frame_v_star)

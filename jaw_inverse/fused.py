@@ -12,11 +12,13 @@ predicted twist and forces come from the same kernel call's second half (:func:`
 Same pieces, same order: the problems and activations agree with the reference to rounding
 (``tests/jaw_inverse/test_fused.py``).
 
-Point targets and frame targets measured at a stated point or with their own rotation weight
-(``StepTarget.frame_point_m``, ``rotation_weight_m``: motion capture) and models with compliant
-contact (``contact_compliance_per_kg > 0``) take the reference path
-(:meth:`TrackingController.compute`); frame and constraint-force targets (every task of
-:mod:`jaw_tasks.core.tasks`) of rigid-contact models take the fused one.
+Point targets and models with compliant contact (``contact_compliance_per_kg > 0``) take the
+reference path (:meth:`TrackingController.compute`); frame and constraint-force targets (every
+task of :mod:`jaw_tasks.core.tasks`) of rigid-contact models take the fused one, also frames
+measured at a stated point or with their own rotation weight (``StepTarget.frame_point_m``,
+``rotation_weight_m``: motion capture; read as the reference reads them,
+:meth:`TrackingController._frame_reading`). Measured in the controller node streaming at 67 Hz
+(``bench/bench_graph_callbacks.py --stream --thread-time``): the node's callback 3.4x -> 2.3x the simulator's.
 
 Measured (``bench/bench_step.py``, medians in the closed loop, shared and loaded machine, one run):
 ``compute`` 136 µs (reference, daqp) -> 96 µs (fused, daqp) -> 72 µs (fused, active_set).
@@ -208,6 +210,9 @@ class FusedController(TrackingController):
         frame = target.frame
         zero, eye = self._no_frame
         R_t, p_t, v_t, w_t = (eye, zero, zero, zero) if frame is None else frame
+        com_b, scale = self.model.com_body_m, self._frame_scale
+        if frame is not None:  # measured at a point, with a rotation weight: the reference's reading
+            p_t, v_t, com_b, scale = self._frame_reading(target)
         forces_N = target.constraint_forces_N
         if forces_N:
             rows = self._rows_of(tuple(forces_N), self.model.constraint_names)
@@ -215,9 +220,9 @@ class FusedController(TrackingController):
         else:
             rows, xi = self._no_rows, zero[:0]
         return (state.R, state.com_m, state.v_m_s, state.omega_rad_s, self.h_s, self.model.mass_kg,
-                *self._predictor.evaluator._static, self._active, self.model.com_body_m,
+                *self._predictor.evaluator._static, self._active, com_b,
                 np.asarray(R_t, dtype=float), np.asarray(p_t, dtype=float), np.asarray(v_t, dtype=float),
-                np.asarray(w_t, dtype=float), self._chase_s, self._frame_scale, frame is not None,
+                np.asarray(w_t, dtype=float), self._chase_s, scale, frame is not None,
                 rows, xi, self._impulse_scale, cfg.w_motion, cfg.w_force, self._normalize, self._l2,
                 self._l1, cfg.w_damping, self._previous)
 
@@ -258,9 +263,8 @@ class FusedController(TrackingController):
 
     def compute(self, state: JawState, target: StepTarget) -> ControlResult:
         """Activations for the step from ``state`` towards ``target``; see :meth:`TrackingController.compute`."""
-        if (target.points or target.frame_point_m is not None or target.rotation_weight_m is not None
-                or self._predictor._compliance > 0.0):
-            # not in the kernel: point targets, frames measured at a point, compliant contact
+        if target.points or self._predictor._compliance > 0.0:
+            # not in the kernel: point targets, compliant contact
             return super().compute(state, target)
         start = time.perf_counter()
         cfg = self.config

@@ -84,6 +84,7 @@ class TargetStream:
         self.blend_s = check_range('blend_s', blend_s, 0.0, 1.0)
         self.point_m = np.zeros(3) if point_m is None else np.asarray(point_m, dtype=float)
         self._intervals: list[float] = []  # the first MEASURED_INTERVALS sample intervals, s
+        self._interval_s: float | None = None  # their median once all are there (it never changes then)
         self._reading: tuple[float, float] | None = None  # (newest stamp, delay) of the last frame target
         self._offset: tuple[float, Array, Array] | None = None  # blend start, rotation vector, position (m)
         self._t: list[float] = []
@@ -123,6 +124,8 @@ class TargetStream:
             self._log.append(log_so3(R @ self._R[-1].T))
             if len(self._intervals) < MEASURED_INTERVALS:
                 self._intervals.append(float(t_s) - self._t[-1])
+                if len(self._intervals) == MEASURED_INTERVALS:
+                    self._interval_s = float(np.median(self._intervals))
                 if self.measures_delay:
                     self.delay_s = float(np.median(self._intervals))
         self._t.append(float(t_s))
@@ -132,8 +135,11 @@ class TargetStream:
 
     @property
     def interval_s(self) -> float | None:
-        """The stream's sample interval: the median of its first :data:`MEASURED_INTERVALS`, s (None until then)."""
-        return float(np.median(self._intervals)) if len(self._intervals) == MEASURED_INTERVALS else None
+        """The stream's sample interval: the median of its first :data:`MEASURED_INTERVALS`, s (None until then).
+
+        Computed once, when the last of them arrives (a per-step median cost the controller node ~20 µs a step).
+        """
+        return self._interval_s
 
     def pose_at(self, t_s: float) -> StreamPose:
         """The stream at ``t_s - delay_s`` (without counting; never blended)."""

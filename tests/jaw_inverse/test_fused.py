@@ -71,8 +71,8 @@ def test_fused_controller_matches_on_point_targets_and_after_reset() -> None:
 
 
 def test_fused_controller_matches_on_frames_measured_at_a_point() -> None:
-    """A frame target measured at a body point, with its rotation weight, gives the reference's QP
-    (the measured-point rows are not in the kernel; before the fix the kernel silently used the origin's)."""
+    """A frame target measured at a body point, with its rotation weight, gives the reference's QP and
+    activations bit for bit, through the kernel (once the kernel silently used the origin's rows)."""
     model = build_model()
     sim = Simulator(model, 1e-3)
     frame = make_task('rest_to_open').target(0.0, 1e-3).frame
