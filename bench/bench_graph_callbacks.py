@@ -36,11 +36,15 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from jaw_tasks.ros.domain import claim_domain
+from jaw_tasks.ros.domain import claim_domain, ensure_domain
 from jaw_tasks.ros.env import apply_loopback_defaults
 
 apply_loopback_defaults()
-claim_domain()  # never beside another graph in one domain (see jaw_tasks.ros.domain)
+# never beside another graph in one domain (see jaw_tasks.ros.domain); a node process (--node) joins its graph's
+if '--node' in sys.argv:
+    ensure_domain()
+else:
+    claim_domain()
 
 import rclpy.node  # noqa: E402
 import rclpy.publisher  # noqa: E402
