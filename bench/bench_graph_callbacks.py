@@ -23,9 +23,9 @@ from __future__ import annotations
 import argparse
 import cProfile
 import importlib
-import pstats
 import json
 import os
+import pstats
 import sys
 import tempfile
 import time
@@ -210,9 +210,9 @@ def main() -> None:
 
 def stream_run(folder: Path, args: argparse.Namespace) -> Any:
     """The stream graph on a 67 Hz recording of REST->OPEN (once to compile in lock-step, once measured)."""
-    from bench_stream_realtime import default_recording  # noqa: PLC0415 - a sibling script: bench/ is on the path
+    from bench_stream_realtime import default_recording
 
-    from jaw_tasks.ros.stream_graph import run_stream_graph  # noqa: PLC0415
+    from jaw_tasks.ros.stream_graph import run_stream_graph
 
     recording = default_recording(folder)
     run_stream_graph(recording, folder / 'warm', processes=args.processes, pin_cpus=not args.no_pin_cpus,

@@ -147,16 +147,14 @@ class TrackingController:
         self._previous = np.zeros(self.model.n_activations) if activations is None else np.asarray(activations, float)
         self._last_x = None
 
-    def _frame_reading(self, target: StepTarget) -> tuple[Array, Array, Array, Array]:
-        """How the frame rows read ``target.frame``: target position and velocity (m, m/s), the body point
-        measured relative to (COM offset, m) and the row scale.
+    def _frame_reading(self, frame: FrameTarget, target: StepTarget) -> tuple[Array, Array, Array, Array]:
+        """How the frame rows read ``frame`` (``target.frame``): target position, velocity, COM offset, row scale.
 
-        At the origin by default; with ``frame_point_m`` (b) at that point: its target position and
-        velocity, and its offset from the COM in place of the origin's; ``rotation_weight_m`` sets
-        the rotation rows' scale.
+        Position (m) and velocity (m/s) of the point measured, the body-frame offset of the COM from
+        it (m) and the rows' scale: at the origin by default; with ``target.frame_point_m`` (b) at
+        that point, its offset from the COM in place of the origin's; ``target.rotation_weight_m``
+        sets the rotation rows' scale.
         """
-        frame = target.frame
-        assert frame is not None
         scale, p_t, v_t, measured_com_b = self._frame_scale, frame.p_m, frame.v_m_s, self.model.com_body_m
         if target.frame_point_m is not None:  # rows of the point b: its offset from the COM replaces the origin's
             b = np.asarray(target.frame_point_m, dtype=float)
@@ -177,7 +175,7 @@ class TrackingController:
         position_error = orientation_error = 0.0
         if target.frame is not None:
             frame = target.frame
-            p_t, v_t, measured_com_b, scale = self._frame_reading(target)
+            p_t, v_t, measured_com_b, scale = self._frame_reading(frame, target)
             position_error, orientation_error = frame_rows(
                 state.R, state.com_m, measured_com_b, frame.R, p_t, v_t, frame.omega_rad_s, T,
                 scale, self._frame_J, self._frame_v_star)

@@ -212,7 +212,7 @@ class FusedController(TrackingController):
         R_t, p_t, v_t, w_t = (eye, zero, zero, zero) if frame is None else frame
         com_b, scale = self.model.com_body_m, self._frame_scale
         if frame is not None:  # measured at a point, with a rotation weight: the reference's reading
-            p_t, v_t, com_b, scale = self._frame_reading(target)
+            p_t, v_t, com_b, scale = self._frame_reading(frame, target)
         forces_N = target.constraint_forces_N
         if forces_N:
             rows = self._rows_of(tuple(forces_N), self.model.constraint_names)

@@ -6,7 +6,7 @@ checks them (:data:`VALUES`). The formulas are those of the monitor's numpy form
 as the norm of ``log(R R_IP^T)``, the larger condyle displacement from IP, incisor speed as
 ``v + omega x lever``, the incisor's distance from its target); they agree with it to rounding
 (``tests/jaw_tasks/core/test_plausibility_kernels.py``: within 1e-12). Measured in the controller
-node (``bench/bench_graph_callbacks.py --stream --thread-time``): the monitor's check ~220 -> ~10 µs
+node (``python -m cProfile bench/bench_graph_callbacks.py --stream --thread-time``): the monitor's check ~220 -> ~36 µs
 per step (cProfile).
 """
 from __future__ import annotations
@@ -28,12 +28,12 @@ VALUES = (('max_rotation_rad', 'target'), ('max_condyle_shift_m', 'target'), ('m
 
 
 @jit
-def _norm3(x0, x1, x2):
+def _norm3(x0, x1, x2):  # type: ignore[no-untyped-def]
     return math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
 
 
 @jit
-def _joint_space(R, p, ip_R, condyles_b, ip_condyles, out, k):
+def _joint_space(R, p, ip_R, condyles_b, ip_condyles, out, k):  # type: ignore[no-untyped-def]
     """Rotation from IP (rad) into ``out[k]``, the larger condyle displacement from IP (m) into ``out[k + 1]``."""
     w = log_so3(R @ ip_R.T)
     out[k] = _norm3(w[0], w[1], w[2])
@@ -45,7 +45,7 @@ def _joint_space(R, p, ip_R, condyles_b, ip_condyles, out, k):
 
 
 @jit
-def _speeds(v, omega, lever, out, k):
+def _speeds(v, omega, lever, out, k):  # type: ignore[no-untyped-def]
     """Speed of the point at ``lever`` from the reference (``v + omega x lever``, m/s) and the spin (rad/s)."""
     out[k] = _norm3(v[0] + omega[1] * lever[2] - omega[2] * lever[1], v[1] + omega[2] * lever[0] - omega[0] * lever[2],
                     v[2] + omega[0] * lever[1] - omega[1] * lever[0])
@@ -53,7 +53,7 @@ def _speeds(v, omega, lever, out, k):
 
 
 @jit
-def monitor_values(target_R, target_p_m, target_v_m_s, target_omega_rad_s, R, com_m, v_m_s, omega_rad_s,
+def monitor_values(target_R, target_p_m, target_v_m_s, target_omega_rad_s, R, com_m, v_m_s, omega_rad_s,  # type: ignore[no-untyped-def]
                    com_b_m, incisor_b_m, ip_R, condyles_b_m, ip_condyles_m):
     """The monitor's values of a step (:data:`VALUES`, SI units), shape (9,).
 
