@@ -147,6 +147,23 @@ class TrackingController:
         self._previous = np.zeros(self.model.n_activations) if activations is None else np.asarray(activations, float)
         self._last_x = None
 
+    def _frame_reading(self, frame: FrameTarget, target: StepTarget) -> tuple[Array, Array, Array, Array]:
+        """How the frame rows read ``frame`` (``target.frame``): target position, velocity, COM offset, row scale.
+
+        Position (m) and velocity (m/s) of the point measured, the body-frame offset of the COM from
+        it (m) and the rows' scale: at the origin by default; with ``target.frame_point_m`` (b) at
+        that point, its offset from the COM in place of the origin's; ``target.rotation_weight_m``
+        sets the rotation rows' scale.
+        """
+        scale, p_t, v_t, measured_com_b = self._frame_scale, frame.p_m, frame.v_m_s, self.model.com_body_m
+        if target.frame_point_m is not None:  # rows of the point b: its offset from the COM replaces the origin's
+            b = np.asarray(target.frame_point_m, dtype=float)
+            lever = frame.R @ b
+            p_t, v_t, measured_com_b = p_t + lever, v_t + np.cross(frame.omega_rad_s, lever), measured_com_b - b
+        if target.rotation_weight_m is not None:
+            scale = np.concatenate([scale[:3], np.full(3, self._v_scale * target.rotation_weight_m)])
+        return p_t, v_t, measured_com_b, scale
+
     def _motion_rows(self, state: JawState, target: StepTarget) -> tuple[list[Array], list[Array], float, float]:
         """Rows J (k x 6) and desired velocities v* (k,), scaled by the preset, per target.
 
@@ -158,13 +175,7 @@ class TrackingController:
         position_error = orientation_error = 0.0
         if target.frame is not None:
             frame = target.frame
-            scale, p_t, v_t, measured_com_b = self._frame_scale, frame.p_m, frame.v_m_s, com_b
-            if target.frame_point_m is not None:  # rows of the point b: its offset from the COM replaces the origin's
-                b = np.asarray(target.frame_point_m, dtype=float)
-                lever = frame.R @ b
-                p_t, v_t, measured_com_b = p_t + lever, v_t + np.cross(frame.omega_rad_s, lever), com_b - b
-            if target.rotation_weight_m is not None:
-                scale = np.concatenate([scale[:3], np.full(3, self._v_scale * target.rotation_weight_m)])
+            p_t, v_t, measured_com_b, scale = self._frame_reading(frame, target)
             position_error, orientation_error = frame_rows(
                 state.R, state.com_m, measured_com_b, frame.R, p_t, v_t, frame.omega_rad_s, T,
                 scale, self._frame_J, self._frame_v_star)
