@@ -3,7 +3,7 @@
 The relay alone: every graph topic is advertised with encoding cdr and the recorder's ros2msg schema;
 the bytes forwarded arrive unchanged and mcap_ros2 decodes them, from the advertised schema, to the
 values encoded; a latched topic's first message reaches a client that subscribes later; a port in
-use is refused by name. Through the graph (``run_graph(..., foxglove_port=...)``, in one process and
+use is refused by name. Through the graph (``jaw-lab run --foxglove PORT`` in a process of its own, in one process and
 one process per node): what the client receives is what the recorder recorded, byte for byte, the
 decoded activations are the run's series at their stamps, and the skull meshes arrive. As ``ros2 run``
 starts it (a process with config/foxglove_view.yaml): the same defaults as the library, it serves and
@@ -14,6 +14,7 @@ from __future__ import annotations
 import signal
 import socket
 import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -23,9 +24,8 @@ import pytest
 import yaml
 
 from jaw_tasks.core.errors import GraphError
-from jaw_tasks.core.loop import RunConfig
 from jaw_tasks.ros.foxglove_relay import DEFAULT_HOST, DEFAULT_PORT, FoxgloveRelay, FoxgloveViewSettings
-from jaw_tasks.ros.graph import node_command, node_environment, run_graph
+from jaw_tasks.ros.graph import node_command, node_environment
 from jaw_tasks.wire.messages import (
     ACTIVATIONS,
     GRAPH_TOPICS,
@@ -36,11 +36,13 @@ from jaw_tasks.wire.messages import (
 )
 from jaw_tasks.wire.msgdefs import message_definition
 from tests.support.foxglove_client import LiveClient
-from tests.support.paths import REPO_ROOT
+from tests.support.paths import REPO_ROOT, checkout_env
 
 pytestmark = pytest.mark.ros
 
 NAMES = ('RAT', 'RMT', 'RPT')
+#: ``jaw-lab`` in a fresh Python process (arguments after ``-c CLI``).
+CLI = 'import sys; from jaw_tasks.app.cli import main; raise SystemExit(main(sys.argv[1:]))'
 
 
 def _free_port() -> int:
@@ -113,26 +115,28 @@ def test_a_port_in_use_is_refused_by_name(relay: FoxgloveRelay) -> None:
         FoxgloveRelay({ACTIVATIONS: GRAPH_TOPICS[ACTIVATIONS]}, port=relay.port)
 
 
-# processes first: after a one-process live-view graph in this pytest process, a later graph's relay received
-# activations that graph never published (reproduced, cause not found; docs/troubleshooting.md)
-@pytest.mark.parametrize('processes', [True, False], ids=['processes', 'one_process'])
+@pytest.mark.parametrize('processes', [False, True], ids=['one_process', 'processes'])
 def test_the_graph_live_is_what_the_bag_records(tmp_path: Path, processes: bool) -> None:
+    """``jaw-lab run --foxglove PORT`` as a user starts it: a process of its own that claims a ROS domain of its own."""
     port = _free_port()
     client = LiveClient(port).start()
-    run = run_graph('rest_to_open', RunConfig(), tmp_path, task_options={'duration_s': 0.3}, timeout_s=120,
-                    foxglove_port=port, processes=processes)
-    assert run.exit_status == 0, run.errors
+    env = {k: v for k, v in checkout_env().items() if k != 'ROS_DOMAIN_ID'}  # the command claims a free one
+    command = ['run', 'rest_to_open', '--duration-s', '0.3', '--foxglove', str(port), '--out', str(tmp_path / 'run'),
+               *(['--processes'] if processes else [])]
+    done = subprocess.run([sys.executable, '-c', CLI, *command], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
     received = client.join()
     assert client.error is None, client.error
+    from jaw_tasks.analysis.series import series_from_bag
     from jaw_tasks.bag.reader import read_bag
 
-    contents = read_bag(run.bag_path)
+    bag = tmp_path / 'run' / 'bag'
+    contents = read_bag(bag)
     for topic in (ACTIVATIONS, STATE):
         live = received.payloads(topic)
         recorded = [r.data for r in contents.records[topic]]
         assert live and set(live) <= set(recorded), topic  # the recorded bytes, unchanged
-    series = run.series
-    assert series is not None
+    series = series_from_bag(contents)
     rows = {round(t * 1e9): i for i, t in enumerate(series['t_s'])}
     decoded = received.decoded(ACTIVATIONS)
     for message, data in zip(decoded, received.payloads(ACTIVATIONS)):
