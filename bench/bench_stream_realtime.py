@@ -96,9 +96,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('file', nargs='?', type=Path, help='tracking file (default: REST->OPEN as a 67 Hz CSV)')
     parser.add_argument('--rounds', type=int, default=1, help='runs per mode (default 1)')
-    parser.add_argument('extra', nargs=argparse.REMAINDER, help='after --: more jaw-lab stream arguments')
-    args = parser.parse_args()
-    extra = [a for a in args.extra if a != '--']
+    argv = sys.argv[1:]
+    cut = argv.index('--') if '--' in argv else len(argv)  # after --: more jaw-lab stream arguments
+    args, extra = parser.parse_args(argv[:cut]), argv[cut + 1:]
     with tempfile.TemporaryDirectory() as tmp:
         path = args.file.resolve() if args.file else default_recording(Path(tmp))
         print(f'recording: {path}; jaw-lab stream --realtime --h-s 0.001 {" ".join(extra)}')

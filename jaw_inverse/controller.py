@@ -14,6 +14,8 @@ with the unit scales ``S_m``, ``s_c`` of the preset (:mod:`jaw_inverse.settings`
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import time
 from typing import ClassVar, NamedTuple
@@ -141,6 +143,16 @@ class TrackingController:
     def previous_activations(self) -> Array:
         """Activations of the last step (zeros before the first)."""
         return self._previous
+
+    def set_chase_time(self, chase_time_s: float) -> None:
+        """Change ``chase_time_s`` between steps, s (it sets only the frame rows' desired velocity: no rebuild).
+
+        Raises
+        ------
+        ControllerConfigError
+            ``chase_time_s`` outside the range :class:`~jaw_inverse.settings.ControllerConfig` allows.
+        """
+        self.config = dataclasses.replace(self.config, chase_time_s=chase_time_s)
 
     def reset(self, activations: Array | None = None) -> None:
         """Forget the previous step (damping reference and warm start)."""

@@ -261,6 +261,11 @@ class FusedController(TrackingController):
                                    out[o_hlam:o_hlam + nc * n].reshape(nc, n), activations, self.h_s)
         return problem, solution, activations, response[:6], response[6:], out
 
+    def set_chase_time(self, chase_time_s: float) -> None:
+        """As :meth:`TrackingController.set_chase_time`; the kernel reads it from the next step on."""
+        super().set_chase_time(chase_time_s)
+        self._chase_s = self.config.chase_time_s or self.h_s
+
     def compute(self, state: JawState, target: StepTarget) -> ControlResult:
         """Activations for the step from ``state`` towards ``target``; see :meth:`TrackingController.compute`."""
         if target.points or self._predictor._compliance > 0.0:

@@ -125,3 +125,19 @@ def test_active_set_agrees_with_daqp_and_bvls_on_recorded_problems(task_name: st
         err_active = max(err_active, float(np.abs(x_a.x - reference).max()))
     assert err_active <= max(2.0 * err_daqp, 1e-9)
     assert err_active < 1e-6
+
+
+@pytest.mark.parametrize('cls', [TrackingController, FusedController])
+def test_a_chase_time_set_in_place_equals_a_controller_built_with_it(cls: type) -> None:
+    """The real-time controller node sets the stream's measured interval in place (no rebuild): same answer."""
+    model = build_model()
+    sim = Simulator(model, 1e-3)
+    target = StepTarget(frame=make_task('rest_to_open').target(0.2, 1e-3).frame)  # mid-movement: a position error
+    changed = cls(model, 1e-3)
+    before = changed.compute(sim.state, target).activations
+    changed.reset()
+    changed.set_chase_time(0.015)
+    built = cls(model, 1e-3, ControllerConfig(chase_time_s=0.015))
+    a, b = changed.compute(sim.state, target), built.compute(sim.state, target)
+    assert np.array_equal(a.activations, b.activations) and np.array_equal(a.problem.q, b.problem.q)
+    assert not np.allclose(before, a.activations)  # the chase time changes the answer

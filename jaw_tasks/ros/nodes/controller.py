@@ -184,7 +184,9 @@ class InverseControllerNode(GraphNodeBase):
             self._force_names = tuple(forces)
         if (not measured and self.chase_follows_stream and self.stream is not None
                 and self.stream.stream.interval_s is not None and self.controller.config.chase_time_s == 0):
-            self._rebuild(self.controller.config)  # the stream's interval is known now: the chase time follows
+            # the stream's interval is known now: the chase time follows, in place (a rebuild here stalled the
+            # first real-time steps for tens of ms: per node the monitor stopped sydney at 0.08 s)
+            self.controller.set_chase_time(self.stream.stream.interval_s)
 
     @property
     def rejected_frames(self) -> int:
