@@ -15,7 +15,6 @@ with the unit scales ``S_m``, ``s_c`` of the preset (:mod:`jaw_inverse.settings`
 from __future__ import annotations
 
 import dataclasses
-
 import math
 import time
 from typing import ClassVar, NamedTuple
