@@ -48,7 +48,6 @@ callback takes one argument (rclpy 7.1.6's EventsExecutor fails on two).
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -136,12 +135,20 @@ class InverseControllerNode(GraphNodeBase):
 
     def _rebuild(self, config: ControllerConfig) -> None:
         """A new QP with ``config`` (chase time: the stream's interval if it follows it), from the last activations."""
-        interval = self.stream.stream.interval_s if self.stream is not None else None
-        if self.chase_follows_stream and config.chase_time_s == 0 and interval is not None:
-            config = replace(config, chase_time_s=interval)
         controller = make_controller(self.model, self.h_s, config)
         controller.reset(self.controller.previous_activations)
         self.controller = controller
+        self._follow_stream_interval()
+
+    def _follow_stream_interval(self) -> None:
+        """Real time with chase time 0: once the stream's interval is measured, it is the chase time (set in place).
+
+        A QP rebuild here stalled the first real-time steps for tens of ms: per node the monitor
+        stopped the sydney recording at 0.08 s.
+        """
+        interval = self.stream.stream.interval_s if self.stream is not None else None
+        if self.chase_follows_stream and interval is not None and self.controller.config.chase_time_s == 0:
+            self.controller.set_chase_time(interval)
 
     def on_state(self, data: bytes) -> None:
         """Keep the state; answer it when the targets are there (a bad state is rejected with a warning)."""
@@ -162,7 +169,6 @@ class InverseControllerNode(GraphNodeBase):
 
         A refused force target, or too many bad pose frames in a row, is the node's error.
         """
-        measured = self.stream is not None and self.stream.stream.interval_s is not None
         for _, data in self.readers.take(m.TARGET_POSE):
             checked = self._pose_guard.check(data)
             if checked.rejection is not None:
@@ -182,11 +188,7 @@ class InverseControllerNode(GraphNodeBase):
                 self.fail(str(err))
                 return
             self._force_names = tuple(forces)
-        if (not measured and self.chase_follows_stream and self.stream is not None
-                and self.stream.stream.interval_s is not None and self.controller.config.chase_time_s == 0):
-            # the stream's interval is known now: the chase time follows, in place (a rebuild here stalled the
-            # first real-time steps for tens of ms: per node the monitor stopped sydney at 0.08 s)
-            self.controller.set_chase_time(self.stream.stream.interval_s)
+        self._follow_stream_interval()
 
     @property
     def rejected_frames(self) -> int:
